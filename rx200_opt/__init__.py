@@ -1,0 +1,30 @@
+"""rx200-opt: a motion stack for the Trossen/Interbotix ReactorX-200 (RX-200).
+
+Pinocchio holds the model, coal checks collisions, the project's RRTs and OMPL plan, ruckig times
+the paths. Every length is in [m], angle in [rad], time in [s]; the world frame is the ROB 550
+report's board frame.
+"""
+
+from rx200_opt.errors import (
+    CollisionError,
+    IKError,
+    InputError,
+    PlanningError,
+    RX200Error,
+    SceneError,
+    TaskError,
+    TrajectoryError,
+)
+from rx200_opt.robot import Robot
+
+__all__ = [
+    "CollisionError",
+    "IKError",
+    "InputError",
+    "PlanningError",
+    "RX200Error",
+    "Robot",
+    "SceneError",
+    "TaskError",
+    "TrajectoryError",
+]

@@ -1,0 +1,236 @@
+"""The RX-200 model on Pinocchio: forward kinematics, Jacobians and gravity.
+
+The packaged ``urdf/rx200.urdf`` is the single source of truth; :class:`Robot` loads it (or any
+URDF with the same joints) and answers kinematic queries in the world (board) frame.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from rx200_opt.errors import FrameNotFoundError, InputError, URDFError
+
+#: Joint names of the arm, in the model's order.
+JOINT_NAMES: tuple[str, ...] = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
+
+#: The tool frame: the grasp point between the fingers.
+TOOL_FRAME = "ee_grasp"
+
+
+def default_urdf_path() -> Path:
+    """Path of the URDF shipped inside the installed package."""
+    return Path(str(resources.files("rx200_opt").joinpath("urdf/rx200.urdf")))
+
+
+def as_configurations(q: npt.ArrayLike, nq: int = 5, name: str = "q") -> tuple[np.ndarray, bool]:
+    """Validate joint configurations and bring them to shape (N, nq).
+
+    Args:
+        q: One configuration (nq,) or a batch (N, nq) [rad].
+        nq: Number of joints.
+        name: Argument name used in error messages.
+
+    Returns:
+        The configurations as a float64 array (N, nq), and whether the input was a batch.
+
+    Raises:
+        InputError: Wrong shape, a non-numeric entry, NaN or inf.
+    """
+    try:
+        arr = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be numeric joint values [rad], got {q!r}") from exc
+    if arr.ndim == 1 and arr.shape[0] == nq:
+        batch = False
+        arr = arr[None, :]
+    elif arr.ndim == 2 and arr.shape[1] == nq:
+        batch = True
+    else:
+        raise InputError(f"{name} must have shape ({nq},) or (N, {nq}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise InputError(f"{name} has a non-finite value {arr[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
+    return arr, batch
+
+
+def as_pose(T: npt.ArrayLike, name: str = "T") -> np.ndarray:
+    """Validate a homogeneous transform (4, 4): finite, rotation orthonormal, bottom row (0, 0, 0, 1).
+
+    Raises:
+        InputError: The array is not a rigid transform.
+    """
+    try:
+        arr = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a numeric 4x4 transform, got {T!r}") from exc
+    if arr.shape != (4, 4):
+        raise InputError(f"{name} must have shape (4, 4), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} has non-finite entries: {arr.tolist()}")
+    if not np.allclose(arr[3], (0.0, 0.0, 0.0, 1.0), atol=1e-9):
+        raise InputError(f"{name} bottom row must be (0, 0, 0, 1), got {arr[3].tolist()}")
+    R = arr[:3, :3]
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > 1e-6 or np.linalg.det(R) < 0:
+        raise InputError(
+            f"{name} rotation is not orthonormal with det +1 (|R^T R - I| = {err:.2e}); re-orthonormalise it"
+        )
+    return arr
+
+
+class Robot:
+    """The RX-200 kinematic and dynamic model.
+
+    Args:
+        urdf_path: A URDF file; the packaged ``rx200.urdf`` when omitted.
+
+    Attributes:
+        model: The Pinocchio model (5 revolute joints).
+        urdf_path: The file it was loaded from.
+        urdf_text: That file's text, for the collision model and cross-checks.
+
+    Example:
+        >>> robot = Robot()
+        >>> robot.fk(np.zeros(5))[:3, 3].round(5).tolist()
+        [0.0, 0.422, 0.30457]
+    """
+
+    def __init__(self, urdf_path: str | Path | None = None) -> None:
+        path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
+        try:
+            self.urdf_text = path.read_text()
+        except OSError as exc:
+            raise URDFError(f"cannot read URDF {path}: {exc}") from exc
+        try:
+            self.model = pin.buildModelFromXML(self.urdf_text)
+        except (RuntimeError, ValueError) as exc:
+            raise URDFError(f"Pinocchio cannot parse URDF {path}: {exc}") from exc
+        self.urdf_path = path
+        names = tuple(self.model.names[1:])
+        if names != JOINT_NAMES or self.model.nq != len(JOINT_NAMES):
+            raise URDFError(
+                f"URDF {path} must have exactly the revolute joints {JOINT_NAMES} in that order "
+                f"(other joints fixed), got {names} with nq = {self.model.nq}"
+            )
+        if not self.model.existFrame(TOOL_FRAME):
+            raise URDFError(f"URDF {path} has no frame {TOOL_FRAME!r} (the grasp point)")
+        self.data = self.model.createData()
+        self._tool_id = self.model.getFrameId(TOOL_FRAME)
+
+    @classmethod
+    def from_urdf(cls, path: str | Path) -> Robot:
+        """Load another URDF file with the RX-200's joints."""
+        return cls(path)
+
+    # ------------------------------------------------------------------ model facts
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in order."""
+        return JOINT_NAMES
+
+    @property
+    def nq(self) -> int:
+        """Number of joints (5)."""
+        return self.model.nq
+
+    @cached_property
+    def lower(self) -> np.ndarray:
+        """Lower position limits (5,) [rad]."""
+        return self.model.lowerPositionLimit.copy()
+
+    @cached_property
+    def upper(self) -> np.ndarray:
+        """Upper position limits (5,) [rad]."""
+        return self.model.upperPositionLimit.copy()
+
+    @cached_property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limits (5,) [rad/s]."""
+        return self.model.velocityLimit.copy()
+
+    @cached_property
+    def effort_limit(self) -> np.ndarray:
+        """Effort limits (5,) [N m]."""
+        return self.model.effortLimit.copy()
+
+    @cached_property
+    def frame_names(self) -> list[str]:
+        """Every frame name the model has."""
+        return [f.name for f in self.model.frames]
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio frame index of ``frame``.
+
+        Raises:
+            FrameNotFoundError: The model has no such frame; the message lists the valid ones.
+        """
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise FrameNotFoundError(str(frame), self.frame_names)
+        return self.model.getFrameId(frame)
+
+    def joint_placement(self, joint: str) -> pin.SE3:
+        """Placement of ``joint`` in its parent joint's frame, as written in the URDF."""
+        return self.model.jointPlacements[self.model.getJointId(joint)].copy()
+
+    def frame_in_parent_joint(self, frame: str) -> pin.SE3:
+        """Placement of ``frame`` in the frame of the joint that carries it."""
+        return self.model.frames[self.frame_id(frame)].placement.copy()
+
+    def within_limits(self, q: npt.ArrayLike, tol: float = 0.0) -> np.ndarray | bool:
+        """Whether configurations lie inside the position limits (with ``tol`` [rad] of slack)."""
+        Q, batch = as_configurations(q)
+        ok = np.all((Q >= self.lower - tol) & (Q <= self.upper + tol), axis=1)
+        return ok if batch else bool(ok[0])
+
+    def random_configurations(self, n: int, rng: np.random.Generator | int | None = 0) -> np.ndarray:
+        """Configurations (n, 5) drawn uniformly inside the position limits [rad], seeded."""
+        gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        return gen.uniform(self.lower, self.upper, size=(int(n), self.nq))
+
+    # ------------------------------------------------------------------ kinematics
+    def fk(self, q: npt.ArrayLike, frame: str = TOOL_FRAME) -> np.ndarray:
+        """Pose of ``frame`` in the world frame.
+
+        Args:
+            q: Joint configuration (5,) or batch (N, 5) [rad].
+            frame: Any URDF frame name; the grasp point ``ee_grasp`` by default.
+
+        Returns:
+            (4, 4) homogeneous transform (translation in [m]), or (N, 4, 4) for a batch.
+        """
+        fid = self.frame_id(frame)
+        Q, batch = as_configurations(q, self.nq)
+        out = np.empty((Q.shape[0], 4, 4))
+        # Pinocchio has no batched FK; a loop over it is as fast as hand-vectorised numpy.
+        for i, qi in enumerate(Q):
+            pin.forwardKinematics(self.model, self.data, qi)
+            out[i] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        return out if batch else out[0]
+
+    def jacobian(self, q: npt.ArrayLike, frame: str = TOOL_FRAME) -> np.ndarray:
+        """Geometric Jacobian of ``frame`` (6, 5), world-aligned axes at the frame origin.
+
+        Rows 0-2 map joint rates [rad/s] to linear velocity [m/s], rows 3-5 to angular velocity
+        [rad/s].
+        """
+        fid = self.frame_id(frame)
+        Q, batch = as_configurations(q, self.nq)
+        if batch:
+            raise InputError(f"jacobian takes one configuration of shape ({self.nq},), got {Q.shape}")
+        return pin.computeFrameJacobian(self.model, self.data, Q[0], fid, pin.LOCAL_WORLD_ALIGNED).copy()
+
+    def gravity(self, q: npt.ArrayLike) -> np.ndarray:
+        """Joint torques (5,) [N m] that hold configuration ``q`` against gravity."""
+        Q, batch = as_configurations(q, self.nq)
+        if batch:
+            raise InputError(f"gravity takes one configuration of shape ({self.nq},), got {Q.shape}")
+        return pin.computeGeneralizedGravity(self.model, self.data, Q[0]).copy()
+
+    def __repr__(self) -> str:
+        return f"Robot(urdf_path={str(self.urdf_path)!r})"
