@@ -104,3 +104,16 @@ class TrajectoryError(RX200Error):
 
 class TaskError(RX200Error):
     """A pick, place or task step that failed; the message names the step and the reason."""
+
+
+class NoPathError(PlanningError):
+    """A planner found no path within its time limit.
+
+    Attributes:
+        stats: The planner's statistics (a :class:`rx200_opt.planning.PlanStats`): time spent,
+            collision checks, tree nodes, iterations.
+    """
+
+    def __init__(self, message: str, stats: object) -> None:
+        self.stats = stats
+        super().__init__(message)
