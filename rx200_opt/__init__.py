@@ -5,6 +5,7 @@ the paths. Every length is in [m], angle in [rad], time in [s]; the world frame 
 report's board frame.
 """
 
+from rx200_opt import ik
 from rx200_opt.errors import (
     CollisionError,
     IKError,
@@ -15,16 +16,24 @@ from rx200_opt.errors import (
     TaskError,
     TrajectoryError,
 )
+from rx200_opt.ik import IKSolution
+from rx200_opt.planning import NoPathError, Path, PlanStats, plan
 from rx200_opt.robot import Robot
 
 __all__ = [
     "CollisionError",
     "IKError",
+    "IKSolution",
     "InputError",
+    "NoPathError",
+    "Path",
+    "PlanStats",
     "PlanningError",
     "RX200Error",
     "Robot",
     "SceneError",
     "TaskError",
     "TrajectoryError",
+    "ik",
+    "plan",
 ]

@@ -1,0 +1,614 @@
+"""Inverse kinematics of the RX-200: the report's closed-form wrist-centre method and a numeric solver.
+
+The analytic solver (:func:`analytic`, :func:`analytic_batch`) follows the report's section II.B
+(eqs. 2-16): wrist centre ``p_w = p_e - d6 a_e`` (eq. 2), two waist branches (eqs. 6-7), the elbow by
+the law of cosines (eq. 8), the shoulder from the triangle (eqs. 9-11), the fixed upper-arm offset angle
+(the report's ``atan(4)``, eqs. 12-13) and the wrist pitch and roll from ``R_4^0^T R_6^0``
+(eqs. 14-16). Every parameter (``d1``, ``a2``, ``a3``, the offset angle, ``d6``, the joint axes) is
+derived from the loaded :class:`~rx200_opt.robot.Robot`, once per robot, and cached.
+
+The report verifies a solution with eq. 17, ``det(T_g - T_c) < eps``. That test cannot fail: the
+bottom row of ``T_g - T_c`` is ``(0, 0, 0, 0)``, so the determinant is always 0. Every solution here
+carries real errors instead: the position error [m] and the rotation angle of ``R_g^T R_c`` [rad].
+
+A 5-DOF arm reaches a 6-D pose only when the approach axis lies in the vertical plane through the waist
+axis and the target; :func:`pose` builds such poses (the Interbotix ``set_ee_pose_components``
+convention) and :func:`top_down` the top-down grasps of a cube.
+
+:func:`numeric` is damped least squares (Levenberg-Marquardt) on the Pinocchio Jacobians, inside the
+joint limits, with seeded random restarts, in a 6-D pose mode or a position + approach-axis mode.
+
+Joint values are the URDF's (and the servos'): see ``docs/kinematics.md`` for the map to the report's
+``theta_i``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from rx200_opt.errors import (
+    InputError,
+    JointLimitError,
+    OrientationError,
+    OutOfReachError,
+    URDFError,
+)
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_pose
+
+__all__ = [
+    "IKSolution",
+    "KinematicParameters",
+    "analytic",
+    "parameters",
+    "pose",
+    "rotation_angle",
+    "top_down",
+]
+
+TWO_PI = 2.0 * math.pi
+
+#: Slack on the joint limits [rad] for values that land on a bound up to round-off; they are clipped.
+LIMIT_SLACK = 1e-9
+
+#: Slack on the law-of-cosines term (eq. 8): targets this close to the workspace boundary are clamped
+#: onto it (about 1e-11 m of wrist-centre distance for the RX-200).
+COS_SLACK = 1e-10
+
+#: Default tolerance on the orientation a 5-DOF arm cannot reach [rad].
+ORIENTATION_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """One inverse-kinematics solution.
+
+    Attributes:
+        q: Joint values (5,) [rad], in the URDF's order and signs, inside the joint limits.
+        position_error: Distance between the reached and the target tool point [m].
+        rotation_error: Rotation angle of ``R_target^T R_reached`` [rad].
+    """
+
+    q: np.ndarray
+    position_error: float
+    rotation_error: float
+
+
+@dataclass(frozen=True)
+class KinematicParameters:
+    """The closed-form IK's parameters, derived from a loaded :class:`Robot` (never typed in).
+
+    Frame ``B`` is the waist joint's frame at ``waist = 0``: z along the waist axis, x the direction
+    the arm points at ``waist = 0``. The pitch joints turn about B's rotated y axis, so the arm moves in
+    the vertical plane ``(r, z)``; a positive pitch angle turns x toward -z (the URDF/servo sign).
+
+    Attributes:
+        R0: Rotation of B in the world frame, row-major 3x3 (from the world_to_base yaw and waist placement).
+        p0: Origin of B in the world frame [m].
+        sx: Shoulder axis offset along the arm's r axis [m] (0 on the RX-200).
+        d1: Height of the shoulder axis above B's origin [m]; plus ``p0[2]``, the report's d1.
+        a2: Shoulder-to-elbow distance [m] (the report's ``50 sqrt(17)`` mm).
+        beta2: Angle of the shoulder-to-elbow segment above r at ``shoulder = 0`` [rad] (the report's
+            ``atan(4)``, eqs. 12-13).
+        a3: Elbow-to-wrist distance [m] (the report's a3 = 200 mm).
+        beta3: Angle of the elbow-to-wrist segment above r at ``shoulder = elbow = 0`` [rad] (0 here).
+        d6: Distance from the wrist_angle axis to the tool point along the wrist_rotate axis [m] (eq. 2).
+        Rt: Rotation of the tool frame in the wrist_rotate (gripper) frame, row-major 3x3.
+        lower: Lower joint limits [rad].
+        upper: Upper joint limits [rad].
+        joint_names: Joint names, in order.
+        tool_aligned: Whether the tool frame has the gripper frame's axes (Rt = I).
+        multi_turn: Whether a joint's range admits values 2 pi apart.
+    """
+
+    R0: tuple[tuple[float, float, float], ...]
+    p0: tuple[float, float, float]
+    sx: float
+    d1: float
+    a2: float
+    beta2: float
+    a3: float
+    beta3: float
+    d6: float
+    Rt: tuple[tuple[float, float, float], ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    joint_names: tuple[str, ...]
+    tool_aligned: bool
+    multi_turn: bool
+
+    @property
+    def shoulder_height(self) -> float:
+        """Height of the shoulder axis above the world origin [m] (the report's d1, in metres)."""
+        return self.p0[2] + self.d1
+
+
+_PARAMS: weakref.WeakKeyDictionary[Robot, KinematicParameters] = weakref.WeakKeyDictionary()
+
+_AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+def _require(ok: bool, what: str, robot: Robot) -> None:
+    if not ok:
+        raise URDFError(f"the closed-form IK needs {what}; the URDF {robot.urdf_path} breaks it")
+
+
+def parameters(robot: Robot) -> KinematicParameters:
+    """The closed-form IK parameters of ``robot``, derived from its model once and cached.
+
+    The structure the method needs is checked, not assumed: a vertical-axis waist, three parallel
+    pitch axes perpendicular to it in one plane with the waist axis, a roll axis along the forearm,
+    and the tool point on the roll axis.
+
+    Raises:
+        URDFError: The model's kinematic structure does not fit the method.
+    """
+    cached = _PARAMS.get(robot)
+    if cached is not None:
+        return cached
+    model = robot.model
+    tol = 1e-12
+    kinds = [model.joints[j].shortname() for j in range(1, 6)]
+    axes = [_AXES.get(k) for k in kinds]
+    _require(axes == [2, 1, 1, 1, 0], f"joint axes z, y, y, y, x (got {kinds})", robot)
+    M1 = model.jointPlacements[1]
+    placements = [model.jointPlacements[j] for j in range(2, 6)]
+    for name, M in zip(robot.joint_names[1:], placements, strict=True):
+        _require(np.allclose(M.rotation, np.eye(3), atol=tol), f"joint {name} placed without rotation", robot)
+        _require(abs(M.translation[1]) < tol, f"joint {name} offset in the arm plane (y = 0)", robot)
+    M_wr = placements[3]
+    fid = robot.frame_id(TOOL_FRAME)
+    frame = model.frames[fid]
+    _require(frame.parentJoint == 5, f"the frame {TOOL_FRAME} carried by wrist_rotate", robot)
+    p_t = frame.placement.translation
+    _require(
+        abs(M_wr.translation[2]) < tol and abs(p_t[1]) < tol and abs(p_t[2]) < tol,
+        f"the wrist_rotate joint and {TOOL_FRAME} on the wrist_rotate axis",
+        robot,
+    )
+    sh, el, wr = (placements[i].translation for i in range(3))
+    params = KinematicParameters(
+        R0=tuple(tuple(float(v) for v in row) for row in M1.rotation),
+        p0=tuple(float(v) for v in M1.translation),
+        sx=float(sh[0]),
+        d1=float(sh[2]),
+        a2=math.hypot(el[0], el[2]),
+        beta2=math.atan2(el[2], el[0]),
+        a3=math.hypot(wr[0], wr[2]),
+        beta3=math.atan2(wr[2], wr[0]),
+        d6=float(M_wr.translation[0] + p_t[0]),
+        Rt=tuple(tuple(float(v) for v in row) for row in frame.placement.rotation),
+        lower=tuple(float(v) for v in robot.lower),
+        upper=tuple(float(v) for v in robot.upper),
+        joint_names=robot.joint_names,
+        # whether some joint's range admits two values 2 pi apart (then solutions have 2 pi variants)
+        tool_aligned=bool(np.array_equal(frame.placement.rotation, np.eye(3))),
+        multi_turn=bool(np.any(robot.upper - robot.lower >= 2.0 * math.pi - 2.0 * LIMIT_SLACK)),
+    )
+    _PARAMS[robot] = params
+    return params
+
+
+# ---------------------------------------------------------------------- small helpers (math scalars)
+def _wrap(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+def rotation_angle(Ra: npt.ArrayLike, Rb: npt.ArrayLike) -> float:
+    """Rotation angle of ``Ra^T Rb`` [rad], accurate near 0 (from the chord, not from the trace).
+
+    ``|Ra - Rb|_F = 2 sqrt(2) sin(angle / 2)``; the trace formula loses half the digits near 0.
+    """
+    d = float(np.linalg.norm(np.asarray(Ra, dtype=float) - np.asarray(Rb, dtype=float)))
+    return 2.0 * math.asin(min(1.0, d / (2.0 * math.sqrt(2.0))))
+
+
+def _fast_pose(T: npt.ArrayLike) -> list[list[float]]:
+    """The target as nested float lists, validated.
+
+    Hand-written because ``as_pose`` (numpy) costs about 40 us, more than the whole solve; anything
+    this quick test does not accept goes to ``as_pose``, which raises its usual error or accepts it.
+    """
+    if type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64:
+        rows = T.tolist()
+    else:
+        rows = as_pose(T).tolist()
+    r0, r1, r2, r3 = rows
+    ok = r3 == [0.0, 0.0, 0.0, 1.0] and all(math.isfinite(v) for row in rows for v in row)
+    if ok:
+        # orthonormal columns and det +1, to 1e-9
+        for i in range(3):
+            for j in range(i, 3):
+                dot = r0[i] * r0[j] + r1[i] * r1[j] + r2[i] * r2[j]
+                if abs(dot - (1.0 if i == j else 0.0)) > 1e-9:
+                    ok = False
+        det = (
+            r0[0] * (r1[1] * r2[2] - r1[2] * r2[1])
+            - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+            + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
+        )
+        ok = ok and det > 0.0
+    if not ok:
+        rows = as_pose(T).tolist()
+    return rows
+
+
+def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: float, waist_hint: float):
+    """All closed-form candidates (eqs. 2-16), ignoring joint limits.
+
+    Written with ``math`` scalars, not numpy: on 3-vectors numpy's per-call overhead would dominate.
+
+    Returns:
+        (candidates, reach_excess, orientation_miss): candidates as tuples
+        ``(q, front, elbow_up, position_error, rotation_error)``; when there are none, the smallest
+        distance [m] by which the wrist centre misses the workspace and the angle [rad] by which the
+        orientation misses the reachable set (inf when not the cause).
+    """
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = P.R0
+    (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = P.Rt
+    w0, w1, w2 = rows[0], rows[1], rows[2]
+    # target in frame B: p = R0^T (p_world - p0), R_B = R0^T R_world
+    dx, dy, dz = w0[3] - P.p0[0], w1[3] - P.p0[1], w2[3] - P.p0[2]
+    px = r00 * dx + r10 * dy + r20 * dz
+    py = r01 * dx + r11 * dy + r21 * dz
+    pz = r02 * dx + r12 * dy + r22 * dz
+    b00 = r00 * w0[0] + r10 * w1[0] + r20 * w2[0]
+    b01 = r00 * w0[1] + r10 * w1[1] + r20 * w2[1]
+    b02 = r00 * w0[2] + r10 * w1[2] + r20 * w2[2]
+    b10 = r01 * w0[0] + r11 * w1[0] + r21 * w2[0]
+    b11 = r01 * w0[1] + r11 * w1[1] + r21 * w2[1]
+    b12 = r01 * w0[2] + r11 * w1[2] + r21 * w2[2]
+    b20 = r02 * w0[0] + r12 * w1[0] + r22 * w2[0]
+    b21 = r02 * w0[1] + r12 * w1[1] + r22 * w2[1]
+    b22 = r02 * w0[2] + r12 * w1[2] + r22 * w2[2]
+    if P.tool_aligned:
+        g = ((b00, b01, b02), (b10, b11, b12), (b20, b21, b22))
+    else:  # gripper (wrist_rotate) frame R_g = R_B Rt^T
+        g = tuple(
+            (
+                b[0] * t00 + b[1] * t01 + b[2] * t02,
+                b[0] * t10 + b[1] * t11 + b[2] * t12,
+                b[0] * t20 + b[1] * t21 + b[2] * t22,
+            )
+            for b in ((b00, b01, b02), (b10, b11, b12), (b20, b21, b22))
+        )
+    # eq. 2: wrist centre p_w = p_e - d6 a_e, a_e the roll (approach) axis = first column of R_g
+    ax, ay, az = g[0][0], g[1][0], g[2][0]
+    d6 = P.d6
+    pwx, pwy, pwz = px - d6 * ax, py - d6 * ay, pz - d6 * az
+    # A 5-DOF arm reaches the target point only with the approach axis in the vertical plane through
+    # the waist axis and that point; the angle between the axis and that plane is exactly the smallest
+    # rotation to a reachable orientation (any roll is reachable).
+    ph = math.hypot(px, py)
+    if ph > 1e-12:
+        miss = math.asin(min(1.0, abs(ay * px - ax * py) / ph))
+        if miss > orientation_tol:
+            return [], math.inf, miss
+    # eqs. 6-7: the waist heading. On the waist axis the approach decides; if it is vertical too the
+    # waist is free and the hint (q0's waist, else 0) is kept.
+    rho = math.hypot(pwx, pwy)
+    if rho > 1e-12:
+        c1, s1 = pwx / rho, pwy / rho
+    elif math.hypot(ax, ay) > 1e-12 and P.sx == 0.0:
+        n = math.hypot(ax, ay)
+        c1, s1 = ax / n, ay / n
+    else:
+        c1, s1 = math.cos(waist_hint), math.sin(waist_hint)
+    t1 = math.atan2(s1, c1)
+    # eq. 14: M = Rz(t1)^T R_g must equal Ry(phi) Rx(q5) (the report's R_yz, its constant offset
+    # being the identity in the URDF's frames)
+    g0, g1, m2 = g
+    m0 = (c1 * g0[0] + s1 * g1[0], c1 * g0[1] + s1 * g1[1], c1 * g0[2] + s1 * g1[2])
+    m1 = (c1 * g1[0] - s1 * g0[0], c1 * g1[1] - s1 * g0[1], c1 * g1[2] - s1 * g0[2])
+    phi = math.atan2(-m2[0], m0[0])  # eq. 15: the approach pitch = q2 + q3 + q4
+    q5 = math.atan2(-m1[2], m1[1])  # eq. 16: the roll about the approach axis
+    cp, sp, c5, s5 = math.cos(phi), math.sin(phi), math.cos(q5), math.sin(q5)
+    # the chord between M and Ry(phi) Rx(q5) gives the rotation error (round-off, or up to about
+    # orientation_tol for a target slightly off the plane); the back
+    # branch Rz(t1 + pi) Ry(pi - phi) Rx(q5 + pi) is the same rotation, so one check serves both
+    chord2 = (
+        (m0[0] - cp) ** 2
+        + (m0[1] - sp * s5) ** 2
+        + (m0[2] - sp * c5) ** 2
+        + m1[0] ** 2
+        + (m1[1] - c5) ** 2
+        + (m1[2] + s5) ** 2
+        + (m2[0] + sp) ** 2
+        + (m2[1] - cp * s5) ** 2
+        + (m2[2] - cp * c5) ** 2
+    )
+    rot_err = 2.0 * math.asin(min(1.0, math.sqrt(chord2) / (2.0 * math.sqrt(2.0))))
+    a2, a3, b2, b3, sx, d1 = P.a2, P.a3, P.beta2, P.beta3, P.sx, P.d1
+    r_front = c1 * pwx + s1 * pwy
+    out = []
+    reach_excess = math.inf
+    for front in (True, False):
+        if front:
+            th1, ph, th5, r, cc, ss = t1, phi, q5, r_front, c1, s1
+        else:
+            th1, ph, th5, r, cc, ss = t1 + math.pi, math.pi - phi, q5 + math.pi, -r_front, -c1, -s1
+        # the wrist centre in the arm plane (r, z), relative to the shoulder axis
+        u, v = r - sx, pwz - d1
+        D2 = u * u + v * v
+        c3 = (D2 - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)  # eq. 8
+        if c3 > 1.0 + COS_SLACK:
+            reach_excess = min(reach_excess, math.sqrt(D2) - (a2 + a3))
+            continue
+        if c3 < -1.0 - COS_SLACK:
+            reach_excess = min(reach_excess, abs(a2 - a3) - math.sqrt(D2))
+            continue
+        c3 = 1.0 if c3 > 1.0 else (-1.0 if c3 < -1.0 else c3)
+        d = math.acos(c3)
+        s3 = math.sqrt(max(0.0, 1.0 - c3 * c3))
+        base = math.atan2(v, u)
+        cph, sph = math.cos(ph), math.sin(ph)
+        for delta, sd in ((-d, -s3), (d, s3)) if d > 0.0 else ((0.0, 0.0),):
+            # eqs. 9-11: the upper arm's angle above r from the triangle
+            gamma2 = base - math.atan2(a3 * sd, a2 + a3 * c3)
+            q2 = _wrap(b2 - gamma2)  # eq. 12: theta2_final = atan(4) - theta2
+            q3 = _wrap(b3 - b2 - delta)  # eq. 13: theta3_final = atan(4) + theta3 (URDF signs)
+            q4 = _wrap(ph - q2 - q3)
+            # elbow above the shoulder-wrist line (mirrored when the wrist is behind the shoulder)
+            elbow_up = (delta < 0.0) == (u >= 0.0)
+            # the reached tool point by the closed-form FK of the same parameters (tested == Pinocchio)
+            g3 = gamma2 + delta
+            rr = sx + a2 * math.cos(gamma2) + a3 * math.cos(g3) + d6 * cph
+            zz = d1 + a2 * math.sin(gamma2) + a3 * math.sin(g3) - d6 * sph
+            pos_err = math.sqrt((cc * rr - px) ** 2 + (ss * rr - py) ** 2 + (zz - pz) ** 2)
+            out.append(((_wrap(th1), q2, q3, q4, _wrap(th5)), front, elbow_up, pos_err, rot_err))
+    return out, reach_excess, math.inf
+
+
+def _variants(value: float, lo: float, hi: float) -> list[float]:
+    """``value + 2 pi k`` inside [lo, hi] (with slack, clipped to the bound), for k = 0, -1, 1."""
+    out = []
+    for k in (0, -1, 1):
+        v = value + k * TWO_PI
+        if lo - LIMIT_SLACK <= v <= hi + LIMIT_SLACK:
+            out.append(lo if v < lo else (hi if v > hi else v))
+    return out
+
+
+def _limit_violation(P: KinematicParameters, q: tuple[float, ...]) -> tuple[int, float, float]:
+    """The first joint of ``q`` with no 2 pi variant inside its limits: (index, value, nearest bound)."""
+    for i, v in enumerate(q):
+        lo, hi = P.lower[i], P.upper[i]
+        if not _variants(v, lo, hi):
+            return i, v, (lo if abs(v - lo) < abs(v - hi) else hi)
+    raise AssertionError("unreachable: the candidate is inside the limits")  # pragma: no cover
+
+
+def _raise_no_solution(P, candidates, reach_excess, orient_miss, T_desc: str):
+    if candidates:
+        i, value, bound = _limit_violation(P, candidates[0][0])
+        name = P.joint_names[i]
+        raise JointLimitError(
+            f"every IK solution for {T_desc} breaks a joint limit ({len(candidates)} candidates); e.g. "
+            f"{name} = {value:.6f} rad is outside [{P.lower[i]:.6f}, {P.upper[i]:.6f}] (bound {bound:.6f}); "
+            "move the target or choose another approach angle",
+            joint=name,
+            value=value,
+            lower=P.lower[i],
+            upper=P.upper[i],
+        )
+    if math.isfinite(reach_excess):
+        raise OutOfReachError(
+            f"{T_desc}: its wrist centre is {reach_excess:.6f} m outside the arm's workspace "
+            f"(shoulder-to-wrist distance must lie in [{abs(P.a2 - P.a3):.4f}, {P.a2 + P.a3:.4f}] m); "
+            "move the target closer or change the approach pitch",
+            distance=reach_excess,
+        )
+    raise OrientationError(
+        f"{T_desc}: its approach axis is {orient_miss:.6f} rad out of the vertical plane through the "
+        "waist axis and the target, where a 5-DOF arm must keep it (that is the smallest rotation to a "
+        "reachable orientation); "
+        "build the target with ik.pose(x, y, z, pitch, roll)",
+        angle=orient_miss,
+    )
+
+
+def _describe(rows: list[list[float]]) -> str:
+    return f"target at ({rows[0][3]:.4f}, {rows[1][3]:.4f}, {rows[2][3]:.4f}) m"
+
+
+def _seed(q0: npt.ArrayLike | None, name: str = "q0") -> tuple[float, ...] | None:
+    """A seed configuration as a tuple of floats [rad], validated (None stays None)."""
+    if q0 is None:
+        return None
+    Q, batch = as_configurations(q0, 5, name)
+    if batch:
+        raise InputError(f"{name} must be one configuration of shape (5,), got shape {Q.shape}")
+    return tuple(Q[0].tolist())
+
+
+_ZERO = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, ...] | None, orientation_tol: float):
+    """Every in-limit (2 pi variant of a) candidate as ``(key, q, candidate)``; raises when none."""
+    candidates, reach_excess, orient_miss = _solve(P, rows, orientation_tol, ref[0] if ref else 0.0)
+    r = ref or _ZERO
+    lo, hi = P.lower, P.upper
+    found = []
+    multi = P.multi_turn
+    S = LIMIT_SLACK
+    for c in candidates:
+        q = c[0]
+        if multi:
+            variants = list(itertools.product(*(_variants(q[i], lo[i], hi[i]) for i in range(5))))
+        elif (
+            lo[0] <= q[0] <= hi[0]
+            and lo[1] <= q[1] <= hi[1]
+            and lo[2] <= q[2] <= hi[2]
+            and lo[3] <= q[3] <= hi[3]
+            and lo[4] <= q[4] <= hi[4]
+        ):
+            variants = (q,)  # the common case: inside, and no range admits a 2 pi shift
+        elif all(lo[i] - S <= q[i] <= hi[i] + S for i in range(5)):
+            variants = (tuple(min(max(q[i], lo[i]), hi[i]) for i in range(5)),)  # on a bound up to round-off
+        else:
+            continue
+        for qv in variants:
+            dist = (
+                (qv[0] - r[0]) ** 2
+                + (qv[1] - r[1]) ** 2
+                + (qv[2] - r[2]) ** 2
+                + (qv[3] - r[3]) ** 2
+                + (qv[4] - r[4]) ** 2
+            )
+            found.append(((not c[1], not c[2], dist), qv, c))
+    if not found:
+        _raise_no_solution(P, candidates, reach_excess, orient_miss, _describe(rows))
+    return found
+
+
+def _solution(q: tuple[float, ...], c: tuple) -> IKSolution:
+    arr = np.array(q)
+    arr.flags.writeable = False
+    return IKSolution(arr, c[3], c[4])
+
+
+def analytic(
+    robot: Robot,
+    T: npt.ArrayLike,
+    q0: npt.ArrayLike | None = None,
+    *,
+    orientation_tol: float = ORIENTATION_TOL,
+) -> list[IKSolution]:
+    """Every in-limit closed-form IK solution for the tool pose ``T``, best first (eqs. 2-16).
+
+    Up to four arm solutions (two waist branches, eqs. 6-7; elbow up and down, eq. 8), each with every
+    ``2 pi`` variant of the waist and wrist_rotate that fits the limits. Order: front-facing waist
+    (eq. 6) first, then elbow up, then closest to ``q0`` (Euclidean, [rad]; to 0 when ``q0`` is None).
+    When the wrist centre and the approach axis both lie on the waist axis the waist is free: it is
+    taken from ``q0`` (0 without one).
+
+    Args:
+        robot: The robot model; its parameters are derived once and cached.
+        T: Target pose (4, 4) of the tool frame ``ee_grasp`` in the world frame [m].
+        q0: Optional configuration (5,) [rad] to rank solutions by closeness.
+        orientation_tol: Largest accepted angle [rad] between the approach axis and the vertical
+            plane through the waist axis and the target (the rotation from ``T`` to the nearest
+            orientation a 5-DOF arm reaches).
+
+    Returns:
+        The solutions, each with its position error [m] and rotation error [rad].
+
+    Raises:
+        InputError: ``T`` is not a rigid transform, or ``q0`` is malformed.
+        OutOfReachError: The wrist centre lies outside the workspace (``.distance`` [m]).
+        OrientationError: The approach is off the arm's plane (``.angle`` [rad], the smallest rotation
+            to a reachable orientation).
+        JointLimitError: Every solution breaks a limit (``.joint``, ``.value``, bounds).
+    """
+    P = parameters(robot)
+    rows = _fast_pose(T)
+    found = _ranked(P, rows, _seed(q0), orientation_tol)
+    found.sort(key=lambda item: item[0])
+    return [_solution(q, c) for _, q, c in found]
+
+
+def pose(x: float, y: float, z: float, pitch: float, roll: float = 0.0) -> np.ndarray:
+    """A tool pose (4, 4) in the world frame that a 5-DOF arm can reach.
+
+    The Interbotix ``set_ee_pose_components`` convention: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` with the
+    yaw pointing from the waist axis toward the target (``atan2(y, x)`` in the world frame; straight
+    ahead, +y, for a target on the axis). ``pitch = 0`` approaches horizontally, ``pitch = +pi/2``
+    points the gripper straight down; ``roll`` turns about the approach axis.
+
+    Args:
+        x: Tool point x in the world frame [m].
+        y: Tool point y in the world frame [m].
+        z: Tool point z (height above the board) [m].
+        pitch: Approach pitch below the horizontal [rad].
+        roll: Rotation about the approach axis [rad].
+
+    Raises:
+        InputError: A value is not a finite number.
+    """
+    vals = []
+    for name, v in (("x", x), ("y", y), ("z", z), ("pitch", pitch), ("roll", roll)):
+        try:
+            f = float(v)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"pose: {name} must be a number, got {v!r}") from exc
+        if not math.isfinite(f):
+            raise InputError(f"pose: {name} must be finite, got {f}")
+        vals.append(f)
+    x, y, z, pitch, roll = vals
+    yaw = math.atan2(y, x) if math.hypot(x, y) > 1e-12 else math.pi / 2
+    cy, sy, cp, sp, cr, sr = (
+        math.cos(yaw),
+        math.sin(yaw),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(roll),
+        math.sin(roll),
+    )
+    T = np.eye(4)
+    T[:3, :3] = (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLike | None = None) -> list[IKSolution]:
+    """Top-down grasps (gripper straight down) of a cube turned by ``yaw`` about the vertical, best first.
+
+    The fingers close along the tool y axis, which must be normal to a cube face: the cube's 90 degree
+    symmetry gives four rolls, and each solution's wrist_rotate is one of them (every 2 pi variant inside
+    the limits). Order: front-facing waist, elbow up, then wrist_rotate closest to ``q0``'s (to 0 when
+    ``q0`` is None), then closest to ``q0`` overall.
+
+    Args:
+        robot: The robot model.
+        position: Grasp point (3,) in the world frame [m] (where ``ee_grasp`` goes).
+        yaw: The cube's yaw about the world z axis [rad].
+        q0: Optional seed configuration (5,) [rad].
+
+    Raises:
+        InputError: Malformed position, yaw or q0.
+        IKError: No top-down grasp is reachable (the subclass says why).
+    """
+    try:
+        pos = np.asarray(position, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"top_down: position must be 3 numbers [m], got {position!r}") from exc
+    if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        raise InputError(f"top_down: position must be 3 finite numbers [m], got {position!r}")
+    try:
+        psi = float(yaw)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"top_down: yaw must be a number [rad], got {yaw!r}") from exc
+    if not math.isfinite(psi):
+        raise InputError(f"top_down: yaw must be finite, got {psi}")
+    ref = _seed(q0)
+    r5 = ref[4] if ref else 0.0
+    P = parameters(robot)
+    x, y, z = (float(v) for v in pos)
+    heading = math.atan2(y, x) if math.hypot(x, y) > 1e-12 else math.pi / 2
+    # with R = Rz(heading) Ry(pi/2) Rx(roll) the tool y axis points at heading + pi/2 - roll
+    base_roll = heading + math.pi / 2 - psi
+    found: dict[tuple[float, ...], tuple] = {}
+    first_error = None
+    for k in range(4):
+        rows = pose(x, y, z, math.pi / 2, base_roll + k * math.pi / 2).tolist()
+        try:
+            ranked = _ranked(P, rows, ref, ORIENTATION_TOL)
+        except (OutOfReachError, OrientationError, JointLimitError) as exc:
+            first_error = first_error or exc
+            continue
+        for (back, down, dist), q, c in ranked:
+            found.setdefault(tuple(round(v, 12) for v in q), ((back, down, abs(q[4] - r5), dist), q, c))
+    if not found:
+        raise first_error
+    return [_solution(q, c) for _, q, c in sorted(found.values(), key=lambda item: item[0])]
