@@ -1,0 +1,227 @@
+"""Motions of the primitives: planned free-space moves and straight vertical lines, timed and played.
+
+Every free-space move goes through :func:`rx200_opt.planning.plan` and :func:`rx200_opt.timing.time_path`;
+the vertical approach, descent and lift of the report's grasp technique (section II.D.1) are straight
+Cartesian lines turned into joint waypoints by the analytic IK, timed the same way. Everything is
+validated against the planning checker (with its margin) before the world plays it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rx200_opt import ik
+from rx200_opt.errors import IKError, PlanningError, TaskError, TrajectoryError
+from rx200_opt.planning import plan
+from rx200_opt.timing import Limits, Trajectory, time_path
+from rx200_opt.world import World
+
+#: Largest distance of the tool from the straight line, between line waypoints [m].
+LINE_TOLERANCE = 0.0005
+
+#: Speed scale of the guarded descent (a fraction of every velocity, acceleration and jerk limit).
+GUARDED_SPEED = 0.25
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One motion the world played.
+
+    Attributes:
+        label: What it was (e.g. ``"pick red_1: descend"``).
+        kind: ``"plan"`` (planner + timing) or ``"line"`` (straight tool line + timing).
+        trajectory: The timed trajectory.
+        planning_time: Computing time: IK, planning and timing [s].
+        motion_time: Time the world played it [s] (shorter than the trajectory when a guard stopped it).
+        stopped: Whether a guard stopped it.
+    """
+
+    label: str
+    kind: str
+    trajectory: Trajectory
+    planning_time: float
+    motion_time: float
+    stopped: bool
+
+
+@dataclass
+class Mover:
+    """Plans, times and plays motions in a :class:`~rx200_opt.world.World`.
+
+    Args:
+        world: The simulated world (its checker is the planning checker).
+        limits: Kinematic limits; :meth:`Limits.default` of the robot when None.
+        planner: Planner name for :func:`~rx200_opt.planning.plan`.
+        time_limit: Planning time limit per move [s].
+        seed: Seed of the planners' seeds (each move draws the next one).
+        method: Timing method of :func:`~rx200_opt.timing.time_path` (``"blended"`` by default).
+
+    Attributes:
+        motions: Every motion played, in order.
+    """
+
+    world: World
+    limits: Limits | None = None
+    planner: str = "rrt_connect"
+    time_limit: float = 1.0
+    seed: int = 0
+    method: str = "blended"
+    motions: list[Motion] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.checker = self.world.checker
+        self.robot = self.world.robot
+        if self.limits is None:
+            self.limits = Limits.default(self.robot)
+        self._rng = np.random.default_rng(self.seed)
+
+    @property
+    def planning_time(self) -> float:
+        """Total computing time of the motions so far [s]."""
+        return float(sum(m.planning_time for m in self.motions))
+
+    @property
+    def motion_time(self) -> float:
+        """Total played time of the motions so far [s]."""
+        return float(sum(m.motion_time for m in self.motions))
+
+    def _play(
+        self,
+        label: str,
+        kind: str,
+        traj: Trajectory,
+        planning_time: float,
+        exclude_world: Iterable[str],
+        guard: Callable[[np.ndarray], bool] | None,
+    ) -> Motion:
+        ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label)
+        m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped)
+        self.motions.append(m)
+        return m
+
+    def move_to(self, q_goal: np.ndarray, label: str, exclude: Iterable[str] = ()) -> Motion:
+        """Plan a free-space move from the arm's configuration to ``q_goal``, time it and play it.
+
+        Args:
+            q_goal: Goal configuration (5,) [rad].
+            label: What the move is, for messages.
+            exclude: Blocks left out of the planning checks and the playback.
+
+        Raises:
+            TaskError: No path, or the path cannot be timed; the message names the move.
+        """
+        exclude = tuple(exclude)
+        t0 = time.perf_counter()
+        try:
+            with self.checker.excluding(*exclude):
+                if np.allclose(self.world.q, q_goal, atol=1e-9):
+                    waypoints = np.array([self.world.q, q_goal])
+                else:
+                    seed = int(self._rng.integers(2**31 - 1))
+                    path = plan(
+                        self.checker, self.world.q, q_goal, planner=self.planner, time_limit=self.time_limit, seed=seed
+                    )
+                    waypoints = path.waypoints
+                traj = time_path(waypoints, self.limits, method=self.method, checker=self.checker)
+        except (PlanningError, TrajectoryError) as exc:
+            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+        return self._play(label, "plan", traj, time.perf_counter() - t0, exclude, None)
+
+    def line_waypoints(self, T_goal: np.ndarray) -> np.ndarray:
+        """Joint waypoints (K, 5) [rad] that keep the tool on the straight line to ``T_goal``.
+
+        The line keeps the current orientation; its points are solved by the analytic IK on the
+        branch nearest the previous point, and the line is split until every joint-space segment's
+        midpoint lies within :data:`LINE_TOLERANCE` of the line.
+
+        Raises:
+            TaskError: A point of the line is out of reach.
+        """
+        robot = self.robot
+        q_start = self.world.q.copy()
+        T0 = robot.fk(q_start)
+        p0, p1 = T0[:3, 3], np.asarray(T_goal, dtype=float)[:3, 3]
+
+        def solve(s: float, q_ref: np.ndarray) -> np.ndarray:
+            T = T0.copy()
+            T[:3, 3] = p0 + s * (p1 - p0)
+            sols = ik.analytic(robot, T, q0=q_ref)
+            return min((x.q for x in sols), key=lambda q: float(np.sum((q - q_ref) ** 2)))
+
+        def off_line(q: np.ndarray) -> float:
+            p = robot.fk(q)[:3, 3]
+            d = p1 - p0
+            s = np.clip((p - p0) @ d / max(d @ d, 1e-18), 0.0, 1.0)
+            return float(np.linalg.norm(p - (p0 + s * d)))
+
+        try:
+            q_end = solve(1.0, q_start)
+            points = [(0.0, q_start), (1.0, q_end)]
+            k = 0
+            while k < len(points) - 1 and len(points) < 200:
+                (s_a, q_a), (s_b, q_b) = points[k], points[k + 1]
+                if off_line(0.5 * (q_a + q_b)) > LINE_TOLERANCE:
+                    s_m = 0.5 * (s_a + s_b)
+                    points.insert(k + 1, (s_m, solve(s_m, q_a)))
+                else:
+                    k += 1
+        except IKError as exc:
+            raise TaskError(f"the straight line to {np.round(p1, 4).tolist()} m leaves the workspace: {exc}") from exc
+        return np.array([q for _, q in points])
+
+    def line(
+        self,
+        T_goal: np.ndarray,
+        label: str,
+        exclude: Iterable[str] = (),
+        exclude_world: Iterable[str] | None = None,
+        guard: Callable[[np.ndarray], bool] | None = None,
+        slow: bool = False,
+    ) -> Motion:
+        """Move the tool on a straight line to ``T_goal``'s position (orientation kept), and play it.
+
+        Args:
+            T_goal: Goal tool pose (4, 4); only its position is used [m].
+            label: What the move is, for messages.
+            exclude: Blocks left out of the planning checks.
+            exclude_world: Blocks left out of the playback checks (``exclude`` when None).
+            guard: Stop condition of a guarded move, checked at every playback sample.
+            slow: Run at :data:`GUARDED_SPEED` of the limits (the guarded part of a descent).
+
+        Raises:
+            TaskError: The line leaves the workspace or cannot be timed collision-free.
+        """
+        exclude = tuple(exclude)
+        t0 = time.perf_counter()
+        try:
+            waypoints = self.line_waypoints(T_goal)
+            limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
+            with self.checker.excluding(*exclude):
+                traj = time_path(waypoints, limits, method=self.method, checker=self.checker)
+        except TaskError as exc:
+            raise TaskError(f"{label}: {exc}") from exc
+        except TrajectoryError as exc:
+            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+        world_ex = exclude if exclude_world is None else tuple(exclude_world)
+        return self._play(label, "line", traj, time.perf_counter() - t0, world_ex, guard)
+
+    def joint_move(self, q_goal: np.ndarray, label: str, exclude: Iterable[str] = ()) -> Motion:
+        """A straight joint-space move to ``q_goal`` (no planner: for short, known-free moves).
+
+        Raises:
+            TaskError: The move cannot be timed collision-free.
+        """
+        exclude = tuple(exclude)
+        t0 = time.perf_counter()
+        try:
+            with self.checker.excluding(*exclude):
+                traj = time_path(
+                    np.array([self.world.q, q_goal]), self.limits, method=self.method, checker=self.checker
+                )
+        except TrajectoryError as exc:
+            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+        return self._play(label, "line", traj, time.perf_counter() - t0, exclude, None)

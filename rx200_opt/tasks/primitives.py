@@ -1,0 +1,302 @@
+"""The report's pick, align and place primitives (section II.D.1-2) in the simulated world.
+
+* :func:`pick`: the desired manner (top-down) if the analytic IK reaches it, else the secondary
+  manner (pitch tilted from pi/2 toward 0); a planned move to the pose straight above the block, a
+  straight vertical descent (checked with the block left out), close, a straight lift.
+* :func:`align`: the report's align step: release the block where it stands, rise, turn the gripper
+  90 degrees, grasp again; the two closings centre the block along both horizontal axes.
+* :func:`place`: a planned move to above the target, a guarded descent that stops at contact with
+  what is below (the world's contact query, the simulated counterpart of the report's torque rise on
+  the third servo), release, a straight retreat.
+
+The controller knows only what the detector says: where it believes the held block sits in the
+gripper (:attr:`Held.T_tool_block`) follows from the detection and the gripper's centring, not from
+the simulation's truth. Each primitive returns what it did or raises a :class:`TaskError` naming
+the step and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from rx200_opt import ik
+from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError
+from rx200_opt.tasks.grasps import APPROACH_CLEARANCE, ToolTarget, grasp_targets, lowest_pad_point, place_targets
+from rx200_opt.tasks.motion import Motion, Mover
+from rx200_opt.world import Detection, Grasp, Settle, closed_block_pose
+
+#: How far below the expected contact the guarded descent may go before it gives up [m].
+GUARD_OVERTRAVEL = 0.02
+
+#: Height above the expected contact where the descent slows down to the guarded speed [m].
+GUARD_START = 0.01
+
+#: Height the align step rises before turning the gripper [m].
+ALIGN_RISE = 0.02
+
+
+@dataclass(frozen=True)
+class Held:
+    """A block in the gripper, as the controller believes it.
+
+    Attributes:
+        name: The block's name.
+        size: Its side [m].
+        color: Its colour.
+        T_tool_block: Believed pose of the block in the tool frame (4, 4): the detection, moved by
+            the fingers' centring.
+        manner: How it was grasped (``"top-down"`` or ``"secondary"``).
+        aligned: Whether the align step centred it along both axes.
+    """
+
+    name: str
+    size: float
+    color: str
+    T_tool_block: np.ndarray
+    manner: str
+    aligned: bool = False
+
+
+@dataclass(frozen=True)
+class PickResult:
+    """What :func:`pick` did.
+
+    Attributes:
+        held: The block now in the gripper.
+        target: The grasp chosen (manner, pitch, poses, configurations).
+        grasp: The world's grasp (how far the fingers slid and turned the block).
+        motions: The motions played (approach, descend, lift).
+    """
+
+    held: Held
+    target: ToolTarget
+    grasp: Grasp
+    motions: tuple[Motion, ...]
+
+
+@dataclass(frozen=True)
+class PlaceResult:
+    """What :func:`place` did.
+
+    Attributes:
+        settle: Where the block came to rest (and whether it tipped).
+        target: The place pose chosen.
+        contact_height: Height of the tool when the guarded descent stopped [m].
+        motions: The motions played (approach, guarded descent, retreat).
+    """
+
+    settle: Settle
+    target: ToolTarget
+    contact_height: float
+    motions: tuple[Motion, ...]
+
+
+def _pose(position: npt.ArrayLike, yaw: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T[:2, :2] = ((c, -s), (s, c))
+    T[:3, 3] = position
+    return T
+
+
+def _step(step: str, exc: Exception) -> TaskError:
+    """A TaskError naming ``step`` (once) and the reason."""
+    text = str(exc) if isinstance(exc, TaskError) else f"{type(exc).__name__}: {exc}"
+    return TaskError(text if text.startswith(step) else f"{step}: {text}")
+
+
+def _overtravel(T: np.ndarray, floor: float, gripper, margin: float) -> float:
+    """How far below the place pose the guarded descent may go [m].
+
+    :data:`GUARD_OVERTRAVEL`, or less: the finger pads must stay ``margin`` + 1 mm above the surface
+    the block should land on (the fingers reach below a block's centre).
+    """
+    return float(max(0.0, min(GUARD_OVERTRAVEL, lowest_pad_point(T, gripper) - floor - margin - 0.001)))
+
+
+def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResult:
+    """Pick a detected block with the report's grasp technique.
+
+    Args:
+        mover: The motion layer on the world.
+        block: The block as detected (its name, size and noisy pose).
+        do_align: Apply :func:`align` after closing (the report's align step).
+
+    Returns:
+        What was done, with the block held.
+
+    Raises:
+        TaskError: No reachable collision-free grasp, a move that cannot be planned or timed, a
+            collision in the playback, or fingers that close on nothing / the wrong block. The
+            message names the step.
+    """
+    world, robot, checker = mover.world, mover.robot, mover.checker
+    if world.held is not None:
+        raise TaskError(f"pick {block.name}: the gripper already holds {world.held!r}")
+    start = len(mover.motions)
+    targets = grasp_targets(robot, world.gripper, block.position, block.yaw, block.size, q0=world.q)
+    chosen = None
+    for t in targets:
+        if not checker.is_free(t.q_above):
+            continue
+        with checker.excluding(block.name):
+            if checker.is_free(t.q):
+                chosen = t
+                break
+    if chosen is None:
+        why = "out of reach in both manners" if not targets else f"all {len(targets)} reachable grasps collide"
+        raise TaskError(f"pick {block.name}: no grasp at {np.round(block.position, 4).tolist()} m ({why})")
+    step = f"pick {block.name}"
+    try:
+        mover.move_to(chosen.q_above, f"{step}: approach")
+        mover.line(chosen.T, f"{step}: descend", exclude=(block.name,), exclude_world=())
+        grasp = world.grasp()
+        if grasp.block != block.name:
+            raise TaskError(f"the fingers closed on {grasp.block!r}, not on {block.name!r}")
+        T_block, yaw = closed_block_pose(chosen.T, block.position, block.yaw)
+        held = Held(block.name, block.size, block.color, np.linalg.inv(chosen.T) @ _pose(T_block, yaw), chosen.manner)
+        if do_align:
+            held = align(mover, held, chosen)
+        mover.line(chosen.T_above, f"{step}: lift", exclude=(block.name,))
+    except (RX200Error, CollisionError) as exc:
+        raise _step(step, exc) from exc
+    return PickResult(held, chosen, grasp, tuple(mover.motions[start:]))
+
+
+def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
+    """The report's align step on a block just grasped at ``at`` (the gripper still closed on it).
+
+    Release, rise :data:`ALIGN_RISE`, turn the gripper 90 degrees about the approach, descend and
+    close again: the first closing centred the block along one finger axis, the second along the
+    other. Top-down grasps only (a tilted gripper turned 90 degrees would press on the block's top
+    and bottom); a secondary-manner grasp is returned unchanged.
+
+    Returns:
+        The held block, now believed centred on both axes.
+
+    Raises:
+        TaskError: A step fails (no turned grasp in the wrist's range, a move, a collision).
+    """
+    if held.manner != "top-down":
+        return held
+    world, robot = mover.world, mover.robot
+    step = f"align {held.name}"
+    world.release()
+    T_up = at.T.copy()
+    T_up[2, 3] += ALIGN_RISE
+    mover.line(T_up, f"{step}: rise", exclude=(held.name,))
+    q_up = world.q.copy()
+    turned = None
+    for dq in (math.pi / 2, -math.pi / 2):
+        q = q_up.copy()
+        q[4] += dq
+        if robot.within_limits(q) and mover.checker.is_free(q):
+            turned = q
+            break
+    if turned is None:
+        raise TaskError(f"{step}: the wrist cannot turn 90 degrees from wrist_rotate = {q_up[4]:.3f} rad")
+    mover.joint_move(turned, f"{step}: turn", exclude=(held.name,))
+    T_down = robot.fk(world.q)
+    T_down[2, 3] -= ALIGN_RISE
+    mover.line(T_down, f"{step}: descend", exclude=(held.name,), exclude_world=())
+    grasp = world.grasp()
+    if grasp.block != held.name:
+        raise TaskError(f"{step}: the fingers closed on {grasp.block!r}, not on {held.name!r}")
+    T_block = at.T @ held.T_tool_block  # where the controller believes it stands, before this closing
+    p, yaw = closed_block_pose(T_down, T_block[:3, 3], math.atan2(T_block[1, 0], T_block[0, 0]))
+    T_tb = np.linalg.inv(T_down) @ _pose(p, yaw)
+    return Held(held.name, held.size, held.color, T_tb, held.manner, aligned=True)
+
+
+def place(
+    mover: Mover,
+    held: Held,
+    position: npt.ArrayLike,
+    *,
+    yaw: float | None = None,
+    support: tuple[str, ...] = (),
+) -> PlaceResult:
+    """Set the held block down with its centre at ``position`` (x, y and the expected height).
+
+    The height is a rough reference, as in the report: the guarded descent goes down from the pose
+    above until the world's contact query fires (or :data:`GUARD_OVERTRAVEL` below the expected
+    height, which is a failure), then the gripper opens and the tool retreats straight up.
+
+    Args:
+        mover: The motion layer on the world.
+        held: The block in the gripper, as the controller believes it.
+        position: Wanted centre of the block (3,) [m].
+        yaw: Wanted yaw of the block [rad] for a top-down placement; free when None.
+        support: Names of the blocks it is set on (left out of the descent's planning checks).
+
+    Returns:
+        What was done; ``settle.tipped`` says whether the block fell.
+
+    Raises:
+        TaskError: No reachable place pose, a move, a collision, or no contact on the way down.
+    """
+    world, robot, checker = mover.world, mover.robot, mover.checker
+    step = f"place {held.name}"
+    if world.held != held.name:
+        raise TaskError(f"{step}: the gripper holds {world.held!r}, not {held.name!r}")
+    start = len(mover.motions)
+    c = np.asarray(position, dtype=float)
+    targets = place_targets(robot, held.T_tool_block, c, yaw=yaw, q0=world.q)
+    chosen = None
+    floor = c[2] - held.size / 2  # the surface the block is expected to land on
+    for t in targets:
+        T_low = t.T.copy()
+        T_low[2, 3] -= _overtravel(t.T, floor, world.gripper, checker.margin)
+        try:
+            ik.analytic(robot, T_low, q0=t.q)
+        except IKError:
+            continue
+        if not checker.is_free(t.q_above):
+            continue
+        with checker.excluding(held.name, *support):
+            if checker.is_free(t.q):
+                chosen = t
+                break
+    if chosen is None:
+        why = "out of reach" if not targets else f"all {len(targets)} reachable place poses collide"
+        raise TaskError(f"{step}: no place pose for a block centre at {np.round(c, 4).tolist()} m ({why})")
+    try:
+        mover.move_to(chosen.q_above, f"{step}: approach")
+        over = _overtravel(chosen.T, floor, world.gripper, checker.margin)
+        # down at full speed to GUARD_START above the expected contact, then slowly to the overtravel,
+        # both guarded: whichever touches first stops the arm
+        T_start = chosen.T.copy()
+        T_start[2, 3] += GUARD_START
+        m = mover.line(
+            T_start, f"{step}: descent", exclude=(held.name, *support), exclude_world=(), guard=world.in_contact
+        )
+        if not m.stopped:
+            T_low = chosen.T.copy()
+            T_low[2, 3] -= over
+            m = mover.line(
+                T_low,
+                f"{step}: guarded descent",
+                exclude=(held.name, *support),
+                exclude_world=(),
+                guard=world.in_contact,
+                slow=True,
+            )
+        if not m.stopped:
+            raise TaskError(
+                f"guarded descent: no contact down to {over * 1e3:.1f} mm below the expected height {c[2]:.4f} m"
+            )
+        contact = float(robot.fk(world.q)[2, 3])
+        settle = world.release()
+        T_up = robot.fk(world.q)
+        T_up[2, 3] = chosen.T_above[2, 3]
+        mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,))
+    except (RX200Error, CollisionError) as exc:
+        raise _step(step, exc) from exc
+    return PlaceResult(settle, chosen, contact, tuple(mover.motions[start:]))
+
+
+__all__ = ["APPROACH_CLEARANCE", "Held", "PickResult", "PlaceResult", "align", "pick", "place"]

@@ -1,0 +1,554 @@
+"""The simulated block world: scene, arm state, gripper, block physics and a detector.
+
+No arm, camera or blocks exist here, so this module stands in for them (report section II.D). A
+:class:`World` holds the :class:`~rx200_opt.scene.Scene` and the arm's configuration, plays timed
+trajectories back at a fine rate (moving the carried block with the gripper and failing loudly, with
+the time and the colliding pair, on a collision), and models the parallel gripper and the blocks:
+
+* closing on a block that sits off-centre between the fingers slides it to the centre along the
+  finger travel axis (and, for a near-vertical approach, squares its faces to the fingers), which is
+  what the report's align step relies on; a block wider across the fingers than the opening cannot
+  be grasped;
+* releasing lets the block settle onto what is below it (the board or the top of other blocks); a
+  block whose centre is not over its support tips over, lands on the board beside it and is recorded;
+* :meth:`World.gap_below` is the contact query a guarded descent uses, the simulated counterpart of
+  the report's torque threshold on the third servo;
+* a :class:`Detector` returns each block's colour, size and pose with seeded Gaussian noise.
+
+Frames: world = board frame (origin on the board, z up); the tool frame is ``ee_grasp`` (x approach,
+y finger travel). Lengths [m], angles [rad], times [s].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from rx200_opt.errors import CollisionError, InputError, TaskError
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations
+
+#: Playback rate of :meth:`World.execute` [Hz]; 1 ms steps move the tool at most a few tenths of a mm.
+PLAYBACK_RATE = 1000.0
+
+#: Gap under the carried block (or the fingertips) at which a guarded descent reports contact [m].
+CONTACT_TOLERANCE = 0.001
+
+#: How far a carried block may sink into a surface and :meth:`World.gap_below` still see it [m].
+GAP_SLACK = 0.005
+
+#: Smallest overlap of a block with the finger pads, along the approach, for a grasp to hold [m].
+MIN_PAD_OVERLAP = 0.005
+
+#: Within this angle of horizontal, the finger axis squares the block's faces to the fingers on closing [rad].
+SQUARING_CONE = np.radians(30.0)
+
+
+# --------------------------------------------------------------------------- gripper geometry
+@dataclass(frozen=True)
+class GripperGeometry:
+    """The finger pads in the tool frame, derived from the URDF.
+
+    Attributes:
+        opening: Distance between the inner faces of the fingers [m].
+        pad_x: (near, far) extent of the pads along the approach axis, in the tool frame [m]; the
+            far end is the fingertip.
+        pad_half_z: Half the pads' extent along the tool z axis [m].
+    """
+
+    opening: float
+    pad_x: tuple[float, float]
+    pad_half_z: float
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> GripperGeometry:
+        """Read the finger pads' boxes and placements from the robot's URDF collision model.
+
+        Raises:
+            TaskError: The URDF has no box collision on ``left_finger_link``/``right_finger_link``.
+        """
+        geom = pin.buildGeomFromUrdfString(robot.model, robot.urdf_text, pin.GeometryType.COLLISION)
+        pin.forwardKinematics(robot.model, robot.data, pin.neutral(robot.model))
+        pin.updateFramePlacements(robot.model, robot.data)
+        gdata = geom.createData()
+        pin.updateGeometryPlacements(robot.model, robot.data, geom, gdata)
+        T_tool = robot.data.oMf[robot.frame_id(TOOL_FRAME)].copy()
+        pads = []
+        for k, obj in enumerate(geom.geometryObjects):
+            link = robot.model.frames[obj.parentFrame].name
+            if link in ("left_finger_link", "right_finger_link") and hasattr(obj.geometry, "halfSide"):
+                T = T_tool.actInv(gdata.oMg[k])
+                pads.append((T.translation.copy(), np.abs(T.rotation) @ np.asarray(obj.geometry.halfSide)))
+        if len(pads) != 2:
+            raise TaskError(
+                f"the gripper model needs one box collision on each finger link, found {len(pads)}; "
+                "check the URDF's left_finger_link and right_finger_link"
+            )
+        (c0, h0), (c1, h1) = pads
+        inner = abs(c0[1] - c1[1]) - h0[1] - h1[1]
+        return cls(
+            opening=float(inner),
+            pad_x=(float(min(c0[0] - h0[0], c1[0] - h1[0])), float(max(c0[0] + h0[0], c1[0] + h1[0]))),
+            pad_half_z=float(min(h0[2], h1[2])),
+        )
+
+
+# --------------------------------------------------------------------------- block footprints
+def block_corners(position: npt.ArrayLike, yaw: float, size: float) -> np.ndarray:
+    """The 8 corners (8, 3) of an upright cube of side ``size`` [m] at ``position``, turned by ``yaw``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    return np.asarray(position, dtype=float) + (signs * size / 2) @ R.T
+
+
+def _square_xy(position: npt.ArrayLike, yaw: float, size: float) -> np.ndarray:
+    """The 4 corners (4, 2) of a block's footprint on the board, counter-clockwise."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s], [s, c]])
+    h = size / 2
+    local = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+    return np.asarray(position, dtype=float)[:2] + local @ R.T
+
+
+def footprints_overlap(a: np.ndarray, b: np.ndarray, eps: float = 1e-9) -> bool:
+    """Whether two convex footprints (K, 2) overlap with positive area (separating-axis test).
+
+    Written by hand: a 2-D separating-axis test on two squares is a few lines, cheaper than a
+    geometry dependency, and touching edges (``eps``) count as apart.
+    """
+    for poly in (a, b):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for e in edges:
+            n = np.array([-e[1], e[0]])
+            pa, pb = a @ n, b @ n
+            if pa.max() <= pb.min() + eps or pb.max() <= pa.min() + eps:
+                return False
+    return True
+
+
+def point_in_footprint(p: npt.ArrayLike, poly: np.ndarray) -> bool:
+    """Whether the point ``p`` (2,) lies inside the convex counter-clockwise footprint ``poly`` (K, 2)."""
+    p = np.asarray(p, dtype=float)[:2]
+    edges = np.roll(poly, -1, axis=0) - poly
+    rel = p - poly
+    return bool(np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= -1e-12))
+
+
+def wrap_quarter(yaw: float) -> float:
+    """A cube's yaw reduced by its 90-degree symmetry to [-pi/4, pi/4) [rad]."""
+    return float((yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4)
+
+
+# --------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class Execution:
+    """What :meth:`World.execute` played back.
+
+    Attributes:
+        duration: Time played [s]; shorter than the trajectory's when a guard stopped it.
+        stopped: Whether the guard stopped the motion.
+        q_end: Arm configuration at the end (5,) [rad].
+    """
+
+    duration: float
+    stopped: bool
+    q_end: np.ndarray
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A closed grasp.
+
+    Attributes:
+        block: Name of the grasped block.
+        shift: Distance the closing fingers slid the block along the finger axis [m].
+        turn: Angle the closing fingers turned the block about the vertical [rad].
+        width: Width of the block across the fingers before closing [m].
+    """
+
+    block: str
+    shift: float
+    turn: float
+    width: float
+
+
+@dataclass(frozen=True)
+class Settle:
+    """Where a released block came to rest.
+
+    Attributes:
+        block: Name of the block.
+        position: Its centre at rest (3,) [m].
+        yaw: Its yaw at rest [rad].
+        support: The block it rests on, or ``"board"``.
+        tipped: Whether its centre was not over its support, so it fell onto the board.
+        drop: How far it fell from where it was released [m].
+    """
+
+    block: str
+    position: np.ndarray
+    yaw: float
+    support: str
+    tipped: bool
+    drop: float
+
+
+# --------------------------------------------------------------------------- detector
+@dataclass(frozen=True)
+class Detection:
+    """One detected block, as a camera and the report's CV would return it.
+
+    Attributes:
+        name: The block's name (the simulation's identity; a real detector would track it).
+        color: Its colour name.
+        size: Its side length [m].
+        position: Its centre in the world frame (3,) [m], noisy in x and y.
+        yaw: Its yaw reduced to [-pi/4, pi/4) [rad], noisy.
+    """
+
+    name: str
+    color: str
+    size: float
+    position: np.ndarray
+    yaw: float
+
+
+class Detector:
+    """Reads the world's blocks with seeded Gaussian noise.
+
+    The noise is drawn afresh at every call, from one generator per detector, so a seed fixes the
+    whole sequence. Heights are not perturbed: the stack heights follow from the block sizes, and
+    the guarded descent of :func:`rx200_opt.tasks.place` absorbs any error in z.
+
+    Args:
+        position_sigma: Standard deviation of the x and y error [m] (0 by default).
+        yaw_sigma: Standard deviation of the yaw error [rad] (0 by default).
+        seed: Seed of the noise generator.
+
+    Raises:
+        InputError: A negative or non-finite sigma.
+    """
+
+    def __init__(self, position_sigma: float = 0.0, yaw_sigma: float = 0.0, seed: int = 0) -> None:
+        for name, v in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
+            if not np.isfinite(v) or v < 0:
+                raise InputError(f"{name} must be a finite value >= 0, got {v}")
+        self.position_sigma = float(position_sigma)
+        self.yaw_sigma = float(yaw_sigma)
+        self._rng = np.random.default_rng(seed)
+
+    def detect(self, world: World) -> list[Detection]:
+        """Every block on the board or on other blocks (not the one in the gripper)."""
+        out = []
+        for name, b in sorted(world.scene.blocks.items()):
+            if name == world.held:
+                continue
+            p = np.asarray(b.position, dtype=float).copy()
+            p[:2] += self._rng.normal(0.0, self.position_sigma, 2) if self.position_sigma else 0.0
+            yaw = b.yaw + (self._rng.normal(0.0, self.yaw_sigma) if self.yaw_sigma else 0.0)
+            out.append(Detection(name, b.color, float(b.size), p, wrap_quarter(yaw)))
+        return out
+
+
+# --------------------------------------------------------------------------- the world
+@dataclass
+class World:
+    """The arm, its gripper and the blocks, simulated.
+
+    Args:
+        checker: A :class:`~rx200_opt.collision.CollisionChecker` on the robot and the scene (the
+            planner's, with its margin); the world moves blocks in ``checker.scene`` and every checker
+            on that scene follows. The world checks its own playback with a second checker on the same
+            scene without margin (:attr:`physics`).
+        q: Initial arm configuration (5,) [rad]; the zero configuration by default.
+        rate: Playback rate of :meth:`execute` [Hz].
+
+    Attributes:
+        robot: The robot model.
+        scene: The scene (blocks).
+        q: Current arm configuration (5,) [rad].
+        held: Name of the block in the gripper, or None.
+        clock: Total motion time played so far [s].
+        tipped: Names of blocks that tipped over on release, in order.
+        log: One line per event (executions, grasps, releases), for reports.
+    """
+
+    checker: object
+    q: np.ndarray | None = None
+    rate: float = PLAYBACK_RATE
+    clock: float = 0.0
+    tipped: list[str] = field(default_factory=list)
+    log: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.robot: Robot = self.checker.robot
+        self.scene = self.checker.scene
+        self.q = np.zeros(self.robot.nq) if self.q is None else as_configurations(self.q)[0][0].copy()
+        if not np.isfinite(self.rate) or self.rate <= 0:
+            raise InputError(f"rate must be a positive playback rate [Hz], got {self.rate}")
+        self.gripper = GripperGeometry.from_robot(self.robot)
+        # The world's physics: true contact (no margin) between every link, block and the board. The
+        # planning checker keeps its safety margin; this one only fails on real touching.
+        from rx200_opt.collision import CollisionChecker
+
+        self.physics = CollisionChecker(self.robot, self.scene, margin=0.0)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def held(self) -> str | None:
+        """Name of the block in the gripper, or None."""
+        carried = self.scene.carried
+        return None if carried is None else carried.name
+
+    def tool_pose(self, q: npt.ArrayLike | None = None) -> np.ndarray:
+        """Pose of the tool frame (4, 4) at ``q`` (the current configuration by default)."""
+        return self.robot.fk(self.q if q is None else q)
+
+    def block_pose(self, name: str) -> np.ndarray:
+        """Pose (4, 4) of block ``name``: its centre and yaw, or the gripper-carried pose."""
+        if name == self.held:
+            return self.tool_pose() @ self.scene.T_grasp_carried
+        return self.scene.block(name).pose
+
+    def block_size(self, name: str) -> float:
+        """Side of block ``name`` [m], resting or carried."""
+        carried = self.scene.carried
+        return float(carried.size if carried is not None and carried.name == name else self.scene.block(name).size)
+
+    # ------------------------------------------------------------------ playback
+    def execute(
+        self,
+        trajectory,
+        exclude: Iterable[str] = (),
+        guard: Callable[[np.ndarray], bool] | None = None,
+        label: str = "motion",
+    ) -> Execution:
+        """Play a timed trajectory back at :attr:`rate`, moving the carried block with the gripper.
+
+        Every sample is checked for true contact (no margin; the blocks in ``exclude`` left out) and
+        against the joint limits. A ``guard`` (a predicate on the configuration) stops the motion at
+        the first sample where it holds: the guarded descent of the place technique. The arm stops
+        there at once (the servos' own deceleration is not modelled; descents are slow).
+
+        Args:
+            trajectory: An object with ``duration`` [s] and ``sample(t) -> (q, qd, qdd)``.
+            exclude: Names of blocks not checked for this motion (the block being grasped).
+            guard: Optional stop condition, evaluated at every sample.
+            label: What the motion is, for messages and the log.
+
+        Returns:
+            What was played.
+
+        Raises:
+            CollisionError: A sample collides; the message gives the time and the pair. The arm is
+                left at the last collision-free sample.
+        """
+        duration = float(trajectory.duration)
+        n = max(2, int(np.ceil(duration * self.rate)) + 1)
+        ts = np.linspace(0.0, duration, n)
+        Q = np.asarray(trajectory.sample(ts)[0], dtype=float).reshape(n, -1)
+        with self.physics.excluding(*exclude):
+            free = self.physics.are_free(Q)
+            first_hit = int(np.argmin(free)) if not free.all() else n
+            stop = n
+            if guard is not None:
+                for i in range(first_hit if first_hit < n else n):
+                    if guard(Q[i]):
+                        stop = i
+                        break
+            if first_hit < stop:
+                pairs = self.physics.contacts(Q[first_hit]) or [("?", "?")]
+                k = max(first_hit - 1, 0)
+                self.q = Q[k].copy()
+                self.clock += float(ts[k])
+                a, b = pairs[0]
+                raise CollisionError(
+                    f"{label}: collision at t = {ts[first_hit]:.3f} s of {duration:.3f} s between {a!r} and "
+                    f"{b!r} (q = {np.round(Q[first_hit], 4).tolist()} rad); the arm stopped at t = {ts[k]:.3f} s"
+                )
+        stopped = stop < n
+        k = stop if stopped else n - 1
+        self.q = Q[k].copy()
+        t_end = float(ts[k])
+        self.clock += t_end
+        self.log.append(f"{label}: {t_end:.3f} s{' (guard stopped)' if stopped else ''}")
+        return Execution(duration=t_end, stopped=stopped, q_end=self.q.copy())
+
+    # ------------------------------------------------------------------ gripper
+    def grasp(self) -> Grasp:
+        """Close the gripper on the block between the fingers and attach it to the gripper.
+
+        The block slides along the finger travel axis until its centre is midway between the fingers
+        and, when the finger axis is near horizontal, turns about the vertical until its faces are
+        square to the fingers (:func:`closed_block_pose`).
+
+        Returns:
+            The grasp: which block, how far it slid and turned.
+
+        Raises:
+            TaskError: The gripper already holds a block, no block is between the fingers, or the
+                block is wider across the fingers than the opening.
+        """
+        if self.held is not None:
+            raise TaskError(f"grasp: the gripper already holds {self.held!r}; release it first")
+        T_tool = self.tool_pose()
+        g = self.gripper
+        best = None
+        for name, b in self.scene.blocks.items():
+            p = T_tool[:3, :3].T @ (np.asarray(b.position, dtype=float) - T_tool[:3, 3])
+            corners = (block_corners(b.position, b.yaw, b.size) - T_tool[:3, 3]) @ T_tool[:3, :3]
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+            overlap_x = min(hi[0], g.pad_x[1]) - max(lo[0], g.pad_x[0])
+            between = abs(p[1]) < g.opening / 2 and lo[2] < g.pad_half_z and hi[2] > -g.pad_half_z
+            if between and overlap_x >= MIN_PAD_OVERLAP and (best is None or abs(p[1]) < best[1]):
+                best = (name, abs(p[1]), p, hi[1] - lo[1])
+        if best is None:
+            x, y, z = T_tool[:3, 3]
+            raise TaskError(
+                f"grasp: no block between the fingers at tool position ({x:.4f}, {y:.4f}, {z:.4f}) m; "
+                "the fingers closed on nothing"
+            )
+        name, _, p, width = best
+        if width > g.opening:
+            raise TaskError(
+                f"grasp: block {name!r} is {width:.4f} m wide across the fingers, more than the opening "
+                f"{g.opening:.4f} m; turn the gripper to square it to the block's faces"
+            )
+        b = self.scene.block(name)
+        position, yaw = closed_block_pose(T_tool, b.position, b.yaw)
+        turn = wrap_quarter(yaw - b.yaw)
+        self.scene.move_block(name, tuple(position), yaw)
+        self.scene.attach(name, np.linalg.inv(T_tool) @ self.scene.block(name).pose)
+        self.log.append(f"grasp {name}: slid {abs(p[1]) * 1e3:.1f} mm, turned {np.degrees(turn):.1f} deg")
+        return Grasp(block=name, shift=float(abs(p[1])), turn=float(turn), width=float(width))
+
+    def release(self) -> Settle:
+        """Open the gripper: the carried block settles onto what is below it, or tips over.
+
+        Returns:
+            Where the block came to rest.
+
+        Raises:
+            TaskError: The gripper holds nothing.
+        """
+        name = self.held
+        if name is None:
+            raise TaskError("release: the gripper holds no block")
+        T = self.block_pose(name)
+        size = self.block_size(name)
+        yaw = _upright_yaw(T[:3, :3])
+        settle = self._settle(name, T[:3, 3].copy(), yaw, size)
+        self.log.append(
+            f"release {name}: on {settle.support}, dropped {settle.drop * 1e3:.1f} mm"
+            + (" - TIPPED" if settle.tipped else "")
+        )
+        return settle
+
+    def _settle(self, name: str, centre: np.ndarray, yaw: float, size: float) -> Settle:
+        support, top, poly = self._support_below(name, centre, yaw, size)
+        tipped = False
+        if support != "board" and not point_in_footprint(centre, poly):
+            # The centre of mass overhangs the support: the block falls off the edge, onto the board
+            # beside the support, away from it.
+            tipped = True
+            sb = self.scene.block(support)
+            away = centre[:2] - np.asarray(sb.position, dtype=float)[:2]
+            away /= max(np.linalg.norm(away), 1e-9)
+            xy = np.asarray(sb.position, dtype=float)[:2] + away * (sb.size / np.sqrt(2) + size / np.sqrt(2))
+            xy = np.clip(
+                xy, [self.scene.board.x[0], self.scene.board.y[0]], [self.scene.board.x[1], self.scene.board.y[1]]
+            )
+            fall = np.array([xy[0], xy[1], centre[2]])
+            support2, top2, _ = self._support_below(name, fall, yaw, size)
+            rest = np.array([xy[0], xy[1], top2 + size / 2])
+            support = support2
+            self.tipped.append(name)
+        else:
+            rest = np.array([centre[0], centre[1], top + size / 2])
+        self.scene.detach(tuple(rest), yaw)
+        return Settle(
+            block=name,
+            position=rest,
+            yaw=yaw,
+            support=support,
+            tipped=tipped,
+            drop=float(centre[2] - rest[2]),
+        )
+
+    def _support_below(
+        self, name: str, centre: np.ndarray, yaw: float, size: float, slack: float = CONTACT_TOLERANCE
+    ) -> tuple[str, float, np.ndarray | None]:
+        """The highest surface under a block's footprint, at most ``slack`` [m] above its bottom.
+
+        Returns:
+            The support's name (or ``"board"``), its top height [m] and its footprint (or None).
+        """
+        mine = _square_xy(centre, yaw, size)
+        bottom = centre[2] - size / 2
+        best = ("board", 0.0, None)
+        for other, b in self.scene.blocks.items():
+            if other == name:
+                continue
+            top = b.top
+            if top > bottom + slack or top <= best[1]:
+                continue
+            poly = _square_xy(b.position, b.yaw, b.size)
+            if footprints_overlap(mine, poly):
+                best = (other, top, poly)
+        return best
+
+    # ------------------------------------------------------------------ contact query
+    def gap_below(self, q: npt.ArrayLike | None = None) -> float:
+        """Gap between the carried block's bottom (or the fingertips) and the surface below [m].
+
+        The guarded descent of the place technique stops when this falls under
+        :data:`CONTACT_TOLERANCE` (the report's torque rise on the third servo, eq.-free).
+        """
+        T = self.tool_pose(q)
+        name = self.held
+        if name is not None:
+            Tb = T @ self.scene.T_grasp_carried
+            size = self.block_size(name)
+            centre = Tb[:3, 3]
+            yaw = _upright_yaw(Tb[:3, :3])
+            _, top, _ = self._support_below(name, centre, yaw, size, slack=GAP_SLACK)
+            lowest = block_corners(centre, _upright_yaw(Tb[:3, :3]), size)[:, 2].min()
+            return float(lowest - top)
+        tip = T[:3, 3] + T[:3, 0] * self.gripper.pad_x[1]
+        return float(tip[2])
+
+    def in_contact(self, q: npt.ArrayLike | None = None) -> bool:
+        """Whether :meth:`gap_below` is under :data:`CONTACT_TOLERANCE`."""
+        return self.gap_below(q) <= CONTACT_TOLERANCE
+
+
+def closed_block_pose(T_tool: np.ndarray, position: npt.ArrayLike, yaw: float) -> tuple[np.ndarray, float]:
+    """Where closing fingers at tool pose ``T_tool`` put a cube at ``position`` with ``yaw``.
+
+    The cube slides along the finger axis (tool y) until its centre is midway between the fingers
+    and, when the finger axis is within :data:`SQUARING_CONE` of horizontal (the pads press on two
+    vertical faces), turns about the vertical until those faces are square to the fingers.
+
+    Returns:
+        The cube's new centre (3,) [m] and yaw [rad].
+    """
+    p = np.asarray(position, dtype=float)
+    y_axis = T_tool[:3, 1]
+    offset = float(y_axis @ (p - T_tool[:3, 3]))
+    p = p - y_axis * offset
+    if abs(y_axis[2]) <= np.sin(SQUARING_CONE):
+        finger_yaw = float(np.arctan2(y_axis[1], y_axis[0]))
+        yaw = float(yaw) + wrap_quarter(finger_yaw - float(yaw))
+    return p, float(yaw)
+
+
+def _upright_yaw(R: np.ndarray) -> float:
+    """Yaw of a cube with rotation ``R`` once it lies on a face: heading of a side face normal [rad]."""
+    axes = R.T  # rows: the block's x, y, z axes in the world
+    up = int(np.argmax(np.abs(axes[:, 2])))
+    v = axes[(up + 1) % 3]
+    return wrap_quarter(float(np.arctan2(v[1], v[0])))
