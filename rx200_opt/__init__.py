@@ -6,6 +6,7 @@ report's board frame.
 """
 
 from rx200_opt import ik
+from rx200_opt.collision import CollisionChecker
 from rx200_opt.errors import (
     CollisionError,
     IKError,
@@ -19,8 +20,11 @@ from rx200_opt.errors import (
 from rx200_opt.ik import IKSolution
 from rx200_opt.planning import NoPathError, Path, PlanStats, plan
 from rx200_opt.robot import Robot
+from rx200_opt.scene import Block, Scene
 
 __all__ = [
+    "Block",
+    "CollisionChecker",
     "CollisionError",
     "IKError",
     "IKSolution",
@@ -31,6 +35,7 @@ __all__ = [
     "PlanningError",
     "RX200Error",
     "Robot",
+    "Scene",
     "SceneError",
     "TaskError",
     "TrajectoryError",

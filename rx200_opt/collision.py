@@ -1,0 +1,510 @@
+"""Collision checking of the RX-200 against itself, the board, the blocks and the carried block.
+
+Pinocchio's ``GeometryModel`` / ``GeometryData`` hold coal shapes: the URDF's collision primitives,
+the board as a slab under z = 0, one box per block and a box for the carried block, attached to
+the ``ee_grasp`` frame's joint. Queries take the fastest path measured here (LIBRARIES.md, and
+``benchmarks/results/collision.md``):
+
+- one configuration: Pinocchio's broadphase manager (a coal dynamic AABB tree) with
+  stop-at-first-collision, so far-away blocks cost nothing;
+- a batch or an edge: ``computeCollisionsInParallel`` over a pool of broadphase managers;
+- :meth:`CollisionChecker.distance` and :meth:`CollisionChecker.contacts`: every pair, narrowphase
+  (slower, for diagnostics and error messages).
+
+The report (section II.C.1, eqs. 18-20) approximates links and blocks by cylinders and skips
+adjacent links; :mod:`rx200_opt.reference` keeps its test for comparison. Here every pair that can
+touch is checked, except those in :data:`ALLOWED_COLLISIONS` (an SRDF-like list, below).
+
+Pairs checked:
+
+- self-collision: every two robot links not in :data:`ALLOWED_COLLISIONS`;
+- the board: every robot link except ``base_link`` (which stands on it);
+- blocks: every robot link; blocks are not checked against each other (they rest on each other);
+- the carried block: every robot link except those in :data:`CARRIED_ALLOWED` (the gripper it
+  sits in and the fingers that hold it), the board and the resting blocks.
+
+A pair collides when its distance is below the margin (coal's ``security_margin``), so a
+configuration is free only if every pair is more than ``margin`` apart.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import lru_cache
+
+import coal
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from rx200_opt.errors import InputError, SceneError
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations
+from rx200_opt.scene import Scene
+
+#: Robot link pairs never checked against each other, with the reason (like an SRDF's
+#: ``disable_collisions``). Adjacent links touch at their joint by construction, and their
+#: relative motion is bounded by the joint limits (the report does the same); links joined by
+#: fixed joints are one rigid body. Every other pair of links is checked.
+ALLOWED_COLLISIONS: tuple[tuple[str, str, str], ...] = (
+    ("base_link", "shoulder_link", "adjacent: the waist joint"),
+    ("shoulder_link", "upper_arm_link", "adjacent: the shoulder joint"),
+    ("upper_arm_link", "forearm_link", "adjacent: the elbow joint"),
+    ("forearm_link", "wrist_link", "adjacent: the wrist_angle joint"),
+    ("wrist_link", "gripper_link", "adjacent: the wrist_rotate joint"),
+    ("wrist_link", "left_finger_link", "adjacent: the wrist_rotate joint (the finger is fixed to the gripper)"),
+    ("wrist_link", "right_finger_link", "adjacent: the wrist_rotate joint (the finger is fixed to the gripper)"),
+    ("gripper_link", "left_finger_link", "rigid: fixed finger joint"),
+    ("gripper_link", "right_finger_link", "rigid: fixed finger joint"),
+    ("left_finger_link", "right_finger_link", "rigid: both fingers fixed to the gripper"),
+)
+
+#: Robot links the carried block is not checked against: the gripper it sits in and the fingers
+#: that hold it.
+CARRIED_ALLOWED: tuple[str, ...] = ("gripper_link", "left_finger_link", "right_finger_link")
+
+#: The link that stands on the board and is therefore not checked against it.
+BOARD_LINK = "base_link"
+
+#: The board as an obstacle: a slab under z = 0 [m], far wider than the arm reaches (the table goes on
+#: past the board's bounds, which only say where blocks may be).
+_TABLE = (4.0, 4.0, 1.0)
+
+#: Where unused block objects wait [m]: far from everything, so the broadphase drops them at once.
+_PARKED = np.array([0.0, 0.0, -100.0])
+
+
+@dataclass
+class _Slot:
+    """One box in the geometry model, reused for blocks of its size."""
+
+    gid: int
+    size: float
+    carried: bool
+    name: str | None = None
+    pose_key: tuple[float, ...] | None = None
+
+
+@lru_cache(maxsize=256)
+def _bisection_order(n: int) -> np.ndarray:
+    """Indices 0..n-1, endpoints first, then midpoints of ever finer halvings (collisions show early)."""
+    order = [0, n - 1] if n > 1 else [0]
+    seen = set(order)
+    step = n - 1
+    while step > 1:
+        half = step / 2.0
+        k = half
+        while k < n - 1:
+            i = round(k)
+            if i not in seen:
+                seen.add(i)
+                order.append(i)
+            k += step
+        step = half
+    order.extend(i for i in range(n) if i not in seen)
+    return np.asarray(order, dtype=np.intp)
+
+
+class CollisionChecker:
+    """Collision checks of RX-200 configurations in a :class:`~rx200_opt.scene.Scene`.
+
+    The checker follows the scene: before each query it compares :attr:`Scene.version` with the one
+    it last saw and moves, parks or activates its block objects. Only a block of a size never seen
+    before extends the geometry model (and remakes the cheap per-query data).
+
+    Args:
+        robot: The robot model (its URDF's collision primitives are used).
+        scene: The scene to check against; a new empty :class:`Scene` when None.
+        margin: Safety margin on every checked pair [m]: a pair closer than this collides.
+        n_threads: Threads for batched queries (:meth:`are_free`, :meth:`edge_is_free`); at most
+            two by default.
+        allowed: Robot link pairs never checked (see :data:`ALLOWED_COLLISIONS`).
+
+    Attributes:
+        robot: The robot.
+        scene: The scene.
+        margin: The safety margin [m].
+        n_checks: Configurations checked so far (single, batched and edge samples); planners read
+            it for statistics and may reset it.
+
+    Example:
+        >>> checker = CollisionChecker(Robot(), Scene.packaged("swap"))
+        >>> checker.is_free(np.zeros(5))
+        True
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene: Scene | None = None,
+        margin: float = 0.005,
+        n_threads: int | None = None,
+        allowed: Iterable[tuple[str, ...]] = ALLOWED_COLLISIONS,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise InputError(f"robot must be a rx200_opt.Robot, got {type(robot).__name__}")
+        scene = Scene() if scene is None else scene
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a rx200_opt.Scene, got {type(scene).__name__}")
+        try:
+            margin = float(margin)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"margin must be a number [m], got {margin!r}") from exc
+        if not (math.isfinite(margin) and 0.0 <= margin <= 0.1):
+            raise InputError(f"margin must be in [0, 0.1] m, got {margin}")
+        if n_threads is None:
+            n_threads = max(1, min(2, os.cpu_count() or 1))
+        if not isinstance(n_threads, int) or n_threads < 1:
+            raise InputError(f"n_threads must be a positive integer, got {n_threads!r}")
+        self.robot = robot
+        self.scene = scene
+        self.margin = margin
+        self.n_threads = n_threads
+        self.n_checks = 0
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._nq = robot.nq
+        self._lower = robot.lower.tolist()
+        self._upper = robot.upper.tolist()
+        self._excluded: frozenset[str] = frozenset()
+        self._build_robot_geometry(allowed)
+        self._slots: list[_Slot] = []
+        self._stamp: tuple[int, int, frozenset[str]] | None = None
+        self._scene_id = id(scene)
+        self._rebuild_data()
+        self._sync()
+
+    # ------------------------------------------------------------------ construction
+    def _build_robot_geometry(self, allowed: Iterable[tuple[str, ...]]) -> None:
+        model = self._model
+        gm = pin.buildGeomFromUrdfString(model, self.robot.urdf_text, pin.GeometryType.COLLISION)
+        self._n_robot = gm.ngeoms
+        link_of = [model.frames[g.parentFrame].name for g in gm.geometryObjects]
+        links = set(link_of)
+        allowed_set: set[frozenset[str]] = set()
+        for entry in allowed:
+            a, b = entry[0], entry[1]
+            for name in (a, b):
+                if name not in links:
+                    raise InputError(
+                        f"allowed-collision entry {entry!r}: {name!r} is not a robot link with collision "
+                        f"geometry; those are: {', '.join(sorted(links))}"
+                    )
+            allowed_set.add(frozenset((a, b)))
+        for name in (*CARRIED_ALLOWED, BOARD_LINK):
+            if name not in links:
+                raise InputError(f"the URDF has no link {name!r} with collision geometry, which the checker needs")
+        self.allowed_pairs = frozenset(allowed_set)
+        self._names: list[str] = list(link_of)
+        self._link_of = link_of
+        # self-collision: different links, not allowed
+        for i in range(self._n_robot):
+            for j in range(i + 1, self._n_robot):
+                if link_of[i] != link_of[j] and frozenset((link_of[i], link_of[j])) not in allowed_set:
+                    gm.addCollisionPair(pin.CollisionPair(i, j))
+        # A box, not coal.Halfspace: the broadphase ignores the margin for half-spaces (measured).
+        top = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * _TABLE[2]]))
+        board = pin.GeometryObject("board", 0, 0, top, coal.Box(*_TABLE))
+        self._board = gm.addGeometryObject(board)
+        self._names.append("board")
+        for i in range(self._n_robot):
+            if link_of[i] != BOARD_LINK:
+                gm.addCollisionPair(pin.CollisionPair(i, self._board))
+        self._gm = gm
+        fid = self.robot.frame_id(TOOL_FRAME)
+        self._tool_joint = model.frames[fid].parentJoint
+        self._tool_frame = fid
+        self._tool_placement = model.frames[fid].placement.copy()
+
+    def _add_slot(self, size: float, carried: bool) -> _Slot:
+        """Append a box of edge ``size`` [m] and its pairs to the geometry model (parked, inactive)."""
+        gm = self._gm
+        park = pin.SE3(np.eye(3), _PARKED + np.array([0.0, 0.0, -(len(self._slots) * 1.0)]))
+        if carried:
+            obj = pin.GeometryObject(
+                f"carried_{len(self._slots)}", self._tool_joint, self._tool_frame, park, coal.Box(size, size, size)
+            )
+        else:
+            obj = pin.GeometryObject(f"block_{len(self._slots)}", 0, 0, park, coal.Box(size, size, size))
+        gid = gm.addGeometryObject(obj)
+        self._names.append(obj.name)
+        for i in range(self._n_robot):
+            if not (carried and self._link_of[i] in CARRIED_ALLOWED):
+                gm.addCollisionPair(pin.CollisionPair(i, gid))
+        for other in self._slots:
+            if other.carried != carried:
+                gm.addCollisionPair(pin.CollisionPair(min(gid, other.gid), max(gid, other.gid)))
+        if carried:
+            gm.addCollisionPair(pin.CollisionPair(self._board, gid))
+        slot = _Slot(gid, size, carried)
+        self._slots.append(slot)
+        return slot
+
+    def _rebuild_data(self) -> None:
+        """Remake the per-query data after the geometry model grew (cheap: about 0.1 ms)."""
+        gm = self._gm
+        self._pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], dtype=np.intp).reshape(-1, 2)
+        self._gd = gm.createData()
+        self._gd_narrow = gm.createData()
+        for gd in (self._gd, self._gd_narrow):
+            for req in gd.collisionRequests:
+                req.security_margin = self.margin
+        self._active = np.ones(len(self._pairs), dtype=bool)
+        self._bp = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self._model, gm, self._gd)
+        self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, gm, self.n_threads)
+        # placements must be valid before the pool copies this data into its managers
+        pin.updateGeometryPlacements(self._model, self._data, gm, self._gd, pin.neutral(self._model))
+        self._pool.update(self._gd)
+
+    # ------------------------------------------------------------------ following the scene
+    def _sync(self) -> None:
+        """Bring block objects in line with the scene and the exclusions."""
+        scene = self.scene
+        stamp = (id(scene), scene.version, self._excluded)
+        if stamp == self._stamp:
+            return
+        structural = False
+        moved: list[int] = []
+        by_name = {s.name: s for s in self._slots if s.name is not None and not s.carried}
+        blocks = scene.blocks
+        for name, slot in by_name.items():
+            block = blocks.get(name)
+            if block is None or block.size != slot.size:
+                slot.name, slot.pose_key = None, None
+                self._gm.geometryObjects[slot.gid].placement = pin.SE3(np.eye(3), _PARKED)
+                moved.append(slot.gid)
+        for name, block in blocks.items():
+            slot = by_name.get(name)
+            if slot is None or slot.name != name:
+                slot = next((s for s in self._slots if s.name is None and not s.carried and s.size == block.size), None)
+                if slot is None:
+                    slot = self._add_slot(block.size, carried=False)
+                    structural = True
+                slot.name = name
+            key = (*block.position, block.yaw)
+            if key != slot.pose_key:
+                slot.pose_key = key
+                self._gm.geometryObjects[slot.gid].placement = pin.SE3(block.pose)
+                moved.append(slot.gid)
+        carried = scene.carried
+        for slot in self._slots:
+            if slot.carried:
+                slot.name = None
+        if carried is not None:
+            slot = next((s for s in self._slots if s.carried and s.size == carried.size), None)
+            if slot is None:
+                slot = self._add_slot(carried.size, carried=True)
+                structural = True
+            slot.name = carried.name
+            T = self._tool_placement * pin.SE3(scene.T_grasp_carried)
+            key = tuple(T.homogeneous.ravel())
+            if key != slot.pose_key:
+                slot.pose_key = key
+                self._gm.geometryObjects[slot.gid].placement = T
+                moved.append(slot.gid)
+        if structural:
+            self._rebuild_data()
+        active_geom = np.ones(self._gm.ngeoms, dtype=bool)
+        for slot in self._slots:
+            active_geom[slot.gid] = slot.name is not None and slot.name not in self._excluded
+        active = active_geom[self._pairs[:, 0]] & active_geom[self._pairs[:, 1]]
+        changed = np.nonzero(active != self._active)[0]
+        for k in changed:
+            for gd in (self._gd, self._gd_narrow):
+                if active[k]:
+                    gd.activateCollisionPair(int(k))
+                else:
+                    gd.deactivateCollisionPair(int(k))
+        self._active = active
+        if structural or changed.size:
+            self._pool.update(self._gd)
+        if moved and not structural:
+            self._pool.sync(self._gm, moved)
+        self._stamp = stamp
+
+    @contextmanager
+    def excluding(self, *names: str) -> Iterator[CollisionChecker]:
+        """Leave the named blocks out of every check inside a ``with`` block.
+
+        For the motion that grasps a block (``with checker.excluding("red_1"): ...``), or that lifts
+        or sets down the carried one (its name excludes it from the board and the blocks).
+
+        Raises:
+            SceneError: A name that is neither a resting nor the carried block.
+        """
+        previous = self._excluded
+        self.set_excluded((*previous, *names))
+        try:
+            yield self
+        finally:
+            self._excluded = previous
+
+    def set_excluded(self, names: Iterable[str]) -> None:
+        """Exclude the named blocks from every check until changed (an empty list includes all again).
+
+        Raises:
+            SceneError: A name that is neither a resting nor the carried block.
+        """
+        names = frozenset([names] if isinstance(names, str) else names)
+        carried = self.scene.carried
+        known = set(self.scene.blocks) | ({carried.name} if carried is not None else set())
+        unknown = sorted(n for n in names if n not in known)
+        if unknown:
+            raise SceneError(
+                f"cannot exclude {', '.join(map(repr, unknown))}: not in the scene; "
+                f"blocks: {', '.join(sorted(known)) or 'none'}"
+            )
+        self._excluded = names
+
+    @property
+    def excluded(self) -> frozenset[str]:
+        """Names of the blocks currently left out of the checks."""
+        return self._excluded
+
+    # ------------------------------------------------------------------ helpers
+    def _one(self, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
+        if type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous:
+            return q
+        Q, batch = as_configurations(q, self._nq, name)
+        if batch:
+            raise InputError(f"{name} must be one configuration of shape ({self._nq},), got shape {Q.shape}")
+        return Q[0]
+
+    def _in_limits(self, q: np.ndarray) -> bool:
+        # A Python loop over 5 floats beats numpy's per-call overhead (0.8 us against 3 us).
+        for lo, x, hi in zip(self._lower, q.tolist(), self._upper, strict=True):
+            if not lo <= x <= hi:
+                if not math.isfinite(x):
+                    as_configurations(q)  # raises the InputError naming the bad entry
+                return False
+        return True
+
+    def _display(self, gid: int) -> str:
+        if gid < self._n_robot or gid == self._board:
+            return self._names[gid]
+        slot = next(s for s in self._slots if s.gid == gid)
+        return f"{slot.name} (carried)" if slot.carried else str(slot.name)
+
+    # ------------------------------------------------------------------ queries
+    def is_free(self, q: npt.ArrayLike) -> bool:
+        """Whether configuration ``q`` (5,) [rad] is within the joint limits and collides with nothing.
+
+        Checks self-collision, the board, the blocks and the carried block, each pair with the margin.
+        """
+        q = self._one(q)
+        self.n_checks += 1
+        if self._stamp != (id(self.scene), self.scene.version, self._excluded):
+            self._sync()
+        if not self._in_limits(q):
+            return False
+        return not pin.computeCollisions(self._model, self._data, self._bp, q, True)
+
+    def are_free(self, Q: npt.ArrayLike) -> np.ndarray:
+        """:meth:`is_free` for every row of ``Q`` (N, 5) [rad], batched; returns (N,) bool."""
+        Q, _ = as_configurations(Q, self._nq, "Q")
+        self.n_checks += Q.shape[0]
+        self._sync()
+        ok = np.all((Q >= self.robot.lower) & (Q <= self.robot.upper), axis=1)
+        idx = np.nonzero(ok)[0]
+        if idx.size:
+            hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q[idx].T), True, False)
+            ok[idx] = ~np.asarray(hit, dtype=bool)
+        return ok
+
+    def edge_is_free(self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01) -> bool:
+        """Whether the straight joint-space motion from ``q0`` to ``q1`` is free.
+
+        Samples the segment so that no joint moves more than ``resolution`` [rad] between samples,
+        both ends included, and checks them in one batch (ends and midpoints first).
+        """
+        q0, q1 = self._one(q0, "q0"), self._one(q1, "q1")
+        try:
+            resolution = float(resolution)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"resolution must be a positive number [rad], got {resolution!r}") from exc
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise InputError(f"resolution must be a positive number [rad], got {resolution}")
+        self._sync()
+        # joint limits form a box, so both ends inside means the whole segment is inside
+        if not (self._in_limits(q0) and self._in_limits(q1)):
+            self.n_checks += 1
+            return False
+        n = max(2, math.ceil(float(np.max(np.abs(q1 - q0))) / resolution) + 1)
+        t = np.linspace(0.0, 1.0, n)[_bisection_order(n)]
+        Q = q0[:, None] + (q1 - q0)[:, None] * t[None, :]
+        self.n_checks += n
+        hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q), True, True)
+        return not bool(np.any(hit))
+
+    def distance(self, q: npt.ArrayLike) -> float:
+        """Signed minimum distance [m] over every checked pair at ``q`` (negative: penetration).
+
+        Joint limits are not part of it, nor the margin: ``q`` in limits is free exactly when this
+        exceeds :attr:`margin` (up to coal's tolerance).
+        """
+        return self.closest(q)[0]
+
+    def closest(self, q: npt.ArrayLike) -> tuple[float, tuple[str, str]]:
+        """The signed minimum distance [m] at ``q`` and the pair of names it belongs to."""
+        q = self._one(q)
+        self._sync()
+        gd = self._gd_narrow
+        pin.computeDistances(self._model, self._data, self._gm, gd, q)
+        best, pair = math.inf, ("", "")
+        results = gd.distanceResults
+        for k in np.nonzero(self._active)[0]:
+            d = results[int(k)].min_distance
+            if d < best:
+                best, pair = d, (self._display(self._pairs[k, 0]), self._display(self._pairs[k, 1]))
+        return float(best), pair
+
+    def contacts(self, q: npt.ArrayLike) -> list[tuple[str, str]]:
+        """The named pairs in collision at ``q`` (closer than the margin), for error messages.
+
+        A joint outside its limits is listed as ``(joint, "joint limit")``. Empty exactly when
+        :meth:`is_free` is True.
+        """
+        q = self._one(q)
+        self._sync()
+        out: list[tuple[str, str]] = [
+            (name, "joint limit")
+            for name, lo, x, hi in zip(self.robot.joint_names, self._lower, q.tolist(), self._upper, strict=True)
+            if not lo <= x <= hi
+        ]
+        gd = self._gd_narrow
+        pin.computeCollisions(self._model, self._data, self._gm, gd, q, False)
+        results = gd.collisionResults
+        for k in np.nonzero(self._active)[0]:
+            if results[int(k)].isCollision():
+                pair = (self._display(self._pairs[k, 0]), self._display(self._pairs[k, 1]))
+                if pair not in out:
+                    out.append(pair)
+        return out
+
+    def checked_pairs(self) -> list[tuple[str, str]]:
+        """Every pair of names checked now (robot links, ``"board"``, blocks), in model order."""
+        self._sync()
+        return [
+            (self._display(a), self._display(b)) for (a, b), on in zip(self._pairs, self._active, strict=True) if on
+        ]
+
+    def grasp_offset(self, q: npt.ArrayLike, name: str) -> np.ndarray:
+        """Pose of resting block ``name`` in the ``ee_grasp`` frame at ``q`` (4, 4), for :meth:`Scene.attach`."""
+        block = self.scene.block(name)
+        T_world_grasp = self.robot.fk(self._one(q))
+        return np.linalg.solve(T_world_grasp, block.pose)
+
+    @property
+    def geometry_model(self) -> pin.GeometryModel:
+        """The Pinocchio geometry model (for visualisation; do not modify)."""
+        self._sync()
+        return self._gm
+
+    def __repr__(self) -> str:
+        return (
+            f"CollisionChecker({len(self.scene.blocks)} blocks, carried={self.scene.carried is not None}, "
+            f"margin={self.margin} m, {int(self._active.sum())} pairs)"
+        )

@@ -1,0 +1,320 @@
+"""Tests of rx200_opt.collision: self-collision, board, blocks, carried block, margins, batching."""
+
+import itertools
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rx200_opt import Block, CollisionChecker, InputError, Scene, SceneError
+from rx200_opt.collision import ALLOWED_COLLISIONS, CARRIED_ALLOWED
+from rx200_opt.scene import SMALL_BLOCK
+
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def top_down(robot, position, yaw=0.0):
+    """A configuration putting ee_grasp at `position` [m], approach axis straight down, fingers square to `yaw`.
+
+    Gauss-Newton on position and approach axis, written here so these tests stand on the
+    robot model alone.
+    """
+    x, y, _ = position
+    q = np.array([math.atan2(-x, y), 0.1, 0.4, 1.0, 0.0])
+    for _ in range(100):
+        T = robot.fk(q)
+        ax = T[:3, 0]
+        err = np.concatenate([np.asarray(position) - T[:3, 3], DOWN - ax])
+        if np.linalg.norm(err) < 1e-13:
+            break
+        J = robot.jacobian(q)
+        J_axis = -np.cross(ax, J[3:].T).T  # d(ax)/dq = omega x ax = -ax x omega
+        q = q + np.linalg.lstsq(np.vstack([J[:3], J_axis]), err, rcond=None)[0]
+    # turn wrist_rotate so that the finger axis is square to a cube at `yaw` (quarter-turn symmetry)
+    for sign in (1.0, -1.0):
+        fy = robot.fk(q)[:3, 1]
+        delta = (math.atan2(fy[1], fy[0]) - yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        q[4] += sign * delta
+        fy = robot.fk(q)[:3, 1]
+        if abs((math.atan2(fy[1], fy[0]) - yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4) < 1e-9:
+            break
+        q[4] -= sign * delta
+    q = (q + np.pi) % (2 * np.pi) - np.pi
+    assert np.linalg.norm(err) < 1e-9 and robot.within_limits(q)
+    return q
+
+
+@pytest.fixture
+def swap(robot):
+    scene = Scene.packaged("swap")
+    return scene, CollisionChecker(robot, scene)
+
+
+@pytest.fixture(scope="module")
+def empty_checker():
+    from rx200_opt import Robot
+
+    return CollisionChecker(Robot(), Scene())
+
+
+def test_home_is_free(empty_checker):
+    """q = 0 is free in an empty scene, with clearance above the margin."""
+    q = np.zeros(5)
+    assert empty_checker.is_free(q)
+    assert empty_checker.distance(q) > empty_checker.margin
+    assert empty_checker.contacts(q) == []
+
+
+@pytest.mark.parametrize("xy", [(-0.1, 0.225), (0.1, 0.225), (0.25, 0.075), (0.0, 0.3), (-0.2, -0.1), (0.15, 0.3)])
+@pytest.mark.parametrize("height", [0.019, 0.05, 0.1])
+def test_above_block_pointing_down_is_free(robot, empty_checker, xy, height):
+    """Gripper pointing down above typical block places (down to a large block's centre) is free in an empty scene."""
+    q = top_down(robot, (*xy, height))
+    assert empty_checker.is_free(q), empty_checker.contacts(q)
+
+
+def test_grasp_pose_around_block_is_free(robot, swap):
+    """The fingers straddling a resting block at its centre do not touch it (margin included)."""
+    scene, checker = swap
+    for block in scene.blocks.values():
+        q = top_down(robot, block.position, block.yaw)
+        assert checker.is_free(q), checker.contacts(q)
+
+
+def test_block_where_gripper_is(robot, swap):
+    """A block placed where the gripper body is makes the configuration not free, and contacts name it."""
+    scene, checker = swap
+    q = top_down(robot, (0.0, 0.3, 0.1))
+    assert checker.is_free(q)
+    body = robot.fk(q, "gripper_link")[:3, 3]
+    scene.add_block(Block("intruder", tuple(body), size=0.038))
+    assert not checker.is_free(q)
+    assert any("intruder" in pair for pair in checker.contacts(q))
+    scene.remove_block("intruder")
+    assert checker.is_free(q)
+
+
+def test_gripper_below_board(robot, empty_checker):
+    """The tool under the board surface is not free, and the board is named."""
+    q = top_down(robot, (0.0, 0.3, 0.1))
+    q_low = top_down(robot, (0.0, 0.3, -0.01))
+    assert empty_checker.is_free(q)
+    assert not empty_checker.is_free(q_low)
+    assert any("board" in pair for pair in empty_checker.contacts(q_low))
+    assert empty_checker.distance(q_low) < 0
+
+
+def test_folded_into_base_not_free(robot, empty_checker):
+    """In-limit configurations folding the arm into its base or itself are not free."""
+    hi = robot.upper
+    folded = [
+        np.array([0.0, 0.0, hi[2], 0.0, 0.0]),  # elbow folded down: wrist into the shoulder and base
+        np.array([0.0, 0.0, hi[2], hi[3], 0.0]),  # and the gripper back onto the upper arm
+        np.array([0.0, hi[1], hi[2], 0.0, 0.0]),  # leaning forward onto the base and board
+    ]
+    for q in folded:
+        assert robot.within_limits(q)
+        assert not empty_checker.is_free(q)
+    names = {n for q in folded for pair in empty_checker.contacts(q) for n in pair}
+    assert "base_link" in names
+    assert ("upper_arm_link", "wrist_link") in empty_checker.contacts(folded[1])
+
+
+def test_out_of_limits_not_free(robot, empty_checker):
+    """A configuration outside the joint limits is not free and contacts name the joint."""
+    q = np.zeros(5)
+    q[1] = robot.upper[1] + 0.01
+    assert not empty_checker.is_free(q)
+    assert ("shoulder", "joint limit") in empty_checker.contacts(q)
+    assert not empty_checker.are_free(q[None])[0]
+
+
+def test_carried_block_swung_into_other_block(robot, swap):
+    """A carried block moved onto another block collides; without the carried block the same pose is free."""
+    scene, checker = swap
+    red, blue = scene.blocks["red_1"], scene.blocks["blue_1"]
+    q_red = top_down(robot, red.position)
+    q_blue = top_down(robot, blue.position)
+    assert checker.is_free(q_blue)
+    scene.attach("red_1", checker.grasp_offset(q_red, "red_1"))
+    q_lift = top_down(robot, (red.position[0], red.position[1], 0.12))
+    assert checker.is_free(q_lift)
+    assert not checker.is_free(q_blue)
+    assert any("blue_1" in pair and any("red_1" in n for n in pair) for pair in checker.contacts(q_blue))
+    scene.detach(T_world_grasp=robot.fk(q_red))
+    assert checker.is_free(q_blue)
+
+
+def test_carried_block_ignores_fingers_not_board(robot, swap):
+    """The carried block is not checked against the fingers holding it, but is against the board."""
+    scene, checker = swap
+    red = scene.blocks["red_1"]
+    q_red = top_down(robot, red.position)
+    scene.attach("red_1", checker.grasp_offset(q_red, "red_1"))
+    pairs = checker.checked_pairs()
+    for link in CARRIED_ALLOWED:
+        assert (link, "red_1 (carried)") not in pairs
+    assert ("board", "red_1 (carried)") in pairs
+    # at the grasp the carried block touches the board: excluded for the lift motion, checked after
+    assert not checker.is_free(q_red)
+    with checker.excluding("red_1"):
+        assert checker.is_free(q_red)
+    q_low = top_down(robot, (0.0, 0.3, 0.1))
+    assert checker.is_free(q_low)
+
+
+def test_margin_honoured(robot):
+    """A block closer than the margin to the gripper collides, farther is free; distance agrees."""
+    scene = Scene()
+    q = top_down(robot, (0.0, 0.3, 0.08))
+    tip = robot.fk(q, "left_finger_link")
+    for margin in (0.0, 0.005, 0.02):
+        checker = CollisionChecker(robot, scene, margin=margin)
+        d0 = checker.distance(q)
+        assert d0 > 0.02
+        for gap in (margin - 0.002, margin + 0.002):
+            if gap <= 0:
+                continue
+            # a small block under the finger pads, `gap` below their lowest point
+            z = q_finger_bottom(robot, q) - gap - SMALL_BLOCK / 2
+            scene.add_block(Block("probe", (tip[0, 3], tip[1, 3], z), size=SMALL_BLOCK))
+            d = checker.distance(q)
+            assert d == pytest.approx(gap, abs=1e-6)
+            assert checker.is_free(q) == (gap > margin)
+            scene.remove_block("probe")
+
+
+def q_finger_bottom(robot, q):
+    """Lowest z of the finger pads at q [m] (their boxes' corners)."""
+    gm = CollisionChecker(robot, Scene()).geometry_model
+
+    data = robot.model.createData()
+    gd = gm.createData()
+    pin.updateGeometryPlacements(robot.model, data, gm, gd, q)
+    zs = []
+    for i, obj in enumerate(gm.geometryObjects):
+        if "finger" in obj.name:
+            half = obj.geometry.halfSide
+            for s in itertools.product((-1, 1), repeat=3):
+                zs.append((gd.oMg[i].act(np.array(s) * half))[2])
+    return min(zs)
+
+
+def test_free_iff_distance_above_margin(robot, swap):
+    """For in-limit configurations, is_free holds exactly when distance exceeds the margin (away from the border)."""
+    _, checker = swap
+    Q = robot.random_configurations(300, rng=3)
+    for q in Q:
+        d = checker.distance(q)
+        if abs(d - checker.margin) > 1e-6:
+            assert checker.is_free(q) == (d > checker.margin)
+
+
+def test_batched_equals_single(robot):
+    """are_free(Q) equals is_free on each row, and contacts are empty exactly for free rows."""
+    rng = np.random.default_rng(7)
+    blocks = [Block(f"b{i}", (rng.uniform(-0.35, 0.35), rng.uniform(0.05, 0.4), 0.019)) for i in range(10)]
+    checker = CollisionChecker(robot, Scene(blocks))
+    Q = robot.random_configurations(400, rng=1)
+    batch = checker.are_free(Q)
+    single = np.array([checker.is_free(q) for q in Q])
+    np.testing.assert_array_equal(batch, single)
+    assert 0.1 < batch.mean() < 0.9
+    assert all((not checker.contacts(q)) == f for q, f in zip(Q[:100], single[:100], strict=True))
+
+
+def test_edge_is_free(robot, swap):
+    """An edge through a block is not free; its endpoints are; a dense is_free sweep agrees."""
+    scene, checker = swap
+    q_a = top_down(robot, (-0.1, 0.225, 0.1))
+    q_b = top_down(robot, (0.1, 0.225, 0.1))
+    q_low = top_down(robot, (0.0, 0.225, 0.015))
+    assert checker.edge_is_free(q_a, q_b)
+    scene.add_block(Block("wall", (0.0, 0.225, 0.019 + 0.038 * 2)))
+    scene.add_block(Block("wall_base", (0.0, 0.225, 0.019 + 0.038)))
+    scene.add_block(Block("wall_low", (0.0, 0.225, 0.019)))
+    assert checker.is_free(q_a) and checker.is_free(q_b)
+    assert not checker.edge_is_free(q_a, q_b)
+    t = np.linspace(0, 1, 400)
+    assert not all(checker.is_free(q_a + s * (q_b - q_a)) for s in t)
+    assert not checker.edge_is_free(q_a, q_low)  # q_low is itself in the wall
+    with pytest.raises(InputError):
+        checker.edge_is_free(q_a, q_b, resolution=0.0)
+
+
+def test_excluding_blocks(robot, swap):
+    """Excluded blocks are ignored inside the with block only; unknown names raise SceneError."""
+    scene, checker = swap
+    q = top_down(robot, (0.0, 0.3, 0.1))
+    body = robot.fk(q, "gripper_link")[:3, 3]
+    scene.add_block(Block("target", tuple(body)))
+    assert not checker.is_free(q)
+    with checker.excluding("target"):
+        assert checker.is_free(q)
+        assert checker.are_free(q[None])[0]
+        assert checker.contacts(q) == []
+    assert not checker.is_free(q)
+    assert not checker.are_free(q[None])[0]
+    with pytest.raises(SceneError, match="nope"):
+        with checker.excluding("nope"):
+            pass
+
+
+def test_follows_scene_without_rebuild(robot, swap):
+    """Moving a block into and out of the arm changes the answer without a new checker."""
+    scene, checker = swap
+    q = top_down(robot, (0.0, 0.3, 0.1))
+    body = robot.fk(q, "gripper_link")[:3, 3]
+    gm_before = checker.geometry_model.ngeoms
+    scene.move_block("red_1", tuple(body))
+    assert not checker.is_free(q) and not checker.are_free(q[None])[0]
+    scene.move_block("red_1", (-0.1, 0.225, 0.019))
+    assert checker.is_free(q) and checker.are_free(q[None])[0]
+    scene.remove_block("red_1")
+    scene.add_block(Block("green_1", tuple(body)))  # same size: reuses the freed object
+    assert not checker.is_free(q)
+    assert checker.geometry_model.ngeoms == gm_before
+
+
+def test_allowed_collision_list_is_adjacent_or_rigid(robot, empty_checker):
+    """Every allowed pair is joined by one joint or rigidly; every other pair of links is checked."""
+    model = robot.model
+
+    def joint_of(link):
+        return model.frames[model.getFrameId(link)].parentJoint
+
+    for a, b, reason in ALLOWED_COLLISIONS:
+        ja, jb = joint_of(a), joint_of(b)
+        assert ja == jb or model.parents[ja] == jb or model.parents[jb] == ja, (a, b)
+        assert reason
+    links = sorted({n for pair in empty_checker.checked_pairs() for n in pair if n != "board"})
+    checked = {frozenset(p) for p in empty_checker.checked_pairs()}
+    allowed = {frozenset(p[:2]) for p in ALLOWED_COLLISIONS}
+    for a, b in itertools.combinations(links, 2):
+        assert (frozenset((a, b)) in checked) != (frozenset((a, b)) in allowed), (a, b)
+    boarded = {n for p in empty_checker.checked_pairs() if "board" in p for n in p if n != "board"}
+    assert boarded == set(links) - {"base_link"}
+
+
+def test_bad_input(robot, empty_checker):
+    """Malformed configurations and arguments raise InputError instead of answering."""
+    for bad in ([0.0] * 4, np.full(5, np.nan), "abc"):
+        with pytest.raises(InputError):
+            empty_checker.is_free(bad)
+    with pytest.raises(InputError):
+        empty_checker.are_free(np.zeros((3, 4)))
+    with pytest.raises(InputError):
+        CollisionChecker(robot, Scene(), margin=-0.01)
+    assert empty_checker.is_free([0.0] * 5)  # lists are accepted
+
+
+def test_n_checks_counts(empty_checker):
+    """n_checks counts every configuration checked, single, batched and edge samples."""
+    empty_checker.n_checks = 0
+    empty_checker.is_free(np.zeros(5))
+    empty_checker.are_free(np.zeros((4, 5)))
+    assert empty_checker.n_checks == 5
+    q1 = np.array([0.1, 0, 0, 0, 0])
+    empty_checker.edge_is_free(np.zeros(5), q1, resolution=0.01)
+    assert empty_checker.n_checks == 5 + 11
