@@ -1,0 +1,152 @@
+"""Straight joint-space motions checked against a collision checker, densely and in batches.
+
+Every planner of :mod:`rx200_opt.planning` sees the world only through :class:`MotionChecker`: it
+interpolates a straight segment ``q0 -> q1`` so that consecutive checked configurations are at most
+``resolution`` [rad] apart (Euclidean norm in joint space, so no joint moves more than that between
+two checks), hands the whole batch to the checker's ``are_free`` and counts every configuration it
+asked about. Checks stop at the first collision by growing the batch geometrically (one planner step
+first, then twice as many, ...), so a blocked motion costs little and a free one takes few calls.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+#: The resolution of every motion check [rad]: the largest joint-space step between two checked
+#: configurations (the issue asks for 0.01 rad or finer).
+DEFAULT_RESOLUTION = 0.01
+
+
+def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start: bool = False) -> np.ndarray:
+    """Configurations along the straight segment ``q0 -> q1`` at most ``resolution`` apart.
+
+    Args:
+        q0: Segment start (5,) [rad].
+        q1: Segment end (5,) [rad].
+        resolution: Largest Euclidean joint-space step between consecutive samples [rad].
+        include_start: Whether ``q0`` itself is the first sample.
+
+    Returns:
+        Samples (n, 5) ending exactly at ``q1`` (n >= 1).
+    """
+    d = float(np.linalg.norm(q1 - q0))
+    n = max(1, math.ceil(d / resolution - 1e-9))
+    t = np.arange(0 if include_start else 1, n + 1) / n
+    return q0 + t[:, None] * (q1 - q0)
+
+
+def path_samples(waypoints: np.ndarray, resolution: float) -> np.ndarray:
+    """Every configuration a dense check of the polyline ``waypoints`` visits, start included."""
+    parts = [waypoints[:1]]
+    for a, b in itertools.pairwise(waypoints):
+        parts.append(interpolate(a, b, resolution))
+    return np.concatenate(parts)
+
+
+def path_length(waypoints: np.ndarray) -> float:
+    """Length of a joint-space polyline: the sum of Euclidean segment lengths [rad]."""
+    if len(waypoints) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
+
+
+class MotionChecker:
+    """Counting, batched motion checks on top of a collision checker.
+
+    Args:
+        checker: Any object with ``are_free(Q (N, 5)) -> (N,) bool`` (the project's
+            :class:`~rx200_opt.collision.CollisionChecker`).
+        resolution: Largest joint-space step between checked configurations [rad].
+
+    Attributes:
+        checks: Number of configurations handed to the checker so far.
+        calls: Number of batched calls made.
+    """
+
+    def __init__(self, checker, resolution: float = DEFAULT_RESOLUTION) -> None:
+        self.checker = checker
+        self.resolution = float(resolution)
+        self.checks = 0
+        self.calls = 0
+
+    def are_free(self, Q: np.ndarray) -> np.ndarray:
+        """Collision-free flags (N,) of configurations (N, 5), counted."""
+        self.checks += len(Q)
+        self.calls += 1
+        return np.asarray(self.checker.are_free(Q), dtype=bool)
+
+    def first_collision(self, samples: np.ndarray, first_chunk: int = 16) -> int:
+        """Index of the first colliding row of ``samples``, or ``len(samples)`` when all are free.
+
+        The rows are checked in batches of ``first_chunk``, then twice, four times as many, ...:
+        at most twice the work of a one-by-one scan, in a logarithmic number of calls.
+        """
+        n = len(samples)
+        i, chunk = 0, max(1, int(first_chunk))
+        while i < n:
+            j = min(n, i + chunk)
+            free = self.are_free(samples[i:j])
+            if not free.all():
+                return i + int(np.argmin(free))
+            i, chunk = j, 2 * chunk
+        return n
+
+    def edge_is_free(self, q0: np.ndarray, q1: np.ndarray) -> bool:
+        """Whether the straight motion ``q0 -> q1`` is free (``q0`` itself is assumed checked)."""
+        samples = interpolate(q0, q1, self.resolution)
+        return self.first_collision(samples) == len(samples)
+
+    def advance(self, q0: np.ndarray, q1: np.ndarray, step: float) -> np.ndarray:
+        """Extend from ``q0`` toward ``q1`` in steps of ``step`` [rad] until reached or trapped.
+
+        This is the report's ``extend_tree`` (section II.C.2c) run to its end: each step of length
+        ``step`` is *Advanced* when the motion to it is free, the walk stops *Trapped* at the first
+        step whose motion collides, and it has *Reached* ``q1`` when the last node is ``q1``. The
+        motions of all steps are checked densely, in growing batches.
+
+        Args:
+            q0: Start of the walk (5,), already known to be free [rad].
+            q1: Target (5,) [rad].
+            step: Node spacing along the walk [rad].
+
+        Returns:
+            The free nodes (k, 5) in order, each ``step`` apart and the last possibly ``q1``; empty
+            when the first step is already blocked.
+        """
+        delta = q1 - q0
+        d = float(np.linalg.norm(delta))
+        if d < 1e-12:
+            return np.empty((0, q0.shape[0]))
+        n_nodes = max(1, math.ceil(d / step - 1e-9))
+        frac = np.minimum(np.arange(1, n_nodes + 1) * (step / d), 1.0)
+        nodes = q0 + frac[:, None] * delta
+        nodes[-1] = q1  # exactly, so that callers can test for Reached by equality
+        per_step = max(1, math.ceil(step / self.resolution - 1e-9))
+        # Dense samples per step; the last (shorter) step gets as many, which only makes it finer.
+        sub = np.arange(1, per_step + 1) / per_step
+        starts = np.concatenate([q0[None], nodes[:-1]])
+        samples = (starts[:, None, :] + sub[None, :, None] * (nodes - starts)[:, None, :]).reshape(-1, q0.shape[0])
+        bad = self.first_collision(samples, first_chunk=per_step)
+        return nodes[: bad // per_step]
+
+    def path_is_free(self, waypoints: np.ndarray, resolution: float | None = None) -> tuple[bool, int]:
+        """Dense check of a whole polyline, start included.
+
+        Returns:
+            Whether every sample is free, and the index of the first colliding segment (or -1).
+        """
+        res = self.resolution if resolution is None else float(resolution)
+        samples = [waypoints[:1]]
+        seg_of = [np.array([0])]
+        for i, (a, b) in enumerate(itertools.pairwise(waypoints)):
+            s = interpolate(a, b, res)
+            samples.append(s)
+            seg_of.append(np.full(len(s), i))
+        all_samples = np.concatenate(samples)
+        bad = self.first_collision(all_samples, first_chunk=256)
+        if bad == len(all_samples):
+            return True, -1
+        return False, int(np.concatenate(seg_of)[bad])

@@ -1,0 +1,201 @@
+"""OMPL's geometric planners on the project's collision checker: ``plan(..., planner="ompl:NAME")``.
+
+Any planner class of ``ompl.geometric`` (OMPL 2, nanobind bindings) is available by its class name:
+``RRT``, ``RRTConnect``, ``RRTstar``, ``BITstar``, ``PRM``, ``KPIECE1``, ... The joint space is an
+``ompl.base.RealVectorStateSpace`` bounded by the URDF limits, with the checker's ``is_free`` as the
+state validity checker. Two OMPL pitfalls are handled here:
+
+- OMPL's motion-check resolution is a *fraction of the space's maximum extent*, not radians; it is
+  set to ``resolution / extent`` so that OMPL checks a motion every ``resolution`` rad of Euclidean
+  joint-space distance, exactly like the project's planners.
+- Anytime planners (RRT*, BIT*, PRM, ...) use their whole budget unless the objective has a cost
+  threshold: pass ``cost_threshold`` [rad] to let them stop at a good-enough path, or they get the
+  time limit.
+
+OMPL's log output is switched off while it runs (and restored after), and no OMPL object outlives a
+call, so Python exits without nanobind's "leaked instances" warnings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+
+import numpy as np
+
+from rx200_opt.errors import InputError
+from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
+from rx200_opt.planning.checking import MotionChecker
+
+#: Planners that keep improving their path until the time limit or a cost threshold.
+ANYTIME = frozenset({"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRM", "PRMstar", "AORRTC"})
+
+#: Planners whose ``getPlannerData`` leaves OMPL objects alive until exit (measured with OMPL 2.0.1:
+#: BITstar's keeps its SpaceInformation, reported by nanobind as leaked); their node count is -1.
+NO_PLANNER_DATA = frozenset({"BITstar"})
+
+
+def _ompl():
+    """Import OMPL late: ``import rx200_opt`` stays fast and works where OMPL is missing."""
+    import ompl.base as ob
+    import ompl.geometric as og
+    import ompl.util as ou
+
+    return ob, og, ou
+
+
+def available_ompl_planners() -> list[str]:
+    """Class names of every geometric planner the installed OMPL bindings expose."""
+    ob, og, _ = _ompl()
+    return sorted(n for n in dir(og) if isinstance(getattr(og, n), type) and issubclass(getattr(og, n), ob.Planner))
+
+
+@contextlib.contextmanager
+def quiet_ompl() -> Iterator[None]:
+    """Silence OMPL's console log (it would print INFO lines and seed warnings) inside the block."""
+    _, _, ou = _ompl()
+    previous = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    try:
+        yield
+    finally:
+        ou.setLogLevel(previous)
+
+
+class OMPLPlanner(Planner):
+    """An OMPL geometric planner by class name, on the project's checker.
+
+    Args:
+        name: OMPL class name (``"RRTConnect"``, ``"BITstar"``, ...).
+        simplify: Run OMPL's own path simplification (``SimpleSetup.simplifySolution``) inside the
+            time limit's remainder; the planner's path is then the simplified one.
+        cost_threshold: For anytime planners, a path length [rad] at which to stop early; None lets
+            them use the whole time limit.
+        range: The planner's maximum motion length [rad] (``setRange``), where it has one; None keeps
+            OMPL's default (a fifth of the space's extent).
+        batched_motions: Check each motion with the project's batched edge check (one checker call
+            per motion) instead of OMPL's state-by-state discrete motion validator.
+        settings: Other planner settings by their OMPL setter name without ``set``, e.g.
+            ``{"GoalBias": 0.1}`` calls ``planner.setGoalBias(0.1)``.
+
+    Raises:
+        InputError: An unknown planner name (the message lists the available ones) or setting.
+    """
+
+    name = "ompl"
+
+    def __init__(
+        self,
+        name: str,
+        simplify: bool = False,
+        cost_threshold: float | None = None,
+        range: float | None = None,
+        batched_motions: bool = False,
+        settings: dict | None = None,
+    ) -> None:
+        available = available_ompl_planners()
+        if name not in available:
+            raise InputError(
+                f"OMPL planner {name!r} is not in the installed OMPL bindings; available: {', '.join(available)}"
+            )
+        self.planner_class = name
+        self.name = f"ompl:{name}"
+        self.simplify = bool(simplify)
+        self.cost_threshold = None if cost_threshold is None else self._positive("cost_threshold", cost_threshold)
+        self.range = None if range is None else self._positive("range", range)
+        self.batched_motions = bool(batched_motions)
+        self.settings = dict(settings or {})
+        _, og, _ = _ompl()
+        for key in self.settings:
+            if not hasattr(getattr(og, name), f"set{key}"):
+                raise InputError(f"OMPL {name} has no setting {key!r} (no method set{key})")
+
+    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
+        """Run the OMPL planner until an exact solution or ``deadline`` (``time.perf_counter``)."""
+        ob, og, ou = _ompl()
+        with quiet_ompl():
+            # OMPL seeds every RNG it creates from one seed generator: reseed it before building.
+            ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))
+            result = self._solve(ob, og, problem, motion, deadline)
+        # Raised here, not inside _solve: a traceback holding _solve's frame would keep its OMPL
+        # objects alive (and reported as leaked at exit) for as long as the exception is kept.
+        if isinstance(result, PlanningTimeout):
+            raise result
+        return result
+
+    def _solve(self, ob, og, problem: Problem, motion: MotionChecker, deadline: float) -> Solution | PlanningTimeout:
+        dim = len(problem.lower)
+        space = ob.RealVectorStateSpace(dim)
+        bounds = ob.RealVectorBounds(dim)
+        for i in range(dim):
+            bounds.setLow(i, float(problem.lower[i]))
+            bounds.setHigh(i, float(problem.upper[i]))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        is_free = problem.checker.is_free
+
+        # The callables capture only the project's objects, never an OMPL one (that would be a
+        # reference cycle through the bindings, reported as leaked at exit).
+        def valid(state) -> bool:
+            motion.checks += 1
+            motion.calls += 1
+            return bool(is_free(np.array(state[0:dim])))
+
+        si.setStateValidityChecker(valid)
+        si.setStateValidityCheckingResolution(motion.resolution / si.getMaximumExtent())
+        if self.batched_motions:
+            si.setMotionValidator(_batched_validator(ob, si, motion, dim))
+        si.setup()
+
+        ss = og.SimpleSetup(si)
+        start = si.allocState()
+        for i in range(dim):
+            start[i] = float(problem.start[i])
+        ss.setStartState(start)
+        goal = ob.GoalStates(si)
+        for g in problem.goals:
+            s = si.allocState()
+            for i in range(dim):
+                s[i] = float(g[i])
+            goal.addState(s)
+        ss.setGoal(goal)
+        objective = ob.PathLengthOptimizationObjective(si)
+        if self.cost_threshold is not None:
+            objective.setCostThreshold(ob.Cost(self.cost_threshold))
+        ss.setOptimizationObjective(objective)
+        planner = getattr(og, self.planner_class)(si)
+        if self.range is not None and hasattr(planner, "setRange"):
+            planner.setRange(self.range)
+        for key, value in self.settings.items():
+            getattr(planner, f"set{key}")(value)
+        ss.setPlanner(planner)
+
+        remaining = deadline - time.perf_counter()
+        # A timed termination condition avoids the monitor thread of ss.solve(seconds).
+        ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
+        nodes = -1  # unknown
+        if self.planner_class not in NO_PLANNER_DATA:
+            data = ob.PlannerData(si)
+            planner.getPlannerData(data)
+            nodes = data.numVertices()
+        if not ss.haveExactSolutionPath():
+            return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
+        if self.simplify:
+            remaining = deadline - time.perf_counter()
+            ss.simplifySolution(ob.timedPlannerTerminationCondition(max(remaining, 1e-3)))
+        path = ss.getSolutionPath()
+        W = np.array([path.getState(k)[0:dim] for k in range(path.getStateCount())], dtype=float)
+        end = W[-1]
+        goal_index = int(np.argmin(np.linalg.norm(problem.goals - end, axis=1)))
+        return Solution(W, nodes=int(nodes), iterations=0, goal_index=goal_index)
+
+
+def _batched_validator(ob, si, motion: MotionChecker, dim: int):
+    """An OMPL MotionValidator that checks a whole motion in one batched checker call."""
+
+    class BatchedMotionValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *last_valid) -> bool:  # OMPL's name
+            return motion.edge_is_free(np.array(s1[0:dim]), np.array(s2[0:dim]))
+
+    return BatchedMotionValidator(si)

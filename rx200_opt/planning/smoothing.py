@@ -1,0 +1,147 @@
+"""Shortening joint-space paths: the report's shortcut smoothing (Algorithm 2) and what goes further.
+
+Every step below replaces a piece of the polyline by one straight, densely checked motion between two
+of its points, so by the triangle inequality a path never gets longer and never gains a colliding
+motion:
+
+1. :func:`shortcut` is the report's Algorithm 2 (section II.C.2d): ``maxiter`` (50) times, pick two
+   random waypoint indices and, when the straight motion between them is free, drop the waypoints
+   in between (the first becomes the second's parent).
+2. :func:`reduce_vertices` walks from the start and jumps to the farthest waypoint it can see,
+   removing every waypoint a straight motion can skip (this covers all consecutive triples).
+3. :func:`partial_shortcut` picks two random points *anywhere* on the path, not only on waypoints,
+   and joins them straight when free: corners get cut, which vertex-only shortcuts cannot do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rx200_opt.planning.checking import MotionChecker, path_length
+
+
+def shortcut(motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator, maxiter: int = 50) -> np.ndarray:
+    """The report's shortcut smoothing, Algorithm 2.
+
+    Args:
+        motion: Motion checks at the planner's resolution.
+        waypoints: The path (K, 5) [rad], start first, goal last.
+        rng: Random generator (the planner's, for a seeded result).
+        maxiter: Number of random index pairs tried (the report's ``Maxiter`` = 50).
+
+    Returns:
+        The shortened path (K', 5), K' <= K, same start and goal.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    for _ in range(int(maxiter)):
+        K = len(W)
+        if K < 3:
+            break
+        p1, p2 = (int(i) for i in rng.integers(0, K, size=2))
+        a, b = min(p1, p2), max(p1, p2)
+        if b - a < 2:  # the same or consecutive waypoints: nothing to remove
+            continue
+        if motion.edge_is_free(W[a], W[b]):
+            W = np.concatenate([W[: a + 1], W[b:]])
+    return W
+
+
+def reduce_vertices(motion: MotionChecker, waypoints: np.ndarray) -> np.ndarray:
+    """Greedy visibility pass: from each kept waypoint, jump to the farthest one reachable straight.
+
+    Returns:
+        The path with every skippable waypoint removed along that greedy walk.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    if len(W) < 3:
+        return W
+    keep = [0]
+    i = 0
+    while i < len(W) - 1:
+        for j in range(len(W) - 1, i, -1):
+            if j == i + 1 or motion.edge_is_free(W[i], W[j]):
+                keep.append(j)
+                i = j
+                break
+    return W[keep]
+
+
+def partial_shortcut(
+    motion: MotionChecker,
+    waypoints: np.ndarray,
+    rng: np.random.Generator,
+    iterations: int = 60,
+    max_empty: int = 15,
+    snap: float = 1e-3,
+) -> np.ndarray:
+    """Shortcuts between random points on the path (not only waypoints).
+
+    Args:
+        motion: Motion checks at the planner's resolution.
+        waypoints: The path (K, 5) [rad].
+        rng: Random generator.
+        iterations: Largest number of shortcut attempts.
+        max_empty: Stop after this many attempts in a row that shortened nothing.
+        snap: A cut point closer than this to a waypoint [rad] is moved onto it.
+
+    Returns:
+        The shortened path.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    empty = 0
+    for _ in range(int(iterations)):
+        if len(W) < 3 or empty >= max_empty:
+            break
+        seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s1, s2 = np.sort(rng.uniform(0.0, cum[-1], size=2))
+        i1 = int(np.clip(np.searchsorted(cum, s1, side="right") - 1, 0, len(seg) - 1))
+        i2 = int(np.clip(np.searchsorted(cum, s2, side="right") - 1, 0, len(seg) - 1))
+        if i1 == i2:  # both points on one straight segment: nothing to cut
+            empty += 1
+            continue
+        P1 = W[i1] + (s1 - cum[i1]) / max(seg[i1], 1e-12) * (W[i1 + 1] - W[i1])
+        P2 = W[i2] + (s2 - cum[i2]) / max(seg[i2], 1e-12) * (W[i2 + 1] - W[i2])
+        head = W[: i1 + 1] if s1 - cum[i1] < snap else np.concatenate([W[: i1 + 1], P1[None]])
+        tail = W[i2 + 1 :] if cum[i2 + 1] - s2 < snap else np.concatenate([P2[None], W[i2 + 1 :]])
+        new = np.concatenate([head, tail])
+        if path_length(new) >= path_length(W) - 1e-9:
+            empty += 1
+            continue
+        if motion.edge_is_free(head[-1], tail[0]):
+            W = new
+            empty = 0
+        else:
+            empty += 1
+    return W
+
+
+def smooth(
+    motion: MotionChecker,
+    waypoints: np.ndarray,
+    rng: np.random.Generator,
+    maxiter: int = 50,
+    shorten: bool = True,
+    iterations: int = 60,
+    max_empty: int = 15,
+) -> np.ndarray:
+    """Algorithm 2, then (when ``shorten``) vertex reduction, partial shortcuts and vertex reduction.
+
+    Args:
+        motion: Motion checks at the planner's resolution.
+        waypoints: The raw path (K, 5) [rad].
+        rng: Random generator.
+        maxiter: Algorithm 2's ``Maxiter`` (report: 50).
+        shorten: Whether to run the passes after Algorithm 2.
+        iterations: Largest number of partial-shortcut attempts.
+        max_empty: Partial shortcuts stop after this many fruitless attempts in a row.
+
+    Returns:
+        The smoothed path, never longer than the input, same start and goal.
+    """
+    W = shortcut(motion, waypoints, rng, maxiter)
+    if shorten:
+        W = reduce_vertices(motion, W)
+        W = partial_shortcut(motion, W, rng, iterations=iterations, max_empty=max_empty)
+        W = reduce_vertices(motion, W)
+    return W

@@ -1,0 +1,238 @@
+"""Tests of rx200_opt.planning: plan(), the project's RRTs, smoothing and the OMPL bridge."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rx200_opt import NoPathError, PlanningError
+from rx200_opt.errors import InputError
+from rx200_opt.planning import MotionChecker, Path, plan, shortcut, smooth
+from rx200_opt.planning.checking import interpolate, path_length, path_samples
+
+FINE = 0.005  # re-check resolution in the tests [rad], finer than the planners' 0.01
+
+
+class BoxChecker:
+    """A stand-in collision checker: axis-aligned boxes in joint space are the obstacles.
+
+    Like the real checker it keeps a safety margin: ``are_free`` answers for the boxes grown by
+    ``margin`` [rad], so motions checked every 0.01 rad cannot touch the true boxes, which
+    ``exactly_free`` tests.
+    """
+
+    def __init__(self, robot, boxes: dict[str, tuple[np.ndarray, np.ndarray]], margin: float = 0.01) -> None:
+        self.robot = robot
+        self.boxes = {k: (np.asarray(lo, float), np.asarray(hi, float)) for k, (lo, hi) in boxes.items()}
+        self.margin = margin
+        self.queries = 0
+
+    def _hit(self, Q, margin: float) -> np.ndarray:
+        Q = np.atleast_2d(np.asarray(Q, float))
+        hit = np.zeros(len(Q), bool)
+        for lo, hi in self.boxes.values():
+            hit |= np.all((lo - margin <= Q) & (Q <= hi + margin), axis=1)
+        return hit
+
+    def are_free(self, Q) -> np.ndarray:
+        self.queries += len(np.atleast_2d(Q))
+        return ~self._hit(Q, self.margin)
+
+    def exactly_free(self, Q) -> np.ndarray:
+        return ~self._hit(Q, 0.0)
+
+    def is_free(self, q) -> bool:
+        return bool(self.are_free(q)[0])
+
+    def contacts(self, q) -> list[tuple[str, str]]:
+        q, m = np.asarray(q, float), self.margin
+        return [("arm", k) for k, (lo, hi) in self.boxes.items() if np.all((lo - m <= q) & (q <= hi + m))]
+
+
+def wall(robot, joint: int, lo: float, hi: float, gap: tuple[int, float, float] | None = None):
+    """A slab across joint ``joint``'s range; with ``gap`` (joint, lo, hi) a hole is left open."""
+    lower, upper = robot.lower - 1.0, robot.upper + 1.0
+    boxes = {}
+    a, b = lower.copy(), upper.copy()
+    a[joint], b[joint] = lo, hi
+    if gap is None:
+        boxes["wall"] = (a, b)
+    else:
+        j, glo, ghi = gap
+        a1, b1 = a.copy(), b.copy()
+        b1[j] = glo
+        a2, b2 = a.copy(), b.copy()
+        a2[j] = ghi
+        boxes["wall_low"], boxes["wall_high"] = (a1, b1), (a2, b2)
+    return boxes
+
+
+@pytest.fixture(scope="module")
+def slit(robot):
+    """A waist wall at [-0.2, 0.2] rad with a 0.4 rad gap in the shoulder: forces a detour."""
+    return BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, 0.3, 0.7)))
+
+
+START = np.array([-1.0, 0.0, 0.0, 0.0, 0.0])
+GOAL = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def assert_valid(path: Path, checker, start, goal_set) -> None:
+    W = path.waypoints
+    assert np.array_equal(W[0], start)
+    assert np.min(np.linalg.norm(np.atleast_2d(goal_set) - W[-1], axis=1)) == 0.0
+    assert checker.exactly_free(path_samples(W, FINE)).all()
+    assert np.all(W >= checker.robot.lower) and np.all(W <= checker.robot.upper)
+
+
+# --------------------------------------------------------------------------- own planners
+@pytest.mark.parametrize("planner", ["rrt", "rrt_connect"])
+def test_path_starts_ends_right_and_is_free(slit, planner):
+    """A returned path starts at the start, ends on the goal and is free at 0.005 rad."""
+    path = plan(slit, START, GOAL, planner=planner, time_limit=5.0, seed=3)
+    assert_valid(path, slit, START, GOAL)
+    assert path.stats.planner == planner and path.stats.solved
+    assert path.stats.collision_checks >= path.stats.plan_checks > 0
+    assert path.stats.smoothed_length <= path.stats.raw_length + 1e-9
+    assert np.isclose(path.stats.smoothed_length, path_length(path.waypoints))
+    # the detour through the gap is longer than the straight 2 rad line
+    assert path.length > 2.0
+
+
+@pytest.mark.parametrize("planner", ["rrt", "rrt_connect", "ompl:RRTConnect"])
+def test_same_seed_same_path(slit, planner):
+    """The same seed gives the same path; another seed another one."""
+    a = plan(slit, START, GOAL, planner=planner, time_limit=5.0, seed=11)
+    b = plan(slit, START, GOAL, planner=planner, time_limit=5.0, seed=11)
+    c = plan(slit, START, GOAL, planner=planner, time_limit=5.0, seed=12)
+    assert np.array_equal(a.waypoints, b.waypoints)
+    assert np.array_equal(a.raw, b.raw)
+    assert a.raw.shape != c.raw.shape or not np.array_equal(a.raw, c.raw)
+
+
+def test_goal_set_reaches_one_of_them(robot):
+    """With several goal configurations the path ends on one of them, a free one."""
+    checker = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, 0.3, 0.7)))
+    goals = np.array([[1.0, 0.0, 0.0, 0.0, 0.0], [1.2, 0.2, 0.1, 0.0, 0.3], [0.0, 0.0, 0.0, 0.0, 0.0]])
+    path = plan(checker, START, goals, time_limit=5.0, seed=0)  # the last goal is inside the wall
+    assert_valid(path, checker, START, goals[:2])
+
+
+def test_direct_motion_when_free(robot):
+    """In free space the path is the straight motion, two waypoints."""
+    checker = BoxChecker(robot, {})
+    path = plan(checker, START, GOAL, seed=0)
+    assert path.waypoints.shape == (2, 5) and np.isclose(path.length, 2.0)
+
+
+def test_no_path_raises_with_stats(robot):
+    """A goal walled off completely raises NoPathError with the planner's statistics."""
+    checker = BoxChecker(robot, wall(robot, 0, -0.2, 0.2))
+    with pytest.raises(NoPathError) as info:
+        plan(checker, START, GOAL, planner="rrt_connect", time_limit=0.2, seed=0)
+    stats = info.value.stats
+    assert not stats.solved and stats.nodes > 2 and stats.collision_checks > 0
+    assert "no path" in str(info.value)
+
+
+# --------------------------------------------------------------------------- validation
+def test_start_out_of_limits_names_joint(slit, robot):
+    """A start beyond a joint limit raises PlanningError naming the joint and the bound."""
+    q = START.copy()
+    q[2] = robot.upper[2] + 0.1
+    with pytest.raises(PlanningError, match=r"elbow = .* upper limit"):
+        plan(slit, q, GOAL)
+
+
+def test_goal_in_collision_names_pair(slit):
+    """A goal in collision raises PlanningError naming the colliding pair."""
+    with pytest.raises(PlanningError, match="arm - wall_low"):
+        plan(slit, START, np.zeros(5))
+
+
+def test_start_in_collision_names_pair(slit):
+    """A start in collision raises PlanningError naming the colliding pair."""
+    with pytest.raises(PlanningError, match=r"start configuration .* in collision: arm - wall_high"):
+        plan(slit, np.array([0.0, 1.0, 0.0, 0.0, 0.0]), GOAL)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"planner": "nope"}, "unknown planner 'nope'"),
+        ({"planner": "ompl:Nope"}, "not in the installed OMPL"),
+        ({"time_limit": 0.0}, "time_limit must be a positive"),
+        ({"seed": -1}, "seed must be"),
+        ({"stepp": 0.1}, "no option stepp"),
+    ],
+)
+def test_bad_arguments_raise_input_error(slit, kwargs, match):
+    """Bad planner names, options, time limits and seeds raise InputError."""
+    with pytest.raises(InputError, match=match):
+        plan(slit, START, GOAL, **kwargs)
+
+
+def test_bad_shapes_raise_input_error(slit):
+    """A start or goal of the wrong shape or with NaN raises InputError."""
+    with pytest.raises(InputError):
+        plan(slit, START[:4], GOAL)
+    with pytest.raises(InputError):
+        plan(slit, START, np.full(5, np.nan))
+
+
+def test_failing_path_never_returned(robot):
+    """Planned coarsely through a thin wall, the path is either rejected by the re-check or free."""
+    checker = BoxChecker(robot, wall(robot, 0, -0.01, 0.01))  # no way through at all
+    outcomes = []
+    for seed in range(3):
+        try:
+            path = plan(checker, START, GOAL, seed=seed, resolution=0.3, check_resolution=FINE, time_limit=0.5)
+        except PlanningError as exc:
+            outcomes.append(type(exc).__name__)
+        else:
+            assert checker.exactly_free(path_samples(path.waypoints, FINE)).all()
+            outcomes.append("free")
+    assert "free" not in outcomes and "PlanningError" in outcomes
+
+
+# --------------------------------------------------------------------------- smoothing
+@pytest.mark.parametrize("seed", range(4))
+def test_smoothing_never_lengthens_nor_collides(slit, seed):
+    """Algorithm 2 and the further passes keep start and goal, never lengthen and stay free."""
+    raw = plan(slit, START, GOAL, planner="rrt", time_limit=5.0, seed=seed, smooth=False).waypoints
+    motion = MotionChecker(slit)
+    rng = np.random.default_rng(seed)
+    a2 = shortcut(motion, raw, rng, maxiter=50)
+    full = smooth(motion, raw, np.random.default_rng(seed))
+    for W in (a2, full):
+        assert np.array_equal(W[0], raw[0]) and np.array_equal(W[-1], raw[-1])
+        assert path_length(W) <= path_length(raw) + 1e-9
+        assert slit.exactly_free(path_samples(W, FINE)).all()
+    assert len(a2) <= len(raw)
+    assert path_length(full) <= path_length(a2) + 1e-9 or len(raw) < 3
+
+
+def test_interpolation_resolution():
+    """Interpolated samples are at most the resolution apart and end exactly on q1."""
+    q0, q1 = np.zeros(5), np.array([0.3, -0.2, 0.05, 0.0, 1.0])
+    S = interpolate(q0, q1, 0.01, include_start=True)
+    assert np.array_equal(S[0], q0) and np.array_equal(S[-1], q1)
+    assert np.linalg.norm(np.diff(S, axis=0), axis=1).max() <= 0.01 + 1e-12
+
+
+# --------------------------------------------------------------------------- OMPL
+@pytest.mark.parametrize("name", ["RRT", "RRTConnect", "RRTstar", "BITstar", "PRM", "KPIECE1"])
+def test_ompl_planners_by_name(robot, name):
+    """OMPL planners by name return free paths at 0.005 rad on the same checker."""
+    door = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, -0.2, 1.0)))
+    path = plan(door, START, GOAL, planner=f"ompl:{name}", time_limit=2.0, seed=1, cost_threshold=4.0)
+    assert_valid(path, door, START, GOAL)
+    assert path.stats.planner == f"ompl:{name}" and path.stats.plan_checks > 0
+
+
+def test_ompl_simplify_option(slit):
+    """OMPL's simplification gives a free path no longer than the unsimplified one."""
+    raw = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=2, smooth=False)
+    simp = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=2, smooth=False, simplify=True)
+    assert_valid(simp, slit, START, GOAL)
+    assert simp.length <= raw.length + 1e-9
