@@ -31,8 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from rx200_opt.errors import (
+    ConvergenceError,
     InputError,
     JointLimitError,
     OrientationError,
@@ -45,6 +47,8 @@ __all__ = [
     "IKSolution",
     "KinematicParameters",
     "analytic",
+    "analytic_batch",
+    "numeric",
     "parameters",
     "pose",
     "rotation_angle",
@@ -612,3 +616,227 @@ def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLik
     if not found:
         raise first_error
     return [_solution(q, c) for _, q, c in sorted(found.values(), key=lambda item: item[0])]
+
+
+# ---------------------------------------------------------------------- vectorised closed form
+def _as_pose_batch(Ts: npt.ArrayLike) -> np.ndarray:
+    """Validate a batch of rigid transforms (N, 4, 4), the batch version of ``as_pose``."""
+    try:
+        arr = np.asarray(Ts, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"Ts must be numeric transforms of shape (N, 4, 4), got {type(Ts).__name__}") from exc
+    if arr.ndim == 2 and arr.shape == (4, 4):
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[1:] != (4, 4):
+        raise InputError(f"Ts must have shape (N, 4, 4), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        i = int(np.argwhere(~np.isfinite(arr))[0][0])
+        raise InputError(f"Ts[{i}] has non-finite entries: {arr[i].tolist()}")
+    bottom = np.abs(arr[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1)
+    R = arr[:, :3, :3]
+    orth = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+    bad = (bottom > 1e-9) | (orth > 1e-6) | (np.linalg.det(R) < 0)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        as_pose(arr[i], name=f"Ts[{i}]")  # raises the detailed error
+        raise InputError(f"Ts[{i}] is not a rigid transform")  # pragma: no cover (as_pose is laxer)
+    return arr
+
+
+def _wrap_np(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % TWO_PI - np.pi
+
+
+def analytic_batch(
+    robot: Robot, Ts: npt.ArrayLike, *, orientation_tol: float = ORIENTATION_TOL
+) -> tuple[np.ndarray, np.ndarray]:
+    """The best closed-form solution for each of N targets, vectorised over the batch (eqs. 2-16).
+
+    The same method and ranking as :func:`analytic` without ``q0``: front-facing waist, then elbow
+    up, each joint at its in-limit 2 pi variant nearest 0; ``analytic_batch(robot, Ts)[0][i]`` equals
+    ``analytic(robot, Ts[i])[0].q``.
+
+    Args:
+        robot: The robot model.
+        Ts: Target poses (N, 4, 4) of ``ee_grasp`` in the world frame [m].
+        orientation_tol: See :func:`analytic` [rad].
+
+    Returns:
+        ``(Q, ok)``: joint values (N, 5) [rad] (NaN rows where there is no solution) and a (N,) bool
+        mask of the targets solved.
+
+    Raises:
+        InputError: ``Ts`` is not a batch of rigid transforms (nothing is solved).
+    """
+    P = parameters(robot)
+    arr = _as_pose_batch(Ts)
+    R0, p0, Rt = np.array(P.R0), np.array(P.p0), np.array(P.Rt)
+    pB = (arr[:, :3, 3] - p0) @ R0  # R0^T (p - p0), row-wise
+    g = R0.T @ arr[:, :3, :3] @ Rt.T  # gripper frame R_g in B
+    a = g[:, :, 0]
+    pw = pB - P.d6 * a  # eq. 2
+    ph = np.hypot(pB[:, 0], pB[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        miss = np.where(ph > 1e-12, np.abs(a[:, 1] * pB[:, 0] - a[:, 0] * pB[:, 1]) / ph, 0.0)
+        ok_orient = np.arcsin(np.minimum(1.0, miss)) <= orientation_tol
+        rho = np.hypot(pw[:, 0], pw[:, 1])
+        an = np.hypot(a[:, 0], a[:, 1])
+        use_a = (rho <= 1e-12) & (an > 1e-12) & (P.sx == 0.0)
+        c1 = np.where(rho > 1e-12, pw[:, 0] / rho, np.where(use_a, a[:, 0] / an, 1.0))
+        s1 = np.where(rho > 1e-12, pw[:, 1] / rho, np.where(use_a, a[:, 1] / an, 0.0))
+    t1 = np.arctan2(s1, c1)
+    m0 = c1[:, None] * g[:, 0] + s1[:, None] * g[:, 1]
+    m1 = c1[:, None] * g[:, 1] - s1[:, None] * g[:, 0]
+    phi = np.arctan2(-g[:, 2, 0], m0[:, 0])  # eq. 15
+    q5 = np.arctan2(-m1[:, 2], m1[:, 1])  # eq. 16
+    lo, hi = robot.lower, robot.upper
+    n = arr.shape[0]
+    Q = np.full((n, 5), np.nan)
+    done = ~ok_orient
+    r_front = c1 * pw[:, 0] + s1 * pw[:, 1]
+    for front in (True, False):
+        r = r_front if front else -r_front
+        th1 = t1 if front else t1 + np.pi
+        ph_ = phi if front else np.pi - phi
+        th5 = q5 if front else q5 + np.pi
+        u, v = r - P.sx, pw[:, 2] - P.d1
+        c3 = (u * u + v * v - P.a2**2 - P.a3**2) / (2.0 * P.a2 * P.a3)  # eq. 8
+        reach = np.abs(c3) <= 1.0 + COS_SLACK
+        c3 = np.clip(c3, -1.0, 1.0)
+        d = np.arccos(c3)
+        for up in (True, False):
+            delta = np.where((u >= 0.0) == up, -d, d)  # elbow up: delta < 0 in front of the shoulder
+            gamma2 = np.arctan2(v, u) - np.arctan2(P.a3 * np.sin(delta), P.a2 + P.a3 * c3)  # eqs. 9-11
+            q2 = _wrap_np(P.beta2 - gamma2)  # eq. 12
+            q3 = _wrap_np(P.beta3 - P.beta2 - delta)  # eq. 13
+            q4 = _wrap_np(ph_ - q2 - q3)
+            C = np.stack([_wrap_np(th1), q2, q3, q4, _wrap_np(th5)], axis=1)
+            # the in-limit 2 pi variant nearest 0 (the wrapped value is nearest 0), clipped on a bound
+            inside = (lo - LIMIT_SLACK <= C) & (C <= hi + LIMIT_SLACK)
+            for k in (TWO_PI, -TWO_PI):
+                alt = C + k
+                alt_in = ~inside & (lo - LIMIT_SLACK <= alt) & (alt <= hi + LIMIT_SLACK)
+                C = np.where(alt_in, alt, C)
+                inside |= alt_in
+            good = reach & inside.all(axis=1) & ~done
+            Q[good] = np.clip(C[good], lo, hi)
+            done |= good
+    ok = np.isfinite(Q[:, 0])
+    return Q, ok
+
+
+# ---------------------------------------------------------------------- numeric IK on Pinocchio
+NUMERIC_MODES = ("pose", "position_approach")
+
+
+def _approach_error(a: np.ndarray, a_t: np.ndarray) -> float:
+    """Angle between two unit approach axes [rad], accurate near 0."""
+    return 2.0 * math.asin(min(1.0, float(np.linalg.norm(a - a_t)) / 2.0))
+
+
+def numeric(
+    robot: Robot,
+    T: npt.ArrayLike,
+    q0: npt.ArrayLike | None = None,
+    mode: str = "pose",
+    seed: int | np.random.Generator | None = 0,
+    *,
+    tol: float = 1e-9,
+    max_iterations: int = 20,
+    restarts: int = 50,
+    damping: float = 1e-10,
+    error_damping: float = 0.1,
+) -> IKSolution:
+    """Numeric IK: damped least squares (Levenberg-Marquardt) on the Pinocchio Jacobian, within limits.
+
+    Each iteration solves ``(J^T J + lambda I) dq = J^T e`` with
+    ``lambda = error_damping |e|^2 + damping``: the damping grows with the error, as in Sugihara's LM,
+    so far targets take careful steps and near ones converge quadratically. The step then wraps the
+    full-turn joints and clips every joint to its limits. The first attempt starts at ``q0`` (home, 0,
+    without one); each restart at a configuration drawn uniformly inside the limits from the seeded
+    generator.
+
+    Modes:
+        ``"pose"``: the 6-D error ``log6(T_reached^-1 T)`` of the tool frame, Jacobian in the tool
+        frame. Reaches 6-D targets a 5-DOF arm can reach (like :func:`analytic`).
+        ``"position_approach"``: the tool point and its approach axis (the tool x axis) only, the roll
+        left free: the request 5-DOF users make of MoveIt and the Interbotix SDK, whose 6-D solvers
+        fail on 5-DOF arms. Any target whose approach is reachable converges, whatever its roll.
+
+    Args:
+        robot: The robot model.
+        T: Target pose (4, 4) of ``ee_grasp`` in the world frame [m].
+        q0: Starting configuration (5,) [rad]; started near an analytic solution, it converges to it.
+        mode: ``"pose"`` or ``"position_approach"``.
+        seed: Seed (or generator) of the random restarts; the same seed gives the same result.
+        tol: Convergence tolerance on the position error [m] and on the rotation error [rad].
+        max_iterations: Iterations per attempt.
+        restarts: Random restarts after the first attempt.
+        damping: Floor of the LM damping.
+        error_damping: Weight of ``|e|^2`` in the LM damping.
+
+    Returns:
+        The solution, with its position error [m] and rotation error [rad] (in
+        ``"position_approach"`` mode, the angle between the reached and the target approach axes).
+
+    Raises:
+        InputError: Malformed ``T``, ``q0``, ``mode`` or settings.
+        ConvergenceError: No attempt met the tolerance; the message gives the best errors reached.
+    """
+    if mode not in NUMERIC_MODES:
+        raise InputError(f"numeric: mode must be one of {NUMERIC_MODES}, got {mode!r}")
+    for name, val in (("tol", tol), ("damping", damping)):
+        if not (isinstance(val, int | float) and math.isfinite(val) and val >= 0):
+            raise InputError(f"numeric: {name} must be a finite number >= 0, got {val!r}")
+    if int(max_iterations) < 1 or int(restarts) < 0:
+        raise InputError(f"numeric: max_iterations >= 1 and restarts >= 0, got {max_iterations}, {restarts}")
+    T = as_pose(T)
+    ref = _seed(q0)
+    gen = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    model, data = robot.model, robot.data
+    fid = robot.frame_id(TOOL_FRAME)
+    lo, hi = robot.lower, robot.upper
+    full_turn = (hi - lo) >= TWO_PI - 1e-3  # joints that wrap (waist, wrist_rotate)
+    target = pin.SE3(T)
+    p_t, a_t = T[:3, 3].copy(), T[:3, 0].copy()
+    eye5 = np.eye(5)
+    pose_mode = mode == "pose"
+    best: tuple[float, np.ndarray, float, float] | None = None
+    q = np.clip(np.array(ref) if ref else np.zeros(5), lo, hi)
+    for attempt in range(int(restarts) + 1):
+        if attempt:
+            q = gen.uniform(lo, hi)
+        for _ in range(int(max_iterations)):
+            pin.computeJointJacobians(model, data, q)
+            M = pin.updateFramePlacement(model, data, fid)
+            if pose_mode:
+                e = pin.log6(M.actInv(target)).vector
+                J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+                pos_err = float(np.linalg.norm(M.translation - p_t))
+                rot_err = float(np.linalg.norm(e[3:]))
+            else:
+                a = M.rotation[:, 0]
+                e = np.concatenate((p_t - M.translation, a_t - a))
+                Jw = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+                # d a / dt = omega x a = -[a]x omega
+                Ja = np.cross(Jw[3:].T, a).T
+                J = np.vstack((Jw[:3], Ja))
+                pos_err = float(np.linalg.norm(e[:3]))
+                rot_err = _approach_error(a, a_t)
+            if pos_err <= tol and rot_err <= tol:
+                return IKSolution(q.copy(), pos_err, rot_err)
+            score = pos_err + rot_err
+            if best is None or score < best[0]:
+                best = (score, q.copy(), pos_err, rot_err)
+            err2 = float(e @ e)
+            dq = np.linalg.solve(J.T @ J + (error_damping * err2 + damping) * eye5, J.T @ e)
+            q = q + dq
+            q[full_turn] = _wrap_np(q[full_turn])
+            np.clip(q, lo, hi, out=q)
+    _, _, pe, re = best
+    raise ConvergenceError(
+        f"numeric IK ({mode}) did not reach tol {tol:g} for the {_describe(T.tolist())} in "
+        f"{int(restarts) + 1} attempts of {int(max_iterations)} iterations; best position error {pe:.3g} m, "
+        f"rotation error {re:.3g} rad; check the target with ik.analytic (it says why a pose is unreachable) "
+        "or raise restarts"
+    )

@@ -261,3 +261,79 @@ def test_parameters_are_derived_from_the_model(robot):
     assert P.a3 == pytest.approx(0.2, abs=1e-12)
     assert P.beta2 == pytest.approx(math.atan(4), abs=1e-12)
     assert P.d6 == pytest.approx(0.172, abs=1e-12)
+
+
+def test_batch_equals_single_best(robot):
+    """analytic_batch returns, per target, the first solution of analytic(), and ok for all reachable targets."""
+    Q = robot.random_configurations(300, rng=21)
+    Ts = robot.fk(Q)
+    Qb, ok = ik.analytic_batch(robot, Ts)
+    assert Qb.shape == (300, 5) and ok.shape == (300,) and ok.all()
+    for T, qb in zip(Ts, Qb, strict=True):
+        np.testing.assert_allclose(qb, ik.analytic(robot, T)[0].q, atol=1e-12)
+    F = robot.fk(Qb)
+    assert np.abs(F[:, :3, 3] - Ts[:, :3, 3]).max() < 1e-9
+    assert robot.within_limits(Qb).all()
+
+
+def test_batch_flags_unreachable_targets(robot):
+    """Unreachable or off-plane targets get ok = False and NaN rows; the others are still solved."""
+    good = robot.fk(np.array([0.2, 0.1, 0.2, 0.3, 0.4]))
+    far = ik.pose(0.0, 0.9, 0.1, 0.0)
+    tilted = good.copy()
+    c, s = math.cos(0.5), math.sin(0.5)
+    tilted[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ good[:3, :3]
+    Q, ok = ik.analytic_batch(robot, np.stack([good, far, tilted]))
+    assert ok.tolist() == [True, False, False]
+    assert np.isnan(Q[1:]).all() and np.isfinite(Q[0]).all()
+    with pytest.raises(InputError):
+        ik.analytic_batch(robot, np.zeros((3, 4, 3)))
+    with pytest.raises(InputError):
+        ik.analytic_batch(robot, np.stack([good, np.full((4, 4), np.nan)]))
+
+
+@SETTINGS
+@given(st.lists(unit, min_size=5, max_size=5), st.lists(st.floats(-0.02, 0.02), min_size=5, max_size=5))
+def test_numeric_from_near_an_analytic_solution_converges_to_it(robot, fractions, jitter):
+    """Seeded 0.02 rad from an analytic solution, the numeric pose IK converges to that same solution."""
+    q = config_from(robot, fractions)
+    T = robot.fk(q)
+    for s in ik.analytic(robot, T):
+        start = np.clip(s.q + np.asarray(jitter), robot.lower, robot.upper)
+        sol = ik.numeric(robot, T, q0=start)
+        assert sol.position_error <= 1e-9 and sol.rotation_error <= 1e-9
+        assert np.abs(sol.q - s.q).max() < 1e-6
+
+
+def test_numeric_random_targets_both_modes_are_reproducible(robot):
+    """Numeric IK solves random reachable targets in both modes within limits, and the same seed gives the same q."""
+    Q = robot.random_configurations(25, rng=4)
+    for T in robot.fk(Q):
+        s = ik.numeric(robot, T, seed=3)
+        assert robot.within_limits(s.q)
+        Tf = robot.fk(s.q)
+        assert np.linalg.norm(Tf[:3, 3] - T[:3, 3]) <= 1e-9 and rotation_angle(Tf[:3, :3], T[:3, :3]) <= 1e-8
+        np.testing.assert_array_equal(ik.numeric(robot, T, seed=3).q, s.q)
+        # position + approach only: the roll is free, so a target with any roll is reached
+        T2 = T.copy()
+        c, sn = math.cos(0.7), math.sin(0.7)
+        T2[:3, :3] = T[:3, :3] @ np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
+        s2 = ik.numeric(robot, T2, mode="position_approach", seed=3)
+        F2 = robot.fk(s2.q)
+        assert np.linalg.norm(F2[:3, 3] - T[:3, 3]) <= 1e-9
+        assert np.linalg.norm(F2[:3, 0] - T[:3, 0]) <= 1e-8
+
+
+def test_numeric_errors(robot):
+    """An unreachable target raises ConvergenceError with the best errors; bad arguments raise InputError."""
+    from rx200_opt.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError, match="best position error"):
+        ik.numeric(robot, ik.pose(0.0, 0.9, 0.1, 0.0), restarts=2)
+    T = robot.fk(np.zeros(5))
+    with pytest.raises(InputError):
+        ik.numeric(robot, T, mode="6d")
+    with pytest.raises(InputError):
+        ik.numeric(robot, T, tol=float("nan"))
+    with pytest.raises(InputError):
+        ik.numeric(robot, np.eye(3))
