@@ -21,6 +21,7 @@ from rx200_opt.ik import IKSolution
 from rx200_opt.planning import NoPathError, Path, PlanStats, plan
 from rx200_opt.robot import Robot
 from rx200_opt.scene import Block, Scene
+from rx200_opt.timing import Limits, Trajectory, ValidationReport, Violation, time_path, validate
 
 __all__ = [
     "Block",
@@ -29,6 +30,7 @@ __all__ = [
     "IKError",
     "IKSolution",
     "InputError",
+    "Limits",
     "NoPathError",
     "Path",
     "PlanStats",
@@ -38,7 +40,12 @@ __all__ = [
     "Scene",
     "SceneError",
     "TaskError",
+    "Trajectory",
     "TrajectoryError",
+    "ValidationReport",
+    "Violation",
     "ik",
     "plan",
+    "time_path",
+    "validate",
 ]

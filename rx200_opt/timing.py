@@ -1,0 +1,1235 @@
+"""Time-optimal, jerk-limited timing of joint-space paths with ruckig, and a validator.
+
+The ROB 550 report sets the accelerate time and moving time of every motion by hand and names as
+future work (Sec. III) "assign them based on the length of the path and distribution of the
+obstacles"; the Interbotix SDK commands every waypoint with moving_time 2.0 s and accel_time 0.3 s.
+Here :func:`time_path` times a planner's waypoints under per-joint velocity, acceleration and jerk
+limits (:class:`Limits`) with ruckig's time-optimal state-to-state solver, and :func:`validate`
+proves the result: every :class:`Trajectory` that :func:`time_path` returns has passed it.
+
+Three methods, all through the same code and the same :class:`Trajectory` representation:
+
+* ``"rest"``: ruckig rest-to-rest on each segment with phase synchronisation. Every joint follows
+  the same normalised profile, so the motion stays exactly on the straight joint-space segment the
+  planner checked (deviation about 1e-16 rad).
+* ``"blended"``: the arm passes through the interior waypoints without stopping. The pass-through
+  velocities are chosen, by dynamic programming over a ladder of candidates per waypoint, to
+  minimise the total duration of the chain of ruckig state-to-state segments (Community ruckig has
+  no offline intermediate waypoints). Such segments leave the straight line, so the result is
+  validated (limits, joint range and collisions with the checker's margin); the pass-through
+  velocity of every waypoint next to a failing segment is lowered one rung, waypoint by waypoint,
+  down to a stop, where the segment is the checked straight line again.
+* ``"fixed"``: the hand-set baseline of the Interbotix SDK: every waypoint is a rest-to-rest move of
+  ``moving_time`` with velocity ramps of about ``accel_time``; a segment the limits cannot fit into
+  ``moving_time`` takes the shortest time they allow instead.
+
+A trajectory is stored exactly, as ruckig computes it: piecewise constant jerk. Interval ``k`` spans
+``[knots[k], knots[k+1]]`` and holds ``q(t) = q_k + qd_k s + qdd_k s^2 / 2 + jerk_k s^3 / 6`` with
+``s = t - knots[k]``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from ruckig import InputParameter, Result, Ruckig, Synchronization
+from ruckig import Trajectory as RuckigTrajectory
+
+from rx200_opt.errors import InputError, TrajectoryError
+from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations
+
+if TYPE_CHECKING:
+    from rx200_opt.collision import CollisionChecker
+
+__all__ = [
+    "ACCELERATION_TIME",
+    "COLLISION_STEP",
+    "JERK_TIME",
+    "LIMIT_SAMPLE_PERIOD",
+    "LIMIT_TOLERANCE",
+    "Limits",
+    "Trajectory",
+    "ValidationReport",
+    "Violation",
+    "time_path",
+    "validate",
+]
+
+#: Default acceleration limit as a ramp time: a joint reaches its URDF velocity limit from rest in
+#: this time [s]. It is the Interbotix SDK's own default accel_time, i.e. ramps the arm already runs.
+ACCELERATION_TIME = 0.3
+
+#: Default jerk limit as a ramp time: a joint reaches its acceleration limit from zero in this time
+#: [s] (jerk = acceleration / JERK_TIME): a sixth of the acceleration ramp, the acceleration
+#: changing at a 20 Hz rate, well inside the servos' position-loop bandwidth.
+JERK_TIME = 0.05
+
+#: Sampling period of the limit checks in :func:`validate` [s].
+LIMIT_SAMPLE_PERIOD = 1e-3
+
+#: Relative tolerance of the limit checks (and of the continuity checks, relative to the limits).
+LIMIT_TOLERANCE = 1e-9
+
+#: Largest joint motion between two collision samples in :func:`validate` [rad] (max over joints).
+COLLISION_STEP = 0.005
+
+#: The Interbotix SDK's default moving_time and accel_time per waypoint [s].
+SDK_MOVING_TIME = 2.0
+SDK_ACCEL_TIME = 0.3
+
+#: Pass-through velocities tried at each interior waypoint by ``method="blended"``, as multiples of
+#: the waypoint's tangent ``(q[i+1] - q[i-1]) / (T[i-1] + T[i])`` (``T``: the rest-to-rest durations
+#: of the two adjacent segments; each joint clipped to its velocity limit). Ascending: index 0 is a
+#: stop. On the swap mission this ladder comes within 1 % of the best pass-through velocities a
+#: generic optimiser (Nelder-Mead over all of them) finds, at a hundredth of the cost.
+BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5)
+
+Method = Literal["blended", "rest", "fixed"]
+_METHODS = ("blended", "rest", "fixed")
+
+
+# ----------------------------------------------------------------------------------------------
+# Limits
+# ----------------------------------------------------------------------------------------------
+
+
+def _limit_vector(value: npt.ArrayLike, name: str, n: int, allow_inf: bool = False) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {n} positive numbers, got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"{name} must have shape ({n},) (one value per joint), got shape {arr.shape}")
+    bad = np.isnan(arr) | (arr <= 0.0) | (np.isinf(arr) & (not allow_inf))
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise InputError(f"{name}[{i}] = {arr[i]} is not a positive finite limit; give a value > 0")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Limits:
+    """Per-joint kinematic limits for timing and validation.
+
+    Attributes:
+        velocity: Maximum |joint velocity| (5,) [rad/s].
+        acceleration: Maximum |joint acceleration| (5,) [rad/s^2].
+        jerk: Maximum |joint jerk| (5,) [rad/s^3].
+        lower: Lower joint position limits (5,) [rad], or None to take them from the robot.
+        upper: Upper joint position limits (5,) [rad], or None to take them from the robot.
+        joint_names: Joint names, in order, for per-joint overrides and messages.
+
+    Raises:
+        InputError: A limit that is not positive and finite, a wrong shape, or lower > upper.
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+
+    def __post_init__(self) -> None:
+        names = tuple(str(n) for n in self.joint_names)
+        n = len(names)
+        object.__setattr__(self, "joint_names", names)
+        object.__setattr__(self, "velocity", _limit_vector(self.velocity, "velocity", n))
+        object.__setattr__(self, "acceleration", _limit_vector(self.acceleration, "acceleration", n))
+        object.__setattr__(self, "jerk", _limit_vector(self.jerk, "jerk", n))
+        if (self.lower is None) != (self.upper is None):
+            raise InputError("give both lower and upper position limits, or neither")
+        if self.lower is not None:
+            lo, _ = as_configurations(self.lower, n, "lower")
+            hi, _ = as_configurations(self.upper, n, "upper")
+            lo, hi = lo[0].copy(), hi[0].copy()
+            if np.any(lo > hi):
+                i = int(np.argmax(lo > hi))
+                raise InputError(f"lower[{i}] = {lo[i]} rad is above upper[{i}] = {hi[i]} rad ({names[i]})")
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            object.__setattr__(self, "lower", lo)
+            object.__setattr__(self, "upper", hi)
+
+    @classmethod
+    def default(
+        cls,
+        robot: Robot,
+        speed: float = 1.0,
+        *,
+        velocity: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        acceleration: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        jerk: Mapping[str | int, float] | npt.ArrayLike | None = None,
+    ) -> Limits:
+        """The default limits of a robot, optionally slowed down and overridden per joint.
+
+        Velocity: the URDF's velocity limits (pi rad/s, shoulder 1 rad/s on the RX-200).
+        Acceleration: velocity / :data:`ACCELERATION_TIME` (reach full speed in 0.3 s, the SDK's
+        accel_time). Jerk: acceleration / :data:`JERK_TIME` (reach full acceleration in 0.1 s).
+        Position limits: the URDF's.
+
+        Args:
+            robot: The robot whose URDF gives the limits.
+            speed: Speed fraction in (0, 1], applied by :meth:`scaled` after the overrides.
+            velocity: Overrides [rad/s]: a mapping from joint name (or index) to value, or a full (5,)
+                array.
+            acceleration: Overrides [rad/s^2], as ``velocity``.
+            jerk: Overrides [rad/s^3], as ``velocity``.
+
+        Returns:
+            The limits.
+
+        Raises:
+            InputError: A bad speed fraction, joint name or limit value.
+        """
+        v = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
+        a = v / ACCELERATION_TIME
+        j = a / JERK_TIME
+        lim = cls(v, a, j, robot.lower, robot.upper, tuple(robot.joint_names))
+        lim = lim.with_limits(velocity=velocity, acceleration=acceleration, jerk=jerk)
+        return lim.scaled(speed)
+
+    def scaled(self, speed: float) -> Limits:
+        """These limits slowed down by a speed fraction (a pure time scaling).
+
+        Velocity scales by ``speed``, acceleration by ``speed**2`` and jerk by ``speed**3``, so any
+        trajectory within these limits, played ``1/speed`` times slower, is within the new ones.
+
+        Args:
+            speed: Fraction in (0, 1].
+
+        Raises:
+            InputError: ``speed`` not in (0, 1].
+        """
+        try:
+            f = float(speed)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"speed must be a number in (0, 1], got {speed!r}") from exc
+        if not (0.0 < f <= 1.0):
+            raise InputError(f"speed must be in (0, 1] (a fraction of the limits), got {speed!r}")
+        if f == 1.0:
+            return self
+        return Limits(
+            self.velocity * f, self.acceleration * f**2, self.jerk * f**3, self.lower, self.upper, self.joint_names
+        )
+
+    def with_limits(
+        self,
+        *,
+        velocity: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        acceleration: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        jerk: Mapping[str | int, float] | npt.ArrayLike | None = None,
+    ) -> Limits:
+        """A copy with some limits replaced, per joint (mapping name or index -> value) or whole.
+
+        Raises:
+            InputError: An unknown joint name or index, or a bad value.
+        """
+        return Limits(
+            self._override(self.velocity, velocity, "velocity"),
+            self._override(self.acceleration, acceleration, "acceleration"),
+            self._override(self.jerk, jerk, "jerk"),
+            self.lower,
+            self.upper,
+            self.joint_names,
+        )
+
+    def _override(self, base: np.ndarray, new: Any, name: str) -> np.ndarray:
+        if new is None:
+            return base
+        if not isinstance(new, Mapping):
+            return _limit_vector(new, name, len(self.joint_names))
+        out = base.copy()
+        for key, value in new.items():
+            if isinstance(key, str):
+                if key not in self.joint_names:
+                    raise InputError(
+                        f"{name} override for unknown joint {key!r}; joints: {', '.join(self.joint_names)}"
+                    )
+                i = self.joint_names.index(key)
+            elif isinstance(key, int | np.integer) and 0 <= int(key) < len(out):
+                i = int(key)
+            else:
+                raise InputError(f"{name} override key must be a joint name or index 0..{len(out) - 1}, got {key!r}")
+            try:
+                out[i] = float(value)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"{name} override for {self.joint_names[i]} must be a number, got {value!r}") from exc
+        return _limit_vector(out, name, len(out))
+
+    def __repr__(self) -> str:
+        def fmt(x: np.ndarray | None) -> str:
+            return "None" if x is None else "[" + ", ".join(f"{v:.4g}" for v in x) + "]"
+
+        return (
+            f"Limits(velocity={fmt(self.velocity)}, acceleration={fmt(self.acceleration)}, "
+            f"jerk={fmt(self.jerk)}, lower={fmt(self.lower)}, upper={fmt(self.upper)})"
+        )
+
+
+# ----------------------------------------------------------------------------------------------
+# Trajectory
+# ----------------------------------------------------------------------------------------------
+
+
+def _readonly(x: npt.ArrayLike, dtype: Any = np.float64) -> np.ndarray:
+    arr = np.array(x, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A timed joint trajectory: piecewise constant jerk, exactly as ruckig computed it.
+
+    Attributes:
+        knots: Interval boundaries (M+1,) [s], from 0 to the duration, non-decreasing.
+        position: Joint positions at the start of each interval (M, n) [rad].
+        velocity: Joint velocities at the start of each interval (M, n) [rad/s].
+        acceleration: Joint accelerations at the start of each interval (M, n) [rad/s^2].
+        jerk: Constant joint jerk in each interval (M, n) [rad/s^3].
+        segment: Index of the waypoint-to-waypoint segment each interval belongs to (M,).
+        waypoints: The waypoints passed through (K, n) [rad].
+        waypoint_times: When each waypoint is passed (K,) [s].
+        waypoint_velocities: The velocity at each waypoint (K, n) [rad/s] (zero at the ends, and
+            everywhere for ``rest`` and ``fixed``).
+        method: How the trajectory was timed: "blended", "rest", "fixed" (or what a file said).
+        joint_names: The joints, in order.
+
+    Raises:
+        InputError: Inconsistent shapes or non-finite values.
+    """
+
+    knots: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    segment: np.ndarray
+    waypoints: np.ndarray
+    waypoint_times: np.ndarray
+    waypoint_velocities: np.ndarray
+    method: str = "blended"
+    joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+
+    def __post_init__(self) -> None:
+        for name in ("knots", "position", "velocity", "acceleration", "jerk", "waypoints", "waypoint_times",
+                     "waypoint_velocities"):  # fmt: skip
+            arr = _readonly(getattr(self, name))
+            if not np.all(np.isfinite(arr)):
+                raise InputError(f"trajectory {name} has non-finite values")
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "segment", _readonly(self.segment, np.int64))
+        object.__setattr__(self, "joint_names", tuple(self.joint_names))
+        n = len(self.joint_names)
+        M = self.knots.shape[0] - 1
+        if self.knots.ndim != 1 or M < 1:
+            raise InputError(f"trajectory knots must be a vector of at least 2 times, got shape {self.knots.shape}")
+        if np.any(np.diff(self.knots) < 0) or self.knots[0] != 0.0:
+            raise InputError("trajectory knots must start at 0 and be non-decreasing")
+        for name in ("position", "velocity", "acceleration", "jerk"):
+            if getattr(self, name).shape != (M, n):
+                raise InputError(f"trajectory {name} must have shape ({M}, {n}), got {getattr(self, name).shape}")
+        if self.segment.shape != (M,):
+            raise InputError(f"trajectory segment must have shape ({M},), got {self.segment.shape}")
+        K = self.waypoints.shape[0]
+        if self.waypoints.shape != (K, n) or self.waypoint_velocities.shape != (K, n) or K < 1:
+            raise InputError(f"trajectory waypoints and waypoint_velocities must have shape (K, {n})")
+        if self.waypoint_times.shape != (K,):
+            raise InputError(f"trajectory waypoint_times must have shape ({K},), got {self.waypoint_times.shape}")
+
+    # -- queries ---------------------------------------------------------------------------------
+
+    @property
+    def duration(self) -> float:
+        """Total duration [s]."""
+        return float(self.knots[-1])
+
+    @property
+    def n_segments(self) -> int:
+        """Number of waypoint-to-waypoint segments."""
+        return max(len(self.waypoints) - 1, 0)
+
+    @property
+    def segment_durations(self) -> np.ndarray:
+        """Duration of each waypoint-to-waypoint segment (K-1,) [s]."""
+        return np.diff(self.waypoint_times)
+
+    def _evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, ...]:
+        try:
+            tt = np.asarray(t, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"t must be a time or array of times [s], got {t!r}") from exc
+        if tt.ndim > 1:
+            raise InputError(f"t must be a scalar or a 1-D array of times [s], got shape {tt.shape}")
+        if not np.all(np.isfinite(tt)):
+            raise InputError("t has non-finite values; give times in [s]")
+        tc = np.clip(np.atleast_1d(tt), 0.0, self.duration)
+        k = np.clip(np.searchsorted(self.knots, tc, side="right") - 1, 0, len(self.knots) - 2)
+        s = (tc - self.knots[k])[:, None]
+        p0, v0, a0, j = self.position[k], self.velocity[k], self.acceleration[k], self.jerk[k]
+        q = p0 + s * (v0 + s * (a0 / 2 + s * j / 6))
+        qd = v0 + s * (a0 + s * j / 2)
+        qdd = a0 + s * j
+        j = j.copy()
+        # Before the start and past the end the arm holds its initial / final configuration.
+        held = (np.atleast_1d(tt) > self.duration) | (np.atleast_1d(tt) < 0.0)
+        qd[held] = 0.0
+        qdd[held] = 0.0
+        j[held] = 0.0
+        if tt.ndim == 0:
+            return q[0], qd[0], qdd[0], j[0]
+        return q, qd, qdd, j
+
+    def sample(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint positions, velocities and accelerations at time(s) ``t``.
+
+        Times are clamped to [0, duration]: before the start and after the end the arm holds its
+        initial and final configuration at rest.
+
+        Args:
+            t: A time or a 1-D array of N times [s].
+
+        Returns:
+            ``(q, qd, qdd)``, each (n,) for a scalar ``t`` or (N, n) [rad, rad/s, rad/s^2].
+
+        Raises:
+            InputError: ``t`` not numeric, not finite or more than 1-D.
+        """
+        q, qd, qdd, _ = self._evaluate(t)
+        return q, qd, qdd
+
+    def sample_jerk(self, t: npt.ArrayLike) -> np.ndarray:
+        """Joint jerk at time(s) ``t`` [rad/s^3] ((n,) or (N, n)); the right-hand value at knots."""
+        return self._evaluate(t)[3]
+
+    def at_rate(self, hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The trajectory sampled at a control rate, for streaming to the arm.
+
+        Args:
+            hz: Control rate [Hz], > 0.
+
+        Returns:
+            ``(times, Q, QD, QDD)``: times ``0, 1/hz, 2/hz, ...`` up to the first one at or past the
+            end (N,) [s] (there the arm holds its final state), and the samples (N, n).
+
+        Raises:
+            InputError: ``hz`` not a positive finite number.
+        """
+        try:
+            f = float(hz)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"hz must be a positive control rate [Hz], got {hz!r}") from exc
+        if not (math.isfinite(f) and f > 0.0):
+            raise InputError(f"hz must be a positive finite control rate [Hz], got {hz!r}")
+        n = math.ceil(self.duration * f - 1e-9)
+        times = np.arange(n + 1, dtype=np.float64) / f
+        q, qd, qdd = self.sample(times)
+        return times, q, qd, qdd
+
+    def segment_slice(self, i: int) -> slice:
+        """The intervals (rows of ``position`` etc.) of waypoint-to-waypoint segment ``i``."""
+        idx = np.flatnonzero(self.segment == i)
+        if idx.size == 0:
+            raise InputError(f"segment {i} does not exist; the trajectory has {self.n_segments} segments")
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+
+    # -- files -------------------------------------------------------------------------------------
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the exact trajectory (its constant-jerk intervals) to a CSV file.
+
+        Comment lines (``#``) hold the method, the joint names and the waypoints with their times
+        and velocities; the table has one row per interval (``t``, ``segment``, then ``q_*``,
+        ``qd_*``, ``qdd_*``, ``jerk_*`` per joint) and a last row at the end time with the final
+        state. Numbers are written with 17 significant digits, so :meth:`from_csv` gives back the
+        same trajectory bit for bit. For samples at a control rate use :meth:`at_rate`.
+        """
+        n = len(self.joint_names)
+        qf, qdf, qddf, _ = self._evaluate(self.duration)
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            fh.write("# rx200-opt trajectory: piecewise constant jerk, SI units (rad, s)\n")
+            w.writerow(["# method", self.method])
+            w.writerow(["# joints", *self.joint_names])
+            for k in range(len(self.waypoints)):
+                w.writerow(
+                    ["# waypoint", k, _f(self.waypoint_times[k]), *map(_f, self.waypoints[k]),
+                     *map(_f, self.waypoint_velocities[k])]
+                )  # fmt: skip
+            header = ["t", "segment"]
+            for kind in ("q", "qd", "qdd", "jerk"):
+                header += [f"{kind}_{name}" for name in self.joint_names]
+            w.writerow(header)
+            for k in range(len(self.knots) - 1):
+                w.writerow(
+                    [_f(self.knots[k]), int(self.segment[k]), *map(_f, self.position[k]), *map(_f, self.velocity[k]),
+                     *map(_f, self.acceleration[k]), *map(_f, self.jerk[k])]
+                )  # fmt: skip
+            w.writerow([_f(self.duration), -1, *map(_f, qf), *map(_f, qdf), *map(_f, qddf), *(["0"] * n)])
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Trajectory:
+        """Read a trajectory written by :meth:`to_csv`.
+
+        Raises:
+            InputError: The file is missing or not a trajectory file of this format.
+        """
+        try:
+            with open(path, newline="") as fh:
+                rows = list(csv.reader(fh))
+        except OSError as exc:
+            raise InputError(f"cannot read trajectory file {str(path)!r}: {exc}") from exc
+        try:
+            method = next(r[1] for r in rows if r and r[0] == "# method")
+            names = tuple(next(r[1:] for r in rows if r and r[0] == "# joints"))
+            n = len(names)
+            wp = np.array([[float(x) for x in r[2:]] for r in rows if r and r[0] == "# waypoint"])
+            start = next(i for i, r in enumerate(rows) if r and r[0] == "t")
+            data = np.array([[float(x) for x in r] for r in rows[start + 1 :] if r])
+            if wp.shape[1] != 1 + 2 * n or data.shape[1] != 2 + 4 * n or len(data) < 2:
+                raise ValueError("wrong number of columns or rows")
+        except (StopIteration, ValueError, IndexError) as exc:
+            raise InputError(f"{str(path)!r} is not an rx200-opt trajectory CSV file: {exc}") from exc
+        body = data[:-1]
+        return cls(
+            knots=data[:, 0],
+            position=body[:, 2 : 2 + n],
+            velocity=body[:, 2 + n : 2 + 2 * n],
+            acceleration=body[:, 2 + 2 * n : 2 + 3 * n],
+            jerk=body[:, 2 + 3 * n : 2 + 4 * n],
+            segment=body[:, 1].astype(np.int64),
+            waypoints=wp[:, 1 : 1 + n],
+            waypoint_times=wp[:, 0],
+            waypoint_velocities=wp[:, 1 + n :],
+            method=method,
+            joint_names=names,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Trajectory(method={self.method!r}, duration={self.duration:.4f} s, waypoints={len(self.waypoints)}, "
+            f"intervals={len(self.knots) - 1})"
+        )
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+# ----------------------------------------------------------------------------------------------
+# Validation
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One run of consecutive samples that break the same bound on the same joint.
+
+    Attributes:
+        kind: "position", "velocity", "acceleration", "jerk", "continuity" or "collision".
+        time: When the run starts [s].
+        end_time: When it ends [s].
+        joint: The joint's name ("" for a collision).
+        value: The worst value in the run (for a continuity break: the jump; for a collision: the
+            number of colliding samples).
+        bound: The bound broken (the signed limit; 0 for a collision or a continuity break).
+        detail: Free text: for a collision, the configuration and, if the checker tells, the
+            colliding pairs; for a continuity break, the quantity that jumps.
+    """
+
+    kind: str
+    time: float
+    end_time: float
+    joint: str
+    value: float
+    bound: float
+    detail: str = ""
+
+    def __str__(self) -> str:
+        where = (
+            f"t = {self.time:.4f} s" if self.end_time == self.time else f"t = {self.time:.4f}..{self.end_time:.4f} s"
+        )
+        if self.kind == "collision":
+            return f"collision at {where} ({int(self.value)} samples) {self.detail}".rstrip()
+        if self.kind == "continuity":
+            return f"{self.detail} of {self.joint} jumps by {self.value:.3g} at {where}"
+        return f"{self.kind} of {self.joint} = {self.value:.6g} beyond its limit {self.bound:.6g} at {where}"
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """What :func:`validate` found.
+
+    Attributes:
+        violations: Every violation found, ordered by time.
+        n_limit_samples: Number of times at which limits were checked.
+        n_collision_samples: Number of configurations collision-checked (0 without a checker).
+    """
+
+    violations: tuple[Violation, ...]
+    n_limit_samples: int
+    n_collision_samples: int
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing was violated."""
+        return not self.violations
+
+    def raise_if_invalid(self) -> None:
+        """Raise :class:`TrajectoryError` listing the violations, if there are any."""
+        if self.violations:
+            shown = "; ".join(str(v) for v in self.violations[:8])
+            more = f" (and {len(self.violations) - 8} more)" if len(self.violations) > 8 else ""
+            raise TrajectoryError(
+                f"trajectory is invalid: {len(self.violations)} violation(s): {shown}{more}. "
+                "Lower the pass-through speeds (method='rest'), slow the limits down or re-plan."
+            )
+
+    def __str__(self) -> str:
+        if self.ok:
+            return f"valid ({self.n_limit_samples} limit samples, {self.n_collision_samples} collision samples)"
+        return "\n".join(str(v) for v in self.violations)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Start and end (inclusive) indices of the runs of True in a boolean vector."""
+    if not mask.any():
+        return []
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1) - 1
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def _eval_intervals(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    k = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    s = (t - knots[k])[:, None]
+    q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
+    qd = V[k] + s * (A[k] + s * J[k] / 2)
+    qdd = A[k] + s * J[k]
+    return q, qd, qdd
+
+
+def _stationary_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Times inside intervals where some joint's velocity or position is extremal (exact checks)."""
+    dt = np.diff(knots)[:, None]
+    out = []
+    # velocity extremum: a + j s = 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -A / J
+    ok = np.isfinite(s) & (s > 0) & (s < dt)
+    out.append((knots[:-1, None] + s)[ok])
+    # position extrema: v + a s + j s^2 / 2 = 0
+    a2, b, c = J / 2, A, V
+    disc = b * b - 4 * a2 * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        for s in ((-b + sq) / (2 * a2), (-b - sq) / (2 * a2), np.where(b != 0, -c / b, np.nan)):
+            ok = np.isfinite(s) & (s > 0) & (s < dt)
+            out.append((knots[:-1, None] + s)[ok])
+    return np.concatenate(out) if out else np.empty(0)
+
+
+def _limit_violations(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    limits: Limits,
+    lower: np.ndarray | None,
+    upper: np.ndarray | None,
+    offset: float = 0.0,
+) -> tuple[list[Violation], int]:
+    """Limit violations of a piecewise-constant-jerk trajectory (local times, reported + offset)."""
+    T = knots[-1]
+    names = limits.joint_names
+    grid = np.arange(0.0, T, LIMIT_SAMPLE_PERIOD)
+    t = np.unique(np.concatenate((grid, knots, _stationary_times(knots, P, V, A, J))))
+    q, qd, qdd = _eval_intervals(knots, P, V, A, J, t)
+    # the left-hand limits at the knots (the right-hand values are already in q, qd, qdd)
+    dt = np.diff(knots)[:, None]
+    qdd_left = A + dt * J
+    tol = LIMIT_TOLERANCE
+    out: list[Violation] = []
+
+    def scan(values: np.ndarray, times: np.ndarray, kind: str, bound: np.ndarray) -> None:
+        for jn in range(values.shape[1]):
+            b = bound[jn]
+            for i0, i1 in _runs(np.abs(values[:, jn]) > b * (1 + tol)):
+                seg = values[i0 : i1 + 1, jn]
+                w = int(np.argmax(np.abs(seg)))
+                out.append(
+                    Violation(kind, float(times[i0] + offset), float(times[i1] + offset), names[jn], float(seg[w]),
+                              float(math.copysign(b, seg[w])))
+                )  # fmt: skip
+
+    scan(qd, t, "velocity", limits.velocity)
+    scan(np.vstack((qdd, qdd_left)), np.concatenate((t, knots[1:])), "acceleration", limits.acceleration)
+    # jerk is constant per interval: exact, no sampling needed
+    scan(J, knots[:-1], "jerk", limits.jerk)
+    if lower is not None and upper is not None:
+        for jn in range(q.shape[1]):
+            lo, hi = lower[jn], upper[jn]
+            tl, th = tol * max(1.0, abs(lo)), tol * max(1.0, abs(hi))
+            for mask, bound in ((q[:, jn] < lo - tl, lo), (q[:, jn] > hi + th, hi)):
+                for i0, i1 in _runs(mask):
+                    seg = q[i0 : i1 + 1, jn]
+                    w = int(np.argmax(np.abs(seg - bound)))
+                    out.append(
+                        Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
+                                  float(bound))
+                    )  # fmt: skip
+    return out, len(t)
+
+
+def _collision_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Times whose configurations are at most :data:`COLLISION_STEP` of joint motion apart."""
+    T = knots[-1]
+    if T <= 0.0:
+        return np.zeros(1)
+    # Dense samples, then equal steps of cumulative max-joint motion (an upper bound of the max-norm
+    # distance between any two times), with 1 % slack for the linearisation inside a 1 ms step.
+    t = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), knots)))
+    q, _, _ = _eval_intervals(knots, P, V, A, J, t)
+    s = np.concatenate(([0.0], np.cumsum(np.abs(np.diff(q, axis=0)).max(axis=1))))
+    step = 0.99 * COLLISION_STEP
+    n = max(1, math.ceil(s[-1] / step))
+    levels = np.linspace(0.0, s[-1], n + 1)
+    # np.interp needs increasing s: where the arm stands still s is flat; keep the first such time
+    keep = np.concatenate(([True], np.diff(s) > 0))
+    return np.unique(np.concatenate((np.interp(levels, s[keep], t[keep]), [0.0, T])))
+
+
+def _collision_violations(
+    times: np.ndarray, Q: np.ndarray, checker: CollisionChecker, offset: float = 0.0
+) -> list[Violation]:
+    try:
+        free = np.asarray(checker.are_free(Q), dtype=bool)
+    except Exception as exc:  # the checker's own errors say what is wrong with it
+        raise TrajectoryError(f"the collision checker failed on the trajectory samples: {exc}") from exc
+    out = []
+    for i0, i1 in _runs(~free):
+        w = (i0 + i1) // 2
+        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad"
+        contacts = getattr(checker, "contacts", None)
+        if contacts is not None:
+            try:
+                pairs = contacts(Q[w])
+                if pairs:
+                    detail += ": " + ", ".join(f"{a}-{b}" for a, b in pairs)
+            except Exception:  # the contact names are a courtesy only: never fail on them
+                pass
+        out.append(Violation("collision", float(times[i0] + offset), float(times[i1] + offset), "", i1 - i0 + 1, 0.0,
+                             detail))  # fmt: skip
+    return out
+
+
+def _continuity_violations(traj: Trajectory, limits: Limits) -> list[Violation]:
+    knots = traj.knots
+    if len(knots) < 3:
+        return []
+    dt = np.diff(knots)[:-1, None]
+    P, V, A, J = traj.position, traj.velocity, traj.acceleration, traj.jerk
+    left = (
+        P[:-1] + dt * (V[:-1] + dt * (A[:-1] / 2 + dt * J[:-1] / 6)),
+        V[:-1] + dt * (A[:-1] + dt * J[:-1] / 2),
+        A[:-1] + dt * J[:-1],
+    )
+    right = (P[1:], V[1:], A[1:])
+    # Tolerances: 1e-9 rad of position, and 1e-9 of the velocity / acceleration limit.
+    tol = LIMIT_TOLERANCE
+    scales = (np.ones_like(limits.velocity), limits.velocity, limits.acceleration)
+    out = []
+    for what, lv, rv, sc in zip(("position", "velocity", "acceleration"), left, right, scales, strict=True):
+        jump = np.abs(rv - lv)
+        bad = jump > tol * np.maximum(sc, 1.0) if what == "position" else jump > tol * sc
+        for k, jn in np.argwhere(bad):
+            t = float(knots[k + 1])
+            out.append(Violation("continuity", t, t, limits.joint_names[jn], float(jump[k, jn]), 0.0, what))
+    return out
+
+
+def _position_bounds(limits: Limits, checker: Any) -> tuple[np.ndarray | None, np.ndarray | None]:
+    if limits.lower is not None:
+        return limits.lower, limits.upper
+    robot = getattr(checker, "robot", None)
+    if robot is not None:
+        return np.asarray(robot.lower), np.asarray(robot.upper)
+    return None, None
+
+
+def _segment_report(
+    traj: Trajectory, i: int, checker: Any, limits: Limits, lower: np.ndarray | None, upper: np.ndarray | None
+) -> tuple[list[Violation], int, int]:
+    """Limits and collisions of segment ``i`` (every violation, in trajectory time)."""
+    sl = traj.segment_slice(i)
+    t0 = float(traj.knots[sl.start])
+    knots = traj.knots[sl.start : sl.stop + 1] - t0
+    P, V, A, J = (x[sl] for x in (traj.position, traj.velocity, traj.acceleration, traj.jerk))
+    out, n_lim = _limit_violations(knots, P, V, A, J, limits, lower, upper, t0)
+    n_col = 0
+    if checker is not None:
+        times = _collision_times(knots, P, V, A, J)
+        Q, _, _ = _eval_intervals(knots, P, V, A, J, times)
+        out += _collision_violations(times, Q, checker, t0)
+        n_col = len(times)
+    return out, n_lim, n_col
+
+
+def validate(
+    traj: Trajectory,
+    checker: CollisionChecker | None = None,
+    limits: Limits | None = None,
+    *,
+    raise_on_violation: bool = False,
+) -> ValidationReport:
+    """Check a trajectory against joint limits, kinematic limits, continuity and collisions.
+
+    * Limits, sampled every :data:`LIMIT_SAMPLE_PERIOD` (1 ms) and also exactly at every knot and
+      at every interior extremum of position and velocity: position within the joint range,
+      |velocity|, |acceleration| and |jerk| within ``limits``, with a relative tolerance of
+      :data:`LIMIT_TOLERANCE` (1e-9). Jerk is constant per interval and is checked exactly.
+    * Continuity: position, velocity and acceleration agree on both sides of every knot (so also at
+      every segment join) to 1e-9 rad and 1e-9 of the velocity and acceleration limits.
+    * Collisions (with a checker): one batched ``checker.are_free`` call per segment on samples at
+      most :data:`COLLISION_STEP` (0.005 rad, max over joints) of joint motion apart, with the
+      checker's own margin.
+
+    Args:
+        traj: The trajectory.
+        checker: A collision checker (``are_free(Q) -> (N,) bool``), or None for limits only.
+        limits: The limits; None for the robot defaults (:meth:`Limits.default`). Position limits
+            come from ``limits.lower``/``upper`` or else from ``checker.robot``.
+        raise_on_violation: Raise instead of returning a report with violations.
+
+    Returns:
+        A :class:`ValidationReport` listing every violation (runs of samples merged).
+
+    Raises:
+        TrajectoryError: With ``raise_on_violation``, when anything is violated; or when the
+            checker fails.
+        InputError: A trajectory whose joints do not match the limits.
+    """
+    if not isinstance(traj, Trajectory):
+        raise InputError(f"traj must be a Trajectory, got {type(traj).__name__}")
+    if limits is None:
+        limits = Limits.default(_robot_of(checker))
+    if not isinstance(limits, Limits):
+        raise InputError(f"limits must be a Limits, got {type(limits).__name__}")
+    if len(limits.joint_names) != traj.position.shape[1]:
+        raise InputError(f"limits have {len(limits.joint_names)} joints, the trajectory {traj.position.shape[1]}")
+    lower, upper = _position_bounds(limits, checker)
+    violations: list[Violation] = []
+    n_lim = n_col = 0
+    for i in np.unique(traj.segment).tolist():
+        v, a, b = _segment_report(traj, i, checker, limits, lower, upper)
+        violations += v
+        n_lim += a
+        n_col += b
+    violations += _continuity_violations(traj, limits)
+    violations.sort(key=lambda v: (v.time, v.kind, v.joint))
+    report = ValidationReport(tuple(violations), n_lim, n_col)
+    if raise_on_violation:
+        report.raise_if_invalid()
+    return report
+
+
+# ----------------------------------------------------------------------------------------------
+# Timing
+# ----------------------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=1)
+def _packaged_robot() -> Robot:
+    return Robot()
+
+
+def _robot_of(checker: Any, robot: Robot | None = None) -> Robot:
+    if robot is not None:
+        return robot
+    r = getattr(checker, "robot", None)
+    return r if r is not None else _packaged_robot()
+
+
+class _Ruckig:
+    """One reusable ruckig solver for a (K, n) chain of state-to-state segments."""
+
+    def __init__(self, limits: Limits) -> None:
+        n = len(limits.joint_names)
+        self.n = n
+        self.otg = Ruckig(n)
+        self.inp = InputParameter(n)
+        self.inp.max_velocity = limits.velocity.tolist()
+        self.inp.max_acceleration = limits.acceleration.tolist()
+        self.inp.max_jerk = limits.jerk.tolist()
+        self.inp.current_acceleration = [0.0] * n
+        self.inp.target_acceleration = [0.0] * n
+        self.inp.synchronization = Synchronization.Phase
+        self.scratch = RuckigTrajectory(n)
+        self.limits = limits
+
+    def solve(
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        q1: np.ndarray,
+        v1: np.ndarray,
+        out: RuckigTrajectory | None = None,
+        minimum_duration: float | None = None,
+        max_acceleration: np.ndarray | None = None,
+    ) -> RuckigTrajectory | None:
+        """A time-optimal segment, or None when ruckig finds none."""
+        inp = self.inp
+        inp.current_position = q0.tolist()
+        inp.current_velocity = v0.tolist()
+        inp.target_position = q1.tolist()
+        inp.target_velocity = v1.tolist()
+        inp.minimum_duration = minimum_duration
+        if max_acceleration is not None:
+            inp.max_acceleration = max_acceleration.tolist()
+        tr = self.scratch if out is None else out
+        try:
+            res = self.otg.calculate(inp, tr)
+        except RuntimeError:  # ruckig raises on inputs it rejects
+            res = Result.Error
+        finally:
+            if max_acceleration is not None:
+                inp.max_acceleration = self.limits.acceleration.tolist()
+        if res not in (Result.Working, Result.Finished):
+            return None
+        return tr
+
+
+def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
+    """A ruckig trajectory as constant-jerk intervals over the union of its joints' phase times.
+
+    Each joint's profile is its brake (pre-)profile (2 phases), the main 7-phase profile and its
+    accel (post-)profile (2 phases); after it ruckig holds the final acceleration (zero here).
+    """
+    T = tr.duration
+    rows = []
+    for prof in tr.profiles[0]:
+        b, c = prof.brake, prof.accel
+        p, v, a = prof.p, prof.v, prof.a
+        rows.append(
+            b.t + prof.t + c.t + [0.0] + b.p + p[:7] + c.p + [prof.pf] + b.v + v[:7] + c.v + [prof.vf]
+            + b.a + a[:7] + c.a + [prof.af] + b.j + prof.j + c.j + [0.0]
+        )  # fmt: skip
+    R = np.array(rows)  # (n, 4 * 12 + 12): durations, then p, v, a, j at each phase start
+    dur = R[:, :12]
+    st = R[:, 12:].reshape(n, 4, 12)
+    starts = np.concatenate((np.zeros((n, 1)), np.cumsum(dur, axis=1)[:, :-1]), axis=1)
+    active = dur > 0.0
+    active[:, -1] = True  # the final hold
+    U = np.unique(np.concatenate((starts[active], (0.0,))))
+    U = U[U < T] if T > 0.0 else np.zeros(1)
+    # phase of each joint at each interval start: the last active phase starting at or before it
+    s_act = np.where(active, starts, np.inf)
+    k = np.argmax(np.where(s_act[:, None, :] <= U[None, :, None], np.arange(12), -1), axis=2)  # (n, M)
+    rowsel = np.arange(n)[:, None]
+    s = U[None, :] - starts[rowsel, k]
+    p0, v0, a0, j = (st[rowsel, i, k] for i in range(4))
+    P = (p0 + s * (v0 + s * (a0 / 2 + s * j / 6))).T
+    V = (v0 + s * (a0 + s * j / 2)).T
+    A = (a0 + s * j).T
+    knots = np.append(U, T)
+    return knots, np.ascontiguousarray(P), np.ascontiguousarray(V), np.ascontiguousarray(A), np.ascontiguousarray(j.T)
+
+
+def _as_waypoints(path_or_waypoints: Any, n: int) -> np.ndarray:
+    wp = getattr(path_or_waypoints, "waypoints", path_or_waypoints)
+    W, _ = as_configurations(wp, n, "waypoints")
+    if W.shape[0] < 2:
+        raise InputError(f"a path needs at least 2 waypoints (start and goal), got {W.shape[0]}")
+    return W
+
+
+def _dedupe(W: np.ndarray) -> np.ndarray:
+    keep = np.concatenate(([True], np.abs(np.diff(W, axis=0)).max(axis=1) > 1e-12))
+    return W[keep]
+
+
+def _vertex_candidates(W: np.ndarray, T_rest: np.ndarray, vmax: np.ndarray) -> list[np.ndarray]:
+    """Pass-through velocity candidates per waypoint (:data:`BLEND_SCALES`); index 0 is a stop."""
+    K, n = W.shape
+    cap = vmax * (1.0 - 1e-6)  # strictly inside the limit: ruckig needs a reachable target state
+    cands = [np.zeros((1, n))]
+    for i in range(1, K - 1):
+        tangent = (W[i + 1] - W[i - 1]) / max(T_rest[i - 1] + T_rest[i], 1e-12)
+        cands.append(np.clip(np.multiply.outer(BLEND_SCALES, tangent), -cap, cap))
+    cands.append(np.zeros((1, n)))
+    return cands
+
+
+def _within_range(tr: RuckigTrajectory, lower: np.ndarray | None, upper: np.ndarray | None) -> bool:
+    if lower is None:
+        return True
+    ext = tr.position_extrema
+    return all(lower[j] <= e.min and e.max <= upper[j] for j, e in enumerate(ext))
+
+
+def _blend_levels(
+    solver: _Ruckig, W: np.ndarray, cands: list[np.ndarray], lower: np.ndarray | None, upper: np.ndarray | None
+) -> list[int]:
+    """Dynamic programming over the candidates: the chain with the least total duration."""
+    K = len(W)
+    cost = np.zeros(1)
+    back: list[np.ndarray] = []
+    for i in range(K - 1):
+        C0, C1 = cands[i], cands[i + 1]
+        total = np.full((len(C0), len(C1)), np.inf)
+        for a in range(len(C0)):
+            if not np.isfinite(cost[a]):
+                continue
+            for b in range(len(C1)):
+                tr = solver.solve(W[i], C0[a], W[i + 1], C1[b])
+                if tr is not None and _within_range(tr, lower, upper):
+                    total[a, b] = cost[a] + tr.duration
+        back.append(np.argmin(total, axis=0))
+        cost = total.min(axis=0)
+    levels = [0] * K
+    for i in range(K - 2, -1, -1):
+        levels[i] = int(back[i][levels[i + 1]])
+    return levels
+
+
+def _assemble(segments: list[tuple[np.ndarray, ...]], W: np.ndarray, VW: np.ndarray, method: str,
+              names: tuple[str, ...]) -> Trajectory:  # fmt: skip
+    knots, P, V, A, J, seg = [], [], [], [], [], []
+    t0 = 0.0
+    times = [0.0]
+    for i, (k, p, v, a, j) in enumerate(segments):
+        knots.append(k[:-1] + t0)
+        P.append(p)
+        V.append(v)
+        A.append(a)
+        J.append(j)
+        seg.append(np.full(len(p), i))
+        t0 += k[-1]
+        times.append(t0)
+    return Trajectory(
+        knots=np.append(np.concatenate(knots), t0),
+        position=np.vstack(P),
+        velocity=np.vstack(V),
+        acceleration=np.vstack(A),
+        jerk=np.vstack(J),
+        segment=np.concatenate(seg),
+        waypoints=W,
+        waypoint_times=np.array(times),
+        waypoint_velocities=VW,
+        method=method,
+        joint_names=names,
+    )
+
+
+def _standstill(W: np.ndarray, method: str, names: tuple[str, ...]) -> Trajectory:
+    n = W.shape[1]
+    z = np.zeros((1, n))
+    return Trajectory(np.zeros(2), W[:1], z, z, z, np.zeros(1, np.int64), W[:1], np.zeros(1), z, method, names)
+
+
+def time_path(
+    path_or_waypoints: Any,
+    limits: Limits | None = None,
+    method: Method = "blended",
+    checker: CollisionChecker | None = None,
+    *,
+    robot: Robot | None = None,
+    moving_time: float = SDK_MOVING_TIME,
+    accel_time: float = SDK_ACCEL_TIME,
+    validate_result: bool = True,
+) -> Trajectory:
+    """Time a joint-space path: the fastest jerk-limited motion through its waypoints.
+
+    Args:
+        path_or_waypoints: The planner's ``Path`` (anything with ``.waypoints``) or a (K, n) array
+            of waypoints [rad], K >= 2; the straight segments between them must be the checked ones.
+            Consecutive duplicates are dropped.
+        limits: Kinematic limits; None for :meth:`Limits.default` of the robot.
+        method: "blended" (pass through the waypoints), "rest" (stop at each) or "fixed" (the SDK's
+            hand-set moving_time / accel_time per waypoint). See the module docstring.
+        checker: Collision checker for the blended corridor and the validation (with the checker's
+            margin); None to check limits only.
+        robot: The robot (for default limits and joint range) when there is no checker; default
+            the packaged RX-200.
+        moving_time: ``fixed`` only: time per waypoint [s] (SDK default 2.0 s).
+        accel_time: ``fixed`` only: velocity ramp time per waypoint [s] (SDK default 0.3 s).
+        validate_result: Validate before returning (default). Turn off only to time the timing
+            itself; the result is then unchecked.
+
+    Returns:
+        The trajectory; it has passed :func:`validate` with ``checker`` and ``limits``.
+
+    Raises:
+        InputError: Bad waypoints (shape, non-finite, outside the joint range), method, limits or
+            SDK times.
+        TrajectoryError: Ruckig finds no trajectory, or even the rest-to-rest motion along the
+            waypoints breaks a limit or collides (the path itself is invalid).
+    """
+    if method not in _METHODS:
+        raise InputError(f"method must be one of {', '.join(_METHODS)}, got {method!r}")
+    rob = _robot_of(checker, robot)
+    if limits is None:
+        limits = Limits.default(rob)
+    if not isinstance(limits, Limits):
+        raise InputError(f"limits must be a Limits (e.g. Limits.default(robot)), got {type(limits).__name__}")
+    n = len(limits.joint_names)
+    W = _as_waypoints(path_or_waypoints, n)
+    lower, upper = _position_bounds(limits, checker)
+    if lower is None:
+        lower, upper = np.asarray(rob.lower), np.asarray(rob.upper)
+    tol = LIMIT_TOLERANCE
+    out_of_range = (W < lower - tol * np.maximum(1, np.abs(lower))) | (W > upper + tol * np.maximum(1, np.abs(upper)))
+    if np.any(out_of_range):
+        k, j = (int(x) for x in np.argwhere(out_of_range)[0])
+        raise InputError(
+            f"waypoint {k} has {limits.joint_names[j]} = {W[k, j]:.6f} rad outside its range "
+            f"[{lower[j]:.6f}, {upper[j]:.6f}] rad; clamp or re-plan the path"
+        )
+    if method == "fixed":
+        for name, value in (("moving_time", moving_time), ("accel_time", accel_time)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a positive time [s], got {value!r}")
+        if accel_time > moving_time / 2:
+            raise InputError(f"accel_time {accel_time} s must be at most half of moving_time {moving_time} s")
+    W = _dedupe(W)
+    names = limits.joint_names
+    if len(W) == 1:
+        traj = _standstill(W, method, names)
+    else:
+        solver = _Ruckig(limits)
+        if method == "fixed":
+            traj = _time_fixed(solver, W, limits, float(moving_time), float(accel_time))
+        elif method == "rest":
+            traj = _time_rest(solver, W)
+        else:
+            # validated segment by segment inside, as it must re-time the segments that fail
+            return _time_blended(solver, W, checker, limits, lower, upper, validate_result)
+    if validate_result:
+        validate(traj, checker, _with_bounds(limits, lower, upper), raise_on_violation=True)
+    return traj
+
+
+def _with_bounds(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits:
+    if limits.lower is not None:
+        return limits
+    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)
+
+
+def _rest_segment(solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, **kw: Any) -> tuple[np.ndarray, ...]:
+    z = np.zeros_like(q0)
+    tr = solver.solve(q0, z, q1, z, out=RuckigTrajectory(solver.n), **kw)
+    if tr is None:
+        raise TrajectoryError(
+            f"ruckig found no rest-to-rest motion from {np.round(q0, 6).tolist()} to {np.round(q1, 6).tolist()} "
+            f"rad with {solver.limits!r}; check the limits"
+        )
+    return _pieces(tr, solver.n)
+
+
+def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
+    segs = [_rest_segment(solver, W[i], W[i + 1]) for i in range(len(W) - 1)]
+    return _assemble(segs, W, np.zeros_like(W), "rest", solver.limits.joint_names)
+
+
+def _time_fixed(solver: _Ruckig, W: np.ndarray, limits: Limits, moving_time: float, accel_time: float) -> Trajectory:
+    # The SDK's servo profile is a velocity trapezoid of moving_time with ramps of accel_time:
+    # peak speed d / (moving_time - accel_time), acceleration peak / accel_time, per joint. Ruckig,
+    # given that acceleration (capped by the limits) and moving_time as its minimum duration,
+    # produces the same move with jerk-limited corners, on the straight line.
+    segs = []
+    for i in range(len(W) - 1):
+        d = np.abs(W[i + 1] - W[i])
+        a = d / (accel_time * (moving_time - accel_time))
+        a = np.where(a > 1e-9, np.minimum(a, limits.acceleration), limits.acceleration)
+        segs.append(_rest_segment(solver, W[i], W[i + 1], minimum_duration=moving_time, max_acceleration=a))
+    return _assemble(segs, W, np.zeros_like(W), "fixed", limits.joint_names)
+
+
+def _time_blended(
+    solver: _Ruckig,
+    W: np.ndarray,
+    checker: Any,
+    limits: Limits,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    validate_result: bool,
+) -> Trajectory:
+    K, n = W.shape
+    names = limits.joint_names
+    z = np.zeros(n)
+    T_rest = np.empty(K - 1)
+    for i in range(K - 1):
+        tr = solver.solve(W[i], z, W[i + 1], z)
+        if tr is None:
+            _rest_segment(solver, W[i], W[i + 1])  # raises the explanatory TrajectoryError
+        T_rest[i] = tr.duration
+    cands = _vertex_candidates(W, T_rest, limits.velocity)
+    levels = _blend_levels(solver, W, cands, lower, upper)
+    bounded = _with_bounds(limits, lower, upper)
+
+    cache: dict[tuple[int, int, int], tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
+
+    def segment(i: int) -> tuple[tuple[np.ndarray, ...], list[Violation], int, int]:
+        key = (i, levels[i], levels[i + 1])
+        if key not in cache:
+            if levels[i] == 0 and levels[i + 1] == 0:
+                pieces = _rest_segment(solver, W[i], W[i + 1])
+            else:
+                tr = solver.solve(W[i], cands[i][levels[i]], W[i + 1], cands[i + 1][levels[i + 1]],
+                                  out=RuckigTrajectory(n))  # fmt: skip
+                if tr is None:  # cannot happen for a level the DP chose, but never trust silently
+                    levels[i] = levels[i + 1] = 0
+                    return segment(i)
+                pieces = _pieces(tr, n)
+            viol: list[Violation] = []
+            n_lim = n_col = 0
+            if validate_result:
+                knots, P, V, A, J = pieces
+                viol, n_lim = _limit_violations(knots, P, V, A, J, bounded, lower, upper)
+                if checker is not None:
+                    times = _collision_times(knots, P, V, A, J)
+                    Q, _, _ = _eval_intervals(knots, P, V, A, J, times)
+                    viol += _collision_violations(times, Q, checker)
+                    n_col = len(times)
+            cache[key] = (pieces, viol, n_lim, n_col)
+        return cache[key]
+
+    while True:
+        results = [segment(i) for i in range(K - 1)]
+        bad = [i for i, r in enumerate(results) if r[1]]
+        if not bad:
+            break
+        reduced = False
+        for i in bad:
+            for k in (i, i + 1):
+                if 0 < k < K - 1 and levels[k] > 0:
+                    levels[k] -= 1
+                    reduced = True
+        if not reduced:  # a failing segment already at rest at both ends: the path itself is bad
+            i = bad[0]
+            ValidationReport(tuple(results[i][1]), results[i][2], results[i][3]).raise_if_invalid()
+    VW = np.array([cands[k][levels[k]] for k in range(K)])
+    traj = _assemble([r[0] for r in results], W, VW, "blended", names)
+    if validate_result:
+        # The segments were validated one by one above (the same checks validate() runs); what
+        # remains is continuity across the joins and knots.
+        cont = _continuity_violations(traj, bounded)
+        if cont:
+            ValidationReport(tuple(cont), 0, 0).raise_if_invalid()
+    return traj
