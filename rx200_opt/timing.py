@@ -88,9 +88,10 @@ SDK_ACCEL_TIME = 0.3
 #: Pass-through velocities tried at each interior waypoint by ``method="blended"``, as multiples of
 #: the waypoint's tangent ``(q[i+1] - q[i-1]) / (T[i-1] + T[i])`` (``T``: the rest-to-rest durations
 #: of the two adjacent segments; each joint clipped to its velocity limit). Ascending: index 0 is a
-#: stop. On the swap mission this ladder comes within 1 % of the best pass-through velocities a
-#: generic optimiser (Nelder-Mead over all of them) finds, at a hundredth of the cost.
-BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5)
+#: stop. On the swap mission the chain this ladder gives is as fast as the best a Nelder-Mead search
+#: over all pass-through velocities finds (0.861 vs 0.863 of rest-to-rest), at a hundredth of the
+#: cost; the rungs above 1.5 let a path of many short collinear segments reach full speed.
+BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
@@ -644,7 +645,7 @@ def _stationary_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.nda
     return np.concatenate(out) if out else np.empty(0)
 
 
-def _limit_violations(
+def _check(
     knots: np.ndarray,
     P: np.ndarray,
     V: np.ndarray,
@@ -653,24 +654,29 @@ def _limit_violations(
     limits: Limits,
     lower: np.ndarray | None,
     upper: np.ndarray | None,
+    checker: Any = None,
     offset: float = 0.0,
-) -> tuple[list[Violation], int]:
-    """Limit violations of a piecewise-constant-jerk trajectory (local times, reported + offset)."""
+) -> tuple[list[Violation], int, int]:
+    """Limit and collision violations of constant-jerk intervals (local times, reported + offset).
+
+    Returns:
+        The violations, the number of limit samples and the number of collision samples.
+    """
     T = knots[-1]
     names = limits.joint_names
     grid = np.arange(0.0, T, LIMIT_SAMPLE_PERIOD)
     t = np.unique(np.concatenate((grid, knots, _stationary_times(knots, P, V, A, J))))
     q, qd, qdd = _eval_intervals(knots, P, V, A, J, t)
-    # the left-hand limits at the knots (the right-hand values are already in q, qd, qdd)
-    dt = np.diff(knots)[:, None]
-    qdd_left = A + dt * J
     tol = LIMIT_TOLERANCE
     out: list[Violation] = []
 
     def scan(values: np.ndarray, times: np.ndarray, kind: str, bound: np.ndarray) -> None:
-        for jn in range(values.shape[1]):
+        over = np.abs(values) > bound * (1 + tol)
+        if not over.any():
+            return
+        for jn in np.flatnonzero(over.any(axis=0)).tolist():
             b = bound[jn]
-            for i0, i1 in _runs(np.abs(values[:, jn]) > b * (1 + tol)):
+            for i0, i1 in _runs(over[:, jn]):
                 seg = values[i0 : i1 + 1, jn]
                 w = int(np.argmax(np.abs(seg)))
                 out.append(
@@ -679,36 +685,48 @@ def _limit_violations(
                 )  # fmt: skip
 
     scan(qd, t, "velocity", limits.velocity)
+    # acceleration is linear per interval: also check the left-hand values at the knots
+    qdd_left = A + np.diff(knots)[:, None] * J
     scan(np.vstack((qdd, qdd_left)), np.concatenate((t, knots[1:])), "acceleration", limits.acceleration)
     # jerk is constant per interval: exact, no sampling needed
     scan(J, knots[:-1], "jerk", limits.jerk)
     if lower is not None and upper is not None:
-        for jn in range(q.shape[1]):
-            lo, hi = lower[jn], upper[jn]
-            tl, th = tol * max(1.0, abs(lo)), tol * max(1.0, abs(hi))
-            for mask, bound in ((q[:, jn] < lo - tl, lo), (q[:, jn] > hi + th, hi)):
-                for i0, i1 in _runs(mask):
+        tl, th = tol * np.maximum(1.0, np.abs(lower)), tol * np.maximum(1.0, np.abs(upper))
+        below, above = q < lower - tl, q > upper + th
+        for mask, bounds in ((below, lower), (above, upper)):
+            if not mask.any():
+                continue
+            for jn in np.flatnonzero(mask.any(axis=0)).tolist():
+                for i0, i1 in _runs(mask[:, jn]):
                     seg = q[i0 : i1 + 1, jn]
-                    w = int(np.argmax(np.abs(seg - bound)))
+                    w = int(np.argmax(np.abs(seg - bounds[jn])))
                     out.append(
                         Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
-                                  float(bound))
+                                  float(bounds[jn]))
                     )  # fmt: skip
-    return out, len(t)
+    n_col = 0
+    if checker is not None:
+        times = _collision_times(t, q)
+        Qc = _eval_intervals(knots, P, V, A, J, times)[0]
+        out += _collision_violations(times, Qc, checker, offset)
+        n_col = len(times)
+    return out, len(t), n_col
 
 
-def _collision_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """Times whose configurations are at most :data:`COLLISION_STEP` of joint motion apart."""
-    T = knots[-1]
+def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Times whose configurations are at most :data:`COLLISION_STEP` of joint motion apart.
+
+    Args:
+        t: Dense sample times (N,), sorted, from 0 to the end, at most 1 ms apart [s].
+        q: The configurations there (N, n) [rad].
+    """
+    T = t[-1]
     if T <= 0.0:
         return np.zeros(1)
-    # Dense samples, then equal steps of cumulative max-joint motion (an upper bound of the max-norm
-    # distance between any two times), with 1 % slack for the linearisation inside a 1 ms step.
-    t = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), knots)))
-    q, _, _ = _eval_intervals(knots, P, V, A, J, t)
+    # Equal steps of cumulative max-joint motion along the dense samples (an upper bound of the
+    # max-norm distance between any two times), with 1 % slack for the linearisation inside a step.
     s = np.concatenate(([0.0], np.cumsum(np.abs(np.diff(q, axis=0)).max(axis=1))))
-    step = 0.99 * COLLISION_STEP
-    n = max(1, math.ceil(s[-1] / step))
+    n = max(1, math.ceil(s[-1] / (0.99 * COLLISION_STEP)))
     levels = np.linspace(0.0, s[-1], n + 1)
     # np.interp needs increasing s: where the arm stands still s is flat; keep the first such time
     keep = np.concatenate(([True], np.diff(s) > 0))
@@ -773,24 +791,6 @@ def _position_bounds(limits: Limits, checker: Any) -> tuple[np.ndarray | None, n
     return None, None
 
 
-def _segment_report(
-    traj: Trajectory, i: int, checker: Any, limits: Limits, lower: np.ndarray | None, upper: np.ndarray | None
-) -> tuple[list[Violation], int, int]:
-    """Limits and collisions of segment ``i`` (every violation, in trajectory time)."""
-    sl = traj.segment_slice(i)
-    t0 = float(traj.knots[sl.start])
-    knots = traj.knots[sl.start : sl.stop + 1] - t0
-    P, V, A, J = (x[sl] for x in (traj.position, traj.velocity, traj.acceleration, traj.jerk))
-    out, n_lim = _limit_violations(knots, P, V, A, J, limits, lower, upper, t0)
-    n_col = 0
-    if checker is not None:
-        times = _collision_times(knots, P, V, A, J)
-        Q, _, _ = _eval_intervals(knots, P, V, A, J, times)
-        out += _collision_violations(times, Q, checker, t0)
-        n_col = len(times)
-    return out, n_lim, n_col
-
-
 def validate(
     traj: Trajectory,
     checker: CollisionChecker | None = None,
@@ -806,7 +806,7 @@ def validate(
       :data:`LIMIT_TOLERANCE` (1e-9). Jerk is constant per interval and is checked exactly.
     * Continuity: position, velocity and acceleration agree on both sides of every knot (so also at
       every segment join) to 1e-9 rad and 1e-9 of the velocity and acceleration limits.
-    * Collisions (with a checker): one batched ``checker.are_free`` call per segment on samples at
+    * Collisions (with a checker): one batched ``checker.are_free`` call on samples at
       most :data:`COLLISION_STEP` (0.005 rad, max over joints) of joint motion apart, with the
       checker's own margin.
 
@@ -834,13 +834,9 @@ def validate(
     if len(limits.joint_names) != traj.position.shape[1]:
         raise InputError(f"limits have {len(limits.joint_names)} joints, the trajectory {traj.position.shape[1]}")
     lower, upper = _position_bounds(limits, checker)
-    violations: list[Violation] = []
-    n_lim = n_col = 0
-    for i in np.unique(traj.segment).tolist():
-        v, a, b = _segment_report(traj, i, checker, limits, lower, upper)
-        violations += v
-        n_lim += a
-        n_col += b
+    violations, n_lim, n_col = _check(
+        traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk, limits, lower, upper, checker
+    )
     violations += _continuity_violations(traj, limits)
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
     report = ValidationReport(tuple(violations), n_lim, n_col)
@@ -882,37 +878,28 @@ class _Ruckig:
         self.inp.synchronization = Synchronization.Phase
         self.scratch = RuckigTrajectory(n)
         self.limits = limits
+        # the 1-DOF problem of a straight rest-to-rest segment in its normalised coordinate
+        self.otg1 = Ruckig(1)
+        self.inp1 = InputParameter(1)
+        self.inp1.current_position, self.inp1.target_position = [0.0], [1.0]
+        self.inp1.current_velocity = self.inp1.target_velocity = [0.0]
+        self.inp1.current_acceleration = self.inp1.target_acceleration = [0.0]
 
     def solve(
-        self,
-        q0: np.ndarray,
-        v0: np.ndarray,
-        q1: np.ndarray,
-        v1: np.ndarray,
-        out: RuckigTrajectory | None = None,
-        minimum_duration: float | None = None,
-        max_acceleration: np.ndarray | None = None,
+        self, q0: np.ndarray, v0: np.ndarray, q1: np.ndarray, v1: np.ndarray, out: RuckigTrajectory | None = None
     ) -> RuckigTrajectory | None:
-        """A time-optimal segment, or None when ruckig finds none."""
+        """The time-optimal state-to-state segment (zero boundary accelerations), or None if none."""
         inp = self.inp
         inp.current_position = q0.tolist()
         inp.current_velocity = v0.tolist()
         inp.target_position = q1.tolist()
         inp.target_velocity = v1.tolist()
-        inp.minimum_duration = minimum_duration
-        if max_acceleration is not None:
-            inp.max_acceleration = max_acceleration.tolist()
         tr = self.scratch if out is None else out
         try:
             res = self.otg.calculate(inp, tr)
         except RuntimeError:  # ruckig raises on inputs it rejects
-            res = Result.Error
-        finally:
-            if max_acceleration is not None:
-                inp.max_acceleration = self.limits.acceleration.tolist()
-        if res not in (Result.Working, Result.Finished):
             return None
-        return tr
+        return tr if res in (Result.Working, Result.Finished) else None
 
 
 def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
@@ -1131,15 +1118,49 @@ def _with_bounds(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits
     return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)
 
 
-def _rest_segment(solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, **kw: Any) -> tuple[np.ndarray, ...]:
-    z = np.zeros_like(q0)
-    tr = solver.solve(q0, z, q1, z, out=RuckigTrajectory(solver.n), **kw)
-    if tr is None:
+def _rest_segment(
+    solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, minimum_duration: float | None = None, path_accel: float = np.inf
+) -> tuple[np.ndarray, ...]:
+    """Rest-to-rest on the straight segment, phase-synchronised: as constant-jerk intervals.
+
+    Phase synchronisation means every joint follows the same normalised profile ``s(t)`` from 0 to
+    1, ``q(t) = q0 + s(t) (q1 - q0)``; ruckig solves that profile directly as a 1-DOF problem with
+    the tightest joint's limits divided by its travel (``max_velocity = min_j v_j / |d_j|``, ...).
+    This is the time-optimal straight motion and stays on the line to rounding, where ruckig's own
+    5-DOF phase synchronisation falls back to time synchronisation (and leaves the line) whenever
+    per-joint limits are not proportional to the travel, as in the ``fixed`` baseline.
+
+    Args:
+        solver: The solver (its limits are used).
+        q0: Start configuration (n,) [rad].
+        q1: End configuration (n,) [rad], different from ``q0``.
+        minimum_duration: Lower bound on the duration [s] (``fixed``).
+        path_accel: Cap on the normalised acceleration ``|s''|`` [1/s^2] (``fixed``).
+
+    Raises:
+        TrajectoryError: Ruckig found no motion (it reports an error).
+    """
+    d = q1 - q0
+    ad = np.abs(d)
+    moving = ad > 0.0
+    lim = solver.limits
+    inp = solver.inp1
+    inp.max_velocity = [float(np.min(lim.velocity[moving] / ad[moving]))]
+    inp.max_acceleration = [float(min(np.min(lim.acceleration[moving] / ad[moving]), path_accel))]
+    inp.max_jerk = [float(np.min(lim.jerk[moving] / ad[moving]))]
+    inp.minimum_duration = minimum_duration
+    tr = RuckigTrajectory(1)
+    try:
+        res = solver.otg1.calculate(inp, tr)
+    except RuntimeError as exc:
+        res = exc
+    if res not in (Result.Working, Result.Finished):
         raise TrajectoryError(
             f"ruckig found no rest-to-rest motion from {np.round(q0, 6).tolist()} to {np.round(q1, 6).tolist()} "
-            f"rad with {solver.limits!r}; check the limits"
+            f"rad with {lim!r} ({res}); check the limits"
         )
-    return _pieces(tr, solver.n)
+    knots, S, SD, SDD, SJ = _pieces(tr, 1)
+    return knots, q0 + S * d, SD * d, SDD * d, SJ * d
 
 
 def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
@@ -1148,16 +1169,13 @@ def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
 
 
 def _time_fixed(solver: _Ruckig, W: np.ndarray, limits: Limits, moving_time: float, accel_time: float) -> Trajectory:
-    # The SDK's servo profile is a velocity trapezoid of moving_time with ramps of accel_time:
-    # peak speed d / (moving_time - accel_time), acceleration peak / accel_time, per joint. Ruckig,
-    # given that acceleration (capped by the limits) and moving_time as its minimum duration,
-    # produces the same move with jerk-limited corners, on the straight line.
-    segs = []
-    for i in range(len(W) - 1):
-        d = np.abs(W[i + 1] - W[i])
-        a = d / (accel_time * (moving_time - accel_time))
-        a = np.where(a > 1e-9, np.minimum(a, limits.acceleration), limits.acceleration)
-        segs.append(_rest_segment(solver, W[i], W[i + 1], minimum_duration=moving_time, max_acceleration=a))
+    # The SDK's servo profile is a velocity trapezoid of moving_time with ramps of accel_time, the
+    # same for every joint: in the normalised coordinate s (0 -> 1) a peak speed of
+    # 1 / (moving_time - accel_time) reached in accel_time. Ruckig, given that acceleration (and the
+    # joint limits) and moving_time as its minimum duration, produces that move with jerk-limited
+    # corners, on the straight line; a segment the limits cannot fit in moving_time takes longer.
+    a_s = 1.0 / (accel_time * (moving_time - accel_time))
+    segs = [_rest_segment(solver, W[i], W[i + 1], moving_time, a_s) for i in range(len(W) - 1)]
     return _assemble(segs, W, np.zeros_like(W), "fixed", limits.joint_names)
 
 
@@ -1172,13 +1190,8 @@ def _time_blended(
 ) -> Trajectory:
     K, n = W.shape
     names = limits.joint_names
-    z = np.zeros(n)
-    T_rest = np.empty(K - 1)
-    for i in range(K - 1):
-        tr = solver.solve(W[i], z, W[i + 1], z)
-        if tr is None:
-            _rest_segment(solver, W[i], W[i + 1])  # raises the explanatory TrajectoryError
-        T_rest[i] = tr.duration
+    rest = [_rest_segment(solver, W[i], W[i + 1]) for i in range(K - 1)]
+    T_rest = np.array([r[0][-1] for r in rest])
     cands = _vertex_candidates(W, T_rest, limits.velocity)
     levels = _blend_levels(solver, W, cands, lower, upper)
     bounded = _with_bounds(limits, lower, upper)
@@ -1189,7 +1202,7 @@ def _time_blended(
         key = (i, levels[i], levels[i + 1])
         if key not in cache:
             if levels[i] == 0 and levels[i + 1] == 0:
-                pieces = _rest_segment(solver, W[i], W[i + 1])
+                pieces = rest[i]
             else:
                 tr = solver.solve(W[i], cands[i][levels[i]], W[i + 1], cands[i + 1][levels[i + 1]],
                                   out=RuckigTrajectory(n))  # fmt: skip
@@ -1200,13 +1213,7 @@ def _time_blended(
             viol: list[Violation] = []
             n_lim = n_col = 0
             if validate_result:
-                knots, P, V, A, J = pieces
-                viol, n_lim = _limit_violations(knots, P, V, A, J, bounded, lower, upper)
-                if checker is not None:
-                    times = _collision_times(knots, P, V, A, J)
-                    Q, _, _ = _eval_intervals(knots, P, V, A, J, times)
-                    viol += _collision_violations(times, Q, checker)
-                    n_col = len(times)
+                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker)
             cache[key] = (pieces, viol, n_lim, n_col)
         return cache[key]
 
