@@ -404,8 +404,9 @@ class World:
             lo, hi = corners.min(axis=0), corners.max(axis=0)
             overlap_x = min(hi[0], g.pad_x[1]) - max(lo[0], g.pad_x[0])
             between = abs(p[1]) < g.opening / 2 and lo[2] < g.pad_half_z and hi[2] > -g.pad_half_z
-            if between and overlap_x >= MIN_PAD_OVERLAP and (best is None or abs(p[1]) < best[1]):
-                best = (name, abs(p[1]), p, hi[1] - lo[1])
+            # of several blocks between the pads (a stack), the fingers close on the one nearest the grasp point
+            if between and overlap_x >= MIN_PAD_OVERLAP and (best is None or float(np.linalg.norm(p)) < best[1]):
+                best = (name, float(np.linalg.norm(p)), p, hi[1] - lo[1])
         if best is None:
             x, y, z = T_tool[:3, 3]
             raise TaskError(

@@ -1,1 +1,38 @@
-"""The report's pick-and-place state machine and tasks 1-5 (section II.D, Algorithms 3-4), simulated."""
+"""The report's pick-and-place state machine and tasks 1-5 (section II.D, Algorithms 3-4), simulated.
+
+* :mod:`~rx200_opt.tasks.grasps`: where the tool goes to grasp a block and to set it down upright.
+* :mod:`~rx200_opt.tasks.motion`: planned and straight-line motions, timed and played in the world.
+* :mod:`~rx200_opt.tasks.primitives`: :func:`pick`, :func:`align`, :func:`place`.
+* :mod:`~rx200_opt.tasks.missions`: :func:`run_task` (tasks 1-5) on :func:`random_scene`.
+* :mod:`~rx200_opt.tasks.reach`: :func:`tallest_tower`, the kinematic limit of task 5.
+"""
+
+from rx200_opt.tasks.grasps import ToolTarget, grasp_targets, place_targets, upright_orientations
+from rx200_opt.tasks.missions import BUDGETS, RAINBOW, Failure, TaskResult, random_scene, run_task
+from rx200_opt.tasks.motion import Motion, Mover
+from rx200_opt.tasks.primitives import Held, PickResult, PlaceResult, align, pick, place, recover
+from rx200_opt.tasks.reach import Reach, tallest_tower
+
+__all__ = [
+    "BUDGETS",
+    "RAINBOW",
+    "Failure",
+    "Held",
+    "Motion",
+    "Mover",
+    "PickResult",
+    "PlaceResult",
+    "Reach",
+    "TaskResult",
+    "ToolTarget",
+    "align",
+    "grasp_targets",
+    "pick",
+    "place",
+    "place_targets",
+    "random_scene",
+    "recover",
+    "run_task",
+    "tallest_tower",
+    "upright_orientations",
+]

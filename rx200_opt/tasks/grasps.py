@@ -171,6 +171,8 @@ def place_targets(
     centre: npt.ArrayLike,
     yaw: float | None = None,
     q0: npt.ArrayLike | None = None,
+    gripper: GripperGeometry | None = None,
+    floor: float | None = None,
 ) -> list[ToolTarget]:
     """Tool targets that put a held block's centre at ``centre`` upright, top-down first.
 
@@ -181,6 +183,10 @@ def place_targets(
         yaw: Wanted block yaw [rad] for top-down placements (any of its four symmetric values); the
             roll closest to the current wrist when None.
         q0: Configuration to stay close to [rad].
+        gripper: The finger geometry; with ``floor``, targets whose finger pads would reach below
+            ``floor`` + :data:`FINGER_CLEARANCE` are dropped (a side placement with the fingers one
+            above the other would push the lower finger into the support).
+        floor: Height of the surface the block lands on [m].
 
     Returns:
         The reachable targets, highest pitch first; empty when none is reachable.
@@ -203,6 +209,8 @@ def place_targets(
             T = ik.pose(p_tool[0], p_tool[1], p_tool[2], pitch, roll)
             p_tool = c - T[:3, :3] @ p_tb
         T = ik.pose(p_tool[0], p_tool[1], p_tool[2], pitch, roll)
+        if gripper is not None and floor is not None and lowest_pad_point(T, gripper) < floor + FINGER_CLEARANCE:
+            continue
         try:
             q = _branch(robot, T, q_ref)
             q_above = _branch(robot, _raised(T, APPROACH_CLEARANCE), q)

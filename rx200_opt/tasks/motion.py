@@ -89,6 +89,19 @@ class Mover:
         """Total played time of the motions so far [s]."""
         return float(sum(m.motion_time for m in self.motions))
 
+    def _time(self, waypoints: np.ndarray, limits: Limits) -> Trajectory:
+        """Time ``waypoints`` with :attr:`method`; if that fails validation, rest-to-rest on the same path.
+
+        Rest-to-rest stays on the checked straight segments, so it is the fallback when a blended
+        corridor does not validate.
+        """
+        try:
+            return time_path(waypoints, limits, method=self.method, checker=self.checker)
+        except TrajectoryError:
+            if self.method == "rest":
+                raise
+            return time_path(waypoints, limits, method="rest", checker=self.checker)
+
     def _play(
         self,
         label: str,
@@ -126,7 +139,7 @@ class Mover:
                         self.checker, self.world.q, q_goal, planner=self.planner, time_limit=self.time_limit, seed=seed
                     )
                     waypoints = path.waypoints
-                traj = time_path(waypoints, self.limits, method=self.method, checker=self.checker)
+                traj = self._time(waypoints, self.limits)
         except (PlanningError, TrajectoryError) as exc:
             raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
         return self._play(label, "plan", traj, time.perf_counter() - t0, exclude, None)
@@ -201,7 +214,7 @@ class Mover:
             waypoints = self.line_waypoints(T_goal)
             limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
             with self.checker.excluding(*exclude):
-                traj = time_path(waypoints, limits, method=self.method, checker=self.checker)
+                traj = self._time(waypoints, limits)
         except TaskError as exc:
             raise TaskError(f"{label}: {exc}") from exc
         except TrajectoryError as exc:

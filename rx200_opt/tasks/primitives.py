@@ -109,6 +109,31 @@ def _step(step: str, exc: Exception) -> TaskError:
     return TaskError(text if text.startswith(step) else f"{step}: {text}")
 
 
+def recover(mover: Mover, rise: float = 0.04) -> bool:
+    """After a failure, lift the tool straight up until the planning checker finds the arm free.
+
+    A collision stops the arm in contact or within the planner's margin, where no plan can start.
+    The lift leaves every block out of the planning checks (the world still checks true contact).
+
+    Returns:
+        Whether the arm is free (with the margin) afterwards.
+    """
+    checker, world = mover.checker, mover.world
+    if checker.is_free(world.q):
+        return True
+    names = tuple(world.scene.blocks) + ((world.held,) if world.held else ())
+    for _ in range(3):
+        T = mover.robot.fk(world.q)
+        T[2, 3] += rise
+        try:
+            mover.line(T, "recover: lift", exclude=names, exclude_world=())
+        except RX200Error:
+            return False
+        if checker.is_free(world.q):
+            return True
+    return False
+
+
 def _overtravel(T: np.ndarray, floor: float, gripper, margin: float) -> float:
     """How far below the place pose the guarded descent may go [m].
 
@@ -162,6 +187,8 @@ def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResul
         if do_align:
             held = align(mover, held, chosen)
         mover.line(chosen.T_above, f"{step}: lift", exclude=(block.name,))
+        if not recover(mover):  # the carried block may end within the margin of a neighbour
+            raise TaskError(f"{step}: lift: the carried block stays within the margin of another block")
     except (RX200Error, CollisionError) as exc:
         raise _step(step, exc) from exc
     return PickResult(held, chosen, grasp, tuple(mover.motions[start:]))
@@ -245,9 +272,9 @@ def place(
         raise TaskError(f"{step}: the gripper holds {world.held!r}, not {held.name!r}")
     start = len(mover.motions)
     c = np.asarray(position, dtype=float)
-    targets = place_targets(robot, held.T_tool_block, c, yaw=yaw, q0=world.q)
-    chosen = None
     floor = c[2] - held.size / 2  # the surface the block is expected to land on
+    targets = place_targets(robot, held.T_tool_block, c, yaw=yaw, q0=world.q, gripper=world.gripper, floor=floor)
+    chosen = None
     for t in targets:
         T_low = t.T.copy()
         T_low[2, 3] -= _overtravel(t.T, floor, world.gripper, checker.margin)
@@ -299,4 +326,4 @@ def place(
     return PlaceResult(settle, chosen, contact, tuple(mover.motions[start:]))
 
 
-__all__ = ["APPROACH_CLEARANCE", "Held", "PickResult", "PlaceResult", "align", "pick", "place"]
+__all__ = ["APPROACH_CLEARANCE", "Held", "PickResult", "PlaceResult", "align", "pick", "place", "recover"]

@@ -1,0 +1,439 @@
+"""Tasks 1-5 of the report (section II.D.3-6, Algorithms 3 and 4) on random simulated scenes.
+
+* Task 1 (Algorithm 3): blocks start in the positive half plane; small ones go to the left (x < 0)
+  and large ones to the right (x > 0) of the arm, in the negative half plane (y < 0).
+* Task 2: stack every block; as the report does, first move them all aside (task 1's loop with
+  every block to the right), then stack them, large ones below.
+* Task 3 (Algorithm 4): task 1 first, then line the blocks up by colour in rainbow order (red,
+  orange, yellow, green, blue, violet), large and small ones in separate lines.
+* Task 4 (Algorithm 4): task 1 first, then stack them in rainbow order, large and small apart.
+* Task 5: the tallest tower of large blocks, at the place and up to the height
+  :func:`~rx200_opt.tasks.reach.tallest_tower` computes.
+
+Each loop follows the report's state machine: detect, sort, handle the first block not yet where it
+belongs, re-detect; a failure is recorded with its reason and the loop goes on until the task is
+done, the time budget is spent, or every remaining block has failed :data:`MAX_ATTEMPTS` times.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from rx200_opt.errors import InputError, RX200Error
+from rx200_opt.robot import Robot
+from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
+from rx200_opt.tasks.motion import Mover
+from rx200_opt.tasks.primitives import Held, pick, place, recover
+from rx200_opt.world import Detection, Detector, World
+
+#: Colours in rainbow order (tasks 3 and 4).
+RAINBOW: tuple[str, ...] = ("red", "orange", "yellow", "green", "blue", "violet")
+
+#: Time budget of each task: motion plus planning time [s] (the lab's competition gave minutes).
+BUDGETS: dict[int, float] = {1: 240.0, 2: 480.0, 3: 480.0, 4: 480.0, 5: 600.0}
+
+#: Tries per block before the task gives up on it.
+MAX_ATTEMPTS = 3
+
+#: Smallest distance between block centres in a random scene [m]: room for the fingers between them.
+MIN_SPACING = 0.08
+
+#: Annulus of the random start positions in the positive half plane: radius [m] and heading [rad].
+START_RADIUS = (0.15, 0.33)
+START_HEADING = (math.radians(20.0), math.radians(160.0))
+
+#: Slot pitch of the drop grids, lines and spacing from the arm [m].
+SLOT_PITCH = 0.07
+
+#: A block counts as at its place when its centre is this close in x and y [m].
+PLACE_TOLERANCE = 0.015
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One failed step of a task.
+
+    Attributes:
+        time: Task time (motion + planning) when it failed [s].
+        block: The block being handled, or None.
+        step: Which step failed, as the primitive named it.
+        reason: Why.
+    """
+
+    time: float
+    block: str | None
+    step: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """The outcome of one task run.
+
+    Attributes:
+        task: Task number (1-5).
+        seed: Seed of the scene and the detector noise.
+        n_blocks: Blocks in the scene.
+        success: Whether every block ended where the task wants it, none tipped, within the budget.
+        blocks_handled: Pick-and-place operations that completed.
+        motion_time: Total played motion time [s].
+        planning_time: Total computing time of the motions (IK, planning, timing) [s].
+        failures: Every failure, in order, with its reason.
+        tipped: Blocks that tipped over on release.
+        height: Task 5: the tower's height in blocks (the tallest stack otherwise).
+        goal_height: Task 5: the height asked for (the kinematic reach, or the blocks available).
+        budget: The time budget [s].
+        wall_time: Wall-clock time of the run [s].
+    """
+
+    task: int
+    seed: int
+    n_blocks: int
+    success: bool
+    blocks_handled: int
+    motion_time: float
+    planning_time: float
+    failures: tuple[Failure, ...]
+    tipped: tuple[str, ...]
+    height: int
+    goal_height: int
+    budget: float
+    wall_time: float
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict (the CLI's ``--json``)."""
+        d = asdict(self)
+        d["failures"] = [asdict(f) for f in self.failures]
+        d["tipped"] = list(self.tipped)
+        return d
+
+
+# --------------------------------------------------------------------------- scenes
+def random_scene(seed: int, n_blocks: int, task: int = 1) -> Scene:
+    """A random initial scene: ``n_blocks`` upright cubes in the positive half plane, seeded.
+
+    Task 1 and 2 draw sizes and colours at random; tasks 3 and 4 use distinct (colour, size) pairs
+    in rainbow order, alternating sizes; task 5 uses large blocks only. Centres keep
+    :data:`MIN_SPACING` apart in the annulus :data:`START_RADIUS` x :data:`START_HEADING`.
+
+    Raises:
+        InputError: ``n_blocks`` out of range for the task, or the blocks do not fit.
+    """
+    if task not in BUDGETS:
+        raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
+    top = 12 if task in (3, 4) else 16
+    if not isinstance(n_blocks, int | np.integer) or not 1 <= n_blocks <= top:
+        raise InputError(f"task {task} takes 1 to {top} blocks, got {n_blocks!r}")
+    rng = np.random.default_rng(seed)
+    if task == 5:
+        specs = [(RAINBOW[i % 6], LARGE_BLOCK) for i in range(n_blocks)]
+    elif task in (3, 4):
+        pairs = [(c, s) for c in RAINBOW for s in (LARGE_BLOCK, SMALL_BLOCK)]
+        idx = rng.permutation(len(pairs))[:n_blocks]
+        specs = [pairs[i] for i in sorted(idx)]
+    else:
+        specs = [
+            (RAINBOW[int(rng.integers(6))], LARGE_BLOCK if rng.random() < 0.5 else SMALL_BLOCK) for _ in range(n_blocks)
+        ]
+    centres: list[np.ndarray] = []
+    tries = 0
+    while len(centres) < n_blocks:
+        tries += 1
+        if tries > 20000:
+            raise InputError(f"{n_blocks} blocks do not fit {MIN_SPACING} m apart in the start area; use fewer")
+        r = math.sqrt(rng.uniform(START_RADIUS[0] ** 2, START_RADIUS[1] ** 2))
+        h = rng.uniform(*START_HEADING)
+        p = np.array([r * math.cos(h), r * math.sin(h)])
+        if all(np.linalg.norm(p - c) >= MIN_SPACING for c in centres):
+            centres.append(p)
+    scene = Scene()
+    counts: dict[str, int] = {}
+    for (color, size), c in zip(specs, centres, strict=True):
+        counts[color] = counts.get(color, 0) + 1
+        label = "L" if size == LARGE_BLOCK else "S"
+        yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
+        scene.add_block(Block(f"{color}_{label}{counts[color]}", (c[0], c[1], size / 2), yaw, size, color))
+    return scene
+
+
+def drop_slots(side: int, n: int) -> list[np.ndarray]:
+    """Board places (x, y) [m] in the negative half plane, on the right (side=+1) or left (-1).
+
+    Rows at y = -0.06 and -0.13 m, columns from x = 0.13 m outward every :data:`SLOT_PITCH`.
+    """
+    slots = []
+    for k in range(n):
+        col, row = divmod(k, 2)
+        slots.append(np.array([side * (0.13 + SLOT_PITCH * col), (-0.06, -0.13)[row]]))
+    return slots
+
+
+# --------------------------------------------------------------------------- the state machine
+@dataclass
+class _Run:
+    task: int
+    seed: int
+    world: World
+    mover: Mover
+    detector: Detector
+    budget: float
+    align: bool
+    failures: list[Failure] = field(default_factory=list)
+    attempts: dict[str, int] = field(default_factory=dict)
+    handled: int = 0
+
+    @property
+    def elapsed(self) -> float:
+        return self.mover.motion_time + self.mover.planning_time
+
+    def out_of_time(self) -> bool:
+        return self.elapsed >= self.budget
+
+    def detect(self) -> dict[str, Detection]:
+        return {d.name: d for d in self.detector.detect(self.world)}
+
+    def fail(self, block: str | None, exc: Exception) -> None:
+        text = str(exc)
+        step = text.split(":", 1)[0] if ":" in text else "task"
+        self.failures.append(Failure(self.elapsed, block, step, text))
+        if block is not None:
+            self.attempts[block] = self.attempts.get(block, 0) + 1
+        # whatever happened, do not keep holding a block, and get the arm clear for the next plan
+        if self.world.held is not None:
+            self.world.release()
+        recover(self.mover)
+
+    def give_up(self, name: str) -> bool:
+        return self.attempts.get(name, 0) >= MAX_ATTEMPTS
+
+    def move(
+        self, d: Detection, xy: np.ndarray, z: float, support: tuple[str, ...] = (), yaw: float | None = 0.0
+    ) -> bool:
+        """Pick ``d`` and place its centre at (xy, z + size/2); True on success."""
+        try:
+            pr = pick(self.mover, d, do_align=self.align)
+            held: Held = pr.held
+            pl = place(self.mover, held, (xy[0], xy[1], z + held.size / 2), yaw=yaw, support=support)
+        except RX200Error as exc:
+            self.fail(d.name, exc)
+            return False
+        if pl.settle.tipped:
+            self.fail(d.name, RX200Error(f"release {d.name}: tipped over off {support or 'its support'}"))
+            return False
+        self.handled += 1
+        return True
+
+
+def _free(xy: np.ndarray, dets: dict[str, Detection], ignore: tuple[str, ...] = ()) -> bool:
+    """Whether no detected block (but those in ``ignore``) stands within 0.05 m of ``xy``."""
+    return all(np.linalg.norm(d.position[:2] - xy) > 0.05 for n, d in dets.items() if n not in ignore)
+
+
+def _aside(run: _Run, side_of: Callable[[Detection], int]) -> None:
+    """Algorithm 3: move every block of the positive half plane to a drop slot of its side.
+
+    Detect, sort by distance from the arm, move the first block still in the positive half plane
+    to the next free slot, renew the slot, detect again.
+    """
+    used: dict[int, int] = {1: 0, -1: 0}
+    while not run.out_of_time():
+        dets = run.detect()
+        todo = [d for d in dets.values() if d.position[1] > 0 and not run.give_up(d.name)]
+        if not todo:
+            return
+        todo.sort(key=lambda d: float(np.hypot(*d.position[:2])))  # by distance, as the report
+        d = todo[0]
+        side = side_of(d)
+        slots = drop_slots(side, 16)
+        while used[side] < len(slots) and not _free(slots[used[side]], dets):
+            used[side] += 1
+        if used[side] >= len(slots):
+            run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot left on side {side}"))
+            continue
+        if run.move(d, slots[used[side]], 0.0):
+            used[side] += 1
+
+
+def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, int]], stack: bool) -> None:
+    """Algorithm 4: move the blocks, in ``order``, to their places in lines or stacks.
+
+    ``places`` maps a block to (xy, group); the blocks of a group share a stack (``stack``) or
+    stand in a line at their own xy. Each round detects, finds the first block of ``order`` not at
+    its place (in a stack: not on the block below it, as detected), clears the spot if another
+    block stands there, moves the block, and detects again.
+    """
+    while not run.out_of_time():
+        dets = run.detect()
+        chosen = None
+        top_xy: dict[int, np.ndarray] = {}
+        top_z: dict[int, float] = {}
+        top_name: dict[int, str] = {}
+        placed: list[str] = []
+        for name in order:
+            xy0, group = places[name]
+            ref = top_xy.get(group, xy0) if stack else xy0
+            z = top_z.get(group, 0.0) if stack else 0.0
+            d = dets.get(name)
+            if d is None:
+                continue
+            if np.linalg.norm(d.position[:2] - ref) <= PLACE_TOLERANCE and abs(d.position[2] - z - d.size / 2) < 0.003:
+                if stack:
+                    top_xy[group], top_z[group], top_name[group] = d.position[:2].copy(), z + d.size, name
+                placed.append(name)
+                continue
+            support = (top_name[group],) if stack and group in top_name else ()
+            chosen = (d, ref, z, support)
+            break
+        if chosen is None:
+            return
+        d, xy, z, support = chosen
+        if run.give_up(d.name):
+            return
+        keep = (d.name, *placed)
+        blocker = next((o for n, o in dets.items() if n not in keep and not _free(xy, {n: o})), None)
+        if blocker is not None:
+            if run.give_up(blocker.name):
+                return
+            slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+            if slot is None:
+                run.fail(blocker.name, RX200Error(f"task {run.task}: no free slot to clear {blocker.name} to"))
+                return
+            run.move(blocker, slot, 0.0)
+            continue
+        run.move(d, xy, z, support=support)
+
+
+def _stack_height(dets: dict[str, Detection], xy: npt.ArrayLike) -> int:
+    """Blocks in the stack standing at ``xy``: each on the board or on the one below, centred on it."""
+    ref, z, n = np.asarray(xy, dtype=float), 0.0, 0
+    while True:
+        on = [
+            d
+            for d in dets.values()
+            if np.linalg.norm(d.position[:2] - ref) <= PLACE_TOLERANCE and abs(d.position[2] - z - d.size / 2) < 0.003
+        ]
+        if not on:
+            return n
+        d = on[0]
+        ref, z, n = d.position[:2], z + d.size, n + 1
+
+
+def run_task(
+    task: int,
+    seed: int = 0,
+    blocks: int = 4,
+    noise: tuple[float, float] = (0.0, 0.0),
+    budget: float | None = None,
+    robot: Robot | None = None,
+    scene: Scene | None = None,
+    align: bool | None = None,
+) -> TaskResult:
+    """Run task ``task`` on a random scene and report the outcome.
+
+    Args:
+        task: 1 to 5.
+        seed: Seed of the scene, the detector noise and the planners.
+        blocks: Number of blocks of the random scene.
+        noise: Detector noise: (position sigma [m], yaw sigma [rad]).
+        budget: Time budget (motion + planning) [s]; :data:`BUDGETS` when None.
+        robot: The robot model (the packaged RX-200 when None).
+        scene: A scene to use instead of a random one (it is modified).
+        align: Use the align step on every pick; by default only with detector noise.
+
+    Returns:
+        The result; failures are recorded in it, never raised.
+
+    Raises:
+        InputError: A bad task number, block count or noise.
+    """
+    from rx200_opt.collision import CollisionChecker
+
+    t_wall = time.perf_counter()
+    if task not in BUDGETS:
+        raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
+    robot = Robot() if robot is None else robot
+    scene = random_scene(seed, blocks, task) if scene is None else scene
+    checker = CollisionChecker(robot, scene)
+    world = World(checker)
+    detector = Detector(noise[0], noise[1], seed=seed + 7919)
+    if align is None:
+        align = noise[0] > 0 or noise[1] > 0
+    run = _Run(task, seed, world, Mover(world, seed=seed), detector, BUDGETS[task] if budget is None else budget, align)
+    names = sorted(scene.blocks)
+    goal_height = 0
+    height = 0
+    if task == 1:
+        _aside(run, lambda d: 1 if d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1)
+        dets = run.detect()
+        ok = all(
+            d.position[1] < 0 and (d.position[0] > 0) == (d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK))
+            for d in dets.values()
+        )
+    elif task == 2:
+        _aside(run, lambda d: 1)
+        dets = run.detect()
+        order = sorted(dets, key=lambda n: (-dets[n].size, n))
+        base = np.array([-0.20, -0.06])
+        _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
+        dets = run.detect()
+        height = _stack_height(dets, base)
+        ok = height == len(names)
+    elif task in (3, 4):
+        _aside(run, lambda d: 1 if d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1)
+        dets = run.detect()
+        large = sorted((n for n in dets if dets[n].size > 0.03), key=lambda n: RAINBOW.index(dets[n].color))
+        small = sorted((n for n in dets if dets[n].size <= 0.03), key=lambda n: RAINBOW.index(dets[n].color))
+        places: dict[str, tuple[np.ndarray, int]] = {}
+        if task == 3:
+            for i, n in enumerate(large):
+                places[n] = (np.array([-0.175 + SLOT_PITCH * i, 0.30]), 0)
+            for i, n in enumerate(small):
+                places[n] = (np.array([-0.175 + SLOT_PITCH * i, 0.20]), 1)
+        else:
+            for n in large:
+                places[n] = (np.array([0.10, 0.20]), 0)
+            for n in small:
+                places[n] = (np.array([-0.10, 0.20]), 1)
+        order = large + small
+        _arrange(run, order, places, stack=task == 4)
+        dets = run.detect()
+        if task == 3:
+            ok = all(np.linalg.norm(dets[n].position[:2] - xy) <= PLACE_TOLERANCE for n, (xy, _) in places.items())
+        else:
+            heights = (_stack_height(dets, (0.10, 0.20)), _stack_height(dets, (-0.10, 0.20)))
+            ok = heights == (len(large), len(small))
+            height = max(heights)
+    else:
+        from rx200_opt.tasks.reach import tallest_tower
+
+        reach = tallest_tower(robot, LARGE_BLOCK)
+        goal_height = min(reach.blocks, len(names))
+        base = np.array(reach.position)
+        dets = run.detect()
+        order = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))[:goal_height]
+        _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
+        dets = run.detect()
+        height = _stack_height(dets, base)
+        ok = height >= goal_height
+    success = bool(ok and not world.tipped and run.elapsed <= run.budget)
+    return TaskResult(
+        task=task,
+        seed=seed,
+        n_blocks=len(names),
+        success=success,
+        blocks_handled=run.handled,
+        motion_time=run.mover.motion_time,
+        planning_time=run.mover.planning_time,
+        failures=tuple(run.failures),
+        tipped=tuple(world.tipped),
+        height=height,
+        goal_height=goal_height,
+        budget=run.budget,
+        wall_time=time.perf_counter() - t_wall,
+    )
