@@ -108,6 +108,8 @@ class KinematicParameters:
         joint_names: Joint names, in order.
         tool_aligned: Whether the tool frame has the gripper frame's axes (Rt = I).
         multi_turn: Whether a joint's range admits values 2 pi apart.
+        lower_slack: ``lower - LIMIT_SLACK`` [rad].
+        upper_slack: ``upper + LIMIT_SLACK`` [rad].
     """
 
     R0: tuple[tuple[float, float, float], ...]
@@ -125,6 +127,8 @@ class KinematicParameters:
     joint_names: tuple[str, ...]
     tool_aligned: bool
     multi_turn: bool
+    lower_slack: tuple[float, ...]
+    upper_slack: tuple[float, ...]
 
     @property
     def shoulder_height(self) -> float:
@@ -191,6 +195,8 @@ def parameters(robot: Robot) -> KinematicParameters:
         upper=tuple(float(v) for v in robot.upper),
         joint_names=robot.joint_names,
         # whether some joint's range admits two values 2 pi apart (then solutions have 2 pi variants)
+        lower_slack=tuple(float(v) - LIMIT_SLACK for v in robot.lower),
+        upper_slack=tuple(float(v) + LIMIT_SLACK for v in robot.upper),
         tool_aligned=bool(np.array_equal(frame.placement.rotation, np.eye(3))),
         multi_turn=bool(np.any(robot.upper - robot.lower >= 2.0 * math.pi - 2.0 * LIMIT_SLACK)),
     )
@@ -224,20 +230,21 @@ def _fast_pose(T: npt.ArrayLike) -> list[list[float]]:
     else:
         rows = as_pose(T).tolist()
     r0, r1, r2, r3 = rows
-    ok = r3 == [0.0, 0.0, 0.0, 1.0] and all(math.isfinite(v) for row in rows for v in row)
-    if ok:
-        # orthonormal columns and det +1, to 1e-9
-        for i in range(3):
-            for j in range(i, 3):
-                dot = r0[i] * r0[j] + r1[i] * r1[j] + r2[i] * r2[j]
-                if abs(dot - (1.0 if i == j else 0.0)) > 1e-9:
-                    ok = False
-        det = (
-            r0[0] * (r1[1] * r2[2] - r1[2] * r2[1])
-            - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-            + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
-        )
-        ok = ok and det > 0.0
+    a00, a01, a02, x = r0
+    a10, a11, a12, y = r1
+    a20, a21, a22, z = r2
+    # orthonormal columns to 1e-9 (written "not <=" so that NaN fails), det +1, finite translation
+    ok = (
+        r3 == [0.0, 0.0, 0.0, 1.0]
+        and abs(a00 * a00 + a10 * a10 + a20 * a20 - 1.0) <= 1e-9
+        and abs(a01 * a01 + a11 * a11 + a21 * a21 - 1.0) <= 1e-9
+        and abs(a02 * a02 + a12 * a12 + a22 * a22 - 1.0) <= 1e-9
+        and abs(a00 * a01 + a10 * a11 + a20 * a21) <= 1e-9
+        and abs(a00 * a02 + a10 * a12 + a20 * a22) <= 1e-9
+        and abs(a01 * a02 + a11 * a12 + a21 * a22) <= 1e-9
+        and a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20) > 0.0
+        and math.isfinite(x + y + z)
+    )
     if not ok:
         rows = as_pose(T).tolist()
     return rows
@@ -293,7 +300,7 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
     if ph > 1e-12:
         miss = math.asin(min(1.0, abs(ay * px - ax * py) / ph))
         if miss > orientation_tol:
-            return [], math.inf, miss
+            return [], math.inf, miss, (px, py, pz)
     # eqs. 6-7: the waist heading. On the waist axis the approach decides; if it is vertical too the
     # waist is free and the hint (q0's waist, else 0) is kept.
     rho = math.hypot(pwx, pwy)
@@ -329,6 +336,7 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
     )
     rot_err = 2.0 * math.asin(min(1.0, math.sqrt(chord2) / (2.0 * math.sqrt(2.0))))
     a2, a3, b2, b3, sx, d1 = P.a2, P.a3, P.beta2, P.beta3, P.sx, P.d1
+    pi, W = math.pi, TWO_PI
     r_front = c1 * pwx + s1 * pwy
     out = []
     reach_excess = math.inf
@@ -352,21 +360,23 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
         s3 = math.sqrt(max(0.0, 1.0 - c3 * c3))
         base = math.atan2(v, u)
         cph, sph = math.cos(ph), math.sin(ph)
+        q1, q5w = (th1 + pi) % W - pi, (th5 + pi) % W - pi
         for delta, sd in ((-d, -s3), (d, s3)) if d > 0.0 else ((0.0, 0.0),):
             # eqs. 9-11: the upper arm's angle above r from the triangle
             gamma2 = base - math.atan2(a3 * sd, a2 + a3 * c3)
-            q2 = _wrap(b2 - gamma2)  # eq. 12: theta2_final = atan(4) - theta2
-            q3 = _wrap(b3 - b2 - delta)  # eq. 13: theta3_final = atan(4) + theta3 (URDF signs)
-            q4 = _wrap(ph - q2 - q3)
+            # (x + pi) % 2pi - pi wraps to [-pi, pi), inlined: a call costs more than the arithmetic
+            q2 = (b2 - gamma2 + pi) % W - pi  # eq. 12: theta2_final = atan(4) - theta2
+            q3 = (b3 - b2 - delta + pi) % W - pi  # eq. 13: theta3_final = atan(4) + theta3 (URDF signs)
+            q4 = (ph - q2 - q3 + pi) % W - pi
             # elbow above the shoulder-wrist line (mirrored when the wrist is behind the shoulder)
             elbow_up = (delta < 0.0) == (u >= 0.0)
             # the reached tool point by the closed-form FK of the same parameters (tested == Pinocchio)
             g3 = gamma2 + delta
             rr = sx + a2 * math.cos(gamma2) + a3 * math.cos(g3) + d6 * cph
             zz = d1 + a2 * math.sin(gamma2) + a3 * math.sin(g3) - d6 * sph
-            pos_err = math.sqrt((cc * rr - px) ** 2 + (ss * rr - py) ** 2 + (zz - pz) ** 2)
-            out.append(((_wrap(th1), q2, q3, q4, _wrap(th5)), front, elbow_up, pos_err, rot_err))
-    return out, reach_excess, math.inf
+            # its error is taken only for the solutions kept (see _ranked)
+            out.append(((q1, q2, q3, q4, q5w), front, elbow_up, (cc * rr, ss * rr, zz), rot_err))
+    return out, reach_excess, math.inf, (px, py, pz)
 
 
 def _variants(value: float, lo: float, hi: float) -> list[float]:
@@ -436,16 +446,27 @@ _ZERO = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, ...] | None, orientation_tol: float):
     """Every in-limit (2 pi variant of a) candidate as ``(key, q, candidate)``; raises when none."""
-    candidates, reach_excess, orient_miss = _solve(P, rows, orientation_tol, ref[0] if ref else 0.0)
+    candidates, reach_excess, orient_miss, p = _solve(P, rows, orientation_tol, ref[0] if ref else 0.0)
     r = ref or _ZERO
+    px, py, pz = p
     lo, hi = P.lower, P.upper
     found = []
     multi = P.multi_turn
-    S = LIMIT_SLACK
+    los, his = P.lower_slack, P.upper_slack
     for c in candidates:
         q = c[0]
         if multi:
             variants = list(itertools.product(*(_variants(q[i], lo[i], hi[i]) for i in range(5))))
+            if not variants:
+                continue
+        elif not (
+            los[0] <= q[0] <= his[0]
+            and los[1] <= q[1] <= his[1]
+            and los[2] <= q[2] <= his[2]
+            and los[3] <= q[3] <= his[3]
+            and los[4] <= q[4] <= his[4]
+        ):
+            continue
         elif (
             lo[0] <= q[0] <= hi[0]
             and lo[1] <= q[1] <= hi[1]
@@ -454,10 +475,10 @@ def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, .
             and lo[4] <= q[4] <= hi[4]
         ):
             variants = (q,)  # the common case: inside, and no range admits a 2 pi shift
-        elif all(lo[i] - S <= q[i] <= hi[i] + S for i in range(5)):
-            variants = (tuple(min(max(q[i], lo[i]), hi[i]) for i in range(5)),)  # on a bound up to round-off
         else:
-            continue
+            variants = (tuple(min(max(q[i], lo[i]), hi[i]) for i in range(5)),)  # on a bound up to round-off
+        e = c[3]
+        pos_err = math.sqrt((e[0] - px) ** 2 + (e[1] - py) ** 2 + (e[2] - pz) ** 2)
         for qv in variants:
             dist = (
                 (qv[0] - r[0]) ** 2
@@ -466,16 +487,16 @@ def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, .
                 + (qv[3] - r[3]) ** 2
                 + (qv[4] - r[4]) ** 2
             )
-            found.append(((not c[1], not c[2], dist), qv, c))
+            found.append(((not c[1], not c[2], dist), qv, pos_err, c[4]))
     if not found:
         _raise_no_solution(P, candidates, reach_excess, orient_miss, _describe(rows))
     return found
 
 
-def _solution(q: tuple[float, ...], c: tuple) -> IKSolution:
+def _solution(q: tuple[float, ...], pos_err: float, rot_err: float) -> IKSolution:
     arr = np.array(q)
     arr.flags.writeable = False
-    return IKSolution(arr, c[3], c[4])
+    return IKSolution(arr, pos_err, rot_err)
 
 
 def analytic(
@@ -515,7 +536,7 @@ def analytic(
     rows = _fast_pose(T)
     found = _ranked(P, rows, _seed(q0), orientation_tol)
     found.sort(key=lambda item: item[0])
-    return [_solution(q, c) for _, q, c in found]
+    return [_solution(q, pe, re) for _, q, pe, re in found]
 
 
 def pose(x: float, y: float, z: float, pitch: float, roll: float = 0.0) -> np.ndarray:
@@ -611,11 +632,11 @@ def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLik
         except (OutOfReachError, OrientationError, JointLimitError) as exc:
             first_error = first_error or exc
             continue
-        for (back, down, dist), q, c in ranked:
-            found.setdefault(tuple(round(v, 12) for v in q), ((back, down, abs(q[4] - r5), dist), q, c))
+        for (back, down, dist), q, pe, re in ranked:
+            found.setdefault(tuple(round(v, 12) for v in q), ((back, down, abs(q[4] - r5), dist), q, pe, re))
     if not found:
         raise first_error
-    return [_solution(q, c) for _, q, c in sorted(found.values(), key=lambda item: item[0])]
+    return [_solution(q, pe, re) for _, q, pe, re in sorted(found.values(), key=lambda item: item[0])]
 
 
 # ---------------------------------------------------------------------- vectorised closed form
@@ -629,14 +650,18 @@ def _as_pose_batch(Ts: npt.ArrayLike) -> np.ndarray:
         arr = arr[None]
     if arr.ndim != 3 or arr.shape[1:] != (4, 4):
         raise InputError(f"Ts must have shape (N, 4, 4), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         i = int(np.argwhere(~np.isfinite(arr))[0][0])
         raise InputError(f"Ts[{i}] has non-finite entries: {arr[i].tolist()}")
+    # orthonormal columns and det +1 from column products (elementwise: faster than stacked matmuls)
+    c0, c1, c2 = arr[:, :3, 0], arr[:, :3, 1], arr[:, :3, 2]
+    dev = np.abs(np.einsum("ni,ni->n", c0, c0) - 1.0)
+    for x, y, one in ((c1, c1, 1.0), (c2, c2, 1.0), (c0, c1, 0.0), (c0, c2, 0.0), (c1, c2, 0.0)):
+        np.maximum(dev, np.abs(np.einsum("ni,ni->n", x, y) - one), out=dev)
+    det = np.einsum("ni,ni->n", c0, np.cross(c1, c2))
     bottom = np.abs(arr[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1)
-    R = arr[:, :3, :3]
-    orth = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
-    bad = (bottom > 1e-9) | (orth > 1e-6) | (np.linalg.det(R) < 0)
-    if np.any(bad):
+    bad = (bottom > 1e-9) | (dev > 1e-6) | (det <= 0.0)
+    if bad.any():
         i = int(np.flatnonzero(bad)[0])
         as_pose(arr[i], name=f"Ts[{i}]")  # raises the detailed error
         raise InputError(f"Ts[{i}] is not a rigid transform")  # pragma: no cover (as_pose is laxer)
@@ -644,7 +669,11 @@ def _as_pose_batch(Ts: npt.ArrayLike) -> np.ndarray:
 
 
 def _wrap_np(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % TWO_PI - np.pi
+    """Angles wrapped to [-pi, pi)."""
+    out = a + np.pi
+    np.remainder(out, TWO_PI, out=out)
+    out -= np.pi
+    return out
 
 
 def analytic_batch(
@@ -654,7 +683,8 @@ def analytic_batch(
 
     The same method and ranking as :func:`analytic` without ``q0``: front-facing waist, then elbow
     up, each joint at its in-limit 2 pi variant nearest 0; ``analytic_batch(robot, Ts)[0][i]`` equals
-    ``analytic(robot, Ts[i])[0].q``.
+    ``analytic(robot, Ts[i])[0].q``. Each branch after the first is computed only for the targets the
+    branches before it left unsolved.
 
     Args:
         robot: The robot model.
@@ -670,9 +700,14 @@ def analytic_batch(
     """
     P = parameters(robot)
     arr = _as_pose_batch(Ts)
-    R0, p0, Rt = np.array(P.R0), np.array(P.p0), np.array(P.Rt)
+    n = arr.shape[0]
+    R0, p0 = np.array(P.R0), np.array(P.p0)
     pB = (arr[:, :3, 3] - p0) @ R0  # R0^T (p - p0), row-wise
-    g = R0.T @ arr[:, :3, :3] @ Rt.T  # gripper frame R_g in B
+    # g = R0^T R (Rt^T): one (3, 3) x (3, 3N) product instead of N small ones
+    R = arr[:, :3, :3]
+    g = (R0.T @ R.transpose(1, 0, 2).reshape(3, 3 * n)).reshape(3, n, 3).transpose(1, 0, 2)
+    if not P.tool_aligned:
+        g = g @ np.array(P.Rt).T
     a = g[:, :, 0]
     pw = pB - P.d6 * a  # eq. 2
     ph = np.hypot(pB[:, 0], pB[:, 1])
@@ -685,44 +720,47 @@ def analytic_batch(
         c1 = np.where(rho > 1e-12, pw[:, 0] / rho, np.where(use_a, a[:, 0] / an, 1.0))
         s1 = np.where(rho > 1e-12, pw[:, 1] / rho, np.where(use_a, a[:, 1] / an, 0.0))
     t1 = np.arctan2(s1, c1)
-    m0 = c1[:, None] * g[:, 0] + s1[:, None] * g[:, 1]
-    m1 = c1[:, None] * g[:, 1] - s1[:, None] * g[:, 0]
-    phi = np.arctan2(-g[:, 2, 0], m0[:, 0])  # eq. 15
-    q5 = np.arctan2(-m1[:, 2], m1[:, 1])  # eq. 16
-    lo, hi = robot.lower, robot.upper
-    n = arr.shape[0]
-    Q = np.full((n, 5), np.nan)
-    done = ~ok_orient
+    m00 = c1 * g[:, 0, 0] + s1 * g[:, 1, 0]
+    m11 = c1 * g[:, 1, 1] - s1 * g[:, 0, 1]
+    m12 = c1 * g[:, 1, 2] - s1 * g[:, 0, 2]
+    phi = np.arctan2(-g[:, 2, 0], m00)  # eq. 15
+    q5 = np.arctan2(-m12, m11)  # eq. 16
     r_front = c1 * pw[:, 0] + s1 * pw[:, 1]
-    for front in (True, False):
-        r = r_front if front else -r_front
-        th1 = t1 if front else t1 + np.pi
-        ph_ = phi if front else np.pi - phi
-        th5 = q5 if front else q5 + np.pi
-        u, v = r - P.sx, pw[:, 2] - P.d1
+    lo, hi = robot.lower, robot.upper
+    Q = np.full((n, 5), np.nan)
+    todo = np.flatnonzero(ok_orient)
+    for front, up in ((True, True), (True, False), (False, True), (False, False)):
+        if todo.size == 0:
+            break
+        r = r_front[todo] if front else -r_front[todo]
+        th1 = t1[todo] if front else t1[todo] + np.pi
+        ph_ = phi[todo] if front else np.pi - phi[todo]
+        th5 = q5[todo] if front else q5[todo] + np.pi
+        u, v = r - P.sx, pw[todo, 2] - P.d1
         c3 = (u * u + v * v - P.a2**2 - P.a3**2) / (2.0 * P.a2 * P.a3)  # eq. 8
         reach = np.abs(c3) <= 1.0 + COS_SLACK
-        c3 = np.clip(c3, -1.0, 1.0)
+        np.clip(c3, -1.0, 1.0, out=c3)
         d = np.arccos(c3)
-        for up in (True, False):
-            delta = np.where((u >= 0.0) == up, -d, d)  # elbow up: delta < 0 in front of the shoulder
-            gamma2 = np.arctan2(v, u) - np.arctan2(P.a3 * np.sin(delta), P.a2 + P.a3 * c3)  # eqs. 9-11
-            q2 = _wrap_np(P.beta2 - gamma2)  # eq. 12
-            q3 = _wrap_np(P.beta3 - P.beta2 - delta)  # eq. 13
-            q4 = _wrap_np(ph_ - q2 - q3)
-            C = np.stack([_wrap_np(th1), q2, q3, q4, _wrap_np(th5)], axis=1)
-            # the in-limit 2 pi variant nearest 0 (the wrapped value is nearest 0), clipped on a bound
-            inside = (lo - LIMIT_SLACK <= C) & (C <= hi + LIMIT_SLACK)
+        delta = np.where((u >= 0.0) == up, -d, d)  # elbow up: delta < 0 in front of the shoulder
+        gamma2 = np.arctan2(v, u) - np.arctan2(P.a3 * np.sin(delta), P.a2 + P.a3 * c3)  # eqs. 9-11
+        C = np.empty((todo.size, 5))
+        C[:, 0] = _wrap_np(th1)
+        C[:, 1] = _wrap_np(P.beta2 - gamma2)  # eq. 12
+        C[:, 2] = _wrap_np(P.beta3 - P.beta2 - delta)  # eq. 13
+        C[:, 3] = _wrap_np(ph_ - C[:, 1] - C[:, 2])
+        C[:, 4] = _wrap_np(th5)
+        # the in-limit 2 pi variant nearest 0 (the wrapped value is nearest 0), clipped on a bound
+        inside = (lo - LIMIT_SLACK <= C) & (C <= hi + LIMIT_SLACK)
+        if P.multi_turn:
             for k in (TWO_PI, -TWO_PI):
                 alt = C + k
                 alt_in = ~inside & (lo - LIMIT_SLACK <= alt) & (alt <= hi + LIMIT_SLACK)
                 C = np.where(alt_in, alt, C)
                 inside |= alt_in
-            good = reach & inside.all(axis=1) & ~done
-            Q[good] = np.clip(C[good], lo, hi)
-            done |= good
-    ok = np.isfinite(Q[:, 0])
-    return Q, ok
+        good = reach & inside.all(axis=1)
+        Q[todo[good]] = np.clip(C[good], lo, hi)
+        todo = todo[~good]
+    return Q, np.isfinite(Q[:, 0])
 
 
 # ---------------------------------------------------------------------- numeric IK on Pinocchio
@@ -799,40 +837,57 @@ def numeric(
     full_turn = (hi - lo) >= TWO_PI - 1e-3  # joints that wrap (waist, wrist_rotate)
     target = pin.SE3(T)
     p_t, a_t = T[:3, 3].copy(), T[:3, 0].copy()
-    eye5 = np.eye(5)
     pose_mode = mode == "pose"
+    wrap_idx = np.flatnonzero(full_turn)
+    J = np.empty((6, 5))
+    e = np.empty(6)
     best: tuple[float, np.ndarray, float, float] | None = None
-    q = np.clip(np.array(ref) if ref else np.zeros(5), lo, hi)
+    if ref:
+        q = np.clip(np.array(ref), lo, hi)
+    else:  # home, with the waist turned toward the target (a geometric guess, not the closed form)
+        axis = model.jointPlacements[1].translation  # a point on the waist axis (its parent is the world)
+        home = robot.fk(np.zeros(5))[:3, 3]
+        q = np.zeros(5)
+        q[0] = _wrap(
+            math.atan2(T[1, 3] - axis[1], T[0, 3] - axis[0]) - math.atan2(home[1] - axis[1], home[0] - axis[0])
+        )
+        np.clip(q, lo, hi, out=q)
+    lam0 = float(damping)
     for attempt in range(int(restarts) + 1):
         if attempt:
             q = gen.uniform(lo, hi)
         for _ in range(int(max_iterations)):
             pin.computeJointJacobians(model, data, q)
             M = pin.updateFramePlacement(model, data, fid)
+            dp = p_t - M.translation
+            pos_err = math.sqrt(float(dp @ dp))
             if pose_mode:
                 e = pin.log6(M.actInv(target)).vector
                 J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-                pos_err = float(np.linalg.norm(M.translation - p_t))
-                rot_err = float(np.linalg.norm(e[3:]))
+                rot_err = math.sqrt(float(e[3:] @ e[3:]))  # the log3 angle of R^T R_target
             else:
                 a = M.rotation[:, 0]
-                e = np.concatenate((p_t - M.translation, a_t - a))
+                e[:3] = dp
+                e[3:] = a_t - a
                 Jw = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-                # d a / dt = omega x a = -[a]x omega
-                Ja = np.cross(Jw[3:].T, a).T
-                J = np.vstack((Jw[:3], Ja))
-                pos_err = float(np.linalg.norm(e[:3]))
-                rot_err = _approach_error(a, a_t)
+                J[:3] = Jw[:3]
+                # d a / dt = omega x a, written out (np.cross costs more than this whole block)
+                wx, wy, wz = Jw[3], Jw[4], Jw[5]
+                J[3] = wy * a[2] - wz * a[1]
+                J[4] = wz * a[0] - wx * a[2]
+                J[5] = wx * a[1] - wy * a[0]
+                rot_err = 2.0 * math.asin(min(1.0, math.sqrt(float(e[3:] @ e[3:])) / 2.0))
             if pos_err <= tol and rot_err <= tol:
                 return IKSolution(q.copy(), pos_err, rot_err)
-            score = pos_err + rot_err
-            if best is None or score < best[0]:
-                best = (score, q.copy(), pos_err, rot_err)
-            err2 = float(e @ e)
-            dq = np.linalg.solve(J.T @ J + (error_damping * err2 + damping) * eye5, J.T @ e)
-            q = q + dq
-            q[full_turn] = _wrap_np(q[full_turn])
+            H = J.T @ J
+            H.flat[::6] += error_damping * float(e @ e) + lam0
+            q = q + np.linalg.solve(H, J.T @ e)
+            if wrap_idx.size:
+                q[wrap_idx] = _wrap_np(q[wrap_idx])
             np.clip(q, lo, hi, out=q)
+        score = pos_err + rot_err
+        if best is None or score < best[0]:
+            best = (score, q.copy(), pos_err, rot_err)
     _, _, pe, re = best
     raise ConvergenceError(
         f"numeric IK ({mode}) did not reach tol {tol:g} for the {_describe(T.tolist())} in "
