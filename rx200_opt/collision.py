@@ -5,9 +5,11 @@ the board as a slab under z = 0, one box per block and a box for the carried blo
 the ``ee_grasp`` frame's joint. Queries take the fastest path measured here (LIBRARIES.md, and
 ``benchmarks/results/collision.md``):
 
-- one configuration: Pinocchio's broadphase manager (a coal dynamic AABB tree) with
-  stop-at-first-collision, so far-away blocks cost nothing;
-- a batch or an edge: ``computeCollisionsInParallel`` over a pool of broadphase managers;
+- one configuration: Pinocchio's broadphase manager over coal's sweep-and-prune
+  (``SSaPCollisionManager``, the fastest of coal's managers here) with stop-at-first-collision, so
+  far-away blocks cost next to nothing;
+- a batch or an edge: ``computeCollisionsInParallel`` over a pool of tree broadphase managers (one
+  dynamic AABB tree per joint subtree, so the static blocks are not re-sorted per configuration);
 - :meth:`CollisionChecker.distance` and :meth:`CollisionChecker.contacts`: every pair, narrowphase
   (slower, for diagnostics and error messages).
 
@@ -253,8 +255,10 @@ class CollisionChecker:
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
         self._active = np.ones(len(self._pairs), dtype=bool)
-        self._bp = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self._model, gm, self._gd)
-        self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, gm, self.n_threads)
+        # single queries: sweep-and-prune was the fastest manager here (benchmarks/results/collision.md)
+        self._bp = pin.BroadPhaseManager_SSaPCollisionManager(self._model, gm, self._gd)
+        # batches: one broadphase per joint subtree, so the static blocks are not re-sorted per configuration
+        self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, gm, self.n_threads)
         # placements must be valid before the pool copies this data into its managers
         pin.updateGeometryPlacements(self._model, self._data, gm, self._gd, pin.neutral(self._model))
         self._pool.update(self._gd)

@@ -171,7 +171,8 @@ class ReportCylinderModel:
     box becomes the cylinder around its longest edge that bounds it. Blocks are upright cylinders of
     the block's height whose radius is half the block's diagonal (the report: "the height as their
     length and the diagonal length as the radius"). Adjacent links are left to the joint limits, as
-    in the report; the board is a check of each link cylinder's lowest point.
+    in the report, and so is the base against the blocks (it does not move: a block on it shows when
+    the scene is made); the board is a check of each link cylinder's lowest point.
 
     Used by ``benchmarks/collision.py`` to time the report's method beside the project's checker.
 
@@ -220,6 +221,7 @@ class ReportCylinderModel:
             dtype=np.intp,
         ).reshape(-1, 2)
         self._board_links = np.array([i for i, n in enumerate(links) if n != BOARD_LINK], dtype=np.intp)
+        self._moving = self._board_links  # every link but the base moves
         centres = np.asarray(blocks[0], dtype=np.float64).reshape(-1, 3)
         sizes = np.broadcast_to(np.asarray(blocks[1], dtype=np.float64), centres.shape[:1])
         up = np.zeros_like(centres)
@@ -241,11 +243,12 @@ class ReportCylinderModel:
         """The report's verdict for each configuration of Q (N, 5): (N,) bool."""
         seg = self.link_segments(Q)
         r = self._radii
-        # links against blocks
-        P1 = seg[:, :, None, 0]
-        P2 = seg[:, :, None, 1]
-        dist = segment_distance_batch(P1, P2, self._block_P3[None, None], self._block_P4[None, None])
-        free = np.all(dist > r[None, :, None] + self._block_r[None, None, :] + self.d_s, axis=(1, 2))
+        # moving links against blocks
+        mv = seg[:, self._moving]
+        dist = segment_distance_batch(
+            mv[:, :, None, 0], mv[:, :, None, 1], self._block_P3[None, None], self._block_P4[None, None]
+        )
+        free = np.all(dist > r[self._moving][None, :, None] + self._block_r[None, None, :] + self.d_s, axis=(1, 2))
         # non-adjacent links against each other
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         dist = segment_distance_batch(seg[:, i, 0], seg[:, i, 1], seg[:, j, 0], seg[:, j, 1])

@@ -1,0 +1,168 @@
+"""Collision checking speed: the project's checker against the report's cylinder method, side by side.
+
+For 0, 10, 30 and 100 blocks on the board, times microseconds per configuration over the same
+random in-limit configurations:
+
+- project, single: ``CollisionChecker.is_free`` in a loop (broadphase, stop at first collision);
+- project, batched: ``CollisionChecker.are_free`` on the whole batch (one and two threads);
+- Pinocchio narrowphase: ``pin.computeCollisions`` over every pair (what the broadphase avoids);
+- report, single / batched: the report's cylinders and eqs. 18-20 in numpy
+  (:class:`rx200_opt.reference.ReportCylinderModel`).
+
+Also the fraction of configurations found free and how often the report's verdict agrees.
+Goals (issue 3): <= 15 us single and <= 8 us batched per configuration with 30 blocks.
+
+Run: ``python benchmarks/collision.py`` (or ``rx200-opt bench collision``); writes
+``benchmarks/results/collision.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rx200_opt import Block, CollisionChecker, Robot, Scene
+from rx200_opt.reference import ReportCylinderModel
+
+RESULTS = Path(__file__).resolve().parent / "results" / "collision.md"
+
+
+def random_scene(n: int, seed: int) -> Scene:
+    """n large blocks at random on the board within the arm's reach, seeded."""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    while len(blocks) < n:
+        x, y = rng.uniform(-0.4, 0.4), rng.uniform(-0.2, 0.45)
+        if 0.16 < np.hypot(x, y) < 0.45:  # clear of the base, within reach
+            blocks.append(Block(f"b{len(blocks)}", (x, y, 0.019), yaw=rng.uniform(-0.7, 0.7)))
+    return Scene(blocks)
+
+
+def per_config_us(fn, n: int, repeats: int) -> float:
+    """Best of `repeats` runs of fn()'s time, divided by n configurations [us].
+
+    The best run is the one least disturbed by other processes on a shared machine.
+    """
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.min(times)) / n * 1e6
+
+
+def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: argparse.Namespace) -> dict:
+    """Every method's time per configuration on one random scene of n_blocks blocks."""
+    scene = random_scene(n_blocks, args.seed + n_blocks)
+    checker = CollisionChecker(robot, scene, n_threads=1)
+    checker2 = CollisionChecker(robot, scene, n_threads=2)
+    centres = np.array([b.position for b in scene.blocks.values()]).reshape(-1, 3)
+    report = ReportCylinderModel(robot, (centres, 0.038), d_s=checker.margin)
+    gm = checker.geometry_model
+    gd = gm.createData()
+    for req in gd.collisionRequests:
+        req.security_margin = checker.margin
+    data = robot.model.createData()
+
+    def narrowphase() -> list[bool]:
+        return [pin.computeCollisions(robot.model, data, gm, gd, q, True) for q in Q]
+
+    out = {
+        "blocks": n_blocks,
+        "pairs": len(checker.checked_pairs()),
+        "single": per_config_us(lambda: [checker.is_free(q) for q in Q], len(Q), args.repeats),
+        "batch1": per_config_us(lambda: checker.are_free(Q), len(Q), args.repeats),
+        "batch2": per_config_us(lambda: checker2.are_free(Q), len(Q), args.repeats),
+        "narrow": per_config_us(narrowphase, len(Q), args.repeats),
+        "rep_single": per_config_us(lambda: [report.are_free(q[None]) for q in Qs], len(Qs), args.repeats),
+        "rep_batch": per_config_us(lambda: report.are_free(Q), len(Q), args.repeats),
+    }
+    free = checker.are_free(Q)
+    single = np.array([checker.is_free(q) for q in Q])
+    if not (np.array_equal(free, checker2.are_free(Q)) and np.array_equal(free, single)):
+        raise RuntimeError("batched and single answers differ")
+    if not np.array_equal(~free | ~checker.robot.within_limits(Q), np.array(narrowphase())):
+        raise RuntimeError("broadphase and narrowphase answers differ")
+    rfree = report.are_free(Q)
+    out.update(free=free.mean(), rfree=rfree.mean(), agree=(free == rfree).mean())
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=2000, help="configurations per scene (default 2000)")
+    parser.add_argument("--n-single", type=int, default=300, help="configurations for the report's single loop")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per cell; the best is kept")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args(argv)
+
+    robot = Robot()
+    Q = robot.random_configurations(args.n, rng=args.seed)
+    Qs = Q[: args.n_single]
+    rows = []
+    for n_blocks in (0, 10, 30, 100):
+        r = measure(robot, Q, Qs, n_blocks, args)
+        rows.append(r)
+        print(
+            f"{n_blocks:4d} blocks: single {r['single']:6.1f} us, batched {r['batch1']:5.1f} us (1 thread) "
+            f"{r['batch2']:5.1f} us (2), narrowphase {r['narrow']:6.1f} us, report {r['rep_single']:7.1f} / "
+            f"{r['rep_batch']:6.1f} us; free {r['free']:.1%}, report free {r['rfree']:.1%}"
+        )
+    margin = CollisionChecker(robot).margin
+
+    at30 = next(r for r in rows if r["blocks"] == 30)
+    lines = [
+        "# Collision checking: project checker vs the report's cylinder method",
+        "",
+        f"`python benchmarks/collision.py --n {args.n} --seed {args.seed}` on {platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, pin {pin.__version__}; one run, "
+        f"{args.n} random in-limit configurations (the report's single loop: {args.n_single}), "
+        f"best of {args.repeats} runs. Times in microseconds per configuration. Margin "
+        f"{margin} m on every pair (the report's d_s).",
+        "",
+        "| blocks | pairs | project single | project batched, 1 thread | project batched, 2 threads "
+        "| pin narrowphase, all pairs | report single (numpy) | report batched (numpy) "
+        "| free (project) | free (report) | verdicts agree |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['blocks']} | {r['pairs']} | {r['single']:.1f} | {r['batch1']:.1f} | {r['batch2']:.1f} "
+            f"| {r['narrow']:.1f} | {r['rep_single']:.1f} | {r['rep_batch']:.1f} | {r['free']:.1%} "
+            f"| {r['rfree']:.1%} | {r['agree']:.1%} |"
+        )
+    best_batch = min(at30["batch1"], at30["batch2"])
+    lines += [
+        "",
+        "Ratios at 30 blocks (higher = the project is faster): "
+        f"report single / project single = {at30['rep_single'] / at30['single']:.1f}x, "
+        f"report batched / project batched = {at30['rep_batch'] / best_batch:.1f}x, "
+        f"narrowphase / broadphase single = {at30['narrow'] / at30['single']:.1f}x.",
+        "",
+        f"Goals with 30 blocks: single <= 15 us: {at30['single']:.1f} us "
+        f"({'met' if at30['single'] <= 15 else 'NOT met'}); batched <= 8 us: {best_batch:.1f} us "
+        f"({'met' if best_batch <= 8 else 'NOT met'}).",
+        "",
+        "The report's model is coarser: bounding cylinders around boxes and blocks (radius half the "
+        "block's diagonal), no self-collision between adjacent links, the board as a height test; "
+        "it calls more configurations in collision, so its 'free' share is lower.",
+        "",
+    ]
+    text = "\n".join(lines)
+    print()
+    print(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    print(f"written {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
