@@ -184,7 +184,7 @@ def place_targets(
             roll closest to the current wrist when None.
         q0: Configuration to stay close to [rad].
         gripper: The finger geometry; with ``floor``, targets whose finger pads would reach below
-            ``floor`` + :data:`FINGER_CLEARANCE` are dropped (a side placement with the fingers one
+            ``floor`` + :data:`FINGER_CLEARANCE` / 2 are dropped (a side placement with the fingers one
             above the other would push the lower finger into the support).
         floor: Height of the surface the block lands on [m].
 
@@ -209,7 +209,7 @@ def place_targets(
             T = ik.pose(p_tool[0], p_tool[1], p_tool[2], pitch, roll)
             p_tool = c - T[:3, :3] @ p_tb
         T = ik.pose(p_tool[0], p_tool[1], p_tool[2], pitch, roll)
-        if gripper is not None and floor is not None and lowest_pad_point(T, gripper) < floor + FINGER_CLEARANCE:
+        if gripper is not None and floor is not None and lowest_pad_point(T, gripper) < floor + FINGER_CLEARANCE / 2:
             continue
         try:
             q = _branch(robot, T, q_ref)

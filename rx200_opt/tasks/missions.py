@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 import numpy.typing as npt
@@ -28,7 +28,7 @@ import numpy.typing as npt
 from rx200_opt.errors import InputError, RX200Error
 from rx200_opt.robot import Robot
 from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
-from rx200_opt.tasks.motion import Mover
+from rx200_opt.tasks.motion import Motion, Mover
 from rx200_opt.tasks.primitives import Held, pick, place, recover
 from rx200_opt.world import Detection, Detector, World
 
@@ -90,6 +90,7 @@ class TaskResult:
         goal_height: Task 5: the height asked for (the kinematic reach, or the blocks available).
         budget: The time budget [s].
         wall_time: Wall-clock time of the run [s].
+        motions: Every motion played, in order (not in :meth:`to_dict`).
     """
 
     task: int
@@ -105,10 +106,11 @@ class TaskResult:
     goal_height: int
     budget: float
     wall_time: float
+    motions: tuple[Motion, ...] = field(default=(), repr=False, compare=False)
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict (the CLI's ``--json``)."""
-        d = asdict(self)
+        """A JSON-ready dict (the CLI's ``--json``); the motions are left out."""
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "motions"}
         d["failures"] = [asdict(f) for f in self.failures]
         d["tipped"] = list(self.tipped)
         return d
@@ -436,4 +438,5 @@ def run_task(
         goal_height=goal_height,
         budget=run.budget,
         wall_time=time.perf_counter() - t_wall,
+        motions=tuple(run.mover.motions),
     )
