@@ -34,6 +34,60 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_task(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from rx200_opt.tasks.missions import run_task
+    from rx200_opt.tasks.reach import tallest_tower
+
+    if args.noise < 0 or not math.isfinite(args.noise):
+        raise RX200Error(f"--noise must be a standard deviation >= 0 [m], got {args.noise}")
+    yaw_sigma = args.yaw_noise if args.yaw_noise is not None else args.noise * math.radians(3.0) / 0.003
+    blocks = args.blocks
+    if blocks is None:
+        blocks = tallest_tower().blocks if args.n == 5 else 6
+    result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        status = "succeeded" if result.success else "FAILED"
+        print(f"task {result.task} (seed {result.seed}, {result.n_blocks} blocks): {status}")
+        print(f"  blocks handled  {result.blocks_handled}")
+        print(f"  motion time     {result.motion_time:.2f} s (budget {result.budget:.0f} s)")
+        print(f"  planning time   {result.planning_time:.3f} s")
+        if result.task in (2, 4, 5):
+            goal = f" of {result.goal_height}" if result.task == 5 else ""
+            print(f"  stack height    {result.height}{goal} blocks")
+        if result.tipped:
+            print(f"  tipped          {', '.join(result.tipped)}")
+        for f in result.failures:
+            print(f"  failure at {f.time:7.2f} s: {f.reason}")
+    return 0 if result.success else 1
+
+
+def _run_reach(args: argparse.Namespace) -> int:
+    import json
+
+    from rx200_opt.scene import LARGE_BLOCK
+    from rx200_opt.tasks.reach import tallest_tower
+
+    r = tallest_tower(size=LARGE_BLOCK if args.size is None else args.size)
+    if args.json:
+        print(json.dumps({"blocks": r.blocks, "position": list(r.position), "height": r.height, "size": r.size,
+                          "manners": list(r.manners)}))  # fmt: skip
+        return 0
+    print(f"tallest tower of {r.size * 1e3:.0f} mm blocks: {r.blocks} blocks, {r.height:.3f} m high, "
+          f"at ({r.position[0]:.3f}, {r.position[1]:.3f}) m")  # fmt: skip
+    n_top = sum(m == "top-down" for m in r.manners)
+    print(f"  levels 1-{n_top} placed top-down, {n_top + 1}-{r.blocks} from the side (pitch 0)" if n_top < r.blocks
+          else "  every level placed top-down")  # fmt: skip
+    print("  height by radius along the best heading: "
+          + ", ".join(f"{rr:.2f} m: {n}" for rr, n in r.by_radius if n))  # fmt: skip
+    print("  (the report stacked 15 large blocks in task 5)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(
@@ -52,6 +106,44 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, default=Path("rx200_out"), help="output folder (default: %(default)s)")
     demo.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     demo.set_defaults(func=lambda a: __import__("rx200_opt.demo", fromlist=["run"]).run(a))
+
+    task = sub.add_parser(
+        "task",
+        help="run one of the report's tasks 1-5 on a random simulated scene",
+        description="Run task N of the ROB 550 report in the simulated block world. 1: small blocks to the "
+        "left, large to the right, in the negative half plane (Algorithm 3). 2: stack them all. 3: line them "
+        "up in rainbow order, large and small apart (Algorithm 4). 4: stack them in rainbow order. 5: the "
+        "tallest tower of large blocks the kinematics allow (see `rx200-opt reach`). Prints a summary, or "
+        "one JSON object with --json. Exit code 0 when the task succeeded, 1 when not.",
+    )
+    task.add_argument("n", type=int, choices=range(1, 6), metavar="N", help="task number, 1 to 5")
+    task.add_argument(
+        "--seed", type=int, default=0, help="seed of the scene, the noise and the planners (default: %(default)s)"
+    )
+    task.add_argument("--blocks", type=int, default=None, metavar="K",
+                      help="blocks in the random scene (default: 6; task 5: the height `reach` computes)")  # fmt: skip
+    task.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+                      help="detector position noise, standard deviation [m] (e.g. 0.003); the yaw noise is "
+                      "SIGMA scaled by 3 deg / 3 mm (default: %(default)s)")  # fmt: skip
+    task.add_argument("--yaw-noise", type=float, default=None, metavar="RAD",
+                      help="detector yaw noise, standard deviation [rad] (overrides the scaled default)")  # fmt: skip
+    task.add_argument(
+        "--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)"
+    )
+    task.add_argument("--json", action="store_true", help="print one JSON object (success, blocks_handled, "
+                      "motion_time, planning_time, failures, ...) instead of the summary")  # fmt: skip
+    task.set_defaults(func=_run_task)
+
+    reach = sub.add_parser(
+        "reach",
+        help="the tallest tower the RX-200's kinematics allow for a block size, and where",
+        description="Search tower places on the board for the most blocks that can be set down one on "
+        "another (each level reachable top-down or from the side, with the pose above it, without "
+        "touching the tower), and print the height, the place and how each level is placed.",
+    )
+    reach.add_argument("--size", type=float, default=None, help="block side [m] (default: the large block, 0.038)")
+    reach.add_argument("--json", action="store_true", help="print one JSON object")
+    reach.set_defaults(func=_run_reach)
 
     bench = sub.add_parser(
         "bench",
