@@ -81,7 +81,7 @@ def bench_numeric(robot, Ts, mode, seed):
             r = 2.0 * np.arcsin(min(1.0, np.linalg.norm(F[:3, 0] - T[:3, 0]) / 2.0))
         pe, re = max(pe, p), max(re, r)
         ok += p <= TOL and r <= TOL and robot.within_limits(s.q)
-    return np.array(times), ok, pe, re, "from home (q = 0), seeded restarts"
+    return np.array(times), ok, pe, re, "from home with the waist toward the target, then seeded random restarts"
 
 
 def bench_fk(robot, Q):

@@ -114,11 +114,13 @@ class DHTable:
         rows: The DH rows, base first.
         tool: Transform (4, 4) from frame 6 to the URDF tool frame ``ee_grasp``.
         name: What the table is.
+        variables: Names of the joint variables, in order.
     """
 
     rows: tuple[DHRow, ...]
     tool: np.ndarray
     name: str
+    variables: tuple[str, ...] = ("theta1", "theta2", "theta3", "theta4", "theta5")
 
     def thetas(self, q: npt.ArrayLike) -> np.ndarray:
         """The DH angles theta_i (len(rows),) [rad] for joint values ``q`` (5,) of this table's variables."""
@@ -156,7 +158,7 @@ class DHTable:
     def as_markdown(self, unit: str = "mm") -> str:
         """The table as Markdown, lengths in ``unit`` ("mm" or "m"), angles in [rad]."""
         scale = {"mm": 1e3, "m": 1.0}[unit]
-        names = ("theta1", "theta2", "theta3", "theta4", "theta5")
+        names = self.variables
 
         def theta(r: DHRow) -> str:
             off = f"{r.theta_offset:+.6f}" if r.theta_offset else ""
@@ -229,9 +231,9 @@ def urdf_table(robot: Robot) -> DHTable:
         DHRow(0.0, -math.pi / 2, 0.0, -math.pi / 2, 3),
         DHRow(0.0, 0.0, P.d6, 0.0, 4),
     )
-    bare = DHTable(rows, np.eye(4), "URDF-consistent")
+    bare = DHTable(rows, np.eye(4), "URDF-consistent", robot.joint_names)
     tool = np.linalg.inv(bare.fk(np.zeros(5))) @ robot.fk(np.zeros(5))
     if np.abs(tool[:3, 3]).max() > 1e-9:
         raise URDFError(f"urdf_table: frame 6 misses the tool point by {np.abs(tool[:3, 3]).max():.3g} m")
     tool[:3, 3] = 0.0
-    return DHTable(rows, tool, "URDF-consistent (derived from the model)")
+    return DHTable(rows, tool, "URDF-consistent (derived from the model)", robot.joint_names)

@@ -73,7 +73,8 @@ class IKSolution:
     """One inverse-kinematics solution.
 
     Attributes:
-        q: Joint values (5,) [rad], in the URDF's order and signs, inside the joint limits.
+        q: Joint values (5,) [rad], in the URDF's order and signs, inside the joint limits (read-only;
+            copy it to modify).
         position_error: Distance between the reached and the target tool point [m].
         rotation_error: Rotation angle of ``R_target^T R_reached`` [rad].
     """
@@ -878,7 +879,7 @@ def numeric(
                 J[5] = wx * a[1] - wy * a[0]
                 rot_err = 2.0 * math.asin(min(1.0, math.sqrt(float(e[3:] @ e[3:])) / 2.0))
             if pos_err <= tol and rot_err <= tol:
-                return IKSolution(q.copy(), pos_err, rot_err)
+                return _solution(tuple(q.tolist()), pos_err, rot_err)
             H = J.T @ J
             H.flat[::6] += error_damping * float(e @ e) + lam0
             q = q + np.linalg.solve(H, J.T @ e)
