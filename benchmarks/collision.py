@@ -4,7 +4,8 @@ For 0, 10, 30 and 100 blocks on the board, times microseconds per configuration 
 random in-limit configurations:
 
 - project, single: ``CollisionChecker.is_free`` in a loop (broadphase, stop at first collision);
-- project, batched: ``CollisionChecker.are_free`` on the whole batch (one and two threads);
+- project, batched: ``CollisionChecker.are_free`` on the whole batch: one thread (a loop over the
+  single-query manager without per-row validation) and two (Pinocchio's parallel pool);
 - Pinocchio narrowphase: ``pin.computeCollisions`` over every pair (what the broadphase avoids);
 - report, single / batched: the report's cylinders and eqs. 18-20 in numpy
   (:class:`rx200_opt.reference.ReportCylinderModel`).
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         f"best of {args.repeats} runs. Times in microseconds per configuration. Margin "
         f"{margin} m on every pair (the report's d_s).",
         "",
-        "| blocks | pairs | project single | project batched, 1 thread | project batched, 2 threads "
+        "| blocks | pairs | project single | project batched, 1 thread | project batched, 2 threads (pool) "
         "| pin narrowphase, all pairs | report single (numpy) | report batched (numpy) "
         "| free (project) | free (report) | verdicts agree |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",

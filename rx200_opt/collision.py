@@ -8,8 +8,10 @@ the ``ee_grasp`` frame's joint. Queries take the fastest path measured here (LIB
 - one configuration: Pinocchio's broadphase manager over coal's sweep-and-prune
   (``SSaPCollisionManager``, the fastest of coal's managers here) with stop-at-first-collision, so
   far-away blocks cost next to nothing;
-- a batch or an edge: ``computeCollisionsInParallel`` over a pool of tree broadphase managers (one
-  dynamic AABB tree per joint subtree, so the static blocks are not re-sorted per configuration);
+- a batch or an edge: the same manager in a loop without per-row validation (an edge stops at its
+  first collision, ends and midpoints first), or with ``n_threads > 1`` Pinocchio's
+  ``computeCollisionsInParallel`` over a pool of tree broadphase managers (one dynamic AABB tree
+  per joint subtree);
 - :meth:`CollisionChecker.distance` and :meth:`CollisionChecker.contacts`: every pair, narrowphase
   (slower, for diagnostics and error messages).
 
@@ -32,7 +34,6 @@ configuration is free only if every pair is more than ``margin`` apart.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -121,8 +122,9 @@ class CollisionChecker:
         robot: The robot model (its URDF's collision primitives are used).
         scene: The scene to check against; a new empty :class:`Scene` when None.
         margin: Safety margin on every checked pair [m]: a pair closer than this collides.
-        n_threads: Threads for batched queries (:meth:`are_free`, :meth:`edge_is_free`); at most
-            two by default.
+        n_threads: Threads for batched queries (:meth:`are_free`, :meth:`edge_is_free`). One (the
+            default) loops over the single-query broadphase and stops an edge at its first
+            collision; more use Pinocchio's parallel pool, faster on idle cores.
         allowed: Robot link pairs never checked (see :data:`ALLOWED_COLLISIONS`).
 
     Attributes:
@@ -158,7 +160,7 @@ class CollisionChecker:
         if not (math.isfinite(margin) and 0.0 <= margin <= 0.1):
             raise InputError(f"margin must be in [0, 0.1] m, got {margin}")
         if n_threads is None:
-            n_threads = max(1, min(2, os.cpu_count() or 1))
+            n_threads = 1
         if not isinstance(n_threads, int) or n_threads < 1:
             raise InputError(f"n_threads must be a positive integer, got {n_threads!r}")
         self.robot = robot
@@ -257,6 +259,8 @@ class CollisionChecker:
         self._active = np.ones(len(self._pairs), dtype=bool)
         # single queries: sweep-and-prune was the fastest manager here (benchmarks/results/collision.md)
         self._bp = pin.BroadPhaseManager_SSaPCollisionManager(self._model, gm, self._gd)
+        # bp.collide(callback) skips the long overload resolution of pin.computeCollisions (about 2 us)
+        self._callback = pin.CollisionCallBackDefault(gm, self._gd, True)
         # batches: one broadphase per joint subtree, so the static blocks are not re-sorted per configuration
         self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, gm, self.n_threads)
         # placements must be valid before the pool copies this data into its managers
@@ -269,6 +273,7 @@ class CollisionChecker:
         scene = self.scene
         stamp = (id(scene), scene.version, self._excluded)
         if stamp == self._stamp:
+            self._stamp = stamp  # the same values, this exclusion object: is_free's identity test passes
             return
         structural = False
         moved: list[int] = []
@@ -398,13 +403,16 @@ class CollisionChecker:
 
         Checks self-collision, the board, the blocks and the carried block, each pair with the margin.
         """
-        q = self._one(q)
+        if not (type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous):
+            q = self._one(q)
         self.n_checks += 1
-        if self._stamp != (id(self.scene), self.scene.version, self._excluded):
+        scene = self.scene
+        stamp = self._stamp
+        if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
             self._sync()
         if not self._in_limits(q):
             return False
-        return not pin.computeCollisions(self._model, self._data, self._bp, q, True)
+        return not self._collides(q)
 
     def are_free(self, Q: npt.ArrayLike) -> np.ndarray:
         """:meth:`is_free` for every row of ``Q`` (N, 5) [rad], batched; returns (N,) bool."""
@@ -413,10 +421,22 @@ class CollisionChecker:
         self._sync()
         ok = np.all((Q >= self.robot.lower) & (Q <= self.robot.upper), axis=1)
         idx = np.nonzero(ok)[0]
-        if idx.size:
+        if idx.size == 0:
+            return ok
+        if self.n_threads > 1:
             hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q[idx].T), True, False)
             ok[idx] = ~np.asarray(hit, dtype=bool)
+        else:
+            # One thread: a loop over the sweep-and-prune manager beat the C++ pool loop (measured,
+            # benchmarks/results/collision.md), as coal's SSaP manager is faster than its AABB trees.
+            ok[idx] = [not self._collides(q) for q in Q[idx]]
         return ok
+
+    def _collides(self, q: np.ndarray) -> bool:
+        """Broadphase check of one in-limit configuration (no validation, no sync)."""
+        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, q)
+        self._bp.update(False)
+        return self._bp.collide(self._callback)
 
     def edge_is_free(self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01) -> bool:
         """Whether the straight joint-space motion from ``q0`` to ``q1`` is free.
@@ -439,9 +459,16 @@ class CollisionChecker:
         n = max(2, math.ceil(float(np.max(np.abs(q1 - q0))) / resolution) + 1)
         t = np.linspace(0.0, 1.0, n)[_bisection_order(n)]
         Q = q0[:, None] + (q1 - q0)[:, None] * t[None, :]
+        if self.n_threads > 1:
+            self.n_checks += n
+            hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q), True, True)
+            return not bool(np.any(hit))
+        for k, q in enumerate(np.ascontiguousarray(Q.T)):
+            if self._collides(q):
+                self.n_checks += k + 1
+                return False
         self.n_checks += n
-        hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q), True, True)
-        return not bool(np.any(hit))
+        return True
 
     def distance(self, q: npt.ArrayLike) -> float:
         """Signed minimum distance [m] over every checked pair at ``q`` (negative: penetration).

@@ -220,13 +220,16 @@ def test_batched_equals_single(robot):
     batch = checker.are_free(Q)
     single = np.array([checker.is_free(q) for q in Q])
     np.testing.assert_array_equal(batch, single)
+    np.testing.assert_array_equal(CollisionChecker(robot, checker.scene, n_threads=2).are_free(Q), single)
     assert 0.1 < batch.mean() < 0.9
     assert all((not checker.contacts(q)) == f for q, f in zip(Q[:100], single[:100], strict=True))
 
 
-def test_edge_is_free(robot, swap):
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_edge_is_free(robot, n_threads):
     """An edge through a block is not free; its endpoints are; a dense is_free sweep agrees."""
-    scene, checker = swap
+    scene = Scene.packaged("swap")
+    checker = CollisionChecker(robot, scene, n_threads=n_threads)
     q_a = top_down(robot, (-0.1, 0.225, 0.1))
     q_b = top_down(robot, (0.1, 0.225, 0.1))
     q_low = top_down(robot, (0.0, 0.225, 0.015))
@@ -243,9 +246,11 @@ def test_edge_is_free(robot, swap):
         checker.edge_is_free(q_a, q_b, resolution=0.0)
 
 
-def test_excluding_blocks(robot, swap):
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_excluding_blocks(robot, n_threads):
     """Excluded blocks are ignored inside the with block only; unknown names raise SceneError."""
-    scene, checker = swap
+    scene = Scene.packaged("swap")
+    checker = CollisionChecker(robot, scene, n_threads=n_threads)
     q = top_down(robot, (0.0, 0.3, 0.1))
     body = robot.fk(q, "gripper_link")[:3, 3]
     scene.add_block(Block("target", tuple(body)))
