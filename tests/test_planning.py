@@ -236,3 +236,61 @@ def test_ompl_simplify_option(slit):
     simp = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=2, smooth=False, simplify=True)
     assert_valid(simp, slit, START, GOAL)
     assert simp.length <= raw.length + 1e-9
+
+
+# --------------------------------------------------------------------------- the real checker
+@pytest.fixture(scope="module")
+def towers(robot):
+    """Two towers of five blocks with a block between them, and the checker of that scene."""
+    from rx200_opt import Block, CollisionChecker, Scene
+
+    scene = Scene()
+    for k in range(5):
+        scene.add_block(Block(f"left_{k}", (-0.08, 0.25, 0.019 + 0.038 * k)))
+        scene.add_block(Block(f"right_{k}", (0.08, 0.25, 0.019 + 0.038 * k)))
+    scene.add_block(Block("target", (0.0, 0.25, 0.019)))
+    scene.add_block(Block("side", (-0.25, 0.12, 0.019)))
+    return CollisionChecker(robot, scene)
+
+
+def grasp_set(robot, checker, name):
+    from rx200_opt import ik
+
+    block = checker.scene.blocks[name]
+    Q = np.array([s.q for s in ik.top_down(robot, block.position, block.yaw)])
+    return Q[checker.are_free(Q)]
+
+
+@pytest.mark.parametrize("planner", ["rrt_connect", "ompl:RRTConnect"])
+def test_real_checker_path_free_at_fine_resolution(robot, towers, planner):
+    """Between two towers, the path is free for the exact geometry (margin 0) every 0.002 rad."""
+    from rx200_opt import CollisionChecker
+
+    start, goals = grasp_set(robot, towers, "side")[0], grasp_set(robot, towers, "target")
+    path = plan(towers, start, goals, planner=planner, time_limit=5.0, seed=0)
+    exact = CollisionChecker(robot, towers.scene, margin=0.0)
+    assert np.array_equal(path.start, start)
+    assert np.min(np.linalg.norm(goals - path.goal, axis=1)) == 0.0
+    assert exact.are_free(path_samples(path.waypoints, 0.002)).all()
+
+
+def test_pose_goal_ends_on_its_ik_solution(robot, towers):
+    """A tool-pose goal ends on a configuration whose forward kinematics is that pose."""
+    from rx200_opt import ik
+
+    start = grasp_set(robot, towers, "side")[0]
+    T = ik.pose(0.2, 0.2, 0.1, np.pi / 2)
+    path = plan(towers, start, T, seed=1)
+    assert np.allclose(robot.fk(path.goal), T, atol=1e-6)
+    assert towers.are_free(path_samples(path.waypoints, FINE)).all()
+
+
+def test_unreachable_pose_raises_with_ik_reason(robot, towers):
+    """A pose out of reach raises PlanningError carrying the IK reason."""
+    from rx200_opt import ik
+
+    start = grasp_set(robot, towers, "side")[0]
+    T = ik.pose(0.0, 0.3, 0.1, np.pi / 2)
+    T[:3, 3] = (0.0, 0.9, 0.1)  # 0.9 m away: beyond the 0.55 m reach
+    with pytest.raises(PlanningError, match="goal pose is unreachable: OutOfReachError"):
+        plan(towers, start, T)

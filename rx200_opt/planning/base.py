@@ -38,9 +38,9 @@ class PlanStats:
         seed: The random seed.
         time: Wall time of the whole call [s]: validation, planning, smoothing, final re-check.
         plan_time: Time the planner took to its first (raw) path [s].
-        smooth_time: Time spent smoothing [s].
+        smooth_time: Time spent smoothing [s] (OMPL's simplifier and/or the project's smoothing).
         collision_checks: Configurations handed to the checker, all phases together.
-        plan_checks: Of those, the ones the planner itself asked for.
+        plan_checks: Of those, the ones the planner asked for until its first path.
         nodes: Configurations in the planner's tree(s) or roadmap when it stopped.
         iterations: Planner iterations (samples drawn), where the planner reports them.
         raw_length: Joint-space length of the planner's path [rad].
@@ -239,6 +239,9 @@ class Solution:
     nodes: int
     iterations: int
     goal_index: int
+    simplified: np.ndarray | None = None  # the planner's own shortened path (OMPL's simplifier)
+    simplify_time: float = 0.0  # [s], part of plan()'s smooth_time
+    simplify_checks: int = 0  # configurations the simplifier checked, not counted as the planner's
 
 
 class PlanningTimeout(Exception):  # noqa: N818 (internal signal, turned into NoPathError by plan())
@@ -413,16 +416,20 @@ def plan(
             "raise time_limit, try another seed or planner, or clear the way",
             stats,
         ) from None
-    plan_time = time.perf_counter() - t_plan
-    plan_checks = motion.checks
+    plan_time = time.perf_counter() - t_plan - sol.simplify_time
+    plan_checks = motion.checks - sol.simplify_checks
 
     raw = np.array(sol.waypoints, dtype=float)
     # Start and goal exactly as validated, whatever rounding the planner did.
     raw[0], raw[-1] = problem.start, problem.goals[sol.goal_index]
 
     t_smooth = time.perf_counter()
-    W = smooth_path(motion, raw, rng, do_smooth, maxiter, shorten, shortcut_iterations)
-    smooth_time = time.perf_counter() - t_smooth
+    W = raw
+    if sol.simplified is not None:
+        W = np.array(sol.simplified, dtype=float)
+        W[0], W[-1] = raw[0], raw[-1]
+    W = smooth_path(motion, W, rng, do_smooth, maxiter, shorten, shortcut_iterations)
+    smooth_time = time.perf_counter() - t_smooth + sol.simplify_time
 
     ok, bad = motion.path_is_free(W, check_resolution)
     if not ok and W is not raw:

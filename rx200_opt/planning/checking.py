@@ -38,6 +38,18 @@ def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start
     return q0 + t[:, None] * (q1 - q0)
 
 
+def bisection_order(n: int) -> np.ndarray:
+    """A permutation of ``range(n)`` from coarse to fine: 1-based indices with more trailing zero bits first.
+
+    For n = 7 it is 3, 1, 5, 0, 2, 4, 6: the middle, then the quarter points, then the rest, and the
+    last sample (the motion's end) early when n is a power of two.
+    """
+    k = np.arange(1, n + 1)
+    lowbit = k & -k
+    order = np.argsort(-lowbit, kind="stable")
+    return order
+
+
 def path_samples(waypoints: np.ndarray, resolution: float) -> np.ndarray:
     """Every configuration a dense check of the polyline ``waypoints`` visits, start included."""
     parts = [waypoints[:1]]
@@ -95,9 +107,13 @@ class MotionChecker:
         return n
 
     def edge_is_free(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        """Whether the straight motion ``q0 -> q1`` is free (``q0`` itself is assumed checked)."""
+        """Whether the straight motion ``q0 -> q1`` is free (``q0`` itself is assumed checked).
+
+        The samples go to the checker coarse to fine (bisection order): a blocked motion is
+        usually found after a few coarse samples, a free one costs the same as in order.
+        """
         samples = interpolate(q0, q1, self.resolution)
-        return self.first_collision(samples) == len(samples)
+        return self.first_collision(samples[bisection_order(len(samples))], first_chunk=8) == len(samples)
 
     def advance(self, q0: np.ndarray, q1: np.ndarray, step: float) -> np.ndarray:
         """Extend from ``q0`` toward ``q1`` in steps of ``step`` [rad] until reached or trapped.
@@ -105,7 +121,9 @@ class MotionChecker:
         This is the report's ``extend_tree`` (section II.C.2c) run to its end: each step of length
         ``step`` is *Advanced* when the motion to it is free, the walk stops *Trapped* at the first
         step whose motion collides, and it has *Reached* ``q1`` when the last node is ``q1``. The
-        motions of all steps are checked densely, in growing batches.
+        nodes are checked first (coarse, in growing batches, up to the first colliding one), then
+        the motions into the free ones densely, so the far, blocked part of a long walk costs only
+        its nodes.
 
         Args:
             q0: Start of the walk (5,), already known to be free [rad].
@@ -124,13 +142,20 @@ class MotionChecker:
         frac = np.minimum(np.arange(1, n_nodes + 1) * (step / d), 1.0)
         nodes = q0 + frac[:, None] * delta
         nodes[-1] = q1  # exactly, so that callers can test for Reached by equality
+        # Coarse first: the nodes themselves, in growing batches, up to the first one that collides.
+        n_free = self.first_collision(nodes, first_chunk=4)
+        if n_free == 0:
+            return nodes[:0]
+        # Then the motions into the free nodes, densely (the nodes are checked already); the last,
+        # shorter step gets as many samples as the others, which only makes it finer.
         per_step = max(1, math.ceil(step / self.resolution - 1e-9))
-        # Dense samples per step; the last (shorter) step gets as many, which only makes it finer.
-        sub = np.arange(1, per_step + 1) / per_step
-        starts = np.concatenate([q0[None], nodes[:-1]])
-        samples = (starts[:, None, :] + sub[None, :, None] * (nodes - starts)[:, None, :]).reshape(-1, q0.shape[0])
-        bad = self.first_collision(samples, first_chunk=per_step)
-        return nodes[: bad // per_step]
+        if per_step > 1:
+            sub = np.arange(1, per_step) / per_step
+            ends = nodes[:n_free]
+            starts = np.concatenate([q0[None], ends[:-1]])
+            samples = (starts[:, None, :] + sub[None, :, None] * (ends - starts)[:, None, :]).reshape(-1, q0.shape[0])
+            n_free = min(n_free, self.first_collision(samples, first_chunk=4 * (per_step - 1)) // (per_step - 1))
+        return nodes[:n_free]
 
     def path_is_free(self, waypoints: np.ndarray, resolution: float | None = None) -> tuple[bool, int]:
         """Dense check of a whole polyline, start included.

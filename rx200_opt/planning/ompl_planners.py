@@ -68,8 +68,12 @@ class OMPLPlanner(Planner):
 
     Args:
         name: OMPL class name (``"RRTConnect"``, ``"BITstar"``, ...).
-        simplify: Run OMPL's own path simplification (``SimpleSetup.simplifySolution``) inside the
-            time limit's remainder; the planner's path is then the simplified one.
+        simplify: Run OMPL's own path simplification (``SimpleSetup.simplifySolution``) after the
+            planner; ``plan()`` then smooths (if asked) the simplified path, and reports the
+            planner's raw path length as ``raw_length``. Pass ``smooth=False`` to ``plan()`` for
+            OMPL's simplification alone.
+        simplify_time: Budget of the simplification [s]; None runs it until it stops improving
+            (OMPL's ``simplifyMax``).
         cost_threshold: For anytime planners, a path length [rad] at which to stop early; None lets
             them use the whole time limit.
         range: The planner's maximum motion length [rad] (``setRange``), where it has one; None keeps
@@ -89,6 +93,7 @@ class OMPLPlanner(Planner):
         self,
         name: str,
         simplify: bool = False,
+        simplify_time: float | None = None,
         cost_threshold: float | None = None,
         range: float | None = None,
         batched_motions: bool = False,
@@ -102,6 +107,7 @@ class OMPLPlanner(Planner):
         self.planner_class = name
         self.name = f"ompl:{name}"
         self.simplify = bool(simplify)
+        self.simplify_time = None if simplify_time is None else self._positive("simplify_time", simplify_time)
         self.cost_threshold = None if cost_threshold is None else self._positive("cost_threshold", cost_threshold)
         self.range = None if range is None else self._positive("range", range)
         self.batched_motions = bool(batched_motions)
@@ -181,14 +187,23 @@ class OMPLPlanner(Planner):
             nodes = data.numVertices()
         if not ss.haveExactSolutionPath():
             return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
+        W = _waypoints(ss.getSolutionPath(), dim)
+        simplified, simplify_time, checks0 = None, 0.0, motion.checks
         if self.simplify:
-            remaining = deadline - time.perf_counter()
-            ss.simplifySolution(ob.timedPlannerTerminationCondition(max(remaining, 1e-3)))
-        path = ss.getSolutionPath()
-        W = np.array([path.getState(k)[0:dim] for k in range(path.getStateCount())], dtype=float)
-        end = W[-1]
-        goal_index = int(np.argmin(np.linalg.norm(problem.goals - end, axis=1)))
-        return Solution(W, nodes=int(nodes), iterations=0, goal_index=goal_index)
+            t0 = time.perf_counter()
+            if self.simplify_time is None:
+                ss.simplifySolution(0.0)  # 0: OMPL's simplifyMax, until nothing improves
+            else:
+                ss.simplifySolution(ob.timedPlannerTerminationCondition(self.simplify_time))
+            simplify_time = time.perf_counter() - t0
+            simplified = _waypoints(ss.getSolutionPath(), dim)
+        goal_index = int(np.argmin(np.linalg.norm(problem.goals - W[-1], axis=1)))
+        return Solution(W, int(nodes), 0, goal_index, simplified, simplify_time, motion.checks - checks0)
+
+
+def _waypoints(path, dim: int) -> np.ndarray:
+    """An OMPL PathGeometric as numpy waypoints (K, dim); no OMPL state survives."""
+    return np.array([path.getState(k)[0:dim] for k in range(path.getStateCount())], dtype=float)
 
 
 def _batched_validator(ob, si, motion: MotionChecker, dim: int):
