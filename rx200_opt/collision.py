@@ -173,6 +173,7 @@ class CollisionChecker:
         self._nq = robot.nq
         self._lower = robot.lower.tolist()
         self._upper = robot.upper.tolist()
+        self._lower_arr, self._upper_arr = robot.lower, robot.upper
         self._excluded: frozenset[str] = frozenset()
         self._build_robot_geometry(allowed)
         self._slots: list[_Slot] = []
@@ -406,31 +407,40 @@ class CollisionChecker:
         if not (type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous):
             q = self._one(q)
         self.n_checks += 1
-        scene = self.scene
-        stamp = self._stamp
-        if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
-            self._sync()
+        self._fresh()
         if not self._in_limits(q):
             return False
         return not self._collides(q)
 
     def are_free(self, Q: npt.ArrayLike) -> np.ndarray:
         """:meth:`is_free` for every row of ``Q`` (N, 5) [rad], batched; returns (N,) bool."""
-        Q, _ = as_configurations(Q, self._nq, "Q")
-        self.n_checks += Q.shape[0]
-        self._sync()
-        ok = np.all((Q >= self.robot.lower) & (Q <= self.robot.upper), axis=1)
+        if not (type(Q) is np.ndarray and Q.dtype == np.float64 and Q.ndim == 2 and Q.shape[1] == self._nq):
+            Q, _ = as_configurations(Q, self._nq, "Q")
+        Q = np.ascontiguousarray(Q)
+        n = Q.shape[0]
+        self.n_checks += n
+        self._fresh()
+        if self.n_threads == 1:
+            # One thread: a loop over the sweep-and-prune manager beat Pinocchio's pool, whose AABB
+            # trees re-sort the static blocks per configuration (benchmarks/results/collision.md);
+            # the limits test per row also rejects NaN (with an InputError) without a numpy pass.
+            in_limits, collides = self._in_limits, self._collides
+            return np.fromiter((in_limits(q) and not collides(q) for q in Q), dtype=bool, count=n)
+        if not np.all(np.isfinite(Q)):
+            as_configurations(Q, self._nq, "Q")  # raises, naming the entry
+        ok = np.all((Q >= self._lower_arr) & (Q <= self._upper_arr), axis=1)
         idx = np.nonzero(ok)[0]
-        if idx.size == 0:
-            return ok
-        if self.n_threads > 1:
+        if idx.size:
             hit = pin.computeCollisionsInParallel(self.n_threads, self._pool, np.asfortranarray(Q[idx].T), True, False)
             ok[idx] = ~np.asarray(hit, dtype=bool)
-        else:
-            # One thread: a loop over the sweep-and-prune manager beat the C++ pool loop (measured,
-            # benchmarks/results/collision.md), as coal's SSaP manager is faster than its AABB trees.
-            ok[idx] = [not self._collides(q) for q in Q[idx]]
         return ok
+
+    def _fresh(self) -> None:
+        """Sync with the scene when it (or the exclusions) changed since the last query."""
+        stamp = self._stamp
+        scene = self.scene
+        if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
+            self._sync()
 
     def _collides(self, q: np.ndarray) -> bool:
         """Broadphase check of one in-limit configuration (no validation, no sync)."""
