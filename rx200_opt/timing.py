@@ -52,6 +52,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ACCELERATION_TIME",
     "COLLISION_STEP",
+    "CONTINUITY_TOLERANCE",
     "JERK_TIME",
     "LIMIT_SAMPLE_PERIOD",
     "LIMIT_TOLERANCE",
@@ -75,8 +76,13 @@ JERK_TIME = 0.05
 #: Sampling period of the limit checks in :func:`validate` [s].
 LIMIT_SAMPLE_PERIOD = 1e-3
 
-#: Relative tolerance of the limit checks (and of the continuity checks, relative to the limits).
+#: Relative tolerance of the limit checks.
 LIMIT_TOLERANCE = 1e-9
+
+#: Tolerance of the continuity checks: jumps of position up to this many [rad], of velocity and
+#: acceleration up to this fraction of their limits. Ruckig's time-synchronised profiles carry
+#: rounding jumps of about 1e-9 rad between their phases; 1e-7 rad is 17 nm at the tool.
+CONTINUITY_TOLERANCE = 1e-7
 
 #: Largest joint motion between two collision samples in :func:`validate` [rad] (max over joints).
 COLLISION_STEP = 0.005
@@ -769,13 +775,12 @@ def _continuity_violations(traj: Trajectory, limits: Limits) -> list[Violation]:
         A[:-1] + dt * J[:-1],
     )
     right = (P[1:], V[1:], A[1:])
-    # Tolerances: 1e-9 rad of position, and 1e-9 of the velocity / acceleration limit.
-    tol = LIMIT_TOLERANCE
+    tol = CONTINUITY_TOLERANCE
     scales = (np.ones_like(limits.velocity), limits.velocity, limits.acceleration)
     out = []
     for what, lv, rv, sc in zip(("position", "velocity", "acceleration"), left, right, scales, strict=True):
         jump = np.abs(rv - lv)
-        bad = jump > tol * np.maximum(sc, 1.0) if what == "position" else jump > tol * sc
+        bad = jump > tol * sc
         for k, jn in np.argwhere(bad):
             t = float(knots[k + 1])
             out.append(Violation("continuity", t, t, limits.joint_names[jn], float(jump[k, jn]), 0.0, what))
@@ -805,7 +810,8 @@ def validate(
       |velocity|, |acceleration| and |jerk| within ``limits``, with a relative tolerance of
       :data:`LIMIT_TOLERANCE` (1e-9). Jerk is constant per interval and is checked exactly.
     * Continuity: position, velocity and acceleration agree on both sides of every knot (so also at
-      every segment join) to 1e-9 rad and 1e-9 of the velocity and acceleration limits.
+      every segment join) to :data:`CONTINUITY_TOLERANCE`: 1e-7 rad, and 1e-7 of the velocity and
+      acceleration limits.
     * Collisions (with a checker): one batched ``checker.are_free`` call on samples at
       most :data:`COLLISION_STEP` (0.005 rad, max over joints) of joint motion apart, with the
       checker's own margin.
@@ -970,22 +976,53 @@ def _within_range(tr: RuckigTrajectory, lower: np.ndarray | None, upper: np.ndar
     return all(lower[j] <= e.min and e.max <= upper[j] for j, e in enumerate(ext))
 
 
+#: Waypoints closer than this to a joint limit [rad] make the blend search check ruckig's position
+#: extrema (a blend overshoots its waypoints by much less at these limits).
+_RANGE_MARGIN = 0.5
+
+
 def _blend_levels(
-    solver: _Ruckig, W: np.ndarray, cands: list[np.ndarray], lower: np.ndarray | None, upper: np.ndarray | None
+    solver: _Ruckig,
+    W: np.ndarray,
+    cands: list[np.ndarray],
+    T_rest: np.ndarray,
+    lower: np.ndarray | None,
+    upper: np.ndarray | None,
 ) -> list[int]:
-    """Dynamic programming over the candidates: the chain with the least total duration."""
+    """Dynamic programming over the candidates: the chain with the least total duration.
+
+    The duration of segment i depends only on the velocities at its two ends, so the least total
+    over the chain is found exactly (for the candidate ladders) in sum_i |C_i| |C_i+1| ruckig calls.
+    """
     K = len(W)
+    inp, otg, tr = solver.inp, solver.otg, solver.scratch
+    ok = (Result.Working, Result.Finished)
     cost = np.zeros(1)
     back: list[np.ndarray] = []
     for i in range(K - 1):
-        C0, C1 = cands[i], cands[i + 1]
+        C0, C1 = cands[i].tolist(), cands[i + 1].tolist()
         total = np.full((len(C0), len(C1)), np.inf)
-        for a in range(len(C0)):
+        inp.current_position = W[i].tolist()
+        inp.target_position = W[i + 1].tolist()
+        # Ruckig's position extrema cost more than the solve; ask only near the joint range. This is a
+        # filter for the search; the validation afterwards checks the range exactly either way.
+        near = lower is not None and bool(
+            np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN)
+        )
+        for a, va in enumerate(C0):
             if not np.isfinite(cost[a]):
                 continue
-            for b in range(len(C1)):
-                tr = solver.solve(W[i], C0[a], W[i + 1], C1[b])
-                if tr is not None and _within_range(tr, lower, upper):
+            inp.current_velocity = va
+            for b, vb in enumerate(C1):
+                if a == 0 and b == 0:  # stop at both ends: the straight rest-to-rest segment
+                    total[0, 0] = cost[0] + T_rest[i]
+                    continue
+                inp.target_velocity = vb
+                try:
+                    res = otg.calculate(inp, tr)
+                except RuntimeError:  # ruckig raises on inputs it rejects
+                    continue
+                if res in ok and (not near or _within_range(tr, lower, upper)):
                     total[a, b] = cost[a] + tr.duration
         back.append(np.argmin(total, axis=0))
         cost = total.min(axis=0)
@@ -1141,7 +1178,16 @@ def _rest_segment(
         TrajectoryError: Ruckig found no motion (it reports an error).
     """
     d = q1 - q0
-    ad = np.abs(d)
+    tr = _line_profile(solver, q0, q1, minimum_duration, path_accel)
+    knots, S, SD, SDD, SJ = _pieces(tr, 1)
+    return knots, q0 + S * d, SD * d, SDD * d, SJ * d
+
+
+def _line_profile(
+    solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, minimum_duration: float | None = None, path_accel: float = np.inf
+) -> RuckigTrajectory:
+    """The 1-DOF ruckig profile s(t) of a straight rest-to-rest segment (see :func:`_rest_segment`)."""
+    ad = np.abs(q1 - q0)
     moving = ad > 0.0
     lim = solver.limits
     inp = solver.inp1
@@ -1159,8 +1205,12 @@ def _rest_segment(
             f"ruckig found no rest-to-rest motion from {np.round(q0, 6).tolist()} to {np.round(q1, 6).tolist()} "
             f"rad with {lim!r} ({res}); check the limits"
         )
-    knots, S, SD, SDD, SJ = _pieces(tr, 1)
-    return knots, q0 + S * d, SD * d, SDD * d, SJ * d
+    return tr
+
+
+def _rest_duration(solver: _Ruckig, q0: np.ndarray, q1: np.ndarray) -> float:
+    """Duration of the straight rest-to-rest segment [s]."""
+    return float(_line_profile(solver, q0, q1).duration)
 
 
 def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
@@ -1190,10 +1240,9 @@ def _time_blended(
 ) -> Trajectory:
     K, n = W.shape
     names = limits.joint_names
-    rest = [_rest_segment(solver, W[i], W[i + 1]) for i in range(K - 1)]
-    T_rest = np.array([r[0][-1] for r in rest])
+    T_rest = np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(K - 1)])
     cands = _vertex_candidates(W, T_rest, limits.velocity)
-    levels = _blend_levels(solver, W, cands, lower, upper)
+    levels = _blend_levels(solver, W, cands, T_rest, lower, upper)
     bounded = _with_bounds(limits, lower, upper)
 
     cache: dict[tuple[int, int, int], tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
@@ -1202,7 +1251,7 @@ def _time_blended(
         key = (i, levels[i], levels[i + 1])
         if key not in cache:
             if levels[i] == 0 and levels[i + 1] == 0:
-                pieces = rest[i]
+                pieces = _rest_segment(solver, W[i], W[i + 1])
             else:
                 tr = solver.solve(W[i], cands[i][levels[i]], W[i + 1], cands[i + 1][levels[i + 1]],
                                   out=RuckigTrajectory(n))  # fmt: skip
