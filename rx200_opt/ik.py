@@ -535,6 +535,8 @@ def analytic(
     """
     P = parameters(robot)
     rows = _fast_pose(T)
+    if not 0.0 <= orientation_tol < math.inf:
+        raise InputError(f"orientation_tol must be a finite angle >= 0 [rad], got {orientation_tol!r}")
     found = _ranked(P, rows, _seed(q0), orientation_tol)
     found.sort(key=lambda item: item[0])
     return [_solution(q, pe, re) for _, q, pe, re in found]
@@ -785,6 +787,7 @@ def numeric(
     restarts: int = 50,
     damping: float = 1e-10,
     error_damping: float = 0.1,
+    stall_ratio: float = 0.9,
 ) -> IKSolution:
     """Numeric IK: damped least squares (Levenberg-Marquardt) on the Pinocchio Jacobian, within limits.
 
@@ -813,6 +816,8 @@ def numeric(
         restarts: Random restarts after the first attempt.
         damping: Floor of the LM damping.
         error_damping: Weight of ``|e|^2`` in the LM damping.
+        stall_ratio: An attempt restarts after 3 iterations in a row that shrink ``|e|^2`` by less than
+            this factor.
 
     Returns:
         The solution, with its position error [m] and rotation error [rad] (in
@@ -857,6 +862,7 @@ def numeric(
     for attempt in range(int(restarts) + 1):
         if attempt:
             q = gen.uniform(lo, hi)
+        prev, stalled = math.inf, 0
         for _ in range(int(max_iterations)):
             pin.computeJointJacobians(model, data, q)
             M = pin.updateFramePlacement(model, data, fid)
@@ -880,8 +886,14 @@ def numeric(
                 rot_err = 2.0 * math.asin(min(1.0, math.sqrt(float(e[3:] @ e[3:])) / 2.0))
             if pos_err <= tol and rot_err <= tol:
                 return _solution(tuple(q.tolist()), pos_err, rot_err)
+            err2 = float(e @ e)
+            # a stalled attempt (stuck on a limit or in a local minimum) gives way to a restart
+            stalled = stalled + 1 if err2 > stall_ratio * prev else 0
+            if stalled >= 3:
+                break
+            prev = err2
             H = J.T @ J
-            H.flat[::6] += error_damping * float(e @ e) + lam0
+            H.flat[::6] += error_damping * err2 + lam0
             q = q + np.linalg.solve(H, J.T @ e)
             if wrap_idx.size:
                 q[wrap_idx] = _wrap_np(q[wrap_idx])

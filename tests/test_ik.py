@@ -337,3 +337,50 @@ def test_numeric_errors(robot):
         ik.numeric(robot, T, tol=float("nan"))
     with pytest.raises(InputError):
         ik.numeric(robot, np.eye(3))
+
+
+def _modified_robot(robot, tmp_path, edits):
+    """A copy of the packaged URDF with joint origins changed: {joint name: "x y z"}."""
+    from rx200_opt import Robot
+
+    root = ET.fromstring(robot.urdf_text)
+    for joint, xyz in edits.items():
+        root.find(f"joint[@name='{joint}']/origin").set("xyz", xyz)
+    path = tmp_path / "modified.urdf"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    return Robot.from_urdf(path)
+
+
+def test_parameters_follow_the_urdf_not_constants(robot, tmp_path):
+    """With other link lengths and tool offset in the URDF, the IK still round-trips exactly (nothing typed in)."""
+    other = _modified_robot(
+        robot, tmp_path, {"elbow": "0.06 0 0.19", "wrist_angle": "0.21 0 0", "ee_grasp_joint": "0.05 0 0"}
+    )
+    P = ik.parameters(other)
+    assert P.a2 == pytest.approx(math.hypot(0.06, 0.19)) and P.d6 == pytest.approx(0.065 + 0.043 + 0.023 + 0.05)
+    for q in other.random_configurations(100, rng=8):
+        T = other.fk(q)
+        sols = ik.analytic(other, T)
+        assert min(np.abs(s.q - q).max() for s in sols) < 1e-7
+        for s in sols:
+            assert np.linalg.norm(other.fk(s.q)[:3, 3] - T[:3, 3]) < 1e-9
+
+
+def test_structure_the_method_cannot_handle_is_rejected(robot, tmp_path):
+    """A tool point off the wrist_rotate axis breaks the closed form: URDFError, not a wrong answer."""
+    from rx200_opt.errors import URDFError
+
+    other = _modified_robot(robot, tmp_path, {"ee_grasp_joint": "0.041 0.01 0"})
+    with pytest.raises(URDFError, match="wrist_rotate axis"):
+        ik.analytic(other, other.fk(np.zeros(5)))
+
+
+def test_waist_free_on_the_axis_takes_q0s_waist(robot):
+    """Tool and wrist centre on the waist axis with a vertical approach: the waist is free and follows q0."""
+    T = ik.pose(0.0, 0.0, 0.1, math.pi / 2)  # gripper down at 0.1 m on the axis, arm folded over it
+    for waist in (-1.0, 0.0, 0.7):
+        sols = ik.analytic(robot, T, q0=[waist, 0, 0, 0, 0])
+        assert sols[0].q[0] == pytest.approx(waist, abs=1e-12)
+        for s in sols:
+            Tf = robot.fk(s.q)
+            assert np.linalg.norm(Tf[:3, 3] - T[:3, 3]) < 1e-9 and rotation_angle(Tf[:3, :3], T[:3, :3]) < 1e-9
