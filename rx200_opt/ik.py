@@ -150,9 +150,9 @@ def _require(ok: bool, what: str, robot: Robot) -> None:
 def parameters(robot: Robot) -> KinematicParameters:
     """The closed-form IK parameters of ``robot``, derived from its model once and cached.
 
-    The structure the method needs is checked, not assumed: a vertical-axis waist, three parallel
-    pitch axes perpendicular to it in one plane with the waist axis, a roll axis along the forearm,
-    and the tool point on the roll axis.
+    The structure the method needs is checked, not assumed: the waist on the world, turning about its
+    z axis; three parallel pitch axes perpendicular to it, with every link offset in one plane with the
+    waist axis; a roll axis along the forearm; and the tool point on the roll axis.
 
     Raises:
         URDFError: The model's kinematic structure does not fit the method.
@@ -165,6 +165,7 @@ def parameters(robot: Robot) -> KinematicParameters:
     kinds = [model.joints[j].shortname() for j in range(1, 6)]
     axes = [_AXES.get(k) for k in kinds]
     _require(axes == [2, 1, 1, 1, 0], f"joint axes z, y, y, y, x (got {kinds})", robot)
+    _require(model.parents[1] == 0, "the waist joint attached to the world (a fixed base)", robot)
     M1 = model.jointPlacements[1]
     placements = [model.jointPlacements[j] for j in range(2, 6)]
     for name, M in zip(robot.joint_names[1:], placements, strict=True):
@@ -195,10 +196,10 @@ def parameters(robot: Robot) -> KinematicParameters:
         lower=tuple(float(v) for v in robot.lower),
         upper=tuple(float(v) for v in robot.upper),
         joint_names=robot.joint_names,
-        # whether some joint's range admits two values 2 pi apart (then solutions have 2 pi variants)
         lower_slack=tuple(float(v) - LIMIT_SLACK for v in robot.lower),
         upper_slack=tuple(float(v) + LIMIT_SLACK for v in robot.upper),
         tool_aligned=bool(np.array_equal(frame.placement.rotation, np.eye(3))),
+        # whether some joint's range admits two values 2 pi apart (then solutions have 2 pi variants)
         multi_turn=bool(np.any(robot.upper - robot.lower >= 2.0 * math.pi - 2.0 * LIMIT_SLACK)),
     )
     _PARAMS[robot] = params
@@ -302,14 +303,15 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
         miss = math.asin(min(1.0, abs(ay * px - ax * py) / ph))
         if miss > orientation_tol:
             return [], math.inf, miss, (px, py, pz)
-    # eqs. 6-7: the waist heading. On the waist axis the approach decides; if it is vertical too the
-    # waist is free and the hint (q0's waist, else 0) is kept.
+    # eqs. 6-7: the waist heading, from the wrist centre. Within 1 um of the waist axis the approach
+    # (in the same plane) gives it more accurately; if it is vertical too the waist is free and the
+    # hint (q0's waist, else 0) is kept.
     rho = math.hypot(pwx, pwy)
-    if rho > 1e-12:
+    an = math.hypot(ax, ay)
+    if rho > 1e-6 or (rho > 1e-12 and an <= 1e-6) or (rho > 1e-12 and P.sx != 0.0):
         c1, s1 = pwx / rho, pwy / rho
-    elif math.hypot(ax, ay) > 1e-12 and P.sx == 0.0:
-        n = math.hypot(ax, ay)
-        c1, s1 = ax / n, ay / n
+    elif an > 1e-12 and P.sx == 0.0:
+        c1, s1 = ax / an, ay / an
     else:
         c1, s1 = math.cos(waist_hint), math.sin(waist_hint)
     t1 = math.atan2(s1, c1)
@@ -719,9 +721,11 @@ def analytic_batch(
         ok_orient = np.arcsin(np.minimum(1.0, miss)) <= orientation_tol
         rho = np.hypot(pw[:, 0], pw[:, 1])
         an = np.hypot(a[:, 0], a[:, 1])
-        use_a = (rho <= 1e-12) & (an > 1e-12) & (P.sx == 0.0)
-        c1 = np.where(rho > 1e-12, pw[:, 0] / rho, np.where(use_a, a[:, 0] / an, 1.0))
-        s1 = np.where(rho > 1e-12, pw[:, 1] / rho, np.where(use_a, a[:, 1] / an, 0.0))
+        # the same choice of heading as the single solve (see _solve)
+        use_pw = (rho > 1e-6) | ((rho > 1e-12) & ((an <= 1e-6) | (P.sx != 0.0)))
+        use_a = ~use_pw & (an > 1e-12) & (P.sx == 0.0)
+        c1 = np.where(use_pw, pw[:, 0] / rho, np.where(use_a, a[:, 0] / an, 1.0))
+        s1 = np.where(use_pw, pw[:, 1] / rho, np.where(use_a, a[:, 1] / an, 0.0))
     t1 = np.arctan2(s1, c1)
     m00 = c1 * g[:, 0, 0] + s1 * g[:, 1, 0]
     m11 = c1 * g[:, 1, 1] - s1 * g[:, 0, 1]
