@@ -323,3 +323,42 @@ def test_n_checks_counts(empty_checker):
     q1 = np.array([0.1, 0, 0, 0, 0])
     empty_checker.edge_is_free(np.zeros(5), q1, resolution=0.01)
     assert empty_checker.n_checks == 5 + 11
+
+
+def test_new_sizes_and_small_carried_block(robot):
+    """Blocks of a new size extend the model; a small carried block swung into a resting one collides."""
+    scene = Scene([Block("big", (0.1, 0.225, 0.019)), Block("small", (-0.1, 0.225, SMALL_BLOCK / 2), size=SMALL_BLOCK)])
+    checker = CollisionChecker(robot, scene)
+    q_small = top_down(robot, scene.blocks["small"].position)
+    q_big = top_down(robot, (0.1, 0.225, 0.019 + 0.003))
+    assert checker.is_free(q_big)
+    scene.attach("small", checker.grasp_offset(q_small, "small"))
+    assert not checker.is_free(q_big)
+    assert ("big", "small (carried)") in checker.contacts(q_big)
+    n = checker.geometry_model.ngeoms
+    scene.add_block(Block("odd", (0.3, 0.0, 0.03), size=0.06))
+    assert checker.geometry_model.ngeoms == n + 1
+    assert checker.is_free(top_down(robot, (0.0, 0.3, 0.1)))
+
+
+def test_closest_names_the_pair(robot, swap):
+    """closest gives the minimum distance and the pair it belongs to; it drops when a block comes near."""
+    scene, checker = swap
+    q = top_down(robot, (0.0, 0.3, 0.1))
+    d0, _ = checker.closest(q)
+    tip = robot.fk(q)[:3, 3]
+    scene.add_block(Block("near", (tip[0], tip[1], 0.019)))
+    d1, pair = checker.closest(q)
+    assert d1 < d0 and "near" in pair
+    assert d1 == pytest.approx(checker.distance(q))
+
+
+def test_bisection_order_is_a_permutation():
+    """The edge sample order visits every sample once, ends first."""
+    from rx200_opt.collision import _bisection_order
+
+    for n in range(1, 40):
+        order = _bisection_order(n)
+        assert sorted(order.tolist()) == list(range(n))
+        if n > 1:
+            assert set(order[:2].tolist()) == {0, n - 1}
