@@ -178,7 +178,6 @@ class CollisionChecker:
         self._build_robot_geometry(allowed)
         self._slots: list[_Slot] = []
         self._stamp: tuple[int, int, frozenset[str]] | None = None
-        self._scene_id = id(scene)
         self._rebuild_data()
         self._sync()
 
