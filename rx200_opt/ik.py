@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 import weakref
 from dataclasses import dataclass
 
@@ -344,10 +345,11 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
     out = []
     reach_excess = math.inf
     for front in (True, False):
-        if front:
-            th1, ph, th5, r, cc, ss = t1, phi, q5, r_front, c1, s1
+        if front:  # atan2 already returns [-pi, pi]
+            ph, r, q1, q5w = phi, r_front, t1, q5
         else:
-            th1, ph, th5, r, cc, ss = t1 + math.pi, math.pi - phi, q5 + math.pi, -r_front, -c1, -s1
+            ph, r = pi - phi, -r_front
+            q1, q5w = (t1 + pi + pi) % W - pi, (q5 + pi + pi) % W - pi
         # the wrist centre in the arm plane (r, z), relative to the shoulder axis
         u, v = r - sx, pwz - d1
         D2 = u * u + v * v
@@ -360,25 +362,23 @@ def _solve(P: KinematicParameters, rows: list[list[float]], orientation_tol: flo
             continue
         c3 = 1.0 if c3 > 1.0 else (-1.0 if c3 < -1.0 else c3)
         d = math.acos(c3)
-        s3 = math.sqrt(max(0.0, 1.0 - c3 * c3))
+        # eqs. 9-11: gamma2, the upper arm's angle above r, = atan2(v, u) -+ alpha from the triangle
         base = math.atan2(v, u)
-        cph, sph = math.cos(ph), math.sin(ph)
-        q1, q5w = (th1 + pi) % W - pi, (th5 + pi) % W - pi
-        for delta, sd in ((-d, -s3), (d, s3)) if d > 0.0 else ((0.0, 0.0),):
-            # eqs. 9-11: the upper arm's angle above r from the triangle
-            gamma2 = base - math.atan2(a3 * sd, a2 + a3 * c3)
+        alpha = math.atan2(a3 * math.sqrt(max(0.0, 1.0 - c3 * c3)), a2 + a3 * c3)
+        cq1, sq1 = math.cos(q1), math.sin(q1)
+        for delta, gamma2 in ((-d, base + alpha), (d, base - alpha)) if d > 0.0 else ((0.0, base),):
             # (x + pi) % 2pi - pi wraps to [-pi, pi), inlined: a call costs more than the arithmetic
             q2 = (b2 - gamma2 + pi) % W - pi  # eq. 12: theta2_final = atan(4) - theta2
             q3 = (b3 - b2 - delta + pi) % W - pi  # eq. 13: theta3_final = atan(4) + theta3 (URDF signs)
             q4 = (ph - q2 - q3 + pi) % W - pi
             # elbow above the shoulder-wrist line (mirrored when the wrist is behind the shoulder)
             elbow_up = (delta < 0.0) == (u >= 0.0)
-            # the reached tool point by the closed-form FK of the same parameters (tested == Pinocchio)
-            g3 = gamma2 + delta
-            rr = sx + a2 * math.cos(gamma2) + a3 * math.cos(g3) + d6 * cph
-            zz = d1 + a2 * math.sin(gamma2) + a3 * math.sin(g3) - d6 * sph
-            # its error is taken only for the solutions kept (see _ranked)
-            out.append(((q1, q2, q3, q4, q5w), front, elbow_up, (cc * rr, ss * rr, zz), rot_err))
+            # the tool point the returned joint values reach, by the closed-form FK of the same
+            # parameters (tested equal to Pinocchio's); its error is taken for the solutions kept
+            g2, g3, f = b2 - q2, b3 - q2 - q3, q2 + q3 + q4
+            rr = sx + a2 * math.cos(g2) + a3 * math.cos(g3) + d6 * math.cos(f)
+            zz = d1 + a2 * math.sin(g2) + a3 * math.sin(g3) - d6 * math.sin(f)
+            out.append(((q1, q2, q3, q4, q5w), front, elbow_up, (cq1 * rr, sq1 * rr, zz), rot_err))
     return out, reach_excess, math.inf, (px, py, pz)
 
 
@@ -496,6 +496,9 @@ def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, .
     return found
 
 
+_first = operator.itemgetter(0)
+
+
 def _solution(q: tuple[float, ...], pos_err: float, rot_err: float) -> IKSolution:
     arr = np.array(q)
     arr.flags.writeable = False
@@ -540,7 +543,7 @@ def analytic(
     if not 0.0 <= orientation_tol < math.inf:
         raise InputError(f"orientation_tol must be a finite angle >= 0 [rad], got {orientation_tol!r}")
     found = _ranked(P, rows, _seed(q0), orientation_tol)
-    found.sort(key=lambda item: item[0])
+    found.sort(key=_first)
     return [_solution(q, pe, re) for _, q, pe, re in found]
 
 
