@@ -6,6 +6,7 @@ random in-limit configurations:
 - project, single: ``CollisionChecker.is_free`` in a loop (broadphase, stop at first collision);
 - project, batched: ``CollisionChecker.are_free`` on the whole batch: one thread (a loop over the
   single-query manager without per-row validation) and two (Pinocchio's parallel pool);
+- project, batches of 16: ``are_free`` on chunks of 16 rows, as the planners' motion checks call it;
 - Pinocchio narrowphase: ``pin.computeCollisions`` over every pair (what the broadphase avoids);
 - report, single / batched: the report's cylinders and eqs. 18-20 in numpy
   (:class:`rx200_opt.reference.ReportCylinderModel`).
@@ -80,6 +81,9 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
         "single": per_config_us(lambda: [checker.is_free(q) for q in Q], len(Q), args.repeats),
         "batch1": per_config_us(lambda: checker.are_free(Q), len(Q), args.repeats),
         "batch2": per_config_us(lambda: checker2.are_free(Q), len(Q), args.repeats),
+        "chunks": per_config_us(
+            lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)], len(Q), args.repeats
+        ),
         "narrow": per_config_us(narrowphase, len(Q), args.repeats),
         "rep_single": per_config_us(lambda: [report.are_free(q[None]) for q in Qs], len(Qs), args.repeats),
         "rep_batch": per_config_us(lambda: report.are_free(Q), len(Q), args.repeats),
@@ -93,6 +97,37 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
     rfree = report.are_free(Q)
     out.update(free=free.mean(), rfree=rfree.mean(), agree=(free == rfree).mean())
     return out
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Time per configuration against the number of blocks, one line per method (log scale)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    blocks = [r["blocks"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for key, label, style in [
+        ("single", "project, single", "o-"),
+        ("batch1", "project, batched (1 thread)", "s-"),
+        ("batch2", "project, batched (2 threads)", "^-"),
+        ("narrow", "pin narrowphase, all pairs", "x--"),
+        ("rep_single", "report cylinders, single (numpy)", "o:"),
+        ("rep_batch", "report cylinders, batched (numpy)", "s:"),
+    ]:
+        ax.plot(blocks, [r[key] for r in rows], style, label=label)
+    ax.axhline(15, color="grey", lw=0.8)
+    ax.axhline(8, color="grey", lw=0.8, ls="--")
+    ax.set_yscale("log")
+    ax.set_xlabel("blocks on the board")
+    ax.set_ylabel("time per configuration [us]")
+    ax.set_title("Collision checking, RX-200 (goals: 15 us single, 8 us batched at 30 blocks)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -129,13 +164,14 @@ def main(argv: list[str] | None = None) -> int:
         f"{margin} m on every pair (the report's d_s).",
         "",
         "| blocks | pairs | project single | project batched, 1 thread | project batched, 2 threads (pool) "
-        "| pin narrowphase, all pairs | report single (numpy) | report batched (numpy) "
+        "| batches of 16, 1 thread | pin narrowphase, all pairs | report single (numpy) | report batched (numpy) "
         "| free (project) | free (report) | verdicts agree |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['blocks']} | {r['pairs']} | {r['single']:.1f} | {r['batch1']:.1f} | {r['batch2']:.1f} "
+            f"| {r['chunks']:.1f} "
             f"| {r['narrow']:.1f} | {r['rep_single']:.1f} | {r['rep_batch']:.1f} | {r['free']:.1%} "
             f"| {r['rfree']:.1%} | {r['agree']:.1%} |"
         )
@@ -156,7 +192,9 @@ def main(argv: list[str] | None = None) -> int:
         "it calls more configurations in collision, so its 'free' share is lower.",
         "",
     ]
+    lines += ["![time per configuration against blocks](collision.png)", ""]
     text = "\n".join(lines)
+    plot(rows, args.out.with_suffix(".png"))
     print()
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
