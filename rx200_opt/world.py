@@ -390,8 +390,8 @@ class World:
             The grasp: which block, how far it slid and turned.
 
         Raises:
-            TaskError: The gripper already holds a block, no block is between the fingers, or the
-                block is wider across the fingers than the opening.
+            TaskError: The gripper already holds a block, no block is between the fingers, another
+                block rests on it, or it is wider across the fingers than the opening.
         """
         if self.held is not None:
             raise TaskError(f"grasp: the gripper already holds {self.held!r}; release it first")
@@ -414,12 +414,24 @@ class World:
                 "the fingers closed on nothing"
             )
         name, _, p, width = best
+        b = self.scene.block(name)
+        riders = [
+            o.name
+            for o in self.scene.blocks.values()
+            if o.name != name
+            and abs(o.position[2] - o.size / 2 - b.top) < CONTACT_TOLERANCE
+            and footprints_overlap(_square_xy(o.position, o.yaw, o.size), _square_xy(b.position, b.yaw, b.size))
+        ]
+        if riders:
+            raise TaskError(
+                f"grasp: {', '.join(map(repr, riders))} rests on block {name!r}; lifting it would carry or topple "
+                "them: take the column down from its top"
+            )
         if width > g.opening:
             raise TaskError(
                 f"grasp: block {name!r} is {width:.4f} m wide across the fingers, more than the opening "
                 f"{g.opening:.4f} m; turn the gripper to square it to the block's faces"
             )
-        b = self.scene.block(name)
         position, yaw = closed_block_pose(T_tool, b.position, b.yaw)
         turn = wrap_quarter(yaw - b.yaw)
         self.scene.move_block(name, tuple(position), yaw)

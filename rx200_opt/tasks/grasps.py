@@ -25,8 +25,10 @@ from rx200_opt.errors import IKError
 from rx200_opt.robot import Robot
 from rx200_opt.world import GripperGeometry
 
-#: Height of the pre-grasp and pre-place poses above the grasp or place pose [m].
-APPROACH_CLEARANCE = 0.06
+#: Height of the pre-grasp and pre-place poses above the grasp or place pose [m]: the first of these
+#: that the arm reaches (near the top of its workspace the wrist_angle limit allows less).
+APPROACH_CLEARANCES = (0.06, 0.045, 0.035)
+APPROACH_CLEARANCE = APPROACH_CLEARANCES[0]
 
 #: Smallest height of the finger pads above the surface a block stands on [m].
 FINGER_CLEARANCE = 0.007
@@ -43,7 +45,8 @@ class ToolTarget:
         manner: ``"top-down"`` or ``"secondary"`` (the report's desired and secondary manners).
         pitch: Approach pitch below the horizontal [rad] (pi/2 = straight down).
         T: Tool pose (4, 4) at the grasp or place.
-        T_above: Tool pose (4, 4) :data:`APPROACH_CLEARANCE` straight above ``T``.
+        T_above: Tool pose (4, 4) straight above ``T``, by the first of :data:`APPROACH_CLEARANCES`
+            that is reachable.
         q: Configuration (5,) at ``T`` [rad].
         q_above: Configuration (5,) at ``T_above`` [rad], on the same IK branch.
     """
@@ -77,6 +80,22 @@ def _branch(robot: Robot, T: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """The IK solution at ``T`` nearest to ``q_ref`` (the same branch, for a straight vertical move)."""
     sols = ik.analytic(robot, T, q0=q_ref)
     return min((s.q for s in sols), key=lambda q: float(np.sum((q - q_ref) ** 2)))
+
+
+def _above(robot: Robot, T: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pose straight above ``T`` by the first reachable of :data:`APPROACH_CLEARANCES`, and its IK.
+
+    Raises:
+        IKError: None of them is reachable on the branch of ``q``.
+    """
+    error: IKError | None = None
+    for dz in APPROACH_CLEARANCES:
+        T_up = _raised(T, dz)
+        try:
+            return T_up, _branch(robot, T_up, q)
+        except IKError as exc:
+            error = exc
+    raise error
 
 
 def _lift_to_clear(T: np.ndarray, gripper: GripperGeometry, floor: float) -> np.ndarray:
@@ -117,10 +136,10 @@ def grasp_targets(
         for s in ik.top_down(robot, (p[0], p[1], z), yaw, q0=q_ref):
             T = robot.fk(s.q)
             try:
-                q_above = _branch(robot, _raised(T, APPROACH_CLEARANCE), s.q)
+                T_above, q_above = _above(robot, T, s.q)
             except IKError:
                 continue
-            out.append(ToolTarget("top-down", math.pi / 2, T, _raised(T, APPROACH_CLEARANCE), s.q, q_above))
+            out.append(ToolTarget("top-down", math.pi / 2, T, T_above, s.q, q_above))
     except IKError:
         pass
     for pitch in SECONDARY_PITCHES:
@@ -128,10 +147,10 @@ def grasp_targets(
             T = _lift_to_clear(ik.pose(p[0], p[1], p[2], pitch, roll), gripper, floor)
             try:
                 q = _branch(robot, T, q_ref)
-                q_above = _branch(robot, _raised(T, APPROACH_CLEARANCE), q)
+                T_above, q_above = _above(robot, T, q)
             except IKError:
                 continue
-            out.append(ToolTarget("secondary", float(pitch), T, _raised(T, APPROACH_CLEARANCE), q, q_above))
+            out.append(ToolTarget("secondary", float(pitch), T, T_above, q, q_above))
     return out
 
 
@@ -213,11 +232,11 @@ def place_targets(
             continue
         try:
             q = _branch(robot, T, q_ref)
-            q_above = _branch(robot, _raised(T, APPROACH_CLEARANCE), q)
+            T_above, q_above = _above(robot, T, q)
         except IKError:
             continue
         manner = "top-down" if abs(pitch - math.pi / 2) < 1e-6 else "secondary"
-        target = ToolTarget(manner, float(pitch), T, _raised(T, APPROACH_CLEARANCE), q, q_above)
+        target = ToolTarget(manner, float(pitch), T, T_above, q, q_above)
         out.append((-pitch, float(np.sum((q - q_ref) ** 2)), target))
     out.sort(key=lambda item: item[:2])
     return [t for _, _, t in out]

@@ -54,6 +54,11 @@ SLOT_PITCH = 0.07
 #: A block counts as at its place when its centre is this close in x and y [m].
 PLACE_TOLERANCE = 0.015
 
+#: A block counts as standing on another when its centre is this close to the other's in x and y [m]
+#: (and its bottom at the other's top); wider than :data:`PLACE_TOLERANCE` since both detections are
+#: noisy, and a block whose centre really overhangs its support tips over anyway.
+STACK_TOLERANCE = 0.025
+
 
 @dataclass(frozen=True)
 class Failure:
@@ -80,7 +85,8 @@ class TaskResult:
         task: Task number (1-5).
         seed: Seed of the scene and the detector noise.
         n_blocks: Blocks in the scene.
-        success: Whether every block ended where the task wants it, none tipped, within the budget.
+        success: Whether every block ended where the task wants it (judged on the simulation's truth,
+            not on the noisy detector), none tipped, within the budget.
         blocks_handled: Pick-and-place operations that completed.
         motion_time: Total played motion time [s].
         planning_time: Total computing time of the motions (IK, planning, timing) [s].
@@ -284,7 +290,8 @@ def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, in
             d = dets.get(name)
             if d is None:
                 continue
-            if np.linalg.norm(d.position[:2] - ref) <= PLACE_TOLERANCE and abs(d.position[2] - z - d.size / 2) < 0.003:
+            tol = STACK_TOLERANCE if stack else PLACE_TOLERANCE
+            if np.linalg.norm(d.position[:2] - ref) <= tol and abs(d.position[2] - z - d.size / 2) < 0.003:
                 if stack:
                     top_xy[group], top_z[group], top_name[group] = d.position[:2].copy(), z + d.size, name
                 placed.append(name)
@@ -297,6 +304,15 @@ def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, in
         d, xy, z, support = chosen
         if run.give_up(d.name):
             return
+        rider = _top_of_column(dets, d)
+        if rider is not None:
+            # something stands on the block to move: clear the column from its top first
+            slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+            if slot is None or run.give_up(rider.name):
+                run.fail(rider.name, RX200Error(f"task {run.task}: cannot clear {rider.name} off {d.name}"))
+                return
+            run.move(rider, slot, 0.0)
+            continue
         keep = (d.name, *placed)
         blocker = next((o for n, o in dets.items() if n not in keep and not _free(xy, {n: o})), None)
         if blocker is not None:
@@ -311,6 +327,28 @@ def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, in
         run.move(d, xy, z, support=support)
 
 
+def _resting_on(dets: dict[str, Detection], d: Detection) -> list[Detection]:
+    """The detected blocks standing on ``d`` (bottom at its top, centre over it)."""
+    top = d.position[2] + d.size / 2
+    return [
+        o
+        for o in dets.values()
+        if o.name != d.name
+        and abs(o.position[2] - o.size / 2 - top) < 0.003
+        and np.linalg.norm(o.position[:2] - d.position[:2]) < STACK_TOLERANCE
+    ]
+
+
+def _top_of_column(dets: dict[str, Detection], d: Detection) -> Detection | None:
+    """The highest block of the column standing on ``d``, or None when nothing stands on it."""
+    top = None
+    on = _resting_on(dets, d)
+    while on:
+        top = on[0]
+        on = _resting_on(dets, top)
+    return top
+
+
 def _stack_height(dets: dict[str, Detection], xy: npt.ArrayLike) -> int:
     """Blocks in the stack standing at ``xy``: each on the board or on the one below, centred on it."""
     ref, z, n = np.asarray(xy, dtype=float), 0.0, 0
@@ -318,7 +356,7 @@ def _stack_height(dets: dict[str, Detection], xy: npt.ArrayLike) -> int:
         on = [
             d
             for d in dets.values()
-            if np.linalg.norm(d.position[:2] - ref) <= PLACE_TOLERANCE and abs(d.position[2] - z - d.size / 2) < 0.003
+            if np.linalg.norm(d.position[:2] - ref) <= STACK_TOLERANCE and abs(d.position[2] - z - d.size / 2) < 0.003
         ]
         if not on:
             return n
@@ -370,9 +408,14 @@ def run_task(
     names = sorted(scene.blocks)
     goal_height = 0
     height = 0
+
+    def truth() -> dict[str, Detection]:
+        # the outcome is judged on the simulation's truth, not on the noisy detector the loop uses
+        return {d.name: d for d in Detector().detect(world)}
+
     if task == 1:
         _aside(run, lambda d: 1 if d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1)
-        dets = run.detect()
+        dets = truth()
         ok = all(
             d.position[1] < 0 and (d.position[0] > 0) == (d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK))
             for d in dets.values()
@@ -383,8 +426,7 @@ def run_task(
         order = sorted(dets, key=lambda n: (-dets[n].size, n))
         base = np.array([-0.20, -0.06])
         _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
-        dets = run.detect()
-        height = _stack_height(dets, base)
+        height = _stack_height(truth(), base)
         ok = height == len(names)
     elif task in (3, 4):
         _aside(run, lambda d: 1 if d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1)
@@ -404,7 +446,7 @@ def run_task(
                 places[n] = (np.array([-0.10, 0.20]), 1)
         order = large + small
         _arrange(run, order, places, stack=task == 4)
-        dets = run.detect()
+        dets = truth()
         if task == 3:
             ok = all(np.linalg.norm(dets[n].position[:2] - xy) <= PLACE_TOLERANCE for n, (xy, _) in places.items())
         else:
@@ -420,8 +462,7 @@ def run_task(
         dets = run.detect()
         order = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))[:goal_height]
         _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
-        dets = run.detect()
-        height = _stack_height(dets, base)
+        height = _stack_height(truth(), base)
         ok = height >= goal_height
     success = bool(ok and not world.tipped and run.elapsed <= run.budget)
     return TaskResult(

@@ -35,8 +35,8 @@ GUARD_OVERTRAVEL = 0.02
 #: Height above the expected contact where the descent slows down to the guarded speed [m].
 GUARD_START = 0.01
 
-#: Height the align step rises before turning the gripper [m].
-ALIGN_RISE = 0.02
+#: Clearance between the fingertips and the block's top when the align step turns the gripper [m].
+ALIGN_CLEARANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -197,10 +197,11 @@ def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResul
 def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     """The report's align step on a block just grasped at ``at`` (the gripper still closed on it).
 
-    Release, rise :data:`ALIGN_RISE`, turn the gripper 90 degrees about the approach, descend and
-    close again: the first closing centred the block along one finger axis, the second along the
-    other. Top-down grasps only (a tilted gripper turned 90 degrees would press on the block's top
-    and bottom); a secondary-manner grasp is returned unchanged.
+    Release, rise until the fingertips clear the block's top by :data:`ALIGN_CLEARANCE`, turn the
+    gripper 90 degrees about the approach, descend and close again: the first closing centred the
+    block along one finger axis, the second along the other. Top-down grasps only (a tilted gripper
+    turned 90 degrees would press on the block's top and bottom); a secondary-manner grasp is
+    returned unchanged.
 
     Returns:
         The held block, now believed centred on both axes.
@@ -213,8 +214,10 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     world, robot = mover.world, mover.robot
     step = f"align {held.name}"
     world.release()
+    T_block = at.T @ held.T_tool_block  # where the controller believes it stands
+    rise = T_block[2, 3] + held.size / 2 + ALIGN_CLEARANCE - lowest_pad_point(at.T, world.gripper)
     T_up = at.T.copy()
-    T_up[2, 3] += ALIGN_RISE
+    T_up[2, 3] += rise
     mover.line(T_up, f"{step}: rise", exclude=(held.name,))
     q_up = world.q.copy()
     turned = None
@@ -228,12 +231,11 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
         raise TaskError(f"{step}: the wrist cannot turn 90 degrees from wrist_rotate = {q_up[4]:.3f} rad")
     mover.joint_move(turned, f"{step}: turn", exclude=(held.name,))
     T_down = robot.fk(world.q)
-    T_down[2, 3] -= ALIGN_RISE
+    T_down[2, 3] -= rise
     mover.line(T_down, f"{step}: descend", exclude=(held.name,), exclude_world=())
     grasp = world.grasp()
     if grasp.block != held.name:
         raise TaskError(f"{step}: the fingers closed on {grasp.block!r}, not on {held.name!r}")
-    T_block = at.T @ held.T_tool_block  # where the controller believes it stands, before this closing
     p, yaw = closed_block_pose(T_down, T_block[:3, 3], math.atan2(T_block[1, 0], T_block[0, 0]))
     T_tb = np.linalg.inv(T_down) @ _pose(p, yaw)
     return Held(held.name, held.size, held.color, T_tb, held.manner, aligned=True)
