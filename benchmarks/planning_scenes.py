@@ -20,6 +20,8 @@ from rx200_opt.errors import IKError
 from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK
 
 SCENES_DIR = pathlib.Path(__file__).resolve().parent / "scenes"
+#: Blocks a scene is built around: problems use them first.
+KEY_BLOCKS = ("target", "front", "back")
 COLORS = ("red", "orange", "yellow", "green", "blue", "violet")
 
 
@@ -83,11 +85,17 @@ def between_towers() -> Scene:
 
 
 def low_grasps() -> Scene:
-    """Small blocks close to the base and far out: grasps a centimetre above the board."""
+    """Blocks close to the base and far out, grasped at the board (fingertips millimetres above it).
+
+    Small blocks stand beside them as obstacles: their own top-down grasps put the fingertips into
+    the board, so they are not grasp targets.
+    """
     s = Scene()
-    pts = [(-0.14, 0.08), (0.14, 0.08), (0.0, 0.15), (-0.3, 0.25), (0.3, 0.25), (0.0, 0.38)]
+    pts = [(-0.13, 0.07), (0.13, 0.07), (0.0, 0.13), (-0.23, 0.24), (0.23, 0.24), (0.0, 0.34)]
     for i, (x, y) in enumerate(pts):
-        s.add_block(Block(f"s{i}", (x, y, SMALL_BLOCK / 2), 0.25 * i, SMALL_BLOCK, COLORS[i]))
+        s.add_block(Block(f"b{i}", (x, y, LARGE_BLOCK / 2), 0.25 * i, LARGE_BLOCK, COLORS[i]))
+    for i, (x, y) in enumerate([(-0.07, 0.1), (0.07, 0.1), (-0.15, 0.2), (0.15, 0.2)]):
+        s.add_block(Block(f"s{i}", (x, y, SMALL_BLOCK / 2), 0.0, SMALL_BLOCK, "yellow"))
     return s
 
 
@@ -171,8 +179,13 @@ def problems(scene_name: str, scene: Scene, robot: Robot, checker: CollisionChec
     cands = [(b, Q) for b, Q in cands if len(Q)]
     pairs = [(i, j) for i in range(len(cands)) for j in range(len(cands)) if i != j]
     rng.shuffle(pairs)
-    # far-apart pairs first: the waist turns, the arm must pass over or around things
-    pairs.sort(key=lambda ij: -abs(cands[ij[0]][1][0][0] - cands[ij[1]][1][0][0]))
+    # the scene's named targets first (the block between the towers, both sides of the wall), then
+    # far-apart pairs: the waist turns, the arm must pass over or around things
+    def key(ij):
+        named = sum(cands[k][0].name in KEY_BLOCKS for k in ij)
+        return (-named, -abs(cands[ij[0]][1][0][0] - cands[ij[1]][1][0][0]))
+
+    pairs.sort(key=key)
     out, used = [], set()
     for i, j in pairs:
         if len(out) == n:

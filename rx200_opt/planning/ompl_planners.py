@@ -19,6 +19,7 @@ call, so Python exits without nanobind's "leaked instances" warnings.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Iterator
 
@@ -26,10 +27,14 @@ import numpy as np
 
 from rx200_opt.errors import InputError
 from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
-from rx200_opt.planning.checking import MotionChecker
+from rx200_opt.planning.checking import MotionChecker, path_length
 
 #: Planners that keep improving their path until the time limit or a cost threshold.
 ANYTIME = frozenset({"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRM", "PRMstar", "AORRTC"})
+
+#: Roadmap planners whose ``solve`` runs two threads that both call the (Python) validity checker:
+#: they deadlock with the bindings' GIL handling, so the query runs in Python (see ``_roadmap_solve``).
+ROADMAP = frozenset({"PRM", "PRMstar"})
 
 #: Planners whose ``getPlannerData`` leaves OMPL objects alive until exit (measured with OMPL 2.0.1:
 #: BITstar's keeps its SpaceInformation, reported by nanobind as leaked); their node count is -1.
@@ -177,28 +182,110 @@ class OMPLPlanner(Planner):
             getattr(planner, f"set{key}")(value)
         ss.setPlanner(planner)
 
-        remaining = deadline - time.perf_counter()
-        # A timed termination condition avoids the monitor thread of ss.solve(seconds).
-        ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
-        nodes = -1  # unknown
-        if self.planner_class not in NO_PLANNER_DATA:
-            data = ob.PlannerData(si)
-            planner.getPlannerData(data)
-            nodes = data.numVertices()
-        if not ss.haveExactSolutionPath():
-            return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
-        W = _waypoints(ss.getSolutionPath(), dim)
+        if self.planner_class in ROADMAP:
+            W, nodes = self._roadmap_solve(ob, si, ss, planner, problem, motion, deadline, dim)
+            if W is None:
+                return PlanningTimeout(nodes=nodes, iterations=0, reason="no roadmap path in time")
+        else:
+            remaining = deadline - time.perf_counter()
+            # A timed termination condition avoids the monitor thread of ss.solve(seconds).
+            ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
+            nodes = -1  # unknown
+            if self.planner_class not in NO_PLANNER_DATA:
+                data = ob.PlannerData(si)
+                planner.getPlannerData(data)
+                nodes = data.numVertices()
+            if not ss.haveExactSolutionPath():
+                return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
+            W = _waypoints(ss.getSolutionPath(), dim)
         simplified, simplify_time, checks0 = None, 0.0, motion.checks
         if self.simplify:
             t0 = time.perf_counter()
+            path = og.PathGeometric(si)
+            state = si.allocState()
+            for w in W:
+                for i in range(dim):
+                    state[i] = float(w[i])
+                path.append(state)  # copies the state
+            simplifier = og.PathSimplifier(si)
             if self.simplify_time is None:
-                ss.simplifySolution(0.0)  # 0: OMPL's simplifyMax, until nothing improves
+                simplifier.simplifyMax(path)  # until nothing improves
             else:
-                ss.simplifySolution(ob.timedPlannerTerminationCondition(self.simplify_time))
+                simplifier.simplify(path, self.simplify_time)
             simplify_time = time.perf_counter() - t0
-            simplified = _waypoints(ss.getSolutionPath(), dim)
+            simplified = _waypoints(path, dim)
         goal_index = int(np.argmin(np.linalg.norm(problem.goals - W[-1], axis=1)))
         return Solution(W, int(nodes), 0, goal_index, simplified, simplify_time, motion.checks - checks0)
+
+    def _roadmap_solve(self, ob, si, ss, planner, problem: Problem, motion: MotionChecker, deadline: float, dim: int):
+        """PRM-family planners: OMPL grows the roadmap, the query runs here.
+
+        OMPL's ``PRM::solve`` checks for a solution in a second thread while it grows the roadmap,
+        and the bindings keep the GIL during ``solve``: with a Python validity checker the two
+        threads deadlock (seen: the growing thread waits for the roadmap mutex holding the GIL, the
+        other holds the mutex and waits for the GIL). So the roadmap grows in single-threaded
+        ``growRoadmap`` slices, and after each slice the start and goals are joined to their nearest
+        milestones with the project's motion checks and the shortest roadmap path is found with
+        scipy's Dijkstra. Like OMPL's PRM the search uses the whole time limit unless a
+        ``cost_threshold`` is met; the best path found is returned.
+
+        Returns:
+            Waypoints (K, dim) or None, and the number of milestones.
+        """
+        ss.setup()
+        best, best_len, slice_time = None, math.inf, 0.01
+        while (remaining := deadline - time.perf_counter()) > 1e-4:
+            planner.growRoadmap(min(slice_time, remaining))
+            slice_time = min(2.0 * slice_time, 0.2)
+            W = _roadmap_query(ob, si, planner, problem, motion, dim)
+            if W is not None and path_length(W) < best_len:
+                best, best_len = W, path_length(W)
+            if best is not None and self.cost_threshold is not None and best_len <= self.cost_threshold:
+                break
+        return best, int(planner.milestoneCount())
+
+
+def _roadmap_query(ob, si, planner, problem: Problem, motion: MotionChecker, dim: int, k: int = 10):
+    """Shortest path start -> any goal through the planner's roadmap, or None."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    data = ob.PlannerData(si)
+    planner.getPlannerData(data)
+    n = data.numVertices()
+    if n == 0:
+        return None
+    V = np.array([data.getVertex(i).getState()[0:dim] for i in range(n)], dtype=float)
+    rows, cols = [], []
+    for i in range(n):
+        for j in data.getEdges(i):
+            rows.append(i)
+            cols.append(int(j))
+    del data
+    ends = np.concatenate([problem.start[None], problem.goals])
+    # join the start (node n) and each goal (nodes n+1...) to their k nearest milestones
+    for e, q in enumerate(ends):
+        near = np.argsort(np.linalg.norm(V - q, axis=1))[:k]
+        for j in near:
+            if motion.edge_is_free(q, V[j]):
+                rows.append(n + e)
+                cols.append(int(j))
+    if not any(r == n for r in rows) or not any(r > n for r in rows):
+        return None
+    X = np.concatenate([V, ends])
+    r, c = np.array(rows), np.array(cols)
+    w = np.linalg.norm(X[r] - X[c], axis=1) + 1e-12
+    graph = coo_matrix((w, (r, c)), shape=(len(X), len(X))).tocsr()
+    dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+    g = int(np.argmin(dist[n + 1 :]))
+    if not np.isfinite(dist[n + 1 + g]):
+        return None
+    chain, i = [], n + 1 + g
+    while i != n:
+        chain.append(i)
+        i = int(pred[i])
+    chain.append(n)
+    return X[chain[::-1]]
 
 
 def _waypoints(path, dim: int) -> np.ndarray:
