@@ -499,6 +499,17 @@ def _ranked(P: KinematicParameters, rows: list[list[float]], ref: tuple[float, .
 _first = operator.itemgetter(0)
 
 
+def _solutions(found: list[tuple]) -> list[IKSolution]:
+    """IKSolutions from ranked ``(key, q, position_error, rotation_error)`` items.
+
+    The q arrays are rows of one read-only array: making each one read-only on its own would cost more
+    than the solve.
+    """
+    Q = np.array([item[1] for item in found])
+    Q.setflags(write=False)
+    return [IKSolution(Q[i], item[2], item[3]) for i, item in enumerate(found)]
+
+
 def _solution(q: tuple[float, ...], pos_err: float, rot_err: float) -> IKSolution:
     arr = np.array(q)
     arr.flags.writeable = False
@@ -544,7 +555,7 @@ def analytic(
         raise InputError(f"orientation_tol must be a finite angle >= 0 [rad], got {orientation_tol!r}")
     found = _ranked(P, rows, _seed(q0), orientation_tol)
     found.sort(key=_first)
-    return [_solution(q, pe, re) for _, q, pe, re in found]
+    return _solutions(found)
 
 
 def pose(x: float, y: float, z: float, pitch: float, roll: float = 0.0) -> np.ndarray:
@@ -644,7 +655,7 @@ def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLik
             found.setdefault(tuple(round(v, 12) for v in q), ((back, down, abs(q[4] - r5), dist), q, pe, re))
     if not found:
         raise first_error
-    return [_solution(q, pe, re) for _, q, pe, re in sorted(found.values(), key=lambda item: item[0])]
+    return _solutions(sorted(found.values(), key=_first))
 
 
 # ---------------------------------------------------------------------- vectorised closed form
