@@ -31,6 +31,7 @@ import argparse
 import itertools
 import logging
 import math
+import os
 import platform
 import sys
 import time
@@ -53,6 +54,8 @@ RESULTS = Path(__file__).resolve().parent / "results"
 #: plan()'s default (0.01 rad) about one path in eight grazes an obstacle between its samples, which
 #: the validation then finds and time_path refuses (as it must).
 PLAN_OPTIONS = {"check_resolution": 0.0025}
+#: More waypoints than this: plan() returned its raw RRT path (its smoothed one failed the re-check).
+RAW_WAYPOINTS = 12
 METHODS = ("fixed", "rest", "blended")
 
 #: The report's swap mission [m]: the two block places and the intermediate place.
@@ -139,10 +142,31 @@ class PathResult:
     durations: dict[str, float] = field(default_factory=dict)
     timing_ms: dict[str, float] = field(default_factory=dict)
     validated_ms: dict[str, float] = field(default_factory=dict)
+    checker_ms: dict[str, float] = field(default_factory=dict)
+    samples: dict[str, int] = field(default_factory=dict)
     violations: int = 0
     failures: list[str] = field(default_factory=list)
     topp: ToppResult | None = None
     trajectories: dict = field(default_factory=dict)
+
+
+class CountingChecker:
+    """The checker, counting the configurations and the time spent in its batched calls."""
+
+    def __init__(self, checker: CollisionChecker) -> None:
+        self._checker = checker
+        self.n = 0
+        self.seconds = 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(self._checker, name)
+
+    def are_free(self, Q):
+        t0 = time.perf_counter()
+        out = self._checker.are_free(Q)
+        self.seconds += time.perf_counter() - t0
+        self.n += len(Q)
+        return out
 
 
 def median_ms(fn, repeats: int) -> float:
@@ -167,6 +191,9 @@ def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecke
         res.durations[m] = traj.duration
         res.timing_ms[m] = median_ms(lambda m=m: time_path(W, limits, m, checker, validate_result=False), repeats)
         res.validated_ms[m] = median_ms(lambda m=m: time_path(W, limits, m, checker), repeats)
+        counting = CountingChecker(checker)
+        time_path(W, limits, m, counting)
+        res.checker_ms[m], res.samples[m] = counting.seconds * 1e3, counting.n
         res.violations += len(validate(traj, checker, limits).violations)
     res.topp = time_toppra(W, limits, checker)
     return res
@@ -288,20 +315,23 @@ def path_table(results: list[PathResult]) -> list[str]:
 
 def speed_table(results: list[PathResult]) -> list[str]:
     lines = [
-        "| method | timing alone, median [ms] | p95 [ms] | with validation, median [ms] | p95 [ms] |",
-        "|---|---|---|---|---|",
+        "| method | timing alone, median [ms] | p95 [ms] | with validation, median [ms] | p95 [ms] "
+        "| of which collision checks, median [ms] | configurations checked, median |",
+        "|---|---|---|---|---|---|---|",
     ]
     for m in METHODS:
         a = np.array([r.timing_ms[m] for r in results if m in r.timing_ms])
         b = np.array([r.validated_ms[m] for r in results if m in r.validated_ms])
+        c = np.array([r.checker_ms[m] for r in results if m in r.checker_ms])
+        n = np.array([r.samples[m] for r in results if m in r.samples])
         if len(a):
             lines.append(
                 f"| {m} | {np.median(a):.3f} | {np.percentile(a, 95):.3f} | {np.median(b):.3f} "
-                f"| {np.percentile(b, 95):.3f} |"
+                f"| {np.percentile(b, 95):.3f} | {np.median(c):.3f} | {np.median(n):.0f} |"
             )
     tp = np.array([r.topp.compute * 1e3 for r in results if r.topp and not r.topp.failed])
     if len(tp):
-        lines.append(f"| TOPP-RA (no validation) | {np.median(tp):.3f} | {np.percentile(tp, 95):.3f} | — | — |")
+        lines.append(f"| TOPP-RA (no validation) | {np.median(tp):.3f} | {np.percentile(tp, 95):.3f} | — | — | — | — |")
     return lines
 
 
@@ -332,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     robot = Robot()
     limits = Limits.default(robot)
     _toppra()
+    load0 = os.getloadavg()[0]
 
     print("swap mission:", flush=True)
     swap, _ = swap_mission(robot, limits, args.repeats, args.seed)
@@ -345,8 +376,15 @@ def main(argv: list[str] | None = None) -> int:
     n_traj = sum(len(r.durations) for r in everything)
     ratios_c = [r.durations["blended"] / r.topp.duration for r in probs
                 if "blended" in r.durations and r.topp and not r.topp.failed]  # fmt: skip
-    timing_b = np.array([r.timing_ms["blended"] for r in everything if "blended" in r.timing_ms])
-    valid_b = np.array([r.validated_ms["blended"] for r in everything if "blended" in r.validated_ms])
+    smoothed = [r for r in probs if r.n_waypoints <= RAW_WAYPOINTS]
+    ratios_s = [r.durations["blended"] / r.topp.duration for r in smoothed
+                if "blended" in r.durations and r.topp and not r.topp.failed]  # fmt: skip
+    tsm = totals(smoothed)
+
+    def med(results: list[PathResult], what: str) -> float:
+        vals = [getattr(r, what)["blended"] for r in results if "blended" in getattr(r, what)]
+        return float(np.median(vals)) if vals else math.nan
+
     topp_coll = sum(1 for r in everything if r.topp and r.topp.collides)
     topp_n = sum(1 for r in everything if r.topp and not r.topp.failed)
 
@@ -354,21 +392,30 @@ def main(argv: list[str] | None = None) -> int:
         return "met" if ok else "**not met**"
 
     g = [
-        ("blended / rest, swap mission", ts["blended"] / ts["rest"], "<= 0.85"),
-        ("blended / fixed, swap mission", ts["blended"] / ts["fixed"], "<= 0.35"),
-        ("blended / TOPP-RA, swap mission", ts["blended"] / ts["toppra"], "<= 1.25"),
-        ("blended / TOPP-RA, corpus total", tc["blended"] / tc["toppra"], "<= 1.25"),
-        ("blended / TOPP-RA, corpus worst path", max(ratios_c) if ratios_c else math.nan, "<= 1.25"),
-        ("blended timing alone, median per path [ms]", float(np.median(timing_b)), "<= 1"),
-        ("blended with validation, median per path [ms]", float(np.median(valid_b)), "<= 5"),
-        ("violations over all returned trajectories", violations, "0"),
+        ("blended / rest, swap mission", ts["blended"] / ts["rest"], 0.85),
+        ("blended / fixed, swap mission", ts["blended"] / ts["fixed"], 0.35),
+        ("blended / TOPP-RA, swap mission", ts["blended"] / ts["toppra"], 1.25),
+        ("blended / TOPP-RA, corpus total", tc["blended"] / tc["toppra"], 1.25),
+        (
+            f"blended / TOPP-RA, smoothed corpus paths (K <= {RAW_WAYPOINTS}) total",
+            tsm["blended"] / tsm["toppra"],
+            1.25,
+        ),
+        ("blended / TOPP-RA, smoothed corpus paths, worst", max(ratios_s) if ratios_s else math.nan, 1.25),
+        ("blended / TOPP-RA, any corpus path, worst", max(ratios_c) if ratios_c else math.nan, 1.25),
+        ("blended timing alone, median per motion, swap [ms]", med(swap, "timing_ms"), 1.0),
+        ("blended timing alone, median per path, corpus [ms]", med(probs, "timing_ms"), 1.0),
+        ("blended with validation, median per motion, swap [ms]", med(swap, "validated_ms"), 5.0),
+        ("blended with validation, median per path, corpus [ms]", med(probs, "validated_ms"), 5.0),
+        ("violations over all returned trajectories", violations, 0),
     ]
-    bounds = [0.85, 0.35, 1.25, 1.25, 1.25, 1.0, 5.0, 0]
     md = [
         "# Trajectory timing benchmark (issue 5)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
-        f"{args.repeats} repeats per compute-time median. Limits: `Limits.default(robot)` = {limits!r}.",
+        f"{args.repeats} repeats per compute-time median; load average (1 min) {load0:.2f} at the start, "
+        f"{os.getloadavg()[0]:.2f} at the end (a shared 2-core machine: compute times are only comparable within "
+        f"this run). Limits: `Limits.default(robot)` = {limits!r}.",
         "Produced by `python benchmarks/timing.py`; every number below comes from this one run.",
         "",
         "## Goals",
@@ -376,8 +423,8 @@ def main(argv: list[str] | None = None) -> int:
         "| goal | measured | target | |",
         "|---|---|---|---|",
     ]
-    for (name, val, target), b in zip(g, bounds, strict=True):
-        md.append(f"| {name} | {_fmt(float(val))} | {target} | {goal(val <= b)} |")
+    for name, val, bound in g:
+        md.append(f"| {name} | {_fmt(float(val))} | <= {bound:g} | {goal(val <= bound)} |")
     md += [
         "",
         f"Trajectories returned and re-validated: {n_traj}; violations: {violations}; timing failures (raised, "

@@ -1271,13 +1271,20 @@ def _time_blended(
         bad = [i for i, r in enumerate(results) if r[1]]
         if not bad:
             break
-        reduced = False
+        # Lower the waypoint each violation lies nearer to (in time along its segment), or the other
+        # end if that one already stops: one rung per round, waypoint by waypoint, down to a stop.
+        lower_these: set[int] = set()
         for i in bad:
-            for k in (i, i + 1):
-                if 0 < k < K - 1 and levels[k] > 0:
-                    levels[k] -= 1
-                    reduced = True
-        if not reduced:  # a failing segment already at rest at both ends: the path itself is bad
+            T_i = results[i][0][0][-1]
+            for v in results[i][1]:
+                near, far = (i, i + 1) if 0.5 * (v.time + v.end_time) < 0.5 * T_i else (i + 1, i)
+                for k in (near, far):
+                    if 0 < k < K - 1 and levels[k] > 0:
+                        lower_these.add(k)
+                        break
+        for k in lower_these:
+            levels[k] -= 1
+        if not lower_these:  # a failing segment already at rest at both ends: the path itself is bad
             i = bad[0]
             ValidationReport(tuple(results[i][1]), results[i][2], results[i][3]).raise_if_invalid()
     VW = np.array([cands[k][levels[k]] for k in range(K)])
