@@ -1,0 +1,204 @@
+"""Tests of the simulated block world: gripper, settling, tipping, playback, detector."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rx200_opt import ik
+from rx200_opt.collision import CollisionChecker
+from rx200_opt.errors import CollisionError, InputError, TaskError
+from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
+from rx200_opt.timing import time_path
+from rx200_opt.world import (
+    Detector,
+    GripperGeometry,
+    World,
+    closed_block_pose,
+    footprints_overlap,
+    point_in_footprint,
+    wrap_quarter,
+)
+
+P = (0.0, 0.25)  # a comfortable place straight ahead of the arm [m]
+
+
+def world_with(robot, *blocks):
+    return World(CollisionChecker(robot, Scene(list(blocks))))
+
+
+def top_down_q(robot, xyz, yaw=0.0):
+    return ik.top_down(robot, xyz, yaw)[0].q
+
+
+def go(world, q):
+    """Put the arm at q by a timed straight move (checked by the world's playback)."""
+    world.execute(time_path(np.array([world.q, q]), robot=world.robot))
+
+
+def test_gripper_geometry_from_urdf(robot):
+    """The finger opening and pads come from the URDF's finger boxes and fit the lab's blocks."""
+    g = GripperGeometry.from_robot(robot)
+    y_left = robot.frame_in_parent_joint("left_finger_link").translation[1]
+    y_right = robot.frame_in_parent_joint("right_finger_link").translation[1]
+    assert g.opening < abs(y_left - y_right)
+    assert LARGE_BLOCK < g.opening < 0.1
+    assert g.pad_x[0] < 0.0 < g.pad_x[1]  # the pads reach past the grasp point
+    assert g.pad_half_z > 0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_closing_centres_along_the_finger_axis(seed):
+    """Closing removes the offset along the finger axis, keeps the others and squares the faces."""
+    rng = np.random.default_rng(seed)
+    T = ik.pose(0.05, 0.25, 0.02, math.pi / 2, rng.uniform(-math.pi, math.pi))
+    offset = rng.uniform(-0.01, 0.01, 3)
+    p0 = T[:3, 3] + offset
+    p, yaw = closed_block_pose(T, p0, rng.uniform(-1, 1))
+    rel0, rel = T[:3, :3].T @ (p0 - T[:3, 3]), T[:3, :3].T @ (p - T[:3, 3])
+    assert abs(rel[1]) < 1e-12
+    np.testing.assert_allclose(rel[[0, 2]], rel0[[0, 2]], atol=1e-12)
+    finger_yaw = math.atan2(T[1, 1], T[0, 1])
+    assert abs(wrap_quarter(yaw - finger_yaw)) < 1e-9
+
+
+def test_grasp_slides_an_off_centre_block_and_attaches_it(robot):
+    """An off-centre block slides by its offset to the centre and is carried with the gripper."""
+    w = world_with(robot, Block("b", (P[0] + 0.008, P[1], LARGE_BLOCK / 2)))
+    go(w, top_down_q(robot, (P[0], P[1], LARGE_BLOCK / 2 + 0.001), 0.0))
+    g = w.grasp()
+    assert g.block == "b" and g.shift == pytest.approx(0.008, abs=1e-6)
+    assert w.held == "b" and "b" not in w.scene.blocks
+    np.testing.assert_allclose(w.block_pose("b")[:2, 3], w.tool_pose()[:2, 3], atol=1e-9)
+
+
+def test_block_wider_than_the_opening_cannot_be_grasped(robot):
+    """A block wider across the fingers than the opening raises and stays where it was."""
+    big = 0.07
+    w = world_with(robot, Block("big", (P[0], P[1], big / 2), size=big))
+    w.q = top_down_q(robot, (P[0], P[1], big / 2), 0.0)  # placed there: the fingers could not descend around it
+    with pytest.raises(TaskError, match="wide across the fingers"):
+        w.grasp()
+    assert w.held is None and "big" in w.scene.blocks
+
+
+def test_grasp_on_nothing_raises(robot):
+    """Closing with no block between the fingers raises a TaskError naming the step."""
+    w = world_with(robot, Block("b", (0.2, 0.2, LARGE_BLOCK / 2)))
+    go(w, top_down_q(robot, (P[0], P[1], 0.03)))
+    with pytest.raises(TaskError, match="grasp: no block between the fingers"):
+        w.grasp()
+
+
+def test_grasp_refuses_a_block_with_another_on_it(robot):
+    """A block another block rests on cannot be lifted from under it."""
+    s = LARGE_BLOCK
+    w = world_with(robot, Block("low", (P[0], P[1], s / 2)), Block("top", (P[0], P[1], 1.5 * s)))
+    w.physics.set_excluded(("low", "top"))
+    w.checker.set_excluded(("low", "top"))
+    w.q = top_down_q(robot, (P[0], P[1], s / 2 + 0.005))
+    with pytest.raises(TaskError, match="rests on block 'low'"):
+        w.grasp()
+
+
+def held_world(robot, extra=(), z=0.05, size=LARGE_BLOCK, xy=P):
+    """A world whose gripper holds block 'h' centred at height z over xy."""
+    w = world_with(robot, Block("h", (xy[0], xy[1], size / 2), size=size), *extra)
+    w.q = top_down_q(robot, (xy[0], xy[1], size / 2))
+    w.grasp()
+    w.q = top_down_q(robot, (xy[0], xy[1], z), 0.0)
+    return w
+
+
+def test_release_settles_on_the_board(robot):
+    """Released above the board, a block falls onto it, upright, under where it was held."""
+    w = held_world(robot, z=0.03)
+    x, y = w.block_pose("h")[:2, 3]
+    s = w.release()
+    assert s.support == "board" and not s.tipped
+    np.testing.assert_allclose(s.position, (x, y, LARGE_BLOCK / 2), atol=1e-9)
+    assert s.drop == pytest.approx(0.03 - LARGE_BLOCK / 2, abs=1e-9)
+
+
+def test_release_settles_on_the_block_below(robot):
+    """Released over another block, a block comes to rest on its top face."""
+    base = Block("base", (P[0] + 0.1, P[1], LARGE_BLOCK / 2))
+    w = held_world(robot, (base,), z=0.06, xy=(P[0] + 0.1 + 0.005, P[1]))
+    s = w.release()
+    assert s.support == "base" and not s.tipped
+    assert s.position[2] == pytest.approx(base.top + LARGE_BLOCK / 2)
+
+
+def test_overhanging_block_tips_onto_the_board(robot):
+    """A block whose centre is not over its support tips, lands on the board and is recorded."""
+    base = Block("base", (P[0] + 0.1, P[1], SMALL_BLOCK / 2), size=SMALL_BLOCK)
+    w = held_world(robot, (base,), z=0.06, xy=(P[0] + 0.1 + 0.02, P[1]))
+    s = w.release()
+    assert s.tipped and w.tipped == ["h"]
+    assert s.position[2] == pytest.approx(LARGE_BLOCK / 2)
+    assert np.linalg.norm(s.position[:2] - np.array(base.position[:2])) > base.size / 2
+
+
+def test_gap_below_is_the_carried_blocks_height_over_the_surface(robot):
+    """The contact query gives the gap between the carried block's bottom and the board."""
+    w = held_world(robot, z=0.05)
+    bottom = w.block_pose("h")[2, 3] - LARGE_BLOCK / 2
+    assert w.gap_below() == pytest.approx(bottom, abs=1e-9)
+    assert not w.in_contact()
+
+
+def test_playback_fails_loudly_on_a_collision(robot):
+    """A motion through a block raises with the time and the pair, and leaves the arm before it."""
+    wall = Block("wall", (P[0], P[1], 0.075), size=0.15)
+    w = world_with(robot, wall)
+    start = top_down_q(robot, (-0.15, 0.25, 0.03))
+    goal = top_down_q(robot, (0.15, 0.25, 0.03))
+    w.q = start.copy()
+    traj = time_path(np.array([start, goal]), robot=robot)
+    with pytest.raises(CollisionError, match=r"collision at t = [0-9.]+ s .*'wall'"):
+        w.execute(traj, label="sweep")
+    assert w.physics.is_free(w.q)
+    assert 0.0 < w.clock < traj.duration
+
+
+def test_guard_stops_the_motion(robot):
+    """A guard stops the playback at the first sample where it holds."""
+    w = held_world(robot, z=0.06)
+    q_low = top_down_q(robot, (P[0], P[1], 0.0188), 0.0)  # would press the block 0.2 mm into the board
+    traj = time_path(np.array([w.q, q_low]), robot=robot)
+    ex = w.execute(traj, guard=w.in_contact, exclude=())
+    assert ex.stopped and ex.duration < traj.duration
+    assert 0.0 <= w.gap_below() <= 0.0011
+
+
+def test_detector_without_noise_reads_the_truth(robot):
+    """With zero noise the detector returns every resting block's colour, size and pose exactly."""
+    w = world_with(robot, Block("a", (0.1, 0.2, 0.019), 0.3, color="red"), Block("b", (-0.1, 0.2, 0.0125), size=0.025))
+    dets = {d.name: d for d in Detector().detect(w)}
+    assert set(dets) == {"a", "b"}
+    np.testing.assert_allclose(dets["a"].position, (0.1, 0.2, 0.019))
+    assert dets["a"].yaw == pytest.approx(0.3) and dets["a"].color == "red" and dets["b"].size == 0.025
+
+
+def test_detector_noise_is_seeded_and_has_the_given_spread(robot):
+    """Noise repeats with the seed and its spread matches the sigmas."""
+    w = world_with(robot, Block("a", (0.1, 0.2, 0.019)))
+    d1, d2 = Detector(0.003, 0.05, seed=4), Detector(0.003, 0.05, seed=4)
+    a = np.array([d1.detect(w)[0].position for _ in range(400)])
+    b = np.array([d2.detect(w)[0].position for _ in range(400)])
+    np.testing.assert_array_equal(a, b)
+    assert np.std(a[:, 0] - 0.1) == pytest.approx(0.003, rel=0.2)
+    assert np.all(a[:, 2] == 0.019)
+    with pytest.raises(InputError):
+        Detector(-0.001)
+
+
+def test_footprint_helpers():
+    """Overlap and containment of block footprints, including turned ones."""
+    sq = np.array([[-1.0, -1], [1, -1], [1, 1], [-1, 1]])
+    c, s = math.cos(0.7), math.sin(0.7)
+    turned = sq @ np.array([[c, -s], [s, c]]).T + [2.2, 0.0]
+    assert footprints_overlap(sq, sq + np.array([1.5, 0.0]))
+    assert not footprints_overlap(sq, sq + np.array([2.0, 0.0]))  # touching edges do not overlap
+    assert footprints_overlap(sq, turned)  # a turned square's corner reaches in
+    assert point_in_footprint((0.9, -0.9), sq) and not point_in_footprint((1.1, 0), sq)
