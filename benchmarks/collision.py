@@ -85,8 +85,8 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
             lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)], len(Q), args.repeats
         ),
         "narrow": per_config_us(narrowphase, len(Q), args.repeats),
-        "rep_single": per_config_us(lambda: [report.are_free(q[None]) for q in Qs], len(Qs), args.repeats),
-        "rep_batch": per_config_us(lambda: report.are_free(Q), len(Q), args.repeats),
+        "rep_single": per_config_us(lambda: [report.are_free(q[None]) for q in Qs], len(Qs), 3),
+        "rep_batch": per_config_us(lambda: report.are_free(Q), len(Q), 3),
     }
     free = checker.are_free(Q)
     single = np.array([checker.is_free(q) for q in Q])
@@ -134,11 +134,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=2000, help="configurations per scene (default 2000)")
     parser.add_argument("--n-single", type=int, default=300, help="configurations for the report's single loop")
-    parser.add_argument("--repeats", type=int, default=5, help="runs per cell; the best is kept")
+    parser.add_argument("--repeats", type=int, default=15, help="runs per project cell; the best is kept")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
 
+    load0 = f"{os.getloadavg()[0]:.2f}"
     robot = Robot()
     Q = robot.random_configurations(args.n, rng=args.seed)
     Qs = Q[: args.n_single]
@@ -160,8 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         f"`python benchmarks/collision.py --n {args.n} --seed {args.seed}` on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}, pin {pin.__version__}; one run, "
         f"{args.n} random in-limit configurations (the report's single loop: {args.n_single}), "
-        f"best of {args.repeats} runs. Times in microseconds per configuration. Margin "
-        f"{margin} m on every pair (the report's d_s).",
+        f"best of {args.repeats} runs (the report's: 3). Load average before / after: {load0} / "
+        f"{os.getloadavg()[0]:.2f} (other jobs on the machine slow every column alike). Times in "
+        f"microseconds per configuration. Margin {margin} m on every pair (the report's d_s).",
         "",
         "| blocks | pairs | project single | project batched, 1 thread | project batched, 2 threads (pool) "
         "| batches of 16, 1 thread | pin narrowphase, all pairs | report single (numpy) | report batched (numpy) "
