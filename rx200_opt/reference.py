@@ -169,10 +169,12 @@ class ReportCylinderModel:
 
     Links are the URDF's collision primitives as cylinders: a cylinder is its own axis and radius; a
     box becomes the cylinder around its longest edge that bounds it. Blocks are upright cylinders of
-    the block's height whose radius is half the block's diagonal (the report: "the height as their
-    length and the diagonal length as the radius"). Adjacent links are left to the joint limits, as
-    in the report, and so is the base against the blocks (it does not move: a block on it shows when
-    the scene is made); the board is a check of each link cylinder's lowest point.
+    the block's height whose radius is half the diagonal of its top face, the smallest upright
+    cylinder around the cube (the report: "the height as their length and the diagonal length as
+    the radius"; taken literally, the full diagonal, that would double the radius). Adjacent links
+    are left to the joint limits, as in the report, and so is the base against the blocks (it does
+    not move: a block on it shows when the scene is made); the board is a check of each link
+    cylinder's lowest point.
 
     Used by ``benchmarks/collision.py`` to time the report's method beside the project's checker.
 
