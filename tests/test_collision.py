@@ -362,3 +362,16 @@ def test_bisection_order_is_a_permutation():
         assert sorted(order.tolist()) == list(range(n))
         if n > 1:
             assert set(order[:2].tolist()) == {0, n - 1}
+
+
+def test_every_top_down_ik_solution_above_blocks_is_free(robot, empty_checker):
+    """Every top-down IK solution (all wrist turns) above the report's block places is free in an empty scene."""
+    from rx200_opt import ik
+
+    n = 0
+    for xy in [(-0.1, 0.225), (0.1, 0.225), (0.25, 0.075), (0.0, 0.3), (-0.2, -0.1)]:
+        for z in (0.019, 0.06, 0.12):
+            for sol in ik.top_down(robot, (*xy, z), 0.0):
+                assert empty_checker.is_free(sol.q), (xy, z, empty_checker.contacts(sol.q))
+                n += 1
+    assert n >= 30
