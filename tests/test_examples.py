@@ -1,0 +1,38 @@
+"""The example scripts run as a lab would run them."""
+
+import csv
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pick_and_place_example_exports_the_motion(tmp_path):
+    """The lab script loads a scene file, moves the block and writes trajectories and a joint stream."""
+    scene = tmp_path / "scene.json"
+    scene.write_text(json.dumps({"blocks": [{"name": "g", "color": "green", "pose_t": [0.15, 0.2, 0.019]}]}))
+    out = tmp_path / "out"
+    assert load("pick_and_place").main([str(scene), "--to", "-0.15", "0.2", "--out", str(out), "--rate", "50"]) == 0
+    after = json.loads((out / "scene_after.json").read_text())["blocks"][0]
+    np.testing.assert_allclose(after["pose_t"][:2], (-0.15, 0.2), atol=0.002)
+    with open(out / "joint_stream.csv") as fh:
+        rows = list(csv.reader(fh))
+    t = np.array([float(r[0]) for r in rows[1:]])
+    assert rows[0][0] == "t" and len(rows[0]) == 6 and np.all(np.diff(t) > 0)
+    assert len(list(out.glob("0*.csv"))) >= 6
+
+
+def test_pick_and_place_example_reports_unreachable_targets(tmp_path, capsys):
+    """An unreachable target exits with code 2 and says why."""
+    code = load("pick_and_place").main(["--to", "0.6", "0.4", "--out", str(tmp_path)])
+    assert code == 2 and "out of reach" in capsys.readouterr().err
