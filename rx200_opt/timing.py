@@ -99,6 +99,11 @@ SDK_ACCEL_TIME = 0.3
 #: cost; the rungs above 1.5 let a path of many short collinear segments reach full speed.
 BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 
+#: A blend that fails validation is slowed down by this factor per round (its pass-through
+#: velocity scaled), and stops after :data:`BLEND_REDUCTIONS` rounds.
+BLEND_REDUCTION = 0.7
+BLEND_REDUCTIONS = 4
+
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
 
@@ -1245,17 +1250,28 @@ def _time_blended(
     levels = _blend_levels(solver, W, cands, T_rest, lower, upper)
     bounded = _with_bounds(limits, lower, upper)
 
-    cache: dict[tuple[int, int, int], tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
+    # A blend that fails is slowed down by BLEND_REDUCTION per round, waypoint by waypoint; after
+    # BLEND_REDUCTIONS rounds the waypoint stops.
+    reductions = [0] * K
+
+    def velocity(k: int) -> np.ndarray:
+        if levels[k] == 0 or reductions[k] >= BLEND_REDUCTIONS:
+            return cands[0][0]
+        return cands[k][levels[k]] * BLEND_REDUCTION ** reductions[k]
+
+    def stops(k: int) -> bool:
+        return levels[k] == 0 or reductions[k] >= BLEND_REDUCTIONS
+
+    cache: dict[tuple, tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
 
     def segment(i: int) -> tuple[tuple[np.ndarray, ...], list[Violation], int, int]:
-        key = (i, levels[i], levels[i + 1])
+        key = (i, levels[i], reductions[i], levels[i + 1], reductions[i + 1])
         if key not in cache:
-            if levels[i] == 0 and levels[i + 1] == 0:
+            if stops(i) and stops(i + 1):
                 pieces = _rest_segment(solver, W[i], W[i + 1])
             else:
-                tr = solver.solve(W[i], cands[i][levels[i]], W[i + 1], cands[i + 1][levels[i + 1]],
-                                  out=RuckigTrajectory(n))  # fmt: skip
-                if tr is None:  # cannot happen for a level the DP chose, but never trust silently
+                tr = solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n))
+                if tr is None:  # ruckig found no motion for these velocities: stop at both ends
                     levels[i] = levels[i + 1] = 0
                     return segment(i)
                 pieces = _pieces(tr, n)
@@ -1271,23 +1287,23 @@ def _time_blended(
         bad = [i for i, r in enumerate(results) if r[1]]
         if not bad:
             break
-        # Lower the waypoint each violation lies nearer to (in time along its segment), or the other
-        # end if that one already stops: one rung per round, waypoint by waypoint, down to a stop.
-        lower_these: set[int] = set()
+        # Slow down the waypoint each violation lies nearer to (in time along its segment), or the
+        # other end if that one already stops.
+        slow_these: set[int] = set()
         for i in bad:
             T_i = results[i][0][0][-1]
             for v in results[i][1]:
                 near, far = (i, i + 1) if 0.5 * (v.time + v.end_time) < 0.5 * T_i else (i + 1, i)
                 for k in (near, far):
-                    if 0 < k < K - 1 and levels[k] > 0:
-                        lower_these.add(k)
+                    if 0 < k < K - 1 and not stops(k):
+                        slow_these.add(k)
                         break
-        for k in lower_these:
-            levels[k] -= 1
-        if not lower_these:  # a failing segment already at rest at both ends: the path itself is bad
+        for k in slow_these:
+            reductions[k] += 1
+        if not slow_these:  # a failing segment already at rest at both ends: the path itself is bad
             i = bad[0]
             ValidationReport(tuple(results[i][1]), results[i][2], results[i][3]).raise_if_invalid()
-    VW = np.array([cands[k][levels[k]] for k in range(K)])
+    VW = np.array([velocity(k) for k in range(K)])
     traj = _assemble([r[0] for r in results], W, VW, "blended", names)
     if validate_result:
         # The segments were validated one by one above (the same checks validate() runs); what
