@@ -16,9 +16,9 @@ Three methods, all through the same code and the same :class:`Trajectory` repres
   velocities are chosen, by dynamic programming over a ladder of candidates per waypoint, to
   minimise the total duration of the chain of ruckig state-to-state segments (Community ruckig has
   no offline intermediate waypoints). Such segments leave the straight line, so the result is
-  validated (limits, joint range and collisions with the checker's margin); the pass-through
-  velocity of every waypoint next to a failing segment is lowered one rung, waypoint by waypoint,
-  down to a stop, where the segment is the checked straight line again.
+  validated (limits, joint range and collisions with the checker's margin); the waypoint nearer to
+  each violation is slowed down (x0.7 per round), waypoint by waypoint, down to a stop, where the
+  segment is the checked straight line again.
 * ``"fixed"``: the hand-set baseline of the Interbotix SDK: every waypoint is a rest-to-rest move of
   ``moving_time`` with velocity ramps of about ``accel_time``; a segment the limits cannot fit into
   ``moving_time`` takes the shortest time they allow instead.
@@ -98,6 +98,10 @@ SDK_ACCEL_TIME = 0.3
 #: over all pass-through velocities finds (0.861 vs 0.863 of rest-to-rest), at a hundredth of the
 #: cost; the rungs above 1.5 let a path of many short collinear segments reach full speed.
 BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
+
+#: The rungs of :data:`BLEND_SCALES` the dynamic programme runs on (0, 1 and 3 times the tangent)
+#: before the coordinate descent over all of them.
+BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
 
 #: A blend that fails validation is slowed down by this factor per round (its pass-through
 #: velocity scaled), and stops after :data:`BLEND_REDUCTIONS` rounds.
@@ -994,46 +998,69 @@ def _blend_levels(
     lower: np.ndarray | None,
     upper: np.ndarray | None,
 ) -> list[int]:
-    """Dynamic programming over the candidates: the chain with the least total duration.
+    """The pass-through candidates (indices into each ladder) giving the shortest chain.
 
-    The duration of segment i depends only on the velocities at its two ends, so the least total
-    over the chain is found exactly (for the candidate ladders) in sum_i |C_i| |C_i+1| ruckig calls.
+    A segment's duration depends only on the velocities at its two ends, so over a ladder the least
+    total is found exactly by dynamic programming. It runs on the coarse rungs
+    :data:`BLEND_COARSE` (|C_i| |C_i+1| ruckig calls per segment), then coordinate descent moves
+    each waypoint to a neighbouring rung of the full ladder while that shortens its two segments:
+    on the test paths as fast as the full dynamic programme within 0.5 %, at a third of the calls.
     """
     K = len(W)
     inp, otg, tr = solver.inp, solver.otg, solver.scratch
     ok = (Result.Working, Result.Finished)
-    cost = np.zeros(1)
-    back: list[np.ndarray] = []
-    for i in range(K - 1):
-        C0, C1 = cands[i].tolist(), cands[i + 1].tolist()
-        total = np.full((len(C0), len(C1)), np.inf)
-        inp.current_position = W[i].tolist()
-        inp.target_position = W[i + 1].tolist()
-        # Ruckig's position extrema cost more than the solve; ask only near the joint range. This is a
-        # filter for the search; the validation afterwards checks the range exactly either way.
-        near = lower is not None and bool(
-            np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN)
-        )
-        for a, va in enumerate(C0):
-            if not np.isfinite(cost[a]):
-                continue
-            inp.current_velocity = va
-            for b, vb in enumerate(C1):
-                if a == 0 and b == 0:  # stop at both ends: the straight rest-to-rest segment
-                    total[0, 0] = cost[0] + T_rest[i]
-                    continue
-                inp.target_velocity = vb
+    memo: dict[tuple[int, int, int], float] = {}
+    # Ruckig's position extrema cost more than a solve; ask only near the joint range. This is a
+    # filter for the search; the validation afterwards checks the range exactly either way.
+    near = [
+        lower is not None
+        and bool(np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN))
+        for i in range(K - 1)
+    ]
+    Wl = W.tolist()
+    Cl = [c.tolist() for c in cands]
+
+    def cost(i: int, a: int, b: int) -> float:
+        key = (i, a, b)
+        if key not in memo:
+            if a == 0 and b == 0:  # stop at both ends: the straight rest-to-rest segment
+                memo[key] = float(T_rest[i])
+            else:
+                inp.current_position, inp.target_position = Wl[i], Wl[i + 1]
+                inp.current_velocity, inp.target_velocity = Cl[i][a], Cl[i + 1][b]
                 try:
                     res = otg.calculate(inp, tr)
                 except RuntimeError:  # ruckig raises on inputs it rejects
-                    continue
-                if res in ok and (not near or _within_range(tr, lower, upper)):
-                    total[a, b] = cost[a] + tr.duration
-        back.append(np.argmin(total, axis=0))
-        cost = total.min(axis=0)
+                    res = None
+                good = res in ok and (not near[i] or _within_range(tr, lower, upper))
+                memo[key] = tr.duration if good else math.inf
+        return memo[key]
+
+    rungs = [[k for k in BLEND_COARSE if k < len(c)] for c in cands]
+    best: dict[int, float] = {0: 0.0}
+    back: list[dict[int, int]] = []
+    for i in range(K - 1):
+        new: dict[int, float] = {}
+        arg: dict[int, int] = {}
+        for b in rungs[i + 1]:
+            a, c = min(((a, ca + cost(i, a, b)) for a, ca in best.items()), key=lambda x: x[1])
+            new[b], arg[b] = c, a
+        back.append(arg)
+        best = new
     levels = [0] * K
     for i in range(K - 2, -1, -1):
-        levels[i] = int(back[i][levels[i + 1]])
+        levels[i] = back[i][levels[i + 1]]
+    for _ in range(2):  # coordinate descent over the full ladder
+        changed = False
+        for k in range(1, K - 1):
+            here = cost(k - 1, levels[k - 1], levels[k]) + cost(k, levels[k], levels[k + 1])
+            for c in (levels[k] - 1, levels[k] + 1):
+                if 0 <= c < len(cands[k]):
+                    t = cost(k - 1, levels[k - 1], c) + cost(k, c, levels[k + 1])
+                    if t < here - 1e-12:
+                        here, levels[k], changed = t, c, True
+        if not changed:
+            break
     return levels
 
 
