@@ -15,7 +15,8 @@ timed four ways on the same waypoints:
   breaks the velocity limit are reported.
 
 Compute times: the timing alone (``validate_result=False``) and with the validation against the
-checker that ``time_path`` always runs; medians over repeats, per path. Every returned trajectory is
+checker that ``time_path`` always runs; per path the best of ``--repeats`` runs (the one least
+disturbed on a shared machine), then median and 95th percentile over the paths. Every returned trajectory is
 validated once more independently (``validate``): the violations column must be zero.
 
 Goals (issue 5): blended <= 0.85x rest and <= 0.35x fixed on the swap mission; within 1.25x of
@@ -169,13 +170,14 @@ class CountingChecker:
         return out
 
 
-def median_ms(fn, repeats: int) -> float:
+def best_ms(fn, repeats: int) -> float:
+    """Best of ``repeats`` runs of fn() [ms]: the run least disturbed by other processes."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times)) * 1e3
+    return float(np.min(times)) * 1e3
 
 
 def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecker, repeats: int) -> PathResult:
@@ -189,8 +191,8 @@ def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecke
             continue
         res.trajectories[m] = traj
         res.durations[m] = traj.duration
-        res.timing_ms[m] = median_ms(lambda m=m: time_path(W, limits, m, checker, validate_result=False), repeats)
-        res.validated_ms[m] = median_ms(lambda m=m: time_path(W, limits, m, checker), repeats)
+        res.timing_ms[m] = best_ms(lambda m=m: time_path(W, limits, m, checker, validate_result=False), repeats)
+        res.validated_ms[m] = best_ms(lambda m=m: time_path(W, limits, m, checker), repeats)
         counting = CountingChecker(checker)
         time_path(W, limits, m, counting)
         res.checker_ms[m], res.samples[m] = counting.seconds * 1e3, counting.n
@@ -413,7 +415,8 @@ def main(argv: list[str] | None = None) -> int:
         "# Trajectory timing benchmark (issue 5)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
-        f"{args.repeats} repeats per compute-time median; load average (1 min) {load0:.2f} at the start, "
+        f"compute times per path: best of {args.repeats} runs, then median / p95 over paths; "
+        f"load average (1 min) {load0:.2f} at the start, "
         f"{os.getloadavg()[0]:.2f} at the end (a shared 2-core machine: compute times are only comparable within "
         f"this run). Limits: `Limits.default(robot)` = {limits!r}.",
         "Produced by `python benchmarks/timing.py`; every number below comes from this one run.",
