@@ -197,7 +197,7 @@ def plot_tool_path(
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_zlim(0.0, top * 1.1)
-    ax.set_box_aspect((x1 - x0, y1 - y0, top * 1.1))
+    ax.set_box_aspect((x1 - x0, y1 - y0, top * 1.1), zoom=0.88)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
