@@ -41,11 +41,12 @@ BUDGETS: dict[int, float] = {1: 240.0, 2: 480.0, 3: 480.0, 4: 480.0, 5: 600.0}
 #: Tries per block before the task gives up on it.
 MAX_ATTEMPTS = 3
 
-#: Smallest distance between block centres in a random scene [m]: room for the fingers between them.
-MIN_SPACING = 0.08
+#: Smallest distance between block centres in a random scene [m]: room for the fingers between them
+#: (a finger's outer face is 0.038 m from the centre, a turned neighbour reaches 0.027 m toward it).
+MIN_SPACING = 0.075
 
 #: Annulus of the random start positions in the positive half plane: radius [m] and heading [rad].
-START_RADIUS = (0.15, 0.33)
+START_RADIUS = (0.15, 0.35)
 START_HEADING = (math.radians(20.0), math.radians(160.0))
 
 #: Slot pitch of the drop grids, lines and spacing from the arm [m].
@@ -149,17 +150,7 @@ def random_scene(seed: int, n_blocks: int, task: int = 1) -> Scene:
         specs = [
             (RAINBOW[int(rng.integers(6))], LARGE_BLOCK if rng.random() < 0.5 else SMALL_BLOCK) for _ in range(n_blocks)
         ]
-    centres: list[np.ndarray] = []
-    tries = 0
-    while len(centres) < n_blocks:
-        tries += 1
-        if tries > 20000:
-            raise InputError(f"{n_blocks} blocks do not fit {MIN_SPACING} m apart in the start area; use fewer")
-        r = math.sqrt(rng.uniform(START_RADIUS[0] ** 2, START_RADIUS[1] ** 2))
-        h = rng.uniform(*START_HEADING)
-        p = np.array([r * math.cos(h), r * math.sin(h)])
-        if all(np.linalg.norm(p - c) >= MIN_SPACING for c in centres):
-            centres.append(p)
+    centres = _spaced_points(rng, n_blocks)
     scene = Scene()
     counts: dict[str, int] = {}
     for (color, size), c in zip(specs, centres, strict=True):
@@ -168,6 +159,27 @@ def random_scene(seed: int, n_blocks: int, task: int = 1) -> Scene:
         yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
         scene.add_block(Block(f"{color}_{label}{counts[color]}", (c[0], c[1], size / 2), yaw, size, color))
     return scene
+
+
+def _spaced_points(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """``n`` points of the start annulus at least :data:`MIN_SPACING` apart.
+
+    Random sequential placement, restarted when it jams.
+
+    Raises:
+        InputError: No arrangement found (too many blocks for the area).
+    """
+    for _ in range(50):
+        pts: list[np.ndarray] = []
+        for _ in range(4000):
+            r = math.sqrt(rng.uniform(START_RADIUS[0] ** 2, START_RADIUS[1] ** 2))
+            h = rng.uniform(*START_HEADING)
+            p = np.array([r * math.cos(h), r * math.sin(h)])
+            if all(np.linalg.norm(p - c) >= MIN_SPACING for c in pts):
+                pts.append(p)
+                if len(pts) == n:
+                    return pts
+    raise InputError(f"{n} blocks do not fit {MIN_SPACING} m apart in the start area; use fewer")
 
 
 def drop_slots(side: int, n: int) -> list[np.ndarray]:
