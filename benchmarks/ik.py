@@ -31,75 +31,85 @@ def errors(robot: Robot, q: np.ndarray, T: np.ndarray) -> tuple[float, float]:
     return float(np.linalg.norm(F[:3, 3] - T[:3, 3])), ik.rotation_angle(F[:3, :3], T[:3, :3])
 
 
-def bench_analytic(robot, Ts):
-    times, ok, pe, re, nsol = [], 0, 0.0, 0.0, 0
+class Row:
+    """Accumulated results of one solver over the chunks."""
+
+    def __init__(self, name: str, note: str, goal: str) -> None:
+        self.name, self.note, self.goal = name, note, goal
+        self.times: list[float] = []
+        self.ok = 0
+        self.pe = 0.0
+        self.re = 0.0
+
+    def add(self, seconds: float, ok: bool, pe: float = 0.0, re: float = 0.0) -> None:
+        self.times.append(seconds)
+        self.ok += bool(ok)
+        self.pe, self.re = max(self.pe, pe), max(self.re, re)
+
+
+def run_analytic(robot, Ts, row: Row) -> int:
     perf = time.perf_counter
+    count = 0
     for T in Ts:
         t0 = perf()
         try:
             sols = ik.analytic(robot, T)
         except IKError:
-            times.append(perf() - t0)
+            row.add(perf() - t0, False)
             continue
-        times.append(perf() - t0)
+        dt = perf() - t0
         errs = [errors(robot, s.q, T) for s in sols]
-        nsol += len(sols)
+        count += len(sols)
         p, r = max(e[0] for e in errs), max(e[1] for e in errs)
-        pe, re = max(pe, p), max(re, r)
-        ok += p <= TOL and r <= TOL and all(robot.within_limits(s.q) for s in sols)
-    return np.array(times), ok, pe, re, f"{nsol / len(Ts):.2f} solutions per target, all checked"
+        row.add(dt, p <= TOL and r <= TOL and all(robot.within_limits(s.q) for s in sols), p, r)
+    return count
 
 
-def bench_batch(robot, Ts, repeats=15):
-    per_target = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        Q, okmask = ik.analytic_batch(robot, Ts)
-        per_target.append((time.perf_counter() - t0) / len(Ts))
-    F = robot.fk(Q[okmask])
-    T = Ts[okmask]
-    pe = float(np.linalg.norm(F[:, :3, 3] - T[:, :3, 3], axis=1).max())
-    re = max(ik.rotation_angle(a[:3, :3], b[:3, :3]) for a, b in zip(F, T, strict=True))
-    good = okmask.copy()
-    good[okmask] = (np.linalg.norm(F[:, :3, 3] - T[:, :3, 3], axis=1) <= TOL) & robot.within_limits(Q[okmask])
-    return np.array(per_target), int(good.sum()), pe, re, f"whole batch of {len(Ts)}, {repeats} repeats"
+def run_batch(robot, Ts, row: Row) -> None:
+    """One call over the whole batch; its per-target time is recorded once per target."""
+    t0 = time.perf_counter()
+    Q, okmask = ik.analytic_batch(robot, Ts)
+    per_target = (time.perf_counter() - t0) / len(Ts)
+    F = robot.fk(np.nan_to_num(Q))
+    pe = np.linalg.norm(F[:, :3, 3] - Ts[:, :3, 3], axis=1)
+    re = np.array([ik.rotation_angle(a[:3, :3], b[:3, :3]) for a, b in zip(F, Ts, strict=True)])
+    good = okmask & (pe <= TOL) & (re <= TOL) & robot.within_limits(np.nan_to_num(Q))
+    row.times.append(per_target)
+    row.ok = max(row.ok, int(good.sum()))
+    row.pe, row.re = max(row.pe, float(pe[okmask].max())), max(row.re, float(re[okmask].max()))
 
 
-def bench_numeric(robot, Ts, mode, seed):
-    times, ok, pe, re = [], 0, 0.0, 0.0
+def run_numeric(robot, Ts, mode, seed, row: Row) -> None:
     for i, T in enumerate(Ts):
         t0 = time.perf_counter()
         try:
             s = ik.numeric(robot, T, mode=mode, seed=seed + i)
         except IKError:
-            times.append(time.perf_counter() - t0)
+            row.add(time.perf_counter() - t0, False)
             continue
-        times.append(time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
         p, r = errors(robot, s.q, T)
         if mode == "position_approach":  # the roll is free: compare the approach axes
             F = robot.fk(s.q)
-            r = 2.0 * np.arcsin(min(1.0, np.linalg.norm(F[:3, 0] - T[:3, 0]) / 2.0))
-        pe, re = max(pe, p), max(re, r)
-        ok += p <= TOL and r <= TOL and robot.within_limits(s.q)
-    return np.array(times), ok, pe, re, "from home with the waist toward the target, then seeded random restarts"
+            r = 2.0 * float(np.arcsin(min(1.0, np.linalg.norm(F[:3, 0] - T[:3, 0]) / 2.0)))
+        row.add(dt, p <= TOL and r <= TOL and robot.within_limits(s.q), p, r)
 
 
-def bench_fk(robot, Q):
+def run_fk(robot, Q, times: list[float]) -> None:
     model, data = robot.model, robot.data
     fid = robot.frame_id("ee_grasp")
-    times = []
-    for q in Q[:2000]:
+    for q in Q:
         t0 = time.perf_counter()
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacement(model, data, fid)
         times.append(time.perf_counter() - t0)
-    return np.median(times)
 
 
 def main(argv=None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--chunks", type=int, default=20, help="the solvers take turns over this many chunks")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "ik.md")
     args = parser.parse_args(argv)
 
@@ -108,21 +118,34 @@ def main(argv=None) -> str:
     Q = robot.random_configurations(args.n, rng=rng)
     Ts = robot.fk(Q)
     ik.analytic(robot, Ts[0])  # warm the parameter cache
-    fk_time = bench_fk(robot, Q)
-
-    rows = [
-        ("analytic, single", *bench_analytic(robot, Ts), "<= 30 us, 100 %, <= 1e-9"),
-        ("analytic, batched (numpy)", *bench_batch(robot, Ts), "<= 2 us, 100 %, <= 1e-9"),
-        ("numeric LM, pose", *bench_numeric(robot, Ts, "pose", args.seed), ">= 99.7 %, median <= 0.5 ms"),
-        ("numeric LM, position + approach", *bench_numeric(robot, Ts, "position_approach", args.seed), "-"),
-    ]
+    single = Row("analytic, single", "", "<= 30 us, 100 %, <= 1e-9")
+    batch = Row("analytic, batched (numpy)", "", "<= 2 us, 100 %, <= 1e-9")
+    num_pose = Row("numeric LM, pose", "", ">= 99.7 %, median <= 0.5 ms")
+    num_pa = Row("numeric LM, position + approach", "", "-")
+    fk_times: list[float] = []
+    # the solvers take turns chunk by chunk, so a change in the machine's load hits them alike
+    chunks = np.array_split(np.arange(args.n), args.chunks)
+    nsol = 0
+    for idx in chunks:
+        run_fk(robot, Q[idx], fk_times)
+        nsol += run_analytic(robot, Ts[idx], single)
+        run_batch(robot, Ts, batch)
+        run_numeric(robot, Ts[idx], "pose", args.seed + int(idx[0]), num_pose)
+        run_numeric(robot, Ts[idx], "position_approach", args.seed + int(idx[0]), num_pa)
+    fk_time = float(np.median(fk_times))
+    single.note = f"{nsol / args.n:.2f} solutions per target, all checked"
+    batch.note = f"one call on all {args.n} targets, {args.chunks} calls"
+    for row in (num_pose, num_pa):
+        row.note = "from home with the waist toward the target, then seeded random restarts"
+    rows = [(r.name, np.array(r.times), r.ok, r.pe, r.re, r.note, r.goal) for r in (single, batch, num_pose, num_pa)]
     lines = [
         "# IK benchmark",
         "",
         f"{args.n} reachable targets: FK of configurations uniform in the joint limits (seed {args.seed}); "
         "one run. Success: every returned solution within the limits with position error <= 1e-9 m and "
         "rotation error <= 1e-9 rad (approach-axis angle in position + approach mode), measured by "
-        "Pinocchio's FK. Times per solve; for the batch, the call time / N over repeated calls.",
+        "Pinocchio's FK. Times per solve; for the batch, the call time / N. The solvers and a Pinocchio FK "
+        "take turns over the chunks of targets, so the machine's load hits them alike.",
         "",
         f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
         f"pin {pin.__version__}, numpy {np.__version__}. Pinocchio FK + frame placement, same run: "
