@@ -671,8 +671,24 @@ def _check(
     upper: np.ndarray | None,
     checker: Any = None,
     offset: float = 0.0,
+    probe: int = 0,
 ) -> tuple[list[Violation], int, int]:
     """Limit and collision violations of constant-jerk intervals (local times, reported + offset).
+
+    Args:
+        knots: Interval boundaries (M+1,) from 0 [s].
+        P: Positions at the interval starts (M, n) [rad].
+        V: Velocities there (M, n) [rad/s].
+        A: Accelerations there (M, n) [rad/s^2].
+        J: Jerk in each interval (M, n) [rad/s^3].
+        limits: The kinematic limits.
+        lower: Lower joint limits (n,) [rad], or None not to check the range.
+        upper: Upper joint limits (n,) [rad], or None.
+        checker: Collision checker, or None not to check collisions.
+        offset: Added to every reported time [s].
+        probe: If > 1, first check every ``probe``-th collision sample and, if one collides, stop
+            there and report only those collisions (for the blend search, which needs to know
+            that a segment fails, not all of how). A segment found free is always checked in full.
 
     Returns:
         The violations, the number of limit samples and the number of collision samples.
@@ -684,6 +700,21 @@ def _check(
     q, qd, qdd = _eval_intervals(knots, P, V, A, J, t)
     tol = LIMIT_TOLERANCE
     out: list[Violation] = []
+    n_col = 0
+    if checker is not None:
+        times = _collision_times(t, q)
+        Qc = _eval_intervals(knots, P, V, A, J, times)[0]
+        free = np.ones(len(times), dtype=bool)
+        first = np.zeros(len(times), dtype=bool)
+        if probe > 1:
+            first[::probe] = True
+            free[first] = _are_free(checker, Qc[first])
+            n_col = int(first.sum())
+            if not free.all():
+                return _collision_violations(times, Qc, free, checker, offset), len(t), n_col
+        free[~first] = _are_free(checker, Qc[~first])
+        n_col = len(times)
+        out += _collision_violations(times, Qc, free, checker, offset)
 
     def scan(values: np.ndarray, times: np.ndarray, kind: str, bound: np.ndarray) -> None:
         over = np.abs(values) > bound * (1 + tol)
@@ -719,12 +750,6 @@ def _check(
                         Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
                                   float(bounds[jn]))
                     )  # fmt: skip
-    n_col = 0
-    if checker is not None:
-        times = _collision_times(t, q)
-        Qc = _eval_intervals(knots, P, V, A, J, times)[0]
-        out += _collision_violations(times, Qc, checker, offset)
-        n_col = len(times)
     return out, len(t), n_col
 
 
@@ -748,13 +773,19 @@ def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.unique(np.concatenate((np.interp(levels, s[keep], t[keep]), [0.0, T])))
 
 
-def _collision_violations(
-    times: np.ndarray, Q: np.ndarray, checker: CollisionChecker, offset: float = 0.0
-) -> list[Violation]:
+def _are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
+    """``checker.are_free(Q)`` as a boolean vector; the checker's own failures as TrajectoryError."""
+    if len(Q) == 0:
+        return np.ones(0, dtype=bool)
     try:
-        free = np.asarray(checker.are_free(Q), dtype=bool)
+        return np.asarray(checker.are_free(Q), dtype=bool)
     except Exception as exc:  # the checker's own errors say what is wrong with it
         raise TrajectoryError(f"the collision checker failed on the trajectory samples: {exc}") from exc
+
+
+def _collision_violations(
+    times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0
+) -> list[Violation]:
     out = []
     for i0, i1 in _runs(~free):
         w = (i0 + i1) // 2
@@ -984,6 +1015,10 @@ def _within_range(tr: RuckigTrajectory, lower: np.ndarray | None, upper: np.ndar
     ext = tr.position_extrema
     return all(lower[j] <= e.min and e.max <= upper[j] for j, e in enumerate(ext))
 
+
+#: The blend search checks every _PROBE-th collision sample of a re-timed segment first: a failing
+#: blend is usually found at a quarter of the cost.
+_PROBE = 4
 
 #: Waypoints closer than this to a joint limit [rad] make the blend search check ruckig's position
 #: extrema (a blend overshoots its waypoints by much less at these limits).
@@ -1305,7 +1340,7 @@ def _time_blended(
             viol: list[Violation] = []
             n_lim = n_col = 0
             if validate_result:
-                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker)
+                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker, probe=_PROBE)
             cache[key] = (pieces, viol, n_lim, n_col)
         return cache[key]
 
