@@ -45,6 +45,7 @@ RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 PLANNERS = (
     "rrt",
     "rrt_connect",
+    "rrt_connect[restarts=3]",
     "ompl:RRTConnect",
     "ompl:RRT",
     "ompl:RRTstar",
@@ -68,15 +69,30 @@ STATUS = (
 )
 
 
+def parse_spec(spec: str) -> tuple[str, dict]:
+    """``"rrt_connect[restarts=3]"`` -> ("rrt_connect", {"restarts": 3}); values are Python literals."""
+    import ast
+
+    name, _, rest = spec.partition("[")
+    opts = {}
+    for item in filter(None, rest.rstrip("]").split(",")):
+        key, _, value = item.partition("=")
+        opts[key.strip()] = ast.literal_eval(value.strip())
+    return name, opts
+
+
 def options(planner: str) -> dict:
     """plan() options per planner: OMPL's simplifier for OMPL's planners, our smoothing for ours."""
-    return {"simplify": True, "smooth": False} if planner.startswith("ompl:") else {}
+    name, extra = parse_spec(planner)
+    base = {"simplify": True, "smooth": False} if name.startswith("ompl:") else {}
+    return base | extra
 
 
 def run_one(checker, problem, planner: str, time_limit: float, seed: int) -> dict:
     rec = {"scene": problem.scene, "problem": problem.name, "planner": planner, "seed": seed}
     try:
-        path = plan(checker, problem.start, problem.goals, planner, time_limit, seed, **options(planner))
+        name = parse_spec(planner)[0]
+        path = plan(checker, problem.start, problem.goals, name, time_limit, seed, **options(planner))
     except NoPathError as exc:
         s = exc.stats
         rec |= {"solved": False, "plan_time": s.plan_time, "smooth_time": 0.0, "time": s.time}
@@ -101,7 +117,9 @@ def cpu_info() -> str:
 
 
 def ompl_log_name(planner: str) -> str:
-    return f"geometric_{planner[5:]}" if planner.startswith("ompl:") else f"rx200_{planner}"
+    name, opts = parse_spec(planner)
+    suffix = "".join(f"_{k}{v}" for k, v in opts.items())
+    return (f"geometric_{name[5:]}" if name.startswith("ompl:") else f"rx200_{name}") + suffix
 
 
 LOG_PROPERTIES = (
@@ -227,38 +245,40 @@ def goals(records: list[dict], planners, time_limit: float) -> list[str]:
             f"ratios {med(per):.2f}). Collision checks: {c_own:.0f} vs {c_omp:.0f} (ratio {c_own / c_omp:.2f})."
         )
     anytime = [p for p in planners if p.startswith("ompl:") and p[5:] in ANYTIME]
-    if own and anytime:
-        raw_ratio, simp_ratio = [], []
-        for prob in sorted({r["problem"] for r in own}):
-            mine = med([r["length"] for r in own if r["problem"] == prob and r["solved"]])
-            best_raw = min(
-                (
-                    med(
-                        [r["raw_length"] for r in records if r["planner"] == p and r["problem"] == prob and r["solved"]]
-                    )
-                    for p in anytime
-                ),
-                key=lambda v: v if math.isfinite(v) else math.inf,
-            )
-            best_simp = min(
-                (
-                    med([r["length"] for r in records if r["planner"] == p and r["problem"] == prob and r["solved"]])
-                    for p in anytime
-                ),
-                key=lambda v: v if math.isfinite(v) else math.inf,
-            )
-            if math.isfinite(mine) and math.isfinite(best_raw):
-                raw_ratio.append(mine / best_raw)
-            if math.isfinite(mine) and math.isfinite(best_simp):
-                simp_ratio.append(mine / best_simp)
-        names = ", ".join(p[5:] for p in anytime)
-        out.append(
-            f"- Smoothed length of project RRT-Connect / best OMPL anytime planner ({names}, {time_limit} s) "
-            f"per problem: median **{med(raw_ratio):.2f}**, worst {max(raw_ratio, default=math.nan):.2f} "
-            f"against their paths as planned (goal: <= 1.15); median {med(simp_ratio):.2f}, worst "
-            f"{max(simp_ratio, default=math.nan):.2f} against their paths after OMPL's simplifier."
-        )
+    for variant in [p for p in planners if parse_spec(p)[0] == "rrt_connect"]:
+        if anytime:
+            out.append(length_goal(records, variant, anytime, time_limit))
     return out
+
+
+def length_goal(records: list[dict], variant: str, anytime: list[str], time_limit: float) -> str:
+    """Goal 3: smoothed length of ``variant`` over the best anytime OMPL planner's, per problem."""
+
+    def best(prob: str, key: str) -> float:
+        vals = [
+            med([r[key] for r in records if r["planner"] == p and r["problem"] == prob and r["solved"]])
+            for p in anytime
+        ]
+        vals = [v for v in vals if math.isfinite(v)]
+        return min(vals) if vals else math.nan
+
+    own = [r for r in records if r["planner"] == variant]
+    raw_ratio, simp_ratio = [], []
+    for prob in sorted({r["problem"] for r in own}):
+        mine = med([r["length"] for r in own if r["problem"] == prob and r["solved"]])
+        raw_ratio.append(mine / best(prob, "raw_length"))
+        simp_ratio.append(mine / best(prob, "length"))
+    raw_ratio = [x for x in raw_ratio if math.isfinite(x)]
+    simp_ratio = [x for x in simp_ratio if math.isfinite(x)]
+    tot = med([r["time"] for r in own if r["solved"]])
+    names = ", ".join(p[5:] for p in anytime)
+    return (
+        f"- Smoothed length of `{variant}` (median total time {1e3 * tot:.0f} ms) / best OMPL anytime "
+        f"planner ({names}, {time_limit} s) per problem: median **{med(raw_ratio):.2f}**, worst "
+        f"{max(raw_ratio, default=math.nan):.2f} against their paths as planned (goal: <= 1.15); median "
+        f"**{med(simp_ratio):.2f}**, worst {max(simp_ratio, default=math.nan):.2f} against their paths "
+        "after OMPL's simplifier."
+    )
 
 
 def boxplots(records: list[dict], planners, out_dir: pathlib.Path) -> list[pathlib.Path]:
@@ -307,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
     ompl_names = set(available_ompl_planners())
     planners, skipped = [], []
     for p in args.planners:
-        if p.startswith("ompl:") and p[5:] not in ompl_names:
+        if p.startswith("ompl:") and parse_spec(p)[0][5:] not in ompl_names:
             skipped.append(p)
         else:
             planners.append(p)

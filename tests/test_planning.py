@@ -212,6 +212,25 @@ def test_smoothing_never_lengthens_nor_collides(slit, seed):
     assert path_length(full) <= path_length(a2) + 1e-9 or len(raw) < 3
 
 
+def test_restarts_never_longer(slit):
+    """Restarts keep the shortest smoothed path: never longer than the first one, still free."""
+    one = plan(slit, START, GOAL, time_limit=5.0, seed=5)
+    more = plan(slit, START, GOAL, time_limit=5.0, seed=5, restarts=3)
+    assert more.stats.paths == 4 and more.length <= one.length + 1e-9
+    assert_valid(more, slit, START, GOAL)
+
+
+def test_better_goal_reaims_to_a_nearer_goal(robot):
+    """With a far goal and a near one, smoothing ends on whichever gives the shorter free path."""
+    from rx200_opt.planning.smoothing import better_goal
+
+    motion = MotionChecker(BoxChecker(robot, {}))
+    far, near = np.array([1.0, 0.0, 0.0, 0.0, 2.0]), np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+    W = np.stack([START, far])
+    out = better_goal(motion, W, np.stack([far, near]))
+    assert np.array_equal(out[-1], near) and path_length(out) < path_length(W)
+
+
 def test_interpolation_resolution():
     """Interpolated samples are at most the resolution apart and end exactly on q1."""
     q0, q1 = np.zeros(5), np.array([0.3, -0.2, 0.05, 0.0, 1.0])

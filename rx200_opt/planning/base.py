@@ -47,9 +47,11 @@ class PlanStats:
         smoothed_length: Length of the returned path [rad] (equal to ``raw_length`` without smoothing).
         raw_waypoints: Waypoints of the planner's path.
         waypoints: Waypoints of the returned path.
-        goal_index: Which of ``Problem.goals`` the path ends on.
+        goal_index: Which of ``Problem.goals`` the returned path ends on (smoothing may re-aim it).
         resolution: Largest joint-space step between checked configurations [rad].
         solved: Whether a path was found (False only in a :class:`NoPathError`).
+        paths: Planner solutions smoothed and compared (1 + the restarts that finished in time);
+            ``plan_time`` is the time to the first.
     """
 
     planner: str
@@ -68,6 +70,7 @@ class PlanStats:
     goal_index: int
     resolution: float
     solved: bool = True
+    paths: int = 1
 
 
 @dataclass(frozen=True)
@@ -296,6 +299,7 @@ PLAN_OPTIONS = {
     "shorten": "after Algorithm 2, vertex reduction and partial shortcuts (True)",
     "shortcut_iterations": "largest number of partial-shortcut attempts (60)",
     "check_resolution": "resolution of the final re-check [rad] (= resolution)",
+    "restarts": "extra planner runs within the time limit, each smoothed; the shortest is kept (0)",
 }
 
 
@@ -377,11 +381,14 @@ def plan(
     maxiter = int(options.pop("maxiter", 50))
     shorten = bool(options.pop("shorten", True))
     shortcut_iterations = int(options.pop("shortcut_iterations", 60))
+    restarts = int(options.pop("restarts", 0))
     time_limit = Planner._positive("time_limit", time_limit)
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    if maxiter < 0 or shortcut_iterations < 0:
-        raise InputError(f"maxiter and shortcut_iterations must be >= 0, got {maxiter}, {shortcut_iterations}")
+    if maxiter < 0 or shortcut_iterations < 0 or restarts < 0:
+        raise InputError(
+            f"maxiter, shortcut_iterations and restarts must be >= 0, got {maxiter}, {shortcut_iterations}, {restarts}"
+        )
     solver = make_planner(planner, **options)
     problem = Problem.build(checker, start, goal)
     motion = MotionChecker(checker, resolution)
@@ -419,31 +426,25 @@ def plan(
     plan_time = time.perf_counter() - t_plan - sol.simplify_time
     plan_checks = motion.checks - sol.simplify_checks
 
-    raw = np.array(sol.waypoints, dtype=float)
-    # Start and goal exactly as validated, whatever rounding the planner did.
-    raw[0], raw[-1] = problem.start, problem.goals[sol.goal_index]
-
+    smooth_args = (do_smooth, maxiter, shorten, shortcut_iterations, check_resolution)
     t_smooth = time.perf_counter()
-    W = raw
-    if sol.simplified is not None:
-        W = np.array(sol.simplified, dtype=float)
-        W[0], W[-1] = raw[0], raw[-1]
-    W = smooth_path(motion, W, rng, do_smooth, maxiter, shorten, shortcut_iterations)
+    raw, W = _finish(problem, motion, rng, sol, planner, smooth_args)
     smooth_time = time.perf_counter() - t_smooth + sol.simplify_time
-
-    ok, bad = motion.path_is_free(W, check_resolution)
-    if not ok and W is not raw:
-        ok_raw, _ = motion.path_is_free(raw, check_resolution)
-        if ok_raw:
-            W = raw
-            ok = True
-    if not ok:
-        seg = W[bad], W[bad + 1]
-        raise PlanningError(
-            f"{planner} returned a path whose segment {bad} ({np.round(seg[0], 4).tolist()} -> "
-            f"{np.round(seg[1], 4).tolist()} rad) collides when re-checked every {check_resolution} rad; "
-            "the path was discarded: plan with a finer resolution"
-        )
+    # Restarts: more independent solutions within the time limit, each smoothed; keep the shortest.
+    paths = 1
+    for _ in range(restarts):
+        if time.perf_counter() >= t_plan + time_limit:
+            break
+        try:
+            more = solver.solve(problem, motion, rng, t_plan + time_limit)
+        except PlanningTimeout:
+            break
+        paths += 1
+        t_more = time.perf_counter()
+        raw2, W2 = _finish(problem, motion, rng, more, planner, smooth_args)
+        smooth_time += time.perf_counter() - t_more + more.simplify_time
+        if path_length(W2) < path_length(W):
+            raw, W = raw2, W2
     stats = PlanStats(
         planner=planner,
         seed=int(seed),
@@ -458,10 +459,46 @@ def plan(
         smoothed_length=path_length(W),
         raw_waypoints=len(raw),
         waypoints=len(W),
-        goal_index=int(sol.goal_index),
+        goal_index=int(np.argmin(np.linalg.norm(problem.goals - W[-1], axis=1))),
         resolution=resolution,
+        paths=paths,
     )
     return Path(W, stats, raw)
+
+
+def _finish(problem: Problem, motion: MotionChecker, rng, sol: Solution, planner: str, smooth_args) -> tuple:
+    """Smooth one planner solution and re-check it densely: (raw, returned) waypoints.
+
+    The re-check falls back from the smoothed path to the planner's own simplified path and then to
+    its raw path; a path failing the re-check is never returned.
+
+    Raises:
+        PlanningError: Even the raw path fails the re-check.
+    """
+    do_smooth, maxiter, shorten, shortcut_iterations, check_resolution = smooth_args
+    raw = np.array(sol.waypoints, dtype=float)
+    # Start and goal exactly as validated, whatever rounding the planner did.
+    raw[0], raw[-1] = problem.start, problem.goals[sol.goal_index]
+    candidates = []
+    base = raw
+    if sol.simplified is not None:
+        base = np.array(sol.simplified, dtype=float)
+        base[0], base[-1] = raw[0], raw[-1]
+    smoothed = smooth_path(motion, base, rng, do_smooth, maxiter, shorten, shortcut_iterations, problem.goals)
+    candidates = [smoothed] + ([base] if base is not smoothed else []) + ([raw] if raw is not base else [])
+    first_bad = None
+    for W in candidates:
+        ok, bad = motion.path_is_free(W, check_resolution)
+        if ok:
+            return raw, W
+        if first_bad is None:
+            first_bad = (W, bad)
+    W, bad = first_bad
+    raise PlanningError(
+        f"{planner} returned a path whose segment {bad} ({np.round(W[bad], 4).tolist()} -> "
+        f"{np.round(W[bad + 1], 4).tolist()} rad) collides when re-checked every {check_resolution} rad; "
+        "the path was discarded: plan with a finer resolution"
+    )
 
 
 def smooth_path(
@@ -472,10 +509,11 @@ def smooth_path(
     maxiter: int = 50,
     shorten: bool = True,
     shortcut_iterations: int = 60,
+    goals: np.ndarray | None = None,
 ) -> np.ndarray:
     """The smoothing ``plan()`` applies (``raw`` itself when ``do_smooth`` is False)."""
     from rx200_opt.planning.smoothing import smooth
 
     if not do_smooth:
         return raw
-    return smooth(motion, raw, rng, maxiter=maxiter, shorten=shorten, iterations=shortcut_iterations)
+    return smooth(motion, raw, rng, maxiter=maxiter, shorten=shorten, iterations=shortcut_iterations, goals=goals)

@@ -9,7 +9,9 @@ motion:
    in between (the first becomes the second's parent).
 2. :func:`reduce_vertices` walks from the start and jumps to the farthest waypoint it can see,
    removing every waypoint a straight motion can skip (this covers all consecutive triples).
-3. :func:`partial_shortcut` picks two random points *anywhere* on the path, not only on waypoints,
+3. :func:`better_goal` re-aims the end at another goal configuration (another IK solution of the
+   same grasp) when a free straight motion to it makes the path shorter.
+4. :func:`partial_shortcut` picks two random points *anywhere* on the path, not only on waypoints,
    and joins them straight when free: corners get cut, which vertex-only shortcuts cannot do.
 """
 
@@ -116,6 +118,41 @@ def partial_shortcut(
     return W
 
 
+def better_goal(
+    motion: MotionChecker, waypoints: np.ndarray, goals: np.ndarray, tries: int = 32, spacing: float = 0.05
+) -> np.ndarray:
+    """Re-aim the path's end at another goal configuration when that makes it shorter.
+
+    A pose goal has several IK solutions (a cube's top-down grasps differ by quarter turns of the
+    wrist); the planner ends on whichever its tree met first. From points every ``spacing`` [rad]
+    along the path, the length so far plus the straight motion to each goal is computed at once;
+    the ``tries`` shortest candidates are checked, best first, and the first free one is taken.
+
+    Returns:
+        The path, ending on the best goal found (the input when nothing shorter is free).
+    """
+    W = np.asarray(waypoints, dtype=float)
+    G = np.atleast_2d(goals)
+    if len(G) < 2 or len(W) < 2:
+        return W
+    seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.unique(np.concatenate([np.arange(0.0, cum[-1], spacing), cum[:-1]]))
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    t = (s - cum[k]) / np.maximum(seg[k], 1e-12)
+    P = W[k] + t[:, None] * (W[k + 1] - W[k])  # candidate departure points (n, 5)
+    total = s[:, None] + np.linalg.norm(P[:, None, :] - G[None, :, :], axis=2)  # (n, m)
+    current = cum[-1] - 1e-9
+    for flat in np.argsort(total, axis=None)[: int(tries)]:
+        i, g = np.unravel_index(flat, total.shape)
+        if total[i, g] >= current:
+            break
+        if motion.edge_is_free(P[i], G[g]):
+            head = W[: k[i] + 1] if t[i] < 1e-9 else np.concatenate([W[: k[i] + 1], P[i][None]])
+            return np.concatenate([head, G[g][None]])
+    return W
+
+
 def smooth(
     motion: MotionChecker,
     waypoints: np.ndarray,
@@ -124,8 +161,9 @@ def smooth(
     shorten: bool = True,
     iterations: int = 60,
     max_empty: int = 15,
+    goals: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Algorithm 2, then (when ``shorten``) vertex reduction, partial shortcuts and vertex reduction.
+    """Algorithm 2, then (when ``shorten``) vertex reduction, goal re-aiming, partial shortcuts, reduction.
 
     Args:
         motion: Motion checks at the planner's resolution.
@@ -135,13 +173,18 @@ def smooth(
         shorten: Whether to run the passes after Algorithm 2.
         iterations: Largest number of partial-shortcut attempts.
         max_empty: Partial shortcuts stop after this many fruitless attempts in a row.
+        goals: Alternative goal configurations (m, 5) the path may end on instead (see
+            :func:`better_goal`); None keeps the end.
 
     Returns:
-        The smoothed path, never longer than the input, same start and goal.
+        The smoothed path, never longer than the input, same start, and the same goal or a goal of
+        ``goals``.
     """
     W = shortcut(motion, waypoints, rng, maxiter)
     if shorten:
         W = reduce_vertices(motion, W)
+        if goals is not None:
+            W = better_goal(motion, W, goals)
         W = partial_shortcut(motion, W, rng, iterations=iterations, max_empty=max_empty)
         W = reduce_vertices(motion, W)
     return W
