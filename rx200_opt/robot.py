@@ -59,6 +59,10 @@ def as_configurations(q: npt.ArrayLike, nq: int = 5, name: str = "q") -> tuple[n
     return arr, batch
 
 
+_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE3 = np.eye(3)
+
+
 def as_pose(T: npt.ArrayLike, name: str = "T") -> np.ndarray:
     """Validate a homogeneous transform (4, 4): finite, rotation orthonormal, bottom row (0, 0, 0, 1).
 
@@ -73,10 +77,10 @@ def as_pose(T: npt.ArrayLike, name: str = "T") -> np.ndarray:
         raise InputError(f"{name} must have shape (4, 4), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} has non-finite entries: {arr.tolist()}")
-    if not np.allclose(arr[3], (0.0, 0.0, 0.0, 1.0), atol=1e-9):
+    if np.abs(arr[3] - _BOTTOM_ROW).max() > 1e-9:
         raise InputError(f"{name} bottom row must be (0, 0, 0, 1), got {arr[3].tolist()}")
     R = arr[:3, :3]
-    err = np.abs(R.T @ R - np.eye(3)).max()
+    err = np.abs(R.T @ R - _EYE3).max()
     if err > 1e-6 or np.linalg.det(R) < 0:
         raise InputError(
             f"{name} rotation is not orthonormal with det +1 (|R^T R - I| = {err:.2e}); re-orthonormalise it"
