@@ -313,3 +313,16 @@ def test_unreachable_pose_raises_with_ik_reason(robot, towers):
     T[:3, 3] = (0.0, 0.9, 0.1)  # 0.9 m away: beyond the 0.55 m reach
     with pytest.raises(PlanningError, match="goal pose is unreachable: OutOfReachError"):
         plan(towers, start, T)
+
+
+def test_docs_example_runs():
+    """The usage example at the top of docs/planning.md runs and plans a free path."""
+    import pathlib
+    import re
+
+    text = (pathlib.Path(__file__).resolve().parent.parent / "docs" / "planning.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "docs/planning.md", "exec"), namespace)
+    path = namespace["path"]
+    assert namespace["checker"].are_free(path_samples(path.waypoints, FINE)).all()
