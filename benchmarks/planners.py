@@ -183,11 +183,12 @@ def write_ompl_log(path: pathlib.Path, problem, records: list[dict], planners, a
 
 
 def write_database(db: pathlib.Path, logs: list[pathlib.Path]) -> None:
-    from ompl.tools import readBenchmarkLog
+    from ompl.tools import computeViews, readBenchmarkLog
 
     db.unlink(missing_ok=True)
     with contextlib.redirect_stdout(io.StringIO()):  # it prints a line per file and planner
         readBenchmarkLog(str(db), [str(p) for p in logs], "")
+        computeViews(str(db), False)  # the best-configuration views, as ompl_benchmark_statistics.py does
 
 
 # --------------------------------------------------------------------------- tables and plots
