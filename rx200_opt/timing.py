@@ -94,9 +94,8 @@ SDK_ACCEL_TIME = 0.3
 #: Pass-through velocities tried at each interior waypoint by ``method="blended"``, as multiples of
 #: the waypoint's tangent ``(q[i+1] - q[i-1]) / (T[i-1] + T[i])`` (``T``: the rest-to-rest durations
 #: of the two adjacent segments; each joint clipped to its velocity limit). Ascending: index 0 is a
-#: stop. On the swap mission the chain this ladder gives is as fast as the best a Nelder-Mead search
-#: over all pass-through velocities finds (0.861 vs 0.863 of rest-to-rest), at a hundredth of the
-#: cost; the rungs above 1.5 let a path of many short collinear segments reach full speed.
+#: stop. The rungs above 1.5 let a path of many short collinear segments reach full speed; the
+#: joint-by-joint refinement (:func:`_refine_joints`) then moves individual joints off the ladder.
 BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 
 #: The rungs of :data:`BLEND_SCALES` the dynamic programme runs on (0, 1 and 3 times the tangent)
@@ -106,7 +105,7 @@ BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
 #: A blend that fails validation is slowed down by this factor per round (its pass-through
 #: velocity scaled), and stops after :data:`BLEND_REDUCTIONS` rounds.
 BLEND_REDUCTION = 0.7
-BLEND_REDUCTIONS = 4
+BLEND_REDUCTIONS = 6
 
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
@@ -927,8 +926,17 @@ class _Ruckig:
         # the 1-DOF problem of a straight rest-to-rest segment in its normalised coordinate
         self.otg1 = Ruckig(1)
         self.inp1 = InputParameter(1)
-        self.inp1.current_position, self.inp1.target_position = [0.0], [1.0]
-        self.inp1.current_velocity = self.inp1.target_velocity = [0.0]
+        self.scratch1 = RuckigTrajectory(1)
+        # one 1-DOF input per joint, with its limits, for the joint-by-joint blend refinement
+        self.inp_joint = []
+        for j in range(n):
+            ij = InputParameter(1)
+            ij.max_velocity = [float(limits.velocity[j])]
+            ij.max_acceleration = [float(limits.acceleration[j])]
+            ij.max_jerk = [float(limits.jerk[j])]
+            ij.current_acceleration = ij.target_acceleration = [0.0]
+            self.inp_joint.append(ij)
+        self.joint_memo: dict[tuple, float] = {}
         self.inp1.current_acceleration = self.inp1.target_acceleration = [0.0]
 
     def solve(
@@ -1257,7 +1265,9 @@ def _line_profile(
     ad = np.abs(q1 - q0)
     moving = ad > 0.0
     lim = solver.limits
-    inp = solver.inp1
+    inp = solver.inp1  # shared with _joint_duration: set every field
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
     inp.max_velocity = [float(np.min(lim.velocity[moving] / ad[moving]))]
     inp.max_acceleration = [float(min(np.min(lim.acceleration[moving] / ad[moving]), path_accel))]
     inp.max_jerk = [float(np.min(lim.jerk[moving] / ad[moving]))]
@@ -1296,6 +1306,105 @@ def _time_fixed(solver: _Ruckig, W: np.ndarray, limits: Limits, moving_time: flo
     return _assemble(segs, W, np.zeros_like(W), "fixed", limits.joint_names)
 
 
+def _joint_duration(solver: _Ruckig, j: int, q0: float, v0: float, q1: float, v1: float) -> float:
+    """Time-optimal duration of joint ``j`` alone from (q0, v0) to (q1, v1), at rest acceleration [s]."""
+    key = (j, q0, v0, q1, v1)
+    memo = solver.joint_memo
+    if key in memo:
+        return memo[key]
+    inp = solver.inp_joint[j]
+    inp.current_position, inp.target_position = [q0], [q1]
+    inp.current_velocity, inp.target_velocity = [v0], [v1]
+    try:
+        res = solver.otg1.calculate(inp, solver.scratch1)
+        d = solver.scratch1.duration if res in (Result.Working, Result.Finished) else math.inf
+    except RuntimeError:  # ruckig raises on inputs it rejects
+        d = math.inf
+    memo[key] = d
+    return d
+
+
+def _refine_joints(
+    solver: _Ruckig, W: np.ndarray, V: np.ndarray, T_rest: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
+    """Improve the pass-through velocities joint by joint (coordinate descent).
+
+    A time-synchronised segment lasts at least as long as its slowest joint takes alone, so only the
+    joints that are the slowest in one of a waypoint's two segments can shorten them. For those, one
+    at a time, other velocities at the waypoint are tried (zero, the current one scaled by 0.5 to
+    1.5, the tangent and the mean velocities of the incoming and of the outgoing rest-to-rest
+    segment at 1 to 3 times), screened by two 1-DOF ruckig calls each (the joint alone), and the
+    three best of them re-timed with all joints together: a change is kept only if the two
+    segments get shorter, so the chain never gets slower. Two sweeps over the waypoints.
+
+    On the benchmark's swap mission (limits only) this takes the ladder's 0.868 of rest-to-rest to
+    0.840; a Nelder-Mead search over all pass-through velocities, a thousand times slower, 0.817.
+    """
+    K, n = W.shape
+    # plain Python floats: these loops are many small steps, where numpy calls cost more than work
+    cap = (solver.limits.velocity * (1.0 - 1e-6)).tolist()
+    Wl, Vl = W.tolist(), V.tolist()
+    Tl = T_rest.tolist()
+    D = [[_joint_duration(solver, j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j]) for j in range(n)]
+         for i in range(K - 1)]  # fmt: skip
+    near = [lower is not None and _near_range(W, i, lower, upper) for i in range(K - 1)]
+
+    def true_duration(i: int, v0: list[float], v1: list[float]) -> float:
+        if not any(v0) and not any(v1):
+            return Tl[i]
+        tr = solver.solve(W[i], np.array(v0), W[i + 1], np.array(v1))
+        if tr is None or (near[i] and not _within_range(tr, lower, upper)):
+            return math.inf
+        return tr.duration
+
+    S = [true_duration(i, Vl[i], Vl[i + 1]) for i in range(K - 1)]
+    for _ in range(2):
+        changed = False
+        for k in range(1, K - 1):
+            qa, qk, qb = Wl[k - 1], Wl[k], Wl[k + 1]
+            for _step in range(n):
+                improved = False
+                Da, Db = D[k - 1], D[k]
+                for j in {Da.index(max(Da)), Db.index(max(Db))}:
+                    other_a = max(Da[:j] + Da[j + 1 :])
+                    other_b = max(Db[:j] + Db[j + 1 :])
+                    here = max(other_a, Da[j]) + max(other_b, Db[j])
+                    v_in = (qk[j] - qa[j]) / Tl[k - 1]
+                    v_out = (qb[j] - qk[j]) / Tl[k]
+                    tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
+                    vk = Vl[k][j]
+                    trials = {0.0, vk * 0.5, vk * 0.75, vk * 1.25, vk * 1.5, tangent, 2 * tangent, 3 * tangent}
+                    trials |= {v_in, 2 * v_in, 3 * v_in, v_out, 2 * v_out, 3 * v_out}
+                    screened = []
+                    for v in trials:
+                        v = min(max(v, -cap[j]), cap[j])
+                        if v == vk:
+                            continue
+                        ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
+                        tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
+                        t = max(other_a, ta) + max(other_b, tb)
+                        if t < here - 1e-9:
+                            screened.append((t, v, ta, tb))
+                    # the joints' own durations screen the trials; all joints together decide
+                    for _t, v, ta, tb in sorted(screened)[:3]:
+                        vnew = [*Vl[k][:j], v, *Vl[k][j + 1 :]]
+                        sa, sb = true_duration(k - 1, Vl[k - 1], vnew), true_duration(k, vnew, Vl[k + 1])
+                        if sa + sb < S[k - 1] + S[k] - 1e-9:
+                            Vl[k], Da[j], Db[j], S[k - 1], S[k] = vnew, ta, tb, sa, sb
+                            improved = changed = True
+                            break
+                if not improved:
+                    break
+        if not changed:
+            break
+    return np.array(Vl)
+
+
+def _near_range(W: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether segment i's waypoints come within _RANGE_MARGIN of a joint limit."""
+    return bool(np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN))
+
+
 def _time_blended(
     solver: _Ruckig,
     W: np.ndarray,
@@ -1304,37 +1413,57 @@ def _time_blended(
     lower: np.ndarray,
     upper: np.ndarray,
     validate_result: bool,
+    refine: bool = True,
 ) -> Trajectory:
     K, n = W.shape
     names = limits.joint_names
     T_rest = np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(K - 1)])
     cands = _vertex_candidates(W, T_rest, limits.velocity)
     levels = _blend_levels(solver, W, cands, T_rest, lower, upper)
+    V0 = np.array([cands[k][levels[k]] for k in range(K)])
+    if refine and K > 2:
+        V0 = _refine_joints(solver, W, V0, T_rest, lower, upper)
+    moving = [bool(np.any(V0[k] != 0.0)) for k in range(K)]
     bounded = _with_bounds(limits, lower, upper)
 
-    # A blend that fails is slowed down by BLEND_REDUCTION per round, waypoint by waypoint; after
-    # BLEND_REDUCTIONS rounds the waypoint stops.
+    # A blend that fails is reduced waypoint by waypoint, one step per round: first the part of
+    # the pass-through velocity across the failing segment (which takes the motion off its straight
+    # line) shrinks by BLEND_REDUCTION per round and goes, then the part along it halves, then the
+    # waypoint stops (after BLEND_REDUCTIONS rounds).
     reductions = [0] * K
-
-    def velocity(k: int) -> np.ndarray:
-        if levels[k] == 0 or reductions[k] >= BLEND_REDUCTIONS:
-            return cands[0][0]
-        return cands[k][levels[k]] * BLEND_REDUCTION ** reductions[k]
+    along: list[np.ndarray | None] = [None] * K
 
     def stops(k: int) -> bool:
-        return levels[k] == 0 or reductions[k] >= BLEND_REDUCTIONS
+        return not moving[k] or reductions[k] >= BLEND_REDUCTIONS
+
+    def velocity(k: int) -> np.ndarray:
+        r = reductions[k]
+        if stops(k):
+            return np.zeros(n)
+        if r == 0 or along[k] is None:
+            return V0[k]
+        a = along[k]
+        if r < BLEND_REDUCTIONS - 2:
+            return a + (V0[k] - a) * BLEND_REDUCTION**r
+        return a if r == BLEND_REDUCTIONS - 2 else 0.5 * a
+
+    def blame(k: int, i: int) -> None:
+        if along[k] is None:  # the component of the velocity along the failing segment i
+            d = W[i + 1] - W[i]
+            along[k] = d * (V0[k] @ d) / (d @ d)
+        reductions[k] += 1
 
     cache: dict[tuple, tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
 
     def segment(i: int) -> tuple[tuple[np.ndarray, ...], list[Violation], int, int]:
-        key = (i, levels[i], reductions[i], levels[i + 1], reductions[i + 1])
+        key = (i, stops(i), reductions[i], stops(i + 1), reductions[i + 1])
         if key not in cache:
             if stops(i) and stops(i + 1):
                 pieces = _rest_segment(solver, W[i], W[i + 1])
             else:
                 tr = solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n))
                 if tr is None:  # ruckig found no motion for these velocities: stop at both ends
-                    levels[i] = levels[i + 1] = 0
+                    moving[i] = moving[i + 1] = False
                     return segment(i)
                 pieces = _pieces(tr, n)
             viol: list[Violation] = []
@@ -1351,17 +1480,17 @@ def _time_blended(
             break
         # Slow down the waypoint each violation lies nearer to (in time along its segment), or the
         # other end if that one already stops.
-        slow_these: set[int] = set()
+        slow_these: dict[int, int] = {}
         for i in bad:
             T_i = results[i][0][0][-1]
             for v in results[i][1]:
                 near, far = (i, i + 1) if 0.5 * (v.time + v.end_time) < 0.5 * T_i else (i + 1, i)
                 for k in (near, far):
                     if 0 < k < K - 1 and not stops(k):
-                        slow_these.add(k)
+                        slow_these.setdefault(k, i)
                         break
-        for k in slow_these:
-            reductions[k] += 1
+        for k, i in slow_these.items():
+            blame(k, i)
         if not slow_these:  # a failing segment already at rest at both ends: the path itself is bad
             i = bad[0]
             ValidationReport(tuple(results[i][1]), results[i][2], results[i][3]).raise_if_invalid()
