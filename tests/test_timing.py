@@ -172,6 +172,17 @@ def test_blended_is_faster_than_rest_and_valid(robot, limits, path):
     assert np.abs(blended.waypoint_velocities[1:-1]).max() > 0.1
 
 
+def test_blended_is_never_slower_than_rest(robot, limits):
+    """On random in-range paths blended takes at most the rest-to-rest time and stays valid."""
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        W = np.clip(np.cumsum(rng.normal(0.0, 0.4, (6, 5)), axis=0), robot.lower + 0.1, robot.upper - 0.1)
+        rest = time_path(W, limits, "rest", robot=robot)
+        blended = time_path(W, limits, "blended", robot=robot)
+        assert blended.duration <= rest.duration * (1 + 1e-12)
+        assert validate(blended, None, limits).ok
+
+
 def test_blended_on_a_subdivided_line_stays_close_to_one_segment(robot, limits):
     """Waypoints on one straight line: blending them costs little over timing the line at once."""
     a, b = np.array([-1.0, -0.5, 0.2, 0.3, -1.0]), np.array([1.0, 0.4, 0.8, -0.6, 1.0])
