@@ -83,6 +83,10 @@ class MotionChecker:
         self.resolution = float(resolution)
         self.checks = 0
         self.calls = 0
+        robot = getattr(checker, "robot", None)
+        #: Joint limits (5,) [rad] of the checker's robot, None when it has none.
+        self.lower = None if robot is None else np.asarray(robot.lower, float)
+        self.upper = None if robot is None else np.asarray(robot.upper, float)
 
     def are_free(self, Q: np.ndarray) -> np.ndarray:
         """Collision-free flags (N,) of configurations (N, 5), counted."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 import enum
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -185,6 +186,8 @@ class RRTConnect(Planner):
     Args:
         step: Node spacing of the walks [rad] (the report's 0.1).
         direct: Try the straight motion from start to each goal first.
+        nearest_goal_first: First plan to the goal nearest to the start alone (see :meth:`solve`).
+        nearest_goal_share: Share of the time limit that first attempt may use.
         reach: Longest EXTEND walk toward a sample [rad] (``math.inf``: until trapped, like the
             CONNECT walk). A bounded walk spends fewer collision checks on branches that lead
             nowhere: 1 rad needed about 25 % fewer checks than an unbounded one on the benchmark.
@@ -192,13 +195,48 @@ class RRTConnect(Planner):
 
     name = "rrt_connect"
 
-    def __init__(self, step: float = 0.1, direct: bool = True, reach: float = 1.0) -> None:
+    def __init__(
+        self,
+        step: float = 0.1,
+        direct: bool = True,
+        reach: float = 1.0,
+        nearest_goal_first: bool = True,
+        nearest_goal_share: float = 0.3,
+    ) -> None:
         self.step = self._positive("step", step)
         self.direct = bool(direct)
         self.reach = math.inf if reach == math.inf else self._positive("reach", reach)
+        self.nearest_goal_first = bool(nearest_goal_first)
+        self.nearest_goal_share = self._fraction("nearest_goal_share", nearest_goal_share)
 
     def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
-        """Grow both trees until they connect or ``deadline`` (a ``time.perf_counter`` value) passes."""
+        """Grow both trees until they connect or ``deadline`` (a ``time.perf_counter`` value) passes.
+
+        With several goals and ``nearest_goal_first``, a goal tree rooted at the goal nearest to
+        the start gets the first ``nearest_goal_share`` of the time: the wrist-turned alternatives of
+        a grasp are usually longer detours. Then the trees grow again from every goal.
+        """
+        nodes = iterations = 0
+        if self.nearest_goal_first and len(problem.goals) > 1:
+            g = int(np.argmin(np.linalg.norm(problem.goals - problem.start, axis=1)))
+            now = time.perf_counter()
+            try:
+                sol = self._solve(
+                    replace(problem, goals=problem.goals[g : g + 1]),
+                    motion,
+                    rng,
+                    now + self.nearest_goal_share * (deadline - now),
+                )
+                return replace(sol, goal_index=g)
+            except PlanningTimeout as exc:
+                nodes, iterations = exc.nodes, exc.iterations
+        try:
+            sol = self._solve(problem, motion, rng, deadline)
+        except PlanningTimeout as exc:
+            raise PlanningTimeout(nodes + exc.nodes, iterations + exc.iterations) from None
+        return replace(sol, nodes=sol.nodes + nodes, iterations=sol.iterations + iterations)
+
+    def _solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
         goals = problem.goals
         if self.direct:
             for g, goal in enumerate(goals):

@@ -17,6 +17,8 @@ motion:
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from rx200_opt.planning.checking import MotionChecker, path_length
@@ -118,15 +120,35 @@ def partial_shortcut(
     return W
 
 
+def _points_at(W: np.ndarray, cum: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points of the polyline ``W`` at arc lengths ``s``: (points (n, 5), segment index, fraction)."""
+    seg = np.diff(cum)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    t = np.clip((s - cum[k]) / np.maximum(seg[k], 1e-12), 0.0, 1.0)
+    return W[k] + t[:, None] * (W[k + 1] - W[k]), k, t
+
+
 def better_goal(
-    motion: MotionChecker, waypoints: np.ndarray, goals: np.ndarray, tries: int = 32, spacing: float = 0.05
+    motion: MotionChecker,
+    waypoints: np.ndarray,
+    goals: np.ndarray,
+    tries: int = 32,
+    spacing: float = 0.05,
+    backs: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0),
 ) -> np.ndarray:
     """Re-aim the path's end at another goal configuration when that makes it shorter.
 
     A pose goal has several IK solutions (a cube's top-down grasps differ by quarter turns of the
-    wrist); the planner ends on whichever its tree met first. From points every ``spacing`` [rad]
-    along the path, the length so far plus the straight motion to each goal is computed at once;
-    the ``tries`` shortest candidates are checked, best first, and the first free one is taken.
+    wrist); the planner ends on whichever its tree met first. From points ``P`` every ``spacing``
+    [rad] along the path, two kinds of new ending are tried:
+
+    - straight from ``P`` to another goal ``g``;
+    - ``P -> v -> g`` through ``v = Q + (g - W[-1])``, where ``Q`` is the point ``b`` rad before the
+      end (``b`` in ``backs``): the path's own approach, shifted onto ``g`` (the same arm pose above
+      the block with the wrist turned to ``g``), so the grasp is still entered from above.
+
+    The lengths of all candidates are computed at once; the ``tries`` shortest are checked, best
+    first, and the first free one is taken.
 
     Returns:
         The path, ending on the best goal found (the input when nothing shorter is free).
@@ -135,21 +157,40 @@ def better_goal(
     G = np.atleast_2d(goals)
     if len(G) < 2 or len(W) < 2:
         return W
-    seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
     s = np.unique(np.concatenate([np.arange(0.0, cum[-1], spacing), cum[:-1]]))
-    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-    t = (s - cum[k]) / np.maximum(seg[k], 1e-12)
-    P = W[k] + t[:, None] * (W[k + 1] - W[k])  # candidate departure points (n, 5)
-    total = s[:, None] + np.linalg.norm(P[:, None, :] - G[None, :, :], axis=2)  # (n, m)
+    P, k, t = _points_at(W, cum, s)  # departure points (n, 5)
+    b = np.array([x for x in backs if x < cum[-1]])
+    Q, _, _ = _points_at(W, cum, cum[-1] - b)  # (nb, 5)
+    V = Q[:, None, :] + (G - W[-1])[None, :, :]  # via points (nb, m, 5)
+    if motion.lower is not None:
+        inside = np.all((V >= motion.lower) & (V <= motion.upper), axis=2)
+    else:
+        inside = np.ones(V.shape[:2], bool)
+    direct = s[:, None] + np.linalg.norm(P[:, None, :] - G[None, :, :], axis=2)  # (n, m)
+    via = (
+        s[:, None, None]
+        + np.linalg.norm(P[:, None, None, :] - V[None], axis=3)
+        + np.linalg.norm(V - G[None], axis=2)[None]
+    )  # (n, nb, m)
+    via[:, ~inside] = np.inf
+    options = np.concatenate([direct.ravel(), via.ravel()])
     current = cum[-1] - 1e-9
-    for flat in np.argsort(total, axis=None)[: int(tries)]:
-        i, g = np.unravel_index(flat, total.shape)
-        if total[i, g] >= current:
+    for flat in np.argsort(options)[: int(tries)]:
+        if options[flat] >= current:
             break
-        if motion.edge_is_free(P[i], G[g]):
-            head = W[: k[i] + 1] if t[i] < 1e-9 else np.concatenate([W[: k[i] + 1], P[i][None]])
-            return np.concatenate([head, G[g][None]])
+        if flat < direct.size:
+            i, g = np.unravel_index(flat, direct.shape)
+            ends = [G[g]]
+        else:
+            i, jb, g = np.unravel_index(flat - direct.size, via.shape)
+            ends = [V[jb, g], G[g]]
+        head = W[: k[i] + 1] if t[i] < 1e-9 else np.concatenate([W[: k[i] + 1], P[i][None]])
+        chain = [P[i], *ends]
+        if len(ends) == 2 and not motion.are_free(ends[0][None])[0]:
+            continue
+        if all(motion.edge_is_free(a, c) for a, c in itertools.pairwise(chain)):
+            return np.concatenate([head, np.array(ends)])
     return W
 
 
