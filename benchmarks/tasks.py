@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from rx200_opt.tasks.missions import run_task
-from rx200_opt.tasks.reach import tallest_tower
+from rx200_opt.tasks.reach import lift_strategy, tallest_tower
 
 NOISES = {"none": (0.0, 0.0), "3 mm, 3 deg": (0.003, math.radians(3.0))}
 
@@ -62,8 +62,10 @@ def main() -> None:
 
     t0 = time.perf_counter()
     reach = tallest_tower()
+    lift = lift_strategy()
+    goal5 = lift.blocks if lift is not None else reach.blocks
     jobs = [
-        (task, seed, reach.blocks if task == 5 else args.blocks, noise)
+        (task, seed, goal5 if task == 5 else args.blocks, noise)
         for task in args.tasks
         for noise in NOISES
         for seed in range(args.seeds)
@@ -82,9 +84,15 @@ def main() -> None:
         f"`python benchmarks/tasks.py --seeds {args.seeds} --blocks {args.blocks}`; {platform.python_version()}, "
         f"{platform.machine()}, {args.jobs} worker processes, {wall:.0f} s in all.",
         "",
-        f"Tasks 1-4: {args.blocks} blocks per random scene (seeds 0-{args.seeds - 1}). Task 5: {reach.blocks} large "
-        f"blocks, the height `rx200-opt reach` computes (at ({reach.position[0]:.3f}, {reach.position[1]:.3f}) m). "
-        "Noise: the detector's standard deviations on x, y and yaw; with noise every pick uses the align step. "
+        f"Tasks 1-4: {args.blocks} blocks per random scene (seeds 0-{args.seeds - 1}). Task 5: {goal5} large "
+        f"blocks, the height `rx200-opt reach` computes: {reach.blocks} by single placements at "
+        f"({reach.position[0]:.3f}, {reach.position[1]:.3f}) m"
+        + (
+            f", {lift.blocks} with the report's strategy ({lift.high} + a lifted tower of {lift.small}). "
+            if lift is not None
+            else ". "
+        )
+        + "Noise: the detector's standard deviations on x, y and yaw; with noise every pick uses the align step. "
         "Motion time: the played trajectories; planning time: IK, planning and timing of every motion.",
         "",
         "| task | noise | success | motion time [s] mean / max | planning time [s] mean / max "
@@ -119,7 +127,7 @@ def main() -> None:
             if hs:
                 lines.append(
                     f"- {noise}: min {min(hs)}, mean {np.mean(hs):.2f}, max {max(hs)}; "
-                    f"{sum(h >= reach.blocks for h in hs)}/{len(hs)} runs reach {reach.blocks}"
+                    f"{sum(h >= goal5 for h in hs)}/{len(hs)} runs reach {goal5}"
                 )
     reasons = Counter()
     for r in results:

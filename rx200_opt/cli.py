@@ -46,7 +46,13 @@ def _run_task(args: argparse.Namespace) -> int:
     yaw_sigma = args.yaw_noise if args.yaw_noise is not None else args.noise * math.radians(3.0) / 0.003
     blocks = args.blocks
     if blocks is None:
-        blocks = tallest_tower().blocks if args.n == 5 else 6
+        if args.n == 5:
+            from rx200_opt.tasks.reach import lift_strategy
+
+            lift = lift_strategy()
+            blocks = lift.blocks if lift is not None else tallest_tower().blocks
+        else:
+            blocks = 6
     result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget)
     if args.json:
         print(json.dumps(result.to_dict()))
@@ -69,13 +75,20 @@ def _run_task(args: argparse.Namespace) -> int:
 def _run_reach(args: argparse.Namespace) -> int:
     import json
 
+    import numpy as np
+
     from rx200_opt.scene import LARGE_BLOCK
-    from rx200_opt.tasks.reach import tallest_tower
+    from rx200_opt.tasks.reach import lift_capacity, lift_strategy, tallest_tower
 
     r = tallest_tower(size=LARGE_BLOCK if args.size is None else args.size)
+    lift = lift_strategy(size=r.size)
     if args.json:
-        print(json.dumps({"blocks": r.blocks, "position": list(r.position), "height": r.height, "size": r.size,
-                          "manners": list(r.manners)}))  # fmt: skip
+        out = {"blocks": r.blocks, "position": list(r.position), "height": r.height, "size": r.size,
+               "manners": list(r.manners), "lift": None}  # fmt: skip
+        if lift is not None:
+            out["lift"] = {"blocks": lift.blocks, "height": lift.height, "high": lift.high, "small": lift.small,
+                           "small_position": list(lift.small_position), "pitch": lift.pitch}  # fmt: skip
+        print(json.dumps(out))
         return 0
     print(f"tallest tower of {r.size * 1e3:.0f} mm blocks: {r.blocks} blocks, {r.height:.3f} m high, "
           f"at ({r.position[0]:.3f}, {r.position[1]:.3f}) m")  # fmt: skip
@@ -84,7 +97,16 @@ def _run_reach(args: argparse.Namespace) -> int:
           else "  every level placed top-down")  # fmt: skip
     print("  height by radius along the best heading: "
           + ", ".join(f"{rr:.2f} m: {n}" for rr, n in r.by_radius if n))  # fmt: skip
-    print("  (the report stacked 15 large blocks in task 5)")
+    if lift is not None:
+        print(f"with the report's strategy (a small tower lifted onto the high one): {lift.blocks} blocks, "
+              f"{lift.height:.3f} m: a high tower of {lift.high}, then a tower of {lift.small} built at "
+              f"({lift.small_position[0]:.3f}, {lift.small_position[1]:.3f}) m, grasped by its bottom block at "
+              f"{np.degrees(lift.pitch):.0f} deg pitch and set on it")  # fmt: skip
+        print(f"  ({lift.small} blocks: the 150 g payload over blocks of {r.size * 1e3:.0f} mm at the assumed density; "
+              f"the arm lifts {lift_capacity(r.size)})")  # fmt: skip
+    else:
+        print("the report's strategy (a small tower lifted onto the high one) gains nothing here")
+    print("(the report stacked 15 large blocks in task 5)")
     return 0
 
 
@@ -139,7 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="the tallest tower the RX-200's kinematics allow for a block size, and where",
         description="Search tower places on the board for the most blocks that can be set down one on "
         "another (each level reachable top-down or from the side, with the pose above it, without "
-        "touching the tower), and print the height, the place and how each level is placed.",
+        "touching the tower), and print the height, the place and how each level is placed; then the "
+        "height with the report's task 5 strategy (a small tower, as heavy as the payload allows, lifted "
+        "by its bottom block onto the high one).",
     )
     reach.add_argument("--size", type=float, default=None, help="block side [m] (default: the large block, 0.038)")
     reach.add_argument("--json", action="store_true", help="print one JSON object")

@@ -40,6 +40,12 @@ CONTACT_TOLERANCE = 0.001
 #: How far a carried block may sink into a surface and :meth:`World.gap_below` still see it [m].
 GAP_SLACK = 0.005
 
+#: Lift of each block of a carried column above the one below it [m] (keeps them apart for the checks).
+RIDER_GAP = 0.0005
+
+#: Largest tilt of a carried column before the blocks on it slide off [rad].
+COLUMN_TILT = np.radians(3.0)
+
 #: Smallest overlap of a block with the finger pads, along the approach, for a grasp to hold [m].
 MIN_PAD_OVERLAP = 0.005
 
@@ -296,6 +302,9 @@ class World:
         from rx200_opt.collision import CollisionChecker
 
         self.physics = CollisionChecker(self.robot, self.scene, margin=0.0)
+        # blocks standing on the carried one (a small tower lifted by its bottom block): name and pose
+        # in the tool frame; they stay resting blocks of the scene, moved with the gripper
+        self._riders: list[tuple[str, np.ndarray]] = []
 
     # ------------------------------------------------------------------ state
     @property
@@ -303,6 +312,37 @@ class World:
         """Name of the block in the gripper, or None."""
         carried = self.scene.carried
         return None if carried is None else carried.name
+
+    @property
+    def riders(self) -> tuple[str, ...]:
+        """Blocks standing on the carried block and carried with it (a lifted column), bottom first."""
+        return tuple(name for name, _ in self._riders)
+
+    def column_on(self, name: str) -> list[str]:
+        """The blocks standing on resting block ``name``, one on another, bottom first."""
+        out: list[str] = []
+        below = self.scene.block(name)
+        while True:
+            on = [
+                o
+                for o in self.scene.blocks.values()
+                if o.name != below.name
+                and o.name not in out
+                and abs(o.position[2] - o.size / 2 - below.top) < CONTACT_TOLERANCE + RIDER_GAP
+                and footprints_overlap(
+                    _square_xy(o.position, o.yaw, o.size), _square_xy(below.position, below.yaw, below.size)
+                )
+            ]
+            if not on:
+                return out
+            below = on[0]
+            out.append(below.name)
+
+    def _move_riders(self, q: np.ndarray) -> None:
+        T = self.tool_pose(q)
+        for name, T_tr in self._riders:
+            Tb = T @ T_tr
+            self.scene.move_block(name, tuple(Tb[:3, 3]), _upright_yaw(Tb[:3, :3]))
 
     def tool_pose(self, q: npt.ArrayLike | None = None) -> np.ndarray:
         """Pose of the tool frame (4, 4) at ``q`` (the current configuration by default)."""
@@ -352,7 +392,24 @@ class World:
         ts = np.linspace(0.0, duration, n)
         Q = np.asarray(trajectory.sample(ts)[0], dtype=float).reshape(n, -1)
         with self.physics.excluding(*exclude):
-            free = self.physics.are_free(Q)
+            if self._riders:
+                # the lifted column moves sample by sample, so each sample is checked on its own
+                free = np.ones(n, dtype=bool)
+                for i, q in enumerate(Q):
+                    self._move_riders(q)
+                    tilt = _tilt(self.tool_pose(q) @ self.scene.T_grasp_carried)
+                    if tilt > COLUMN_TILT:
+                        self.q = q.copy()
+                        raise TaskError(
+                            f"{label}: the carried column tilts {np.degrees(tilt):.1f} deg at t = {ts[i]:.3f} s, "
+                            f"more than {np.degrees(COLUMN_TILT):.0f} deg: the blocks on it slide off; keep the "
+                            "tool's pitch and roll while carrying a column"
+                        )
+                    if not self.physics.is_free(q):
+                        free[i] = False
+                        break
+            else:
+                free = self.physics.are_free(Q)
             first_hit = int(np.argmin(free)) if not free.all() else n
             stop = n
             if guard is not None:
@@ -364,6 +421,8 @@ class World:
                 pairs = self.physics.contacts(Q[first_hit]) or [("?", "?")]
                 k = max(first_hit - 1, 0)
                 self.q = Q[k].copy()
+                if self._riders:
+                    self._move_riders(self.q)
                 self.clock += float(ts[k])
                 a, b = pairs[0]
                 raise CollisionError(
@@ -373,18 +432,25 @@ class World:
         stopped = stop < n
         k = stop if stopped else n - 1
         self.q = Q[k].copy()
+        if self._riders:
+            self._move_riders(self.q)
         t_end = float(ts[k])
         self.clock += t_end
         self.log.append(f"{label}: {t_end:.3f} s{' (guard stopped)' if stopped else ''}")
         return Execution(duration=t_end, stopped=stopped, q_end=self.q.copy())
 
     # ------------------------------------------------------------------ gripper
-    def grasp(self) -> Grasp:
+    def grasp(self, carry_column: bool = False) -> Grasp:
         """Close the gripper on the block between the fingers and attach it to the gripper.
 
         The block slides along the finger travel axis until its centre is midway between the fingers
         and, when the finger axis is near horizontal, turns about the vertical until its faces are
         square to the fingers (:func:`closed_block_pose`).
+
+        Args:
+            carry_column: Lift the blocks standing on it too (the report's task 5 lifts a small
+                tower by its bottom block); they slide with it and ride along, kept
+                :data:`RIDER_GAP` above it. Without it a block with others on it cannot be grasped.
 
         Returns:
             The grasp: which block, how far it slid and turned.
@@ -415,14 +481,8 @@ class World:
             )
         name, _, p, width = best
         b = self.scene.block(name)
-        riders = [
-            o.name
-            for o in self.scene.blocks.values()
-            if o.name != name
-            and abs(o.position[2] - o.size / 2 - b.top) < CONTACT_TOLERANCE
-            and footprints_overlap(_square_xy(o.position, o.yaw, o.size), _square_xy(b.position, b.yaw, b.size))
-        ]
-        if riders:
+        riders = self.column_on(name)
+        if riders and not carry_column:
             raise TaskError(
                 f"grasp: {', '.join(map(repr, riders))} rests on block {name!r}; lifting it would carry or topple "
                 "them: take the column down from its top"
@@ -434,8 +494,17 @@ class World:
             )
         position, yaw = closed_block_pose(T_tool, b.position, b.yaw)
         turn = wrap_quarter(yaw - b.yaw)
+        shift = np.asarray(position) - np.asarray(b.position)
         self.scene.move_block(name, tuple(position), yaw)
         self.scene.attach(name, np.linalg.inv(T_tool) @ self.scene.block(name).pose)
+        self._riders = []
+        for k, r in enumerate(riders):
+            # the column slides with its bottom block; each rider is lifted RIDER_GAP per level off the
+            # one below, so that the collision checks between blocks of the column stay clear
+            rb = self.scene.block(r)
+            lifted = np.asarray(rb.position) + shift + (0.0, 0.0, RIDER_GAP * (k + 1))
+            self.scene.move_block(r, tuple(lifted), rb.yaw)
+            self._riders.append((r, np.linalg.inv(T_tool) @ self.scene.block(r).pose))
         self.log.append(f"grasp {name}: slid {abs(p[1]) * 1e3:.1f} mm, turned {np.degrees(turn):.1f} deg")
         return Grasp(block=name, shift=float(abs(p[1])), turn=float(turn), width=float(width))
 
@@ -454,7 +523,16 @@ class World:
         T = self.block_pose(name)
         size = self.block_size(name)
         yaw = _upright_yaw(T[:3, :3])
+        riders = [(r, self.scene.block(r)) for r, _ in self._riders]
+        self._riders = []
         settle = self._settle(name, T[:3, 3].copy(), yaw, size)
+        if riders:
+            # the column comes down with its bottom block, each rider onto the one below
+            top = settle.position[2] + size / 2
+            for r, rb in riders:
+                xy = np.asarray(rb.position[:2]) + (settle.position[:2] - T[:2, 3])
+                self.scene.move_block(r, (xy[0], xy[1], top + rb.size / 2), rb.yaw)
+                top += rb.size
         self.log.append(
             f"release {name}: on {settle.support}, dropped {settle.drop * 1e3:.1f} mm"
             + (" - TIPPED" if settle.tipped else "")
@@ -557,6 +635,11 @@ def closed_block_pose(T_tool: np.ndarray, position: npt.ArrayLike, yaw: float) -
         finger_yaw = float(np.arctan2(y_axis[1], y_axis[0]))
         yaw = float(yaw) + wrap_quarter(finger_yaw - float(yaw))
     return p, float(yaw)
+
+
+def _tilt(T: np.ndarray) -> float:
+    """Angle between a cube's most vertical axis and the vertical [rad]."""
+    return float(np.arccos(np.clip(np.abs(T[2, :3]).max(), -1.0, 1.0)))
 
 
 def _upright_yaw(R: np.ndarray) -> float:

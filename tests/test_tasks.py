@@ -188,3 +188,15 @@ def test_align_needs_a_held_block_grasp(robot):
     world.release()
     with pytest.raises(TaskError):
         align(mover, pr.held, pr.target)
+
+
+def test_lift_strategy_beats_single_placement(robot):
+    """The report's strategy stacks higher than single placements, within the payload and the reach."""
+    from rx200_opt.tasks import lift_strategy
+    from rx200_opt.tasks.reach import lift_capacity
+
+    reach, lift = tallest_tower(robot), lift_strategy(robot)
+    assert lift is not None and lift.blocks == lift.high + lift.small > reach.blocks
+    assert lift.small == lift_capacity(LARGE_BLOCK) >= 2 and lift.high <= reach.blocks
+    assert 0.0 < lift.pitch < math.pi / 2  # a side grasp: the gripper cannot be inside the column
+    assert np.hypot(*np.subtract(lift.small_position, reach.position)) >= 0.1

@@ -202,3 +202,46 @@ def test_footprint_helpers():
     assert not footprints_overlap(sq, sq + np.array([2.0, 0.0]))  # touching edges do not overlap
     assert footprints_overlap(sq, turned)  # a turned square's corner reaches in
     assert point_in_footprint((0.9, -0.9), sq) and not point_in_footprint((1.1, 0), sq)
+
+
+def column_world(robot):
+    """A two-block column at (0, 0.30) m grasped by its bottom block from the side, lifted with it."""
+    from rx200_opt.tasks.grasps import grasp_targets
+
+    s = LARGE_BLOCK
+    w = world_with(robot, Block("c0", (0.0, 0.30, s / 2)), Block("c1", (0.0, 0.30, 1.5 * s)))
+    side = [t for t in grasp_targets(robot, w.gripper, (0.0, 0.30, s / 2), 0.0, s) if 0 < t.pitch < 0.5]
+    w.q = side[0].q.copy()
+    w.grasp(carry_column=True)
+    return w
+
+
+def test_a_lifted_column_rides_along_and_comes_down_on_its_bottom_block(robot):
+    """Blocks standing on the grasped one move with it while the tool keeps its pitch, and land on it."""
+    w = column_world(robot)
+    assert w.held == "c0" and w.riders == ("c1",)
+    q1 = w.q.copy()
+    q1[0] += 0.4  # turn the waist alone: pitch and roll stay
+    w.execute(time_path(np.array([w.q, q1]), robot=robot), exclude=("c0",))
+    bottom, rider = w.block_pose("c0"), w.scene.block("c1")
+    np.testing.assert_allclose(rider.position[:2], bottom[:2, 3], atol=1e-9)
+    assert rider.position[2] - bottom[2, 3] == pytest.approx(LARGE_BLOCK, abs=0.001)
+    w.release()
+    c0, c1 = w.scene.block("c0"), w.scene.block("c1")
+    assert c0.position[2] == pytest.approx(LARGE_BLOCK / 2) and c1.position[2] == pytest.approx(
+        c0.top + LARGE_BLOCK / 2
+    )
+    assert w.riders == ()
+
+
+def test_tilting_a_column_fails_loudly(robot):
+    """Changing the tool's pitch while carrying a column raises: the blocks on it would slide off."""
+    w = column_world(robot)
+    T = w.tool_pose()
+    T[2, 3] += 0.1
+    q_up = min((s.q for s in ik.analytic(robot, T)), key=lambda q: float(np.sum((q - w.q) ** 2)))
+    w.execute(time_path(np.array([w.q, q_up]), robot=robot), exclude=("c0",))  # same pitch at both ends: fine
+    q1 = w.q.copy()
+    q1[3] += 0.3  # wrist_angle: the pitch changes
+    with pytest.raises(TaskError, match="column tilts"):
+        w.execute(time_path(np.array([w.q, q1]), robot=robot), exclude=("c0",))

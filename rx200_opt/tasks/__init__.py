@@ -4,20 +4,21 @@
 * :mod:`~rx200_opt.tasks.motion`: planned and straight-line motions, timed and played in the world.
 * :mod:`~rx200_opt.tasks.primitives`: :func:`pick`, :func:`align`, :func:`place`.
 * :mod:`~rx200_opt.tasks.missions`: :func:`run_task` (tasks 1-5) on :func:`random_scene`.
-* :mod:`~rx200_opt.tasks.reach`: :func:`tallest_tower`, the kinematic limit of task 5.
+* :mod:`~rx200_opt.tasks.reach`: :func:`tallest_tower` and :func:`lift_strategy`, the limits of task 5.
 """
 
 from rx200_opt.tasks.grasps import ToolTarget, grasp_targets, place_targets, upright_orientations
 from rx200_opt.tasks.missions import BUDGETS, RAINBOW, Failure, TaskResult, random_scene, run_task
 from rx200_opt.tasks.motion import Motion, Mover
 from rx200_opt.tasks.primitives import Held, PickResult, PlaceResult, align, pick, place, recover
-from rx200_opt.tasks.reach import Reach, tallest_tower
+from rx200_opt.tasks.reach import LiftPlan, Reach, lift_strategy, tallest_tower
 
 __all__ = [
     "BUDGETS",
     "RAINBOW",
     "Failure",
     "Held",
+    "LiftPlan",
     "Motion",
     "Mover",
     "PickResult",
@@ -27,6 +28,7 @@ __all__ = [
     "ToolTarget",
     "align",
     "grasp_targets",
+    "lift_strategy",
     "pick",
     "place",
     "place_targets",

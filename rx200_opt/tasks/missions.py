@@ -280,11 +280,18 @@ def _aside(run: _Run, side_of: Callable[[Detection], int]) -> None:
             used[side] += 1
 
 
-def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, int]], stack: bool) -> None:
+def _arrange(
+    run: _Run,
+    order: list[str],
+    places: dict[str, tuple[np.ndarray, int]],
+    stack: bool,
+    yaws: dict[int, float] | None = None,
+) -> None:
     """Algorithm 4: move the blocks, in ``order``, to their places in lines or stacks.
 
     ``places`` maps a block to (xy, group); the blocks of a group share a stack (``stack``) or
-    stand in a line at their own xy. Each round detects, finds the first block of ``order`` not at
+    stand in a line at their own xy; ``yaws`` gives a group's block yaw [rad] (0 by default). Each
+    round detects, finds the first block of ``order`` not at
     its place (in a stack: not on the block below it, as detected), clears the spot if another
     block stands there, moves the block, and detects again.
     """
@@ -309,11 +316,11 @@ def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, in
                 placed.append(name)
                 continue
             support = (top_name[group],) if stack and group in top_name else ()
-            chosen = (d, ref, z, support)
+            chosen = (d, ref, z, support, (yaws or {}).get(group, 0.0))
             break
         if chosen is None:
             return
-        d, xy, z, support = chosen
+        d, xy, z, support, yaw = chosen
         if run.give_up(d.name):
             return
         rider = _top_of_column(dets, d)
@@ -336,7 +343,36 @@ def _arrange(run: _Run, order: list[str], places: dict[str, tuple[np.ndarray, in
                 return
             run.move(blocker, slot, 0.0)
             continue
-        run.move(d, xy, z, support=support)
+        run.move(d, xy, z, support=support, yaw=yaw)
+
+
+def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> None:
+    """Lift the small tower by its bottom block and set it on the high tower (the report's task 5).
+
+    Tried up to :data:`MAX_ATTEMPTS` times; the column is grasped from the side at ``pitch`` [rad]
+    and set down at the same pitch, on the detected top of the high tower.
+    """
+    while not run.out_of_time() and not run.give_up(small[0]):
+        dets = run.detect()
+        if any(n not in dets for n in (*high, *small)):
+            return
+        top, bottom = dets[high[-1]], dets[small[0]]
+        column = _resting_on(dets, bottom)
+        if not column or abs(bottom.position[2] - bottom.size / 2) > 0.003:
+            return  # the small tower is not standing on the board as built: nothing to lift
+        try:
+            pr = pick(run.mover, bottom, carry_column=True, pitch=pitch)
+            xy = top.position[:2]
+            pl = place(run.mover, pr.held, (xy[0], xy[1], top.position[2] + top.size / 2 + bottom.size / 2),
+                       support=(top.name,))  # fmt: skip
+        except RX200Error as exc:
+            run.fail(bottom.name, exc)
+            continue
+        if pl.settle.tipped:
+            run.fail(bottom.name, RX200Error(f"release {bottom.name}: the column tipped over off {top.name}"))
+            continue
+        run.handled += 1
+        return
 
 
 def _resting_on(dets: dict[str, Detection], d: Detection) -> list[Detection]:
@@ -466,14 +502,26 @@ def run_task(
             ok = heights == (len(large), len(small))
             height = max(heights)
     else:
-        from rx200_opt.tasks.reach import tallest_tower
+        from rx200_opt.tasks.reach import lift_strategy, tallest_tower
 
         reach = tallest_tower(robot, LARGE_BLOCK)
-        goal_height = min(reach.blocks, len(names))
+        lift = lift_strategy(robot, LARGE_BLOCK) if len(names) > reach.blocks else None
         base = np.array(reach.position)
         dets = run.detect()
-        order = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))[:goal_height]
-        _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
+        by_distance = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))
+        if lift is None:
+            goal_height = min(reach.blocks, len(names))
+            order = by_distance[:goal_height]
+            _arrange(run, order, {n: (base, 0) for n in order}, stack=True)
+        else:
+            # the report's strategy: a high tower, a small tower apart, the small one lifted onto it
+            goal_height = min(lift.blocks, len(names))
+            small_n = goal_height - lift.high
+            high, small = by_distance[: lift.high], by_distance[lift.high : lift.high + small_n]
+            small_xy = np.array(lift.small_position)
+            places = {n: (base, 0) for n in high} | {n: (small_xy, 1) for n in small}
+            _arrange(run, high + small, places, stack=True, yaws={1: lift.small_yaw})
+            _lift_column(run, high, small, lift.pitch)
         height = _stack_height(truth(), base)
         ok = height >= goal_height
     success = bool(ok and not world.tipped and run.elapsed <= run.budget)

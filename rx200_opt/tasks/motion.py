@@ -62,6 +62,10 @@ class Mover:
 
     Attributes:
         motions: Every motion played, in order.
+
+    While the world carries a column (:attr:`World.riders`), its riders are left out of the planning
+    checks (the planning scene has one carried block); the world's playback still checks them against
+    the arm, sample by sample.
     """
 
     world: World
@@ -130,7 +134,7 @@ class Mover:
         exclude = tuple(exclude)
         t0 = time.perf_counter()
         try:
-            with self.checker.excluding(*exclude):
+            with self.checker.excluding(*exclude, *self.world.riders):
                 if np.allclose(self.world.q, q_goal, atol=1e-9):
                     waypoints = np.array([self.world.q, q_goal])
                 else:
@@ -213,7 +217,7 @@ class Mover:
         try:
             waypoints = self.line_waypoints(T_goal)
             limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
-            with self.checker.excluding(*exclude):
+            with self.checker.excluding(*exclude, *self.world.riders):
                 traj = self._time(waypoints, limits)
         except TaskError as exc:
             raise TaskError(f"{label}: {exc}") from exc
@@ -231,7 +235,7 @@ class Mover:
         exclude = tuple(exclude)
         t0 = time.perf_counter()
         try:
-            with self.checker.excluding(*exclude):
+            with self.checker.excluding(*exclude, *self.world.riders):
                 traj = time_path(
                     np.array([self.world.q, q_goal]), self.limits, method=self.method, checker=self.checker
                 )

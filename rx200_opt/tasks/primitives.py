@@ -35,6 +35,9 @@ GUARD_OVERTRAVEL = 0.02
 #: Height above the expected contact where the descent slows down to the guarded speed [m].
 GUARD_START = 0.01
 
+#: How far the tool backs out along the approach after setting a column down [m].
+RETREAT_BACK = 0.06
+
 #: Clearance between the fingertips and the block's top when the align step turns the gripper [m].
 ALIGN_CLEARANCE = 0.01
 
@@ -51,6 +54,7 @@ class Held:
             the fingers' centring.
         manner: How it was grasped (``"top-down"`` or ``"secondary"``).
         aligned: Whether the align step centred it along both axes.
+        column: Blocks standing on it, lifted with it (task 5's small tower), bottom first.
     """
 
     name: str
@@ -59,6 +63,7 @@ class Held:
     T_tool_block: np.ndarray
     manner: str
     aligned: bool = False
+    column: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -119,9 +124,14 @@ def recover(mover: Mover, rise: float = 0.04) -> bool:
         Whether the arm is free (with the margin) afterwards.
     """
     checker, world = mover.checker, mover.world
-    if checker.is_free(world.q):
+
+    def free() -> bool:
+        with checker.excluding(*world.riders):
+            return checker.is_free(world.q)
+
+    if free():
         return True
-    names = tuple(world.scene.blocks) + ((world.held,) if world.held else ())
+    names = tuple(n for n in world.scene.blocks if n not in world.riders) + ((world.held,) if world.held else ())
     for _ in range(3):
         T = mover.robot.fk(world.q)
         T[2, 3] += rise
@@ -129,7 +139,7 @@ def recover(mover: Mover, rise: float = 0.04) -> bool:
             mover.line(T, "recover: lift", exclude=names, exclude_world=())
         except RX200Error:
             return False
-        if checker.is_free(world.q):
+        if free():
             return True
     return False
 
@@ -143,13 +153,20 @@ def _overtravel(T: np.ndarray, floor: float, gripper, margin: float) -> float:
     return float(max(0.0, min(GUARD_OVERTRAVEL, lowest_pad_point(T, gripper) - floor - margin - 0.001)))
 
 
-def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResult:
+def pick(
+    mover: Mover, block: Detection, *, do_align: bool = False, carry_column: bool = False, pitch: float | None = None
+) -> PickResult:
     """Pick a detected block with the report's grasp technique.
 
     Args:
         mover: The motion layer on the world.
         block: The block as detected (its name, size and noisy pose).
         do_align: Apply :func:`align` after closing (the report's align step).
+        carry_column: Lift the blocks standing on it with it (the report's task 5 strategy: a small
+            tower lifted by its bottom block). Only secondary-manner grasps are used: a top-down
+            gripper would be inside the column.
+        pitch: Use only grasps at this pitch [rad] (a column is set down at the pitch it was
+            grasped at, so the plan fixes it).
 
     Returns:
         What was done, with the block held.
@@ -164,6 +181,10 @@ def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResul
         raise TaskError(f"pick {block.name}: the gripper already holds {world.held!r}")
     start = len(mover.motions)
     targets = grasp_targets(robot, world.gripper, block.position, block.yaw, block.size, q0=world.q)
+    if carry_column:
+        targets = [t for t in targets if t.manner == "secondary"]
+    if pitch is not None:
+        targets = [t for t in targets if abs(t.pitch - pitch) < 1e-6]
     chosen = None
     for t in targets:
         if not checker.is_free(t.q_above):
@@ -179,11 +200,12 @@ def pick(mover: Mover, block: Detection, *, do_align: bool = False) -> PickResul
     try:
         mover.move_to(chosen.q_above, f"{step}: approach")
         mover.line(chosen.T, f"{step}: descend", exclude=(block.name,), exclude_world=())
-        grasp = world.grasp()
+        grasp = world.grasp(carry_column=carry_column)
         if grasp.block != block.name:
             raise TaskError(f"the fingers closed on {grasp.block!r}, not on {block.name!r}")
         T_block, yaw = closed_block_pose(chosen.T, block.position, block.yaw)
-        held = Held(block.name, block.size, block.color, np.linalg.inv(chosen.T) @ _pose(T_block, yaw), chosen.manner)
+        T_tb = np.linalg.inv(chosen.T) @ _pose(T_block, yaw)
+        held = Held(block.name, block.size, block.color, T_tb, chosen.manner, column=world.riders)
         if do_align:
             held = align(mover, held, chosen)
         mover.line(chosen.T_above, f"{step}: lift", exclude=(block.name,))
@@ -276,6 +298,10 @@ def place(
     c = np.asarray(position, dtype=float)
     floor = c[2] - held.size / 2  # the surface the block is expected to land on
     targets = place_targets(robot, held.T_tool_block, c, yaw=yaw, q0=world.q, gripper=world.gripper, floor=floor)
+    riders = world.riders
+    if riders:
+        # a carried column must stay the way up it stood: the block's vertical axis stays vertical
+        targets = [t for t in targets if (t.T[:3, :3] @ held.T_tool_block[:3, :3])[2, 2] > 0.999]
     chosen = None
     for t in targets:
         T_low = t.T.copy()
@@ -284,9 +310,10 @@ def place(
             ik.analytic(robot, T_low, q0=t.q)
         except IKError:
             continue
-        if not checker.is_free(t.q_above):
-            continue
-        with checker.excluding(held.name, *support):
+        with checker.excluding(*riders):
+            if not checker.is_free(t.q_above):
+                continue
+        with checker.excluding(held.name, *support, *riders):
             if checker.is_free(t.q):
                 chosen = t
                 break
@@ -294,7 +321,18 @@ def place(
         why = "out of reach" if not targets else f"all {len(targets)} reachable place poses collide"
         raise TaskError(f"{step}: no place pose for a block centre at {np.round(c, 4).tolist()} m ({why})")
     try:
-        mover.move_to(chosen.q_above, f"{step}: approach")
+        if riders:
+            # A column stays upright only if the tool keeps its pitch and roll. The pitch of the
+            # RX-200's tool is linear in its three parallel pitch joints, so a straight joint-space
+            # move between two poses of the same pitch and roll keeps it (a planned path would not):
+            # reach out to the target's pose above in the arm's current vertical plane, then turn
+            # the waist alone.
+            q_mid = chosen.q_above.copy()
+            q_mid[0] = world.q[0]
+            mover.joint_move(q_mid, f"{step}: reach (column upright)")
+            mover.joint_move(chosen.q_above, f"{step}: turn (column upright)")
+        else:
+            mover.move_to(chosen.q_above, f"{step}: approach")
         over = _overtravel(chosen.T, floor, world.gripper, checker.margin)
         # down at full speed to GUARD_START above the expected contact, then slowly to the overtravel,
         # both guarded: whichever touches first stops the arm
@@ -321,8 +359,13 @@ def place(
         contact = float(robot.fk(world.q)[2, 3])
         settle = world.release()
         T_up = robot.fk(world.q)
-        T_up[2, 3] = chosen.T_above[2, 3]
-        mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,))
+        if riders:
+            # fingers round the column's bottom block: back out along the approach, not up the column
+            T_up[:3, 3] -= T_up[:3, 0] * RETREAT_BACK
+            mover.line(T_up, f"{step}: retreat", exclude=(held.name, *riders), exclude_world=(held.name,))
+        else:
+            T_up[2, 3] = chosen.T_above[2, 3]
+            mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,))
     except (RX200Error, CollisionError) as exc:
         raise _step(step, exc) from exc
     return PlaceResult(settle, chosen, contact, tuple(mover.motions[start:]))

@@ -75,7 +75,11 @@ def held_top_down(robot: Robot, size: float) -> np.ndarray:
 
 
 def tower_height_at(
-    robot: Robot, xy: npt.ArrayLike, size: float = LARGE_BLOCK, checker_margin: float = 0.005
+    robot: Robot,
+    xy: npt.ArrayLike,
+    size: float = LARGE_BLOCK,
+    checker_margin: float = 0.005,
+    obstacles: tuple[Block, ...] = (),
 ) -> tuple[int, tuple[str, ...]]:
     """How many blocks can be stacked at ``xy`` [m], and each level's placement manner.
 
@@ -84,11 +88,12 @@ def tower_height_at(
         xy: Tower centre on the board (2,) [m].
         size: Block side [m].
         checker_margin: Safety margin of the collision checks [m].
+        obstacles: Other blocks standing on the board (another tower).
     """
     from rx200_opt.collision import CollisionChecker
 
     x, y = (float(v) for v in xy)
-    scene = Scene()
+    scene = Scene(list(obstacles))
     checker = CollisionChecker(robot, scene, margin=checker_margin)
     T_tb = held_top_down(robot, size)
     gripper = GripperGeometry.from_robot(robot)
@@ -174,3 +179,143 @@ def _search(robot: Robot, size: float) -> Reach:
     r, n, manners = prof[mid]
     xy = (r * math.cos(heading), r * math.sin(heading))
     return Reach(n, (float(xy[0]), float(xy[1])), n * size, size, manners, tuple((rr, nn) for rr, nn, _ in prof))
+
+
+# --------------------------------------------------------------------------- the report's strategy
+#: The RX-200's working payload [kg] (Trossen's specification).
+PAYLOAD = 0.150
+
+#: Density assumed for the blocks [kg/m^3] (wood; the report gives no mass): a 38 mm block weighs
+#: about 33 g, so the arm lifts at most 4 of them at once.
+BLOCK_DENSITY = 600.0
+
+#: Candidate places of the small tower [m], at radius and heading from the waist axis: ahead of
+#: the arm, where the bottom block can be grasped from the side with the column standing on it.
+SMALL_TOWER_PLACES: tuple[tuple[float, float], ...] = tuple(
+    (round(r * math.cos(h), 4), round(r * math.sin(h), 4))
+    for r in (0.30, 0.27, 0.33)
+    for h in (math.pi / 2, math.radians(60.0), math.radians(120.0))
+)
+
+
+@dataclass(frozen=True)
+class LiftPlan:
+    """The report's task 5 strategy: a small tower lifted by its bottom block onto the high tower.
+
+    Attributes:
+        high: Blocks of the high tower the column is set on.
+        small: Blocks of the small tower (at most the payload allows).
+        small_position: Where the small tower is built (x, y) [m].
+        small_yaw: Yaw of the small tower's blocks [rad] (faces square to the radial direction).
+        pitch: Pitch of the side grasp of its bottom block [rad]; the column is set down at the same
+            pitch, so that it stays upright.
+        blocks: Height of the final tower [blocks].
+        height: Its height [m].
+    """
+
+    high: int
+    small: int
+    small_position: tuple[float, float]
+    small_yaw: float
+    pitch: float
+    blocks: int
+    height: float
+
+
+def lift_capacity(size: float, payload: float = PAYLOAD, density: float = BLOCK_DENSITY) -> int:
+    """How many cubes of side ``size`` [m] the arm lifts at once within its payload [kg]."""
+    return int(payload // (density * size**3))
+
+
+def column_grasps(
+    robot: Robot, xy: tuple[float, float], yaw: float, size: float, m: int, obstacles: tuple[Block, ...] = ()
+) -> list:
+    """Collision-free side grasps (tilted, fingers horizontal) of the bottom block of an m-block column.
+
+    ``obstacles`` are other blocks on the board (the high tower).
+    """
+    from rx200_opt.collision import CollisionChecker
+
+    scene = Scene([Block(f"c{k}", (xy[0], xy[1], (k + 0.5) * size), yaw, size=size) for k in range(m)])
+    for b in obstacles:
+        scene.add_block(b)
+    checker = CollisionChecker(robot, scene)
+    gripper = GripperGeometry.from_robot(robot)
+    out = []
+    for t in grasp_targets(robot, gripper, (xy[0], xy[1], size / 2), yaw, size):
+        if t.manner == "top-down" or not checker.is_free(t.q_above):
+            continue
+        with checker.excluding("c0"):
+            if checker.is_free(t.q):
+                out.append(t)
+    return out
+
+
+def _column_fits(robot: Robot, T_tb: np.ndarray, tower_xy: tuple[float, float], level: int, size: float) -> bool:
+    """Whether a column held with ``T_tb`` can be set upright on a tower of ``level`` blocks."""
+    from rx200_opt.collision import CollisionChecker
+
+    x, y = tower_xy
+    scene = Scene([Block(f"t{k}", (x, y, (k + 0.5) * size), size=size) for k in range(level)])
+    scene.add_block(Block("held", (0.0, 0.3, size / 2), size=size))
+    scene.attach("held", T_tb)
+    checker = CollisionChecker(robot, scene)
+    gripper = GripperGeometry.from_robot(robot)
+    for t in place_targets(robot, T_tb, (x, y, (level + 0.5) * size), gripper=gripper, floor=level * size):
+        if (t.T[:3, :3] @ T_tb[:3, :3])[2, 2] < 0.999 or not checker.is_free(t.q_above):
+            continue
+        with checker.excluding("held", f"t{level - 1}"):
+            if checker.is_free(t.q):
+                return True
+    return False
+
+
+def lift_strategy(robot: Robot | None = None, size: float = LARGE_BLOCK) -> LiftPlan | None:
+    """The tallest tower with the report's strategy, or None where it gains nothing.
+
+    A small tower of :func:`lift_capacity` blocks (the payload limit), built at one of
+    :data:`SMALL_TOWER_PLACES` beside the high tower (built first), is grasped from the side by its
+    bottom block and set, at the same pitch so that it stays upright, on a high tower built by
+    single placements at the place of :func:`tallest_tower`. Checked here: the small tower can be
+    built there, the side grasp of its bottom block is collision-free with the column on it, and
+    the column can be set on the high tower with the pose above it reachable and free of the tower.
+    The highest such high tower plus the small one is the result, if it beats the single-block
+    limit. The riders' clearance from the arm on the way is checked by the world when it plays the
+    motions.
+
+    Raises:
+        InputError: A size that is not in (0, 0.2] m.
+    """
+    reach = tallest_tower(robot, size)
+    robot = Robot() if robot is None else robot
+    key = ("lift", robot.urdf_text, reach.size)
+    if key in _LIFT_CACHE:
+        return _LIFT_CACHE[key]
+    s, best = reach.size, None
+    m = lift_capacity(s)
+    if m >= 2:
+        x, y = reach.position
+        # the high tower stands while the small one is built and grasped (taken at its full height)
+        tower = tuple(Block(f"t{k}", (x, y, (k + 0.5) * s), size=s) for k in range(reach.blocks))
+        for xy in SMALL_TOWER_PLACES:
+            if np.hypot(xy[0] - x, xy[1] - y) < 0.1 or tower_height_at(robot, xy, s, obstacles=tower)[0] < m:
+                continue
+            yaw = math.atan2(xy[1], xy[0]) - math.pi / 2
+            for grasp in column_grasps(robot, xy, yaw, s, m, obstacles=tower):
+                T_block = np.eye(4)
+                T_block[:3, :3] = ((math.cos(yaw), -math.sin(yaw), 0), (math.sin(yaw), math.cos(yaw), 0), (0, 0, 1))
+                T_block[:3, 3] = (xy[0], xy[1], s / 2)
+                T_tb = np.linalg.inv(grasp.T) @ T_block
+                lowest = 1 if best is None else best.high + 1
+                for level in range(reach.blocks, lowest - 1, -1):
+                    if _column_fits(robot, T_tb, reach.position, level, s):
+                        best = LiftPlan(level, m, xy, yaw, grasp.pitch, level + m, (level + m) * s)
+                        break
+            if best is not None and best.high == reach.blocks:
+                break
+    plan = best if best is not None and best.blocks > reach.blocks else None
+    _LIFT_CACHE[key] = plan
+    return plan
+
+
+_LIFT_CACHE: dict[tuple, LiftPlan | None] = {}
