@@ -13,12 +13,13 @@ Three methods, all through the same code and the same :class:`Trajectory` repres
   the same normalised profile, so the motion stays exactly on the straight joint-space segment the
   planner checked (deviation about 1e-16 rad).
 * ``"blended"``: the arm passes through the interior waypoints without stopping. The pass-through
-  velocities are chosen, by dynamic programming over a ladder of candidates per waypoint, to
-  minimise the total duration of the chain of ruckig state-to-state segments (Community ruckig has
-  no offline intermediate waypoints). Such segments leave the straight line, so the result is
-  validated (limits, joint range and collisions with the checker's margin); the waypoint nearer to
-  each violation is slowed down (x0.7 per round), waypoint by waypoint, down to a stop, where the
-  segment is the checked straight line again.
+  velocities are chosen to minimise the total duration of the chain of ruckig state-to-state
+  segments (Community ruckig has no offline intermediate waypoints): dynamic programming over a
+  ladder of candidates per waypoint, then a joint-by-joint refinement. Such segments leave the
+  straight line, so the result is validated (limits, joint range and collisions with the checker's
+  margin); the waypoint nearer to each violation is slowed down round by round (first across the
+  failing segment), waypoint by waypoint, down to a stop, where the segment is the checked straight
+  line again.
 * ``"fixed"``: the hand-set baseline of the Interbotix SDK: every waypoint is a rest-to-rest move of
   ``moving_time`` with velocity ramps of about ``accel_time``; a segment the limits cannot fit into
   ``moving_time`` takes the shortest time they allow instead.
@@ -102,10 +103,11 @@ BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 #: before the coordinate descent over all of them.
 BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
 
-#: A blend that fails validation is slowed down by this factor per round (its pass-through
-#: velocity scaled), and stops after :data:`BLEND_REDUCTIONS` rounds.
-BLEND_REDUCTION = 0.7
-BLEND_REDUCTIONS = 6
+#: A blend that fails validation is reduced one step per round: the part of its pass-through
+#: velocity across the failing segment is scaled by BLEND_REDUCTION per round and then dropped,
+#: then the part along the segment halves, and after BLEND_REDUCTIONS rounds the waypoint stops.
+BLEND_REDUCTION = 0.5
+BLEND_REDUCTIONS = 4
 
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
