@@ -1337,7 +1337,8 @@ def _refine_joints(
     1.5, the tangent and the mean velocities of the incoming and of the outgoing rest-to-rest
     segment at 1 to 3 times), screened by two 1-DOF ruckig calls each (the joint alone), and the
     three best of them re-timed with all joints together: a change is kept only if the two
-    segments get shorter, so the chain never gets slower. Two sweeps over the waypoints.
+    segments get shorter, so the chain never gets slower. One sweep over the waypoints (a second
+    one gains less than 0.1 % on the benchmark paths).
 
     On the benchmark's swap mission (limits only) this takes the ladder's 0.868 of rest-to-rest to
     0.840; a Nelder-Mead search over all pass-through velocities, a thousand times slower, 0.817.
@@ -1360,45 +1361,41 @@ def _refine_joints(
         return tr.duration
 
     S = [true_duration(i, Vl[i], Vl[i + 1]) for i in range(K - 1)]
-    for _ in range(2):
-        changed = False
-        for k in range(1, K - 1):
-            qa, qk, qb = Wl[k - 1], Wl[k], Wl[k + 1]
-            for _step in range(n):
-                improved = False
-                Da, Db = D[k - 1], D[k]
-                for j in {Da.index(max(Da)), Db.index(max(Db))}:
-                    other_a = max(Da[:j] + Da[j + 1 :])
-                    other_b = max(Db[:j] + Db[j + 1 :])
-                    here = max(other_a, Da[j]) + max(other_b, Db[j])
-                    v_in = (qk[j] - qa[j]) / Tl[k - 1]
-                    v_out = (qb[j] - qk[j]) / Tl[k]
-                    tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
-                    vk = Vl[k][j]
-                    trials = {0.0, vk * 0.5, vk * 0.75, vk * 1.25, vk * 1.5, tangent, 2 * tangent, 3 * tangent}
-                    trials |= {v_in, 2 * v_in, 3 * v_in, v_out, 2 * v_out, 3 * v_out}
-                    screened = []
-                    for v in trials:
-                        v = min(max(v, -cap[j]), cap[j])
-                        if v == vk:
-                            continue
-                        ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
-                        tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
-                        t = max(other_a, ta) + max(other_b, tb)
-                        if t < here - 1e-9:
-                            screened.append((t, v, ta, tb))
-                    # the joints' own durations screen the trials; all joints together decide
-                    for _t, v, ta, tb in sorted(screened)[:3]:
-                        vnew = [*Vl[k][:j], v, *Vl[k][j + 1 :]]
-                        sa, sb = true_duration(k - 1, Vl[k - 1], vnew), true_duration(k, vnew, Vl[k + 1])
-                        if sa + sb < S[k - 1] + S[k] - 1e-9:
-                            Vl[k], Da[j], Db[j], S[k - 1], S[k] = vnew, ta, tb, sa, sb
-                            improved = changed = True
-                            break
-                if not improved:
-                    break
-        if not changed:
-            break
+    for k in range(1, K - 1):
+        qa, qk, qb = Wl[k - 1], Wl[k], Wl[k + 1]
+        for _step in range(n):
+            improved = False
+            Da, Db = D[k - 1], D[k]
+            for j in {Da.index(max(Da)), Db.index(max(Db))}:
+                other_a = max(Da[:j] + Da[j + 1 :])
+                other_b = max(Db[:j] + Db[j + 1 :])
+                here = max(other_a, Da[j]) + max(other_b, Db[j])
+                v_in = (qk[j] - qa[j]) / Tl[k - 1]
+                v_out = (qb[j] - qk[j]) / Tl[k]
+                tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
+                vk = Vl[k][j]
+                trials = {0.0, vk * 0.5, vk * 0.75, vk * 1.25, vk * 1.5, tangent, 2 * tangent, 3 * tangent}
+                trials |= {v_in, 2 * v_in, 3 * v_in, v_out, 2 * v_out, 3 * v_out}
+                screened = []
+                for v in trials:
+                    v = min(max(v, -cap[j]), cap[j])
+                    if v == vk:
+                        continue
+                    ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
+                    tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
+                    t = max(other_a, ta) + max(other_b, tb)
+                    if t < here - 1e-9:
+                        screened.append((t, v, ta, tb))
+                # the joints' own durations screen the trials; all joints together decide
+                for _t, v, ta, tb in sorted(screened)[:3]:
+                    vnew = [*Vl[k][:j], v, *Vl[k][j + 1 :]]
+                    sa, sb = true_duration(k - 1, Vl[k - 1], vnew), true_duration(k, vnew, Vl[k + 1])
+                    if sa + sb < S[k - 1] + S[k] - 1e-9:
+                        Vl[k], Da[j], Db[j], S[k - 1], S[k] = vnew, ta, tb, sa, sb
+                        improved = True
+                        break
+            if not improved:
+                break
     return np.array(Vl)
 
 
