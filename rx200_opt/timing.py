@@ -106,8 +106,8 @@ BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
 #: A blend that fails validation is reduced one step per round: the part of its pass-through
 #: velocity across the failing segment is scaled by BLEND_REDUCTION per round and then dropped,
 #: then the part along the segment halves, and after BLEND_REDUCTIONS rounds the waypoint stops.
-BLEND_REDUCTION = 0.5
-BLEND_REDUCTIONS = 4
+BLEND_REDUCTION = 0.7
+BLEND_REDUCTIONS = 6
 
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
@@ -1335,13 +1335,13 @@ def _refine_joints(
     joints that are the slowest in one of a waypoint's two segments can shorten them. For those, one
     at a time, other velocities at the waypoint are tried (zero, the current one scaled by 0.5 to
     1.5, the tangent and the mean velocities of the incoming and of the outgoing rest-to-rest
-    segment at 1 to 3 times), screened by two 1-DOF ruckig calls each (the joint alone), and the
+    segment, once and twice), screened by two 1-DOF ruckig calls each (the joint alone), and the
     three best of them re-timed with all joints together: a change is kept only if the two
     segments get shorter, so the chain never gets slower. One sweep over the waypoints (a second
     one gains less than 0.1 % on the benchmark paths).
 
     On the benchmark's swap mission (limits only) this takes the ladder's 0.868 of rest-to-rest to
-    0.840; a Nelder-Mead search over all pass-through velocities, a thousand times slower, 0.817.
+    0.837; a Nelder-Mead search over all pass-through velocities, a thousand times slower, 0.817.
     """
     K, n = W.shape
     # plain Python floats: these loops are many small steps, where numpy calls cost more than work
@@ -1374,8 +1374,8 @@ def _refine_joints(
                 v_out = (qb[j] - qk[j]) / Tl[k]
                 tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
                 vk = Vl[k][j]
-                trials = {0.0, vk * 0.5, vk * 0.75, vk * 1.25, vk * 1.5, tangent, 2 * tangent, 3 * tangent}
-                trials |= {v_in, 2 * v_in, 3 * v_in, v_out, 2 * v_out, 3 * v_out}
+                trials = {0.0, vk * 0.5, vk * 0.75, vk * 1.25, vk * 1.5, tangent, 2 * tangent}
+                trials |= {v_in, 2 * v_in, v_out, 2 * v_out}
                 screened = []
                 for v in trials:
                     v = min(max(v, -cap[j]), cap[j])
