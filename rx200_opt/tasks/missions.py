@@ -52,6 +52,10 @@ START_HEADING = (math.radians(20.0), math.radians(160.0))
 #: Slot pitch of the drop grids, lines and spacing from the arm [m].
 SLOT_PITCH = 0.07
 
+#: Half-width of the corridor a tall tower blocks for the arm reaching past it [m]: the tower's
+#: half-diagonal, the links' radius and the margin, rounded up.
+SHADOW_CLEARANCE = 0.07
+
 #: A block counts as at its place when its centre is this close in x and y [m].
 PLACE_TOLERANCE = 0.015
 
@@ -346,6 +350,37 @@ def _arrange(
         run.move(d, xy, z, support=support, yaw=yaw)
 
 
+def _in_shadow(xy: np.ndarray, tower: np.ndarray, clearance: float = SHADOW_CLEARANCE) -> bool:
+    """Whether the arm reaching a block at ``xy`` would pass a tower standing at ``tower`` [m].
+
+    The arm works in the vertical plane through the waist axis and its target: a tower closer to
+    that plane than ``clearance``, and not behind the waist, is in the way of a block beyond it.
+    """
+    r_b, r_t = float(np.hypot(*xy)), float(np.hypot(*tower))
+    if r_b < r_t - clearance:
+        return False
+    d_heading = math.atan2(xy[1], xy[0]) - math.atan2(tower[1], tower[0])
+    d_heading = (d_heading + math.pi) % (2 * math.pi) - math.pi
+    return abs(d_heading) < math.pi / 2 and r_t * abs(math.sin(d_heading)) < clearance
+
+
+def _clear_shadows(run: _Run, towers: list[np.ndarray]) -> None:
+    """Before tall towers rise, move every block they would hide from the arm to a drop slot."""
+    while not run.out_of_time():
+        dets = run.detect()
+        shadowed = [
+            d for d in dets.values() if any(_in_shadow(d.position[:2], t) for t in towers) and not run.give_up(d.name)
+        ]
+        if not shadowed:
+            return
+        d = min(shadowed, key=lambda d: float(np.hypot(*d.position[:2])))
+        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+        if slot is None:
+            run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to clear {d.name} to"))
+            return
+        run.move(d, slot, 0.0)
+
+
 def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> None:
     """Lift the small tower by its bottom block and set it on the high tower (the report's task 5).
 
@@ -507,6 +542,8 @@ def run_task(
         reach = tallest_tower(robot, LARGE_BLOCK)
         lift = lift_strategy(robot, LARGE_BLOCK) if len(names) > reach.blocks else None
         base = np.array(reach.position)
+        towers = [base] if lift is None else [base, np.array(lift.small_position)]
+        _clear_shadows(run, towers)
         dets = run.detect()
         by_distance = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))
         if lift is None:

@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+from ruckig import RuckigError  # time_path lets some escape unwrapped (reported); guarded here
 
 from rx200_opt import ik
 from rx200_opt.errors import IKError, PlanningError, TaskError, TrajectoryError
@@ -101,10 +102,13 @@ class Mover:
         """
         try:
             return time_path(waypoints, limits, method=self.method, checker=self.checker)
-        except TrajectoryError:
+        except (TrajectoryError, RuckigError):
             if self.method == "rest":
                 raise
+        try:
             return time_path(waypoints, limits, method="rest", checker=self.checker)
+        except RuckigError as exc:
+            raise TrajectoryError(f"ruckig found no trajectory along {len(waypoints)} waypoints: {exc}") from exc
 
     def _play(
         self,

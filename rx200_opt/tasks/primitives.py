@@ -133,10 +133,13 @@ def recover(mover: Mover, rise: float = 0.04) -> bool:
         return True
     names = tuple(n for n in world.scene.blocks if n not in world.riders) + ((world.held,) if world.held else ())
     for _ in range(3):
+        # blocks the fingers rest against (within the margin, or touching) are left out of the
+        # playback's checks too: sliding up off a block is what a real gripper does
+        touching = {n for pair in checker.contacts(world.q) for n in pair if n in world.scene.blocks}
         T = mover.robot.fk(world.q)
         T[2, 3] += rise
         try:
-            mover.line(T, "recover: lift", exclude=names, exclude_world=())
+            mover.line(T, "recover: lift", exclude=names, exclude_world=tuple(touching))
         except RX200Error:
             return False
         if free():
