@@ -9,7 +9,7 @@ from rx200_opt.errors import NoPathError, PlanningError
 from rx200_opt.planning.base import PLAN_OPTIONS, Path, Planner, PlanStats, Problem, make_planner, plan, planner_names
 from rx200_opt.planning.checking import MotionChecker, path_length
 from rx200_opt.planning.rrt import RRT, RRTConnect, Status
-from rx200_opt.planning.smoothing import partial_shortcut, reduce_vertices, shortcut, smooth
+from rx200_opt.planning.smoothing import better_goal, partial_shortcut, reduce_vertices, shortcut, smooth
 
 __all__ = [
     "PLAN_OPTIONS",
@@ -23,6 +23,7 @@ __all__ = [
     "Problem",
     "RRTConnect",
     "Status",
+    "better_goal",
     "make_planner",
     "partial_shortcut",
     "path_length",
