@@ -179,6 +179,7 @@ def problems(scene_name: str, scene: Scene, robot: Robot, checker: CollisionChec
     cands = [(b, Q) for b, Q in cands if len(Q)]
     pairs = [(i, j) for i in range(len(cands)) for j in range(len(cands)) if i != j]
     rng.shuffle(pairs)
+
     # the scene's named targets first (the block between the towers, both sides of the wall), then
     # far-apart pairs: the waist turns, the arm must pass over or around things
     def key(ij):
