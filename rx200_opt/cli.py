@@ -78,7 +78,7 @@ def _run_reach(args: argparse.Namespace) -> int:
     import numpy as np
 
     from rx200_opt.scene import LARGE_BLOCK
-    from rx200_opt.tasks.reach import lift_capacity, lift_strategy, tallest_tower
+    from rx200_opt.tasks.reach import BLOCK_DENSITY, PAYLOAD, lift_capacity, lift_strategy, tallest_tower
 
     r = tallest_tower(size=LARGE_BLOCK if args.size is None else args.size)
     lift = lift_strategy(size=r.size)
@@ -102,8 +102,9 @@ def _run_reach(args: argparse.Namespace) -> int:
               f"{lift.height:.3f} m: a high tower of {lift.high}, then a tower of {lift.small} built at "
               f"({lift.small_position[0]:.3f}, {lift.small_position[1]:.3f}) m, grasped by its bottom block at "
               f"{np.degrees(lift.pitch):.0f} deg pitch and set on it")  # fmt: skip
-        print(f"  ({lift.small} blocks: the 150 g payload over blocks of {r.size * 1e3:.0f} mm at the assumed density; "
-              f"the arm lifts {lift_capacity(r.size)})")  # fmt: skip
+        mass = BLOCK_DENSITY * r.size**3
+        print(f"  (a tower of {lift_capacity(r.size)}: the {PAYLOAD * 1e3:.0f} g working payload over "
+              f"{mass * 1e3:.0f} g per block, at an assumed {BLOCK_DENSITY:.0f} kg/m^3)")  # fmt: skip
     else:
         print("the report's strategy (a small tower lifted onto the high one) gains nothing here")
     print("(the report stacked 15 large blocks in task 5)")
