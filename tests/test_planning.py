@@ -326,3 +326,11 @@ def test_docs_example_runs():
     exec(compile(code, "docs/planning.md", "exec"), namespace)
     path = namespace["path"]
     assert namespace["checker"].are_free(path_samples(path.waypoints, FINE)).all()
+
+
+def test_ompl_batched_motions_and_settings(slit):
+    """OMPL with the batched motion validator and a planner setting still returns free paths."""
+    path = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=4, batched_motions=True, settings={"Range": 0.5})
+    assert_valid(path, slit, START, GOAL)
+    with pytest.raises(InputError, match="no setting 'Nope'"):
+        plan(slit, START, GOAL, planner="ompl:RRTConnect", settings={"Nope": 1})
