@@ -21,16 +21,20 @@ from rx200_opt.ik import IKSolution
 from rx200_opt.planning import NoPathError, Path, PlanStats, plan
 from rx200_opt.robot import Robot
 from rx200_opt.scene import Block, Scene
+from rx200_opt.tasks import Mover, align, pick, place, run_task, tallest_tower
 from rx200_opt.timing import Limits, Trajectory, ValidationReport, Violation, time_path, validate
+from rx200_opt.world import Detector, World
 
 __all__ = [
     "Block",
     "CollisionChecker",
     "CollisionError",
+    "Detector",
     "IKError",
     "IKSolution",
     "InputError",
     "Limits",
+    "Mover",
     "NoPathError",
     "Path",
     "PlanStats",
@@ -44,8 +48,14 @@ __all__ = [
     "TrajectoryError",
     "ValidationReport",
     "Violation",
+    "World",
+    "align",
     "ik",
+    "pick",
+    "place",
     "plan",
+    "run_task",
+    "tallest_tower",
     "time_path",
     "validate",
 ]
