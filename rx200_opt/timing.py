@@ -1204,8 +1204,13 @@ def time_path(
         )
     if method == "fixed":
         for name, value in (("moving_time", moving_time), ("accel_time", accel_time)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            try:
+                ok = math.isfinite(float(value)) and float(value) > 0
+            except (TypeError, ValueError):
+                ok = False
+            if not ok or isinstance(value, bool | str):
                 raise InputError(f"{name} must be a positive time [s], got {value!r}")
+        moving_time, accel_time = float(moving_time), float(accel_time)
         if accel_time > moving_time / 2:
             raise InputError(f"accel_time {accel_time} s must be at most half of moving_time {moving_time} s")
     W = _dedupe(W)
