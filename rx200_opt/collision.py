@@ -45,7 +45,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rx200_opt.errors import InputError, SceneError
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_scalar
 from rx200_opt.scene import Scene
 
 #: Robot link pairs never checked against each other, with the reason (like an SRDF's
@@ -153,12 +153,7 @@ class CollisionChecker:
         scene = Scene() if scene is None else scene
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a rx200_opt.Scene, got {type(scene).__name__}")
-        try:
-            margin = float(margin)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"margin must be a number [m], got {margin!r}") from exc
-        if not (math.isfinite(margin) and 0.0 <= margin <= 0.1):
-            raise InputError(f"margin must be in [0, 0.1] m, got {margin}")
+        margin = as_scalar(margin, "margin", nonnegative=True, maximum=0.1, unit="m")
         if n_threads is None:
             n_threads = 1
         if not isinstance(n_threads, int) or n_threads < 1:
@@ -454,12 +449,7 @@ class CollisionChecker:
         both ends included, and checks them in one batch (ends and midpoints first).
         """
         q0, q1 = self._one(q0, "q0"), self._one(q1, "q1")
-        try:
-            resolution = float(resolution)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"resolution must be a positive number [rad], got {resolution!r}") from exc
-        if not (math.isfinite(resolution) and resolution > 0.0):
-            raise InputError(f"resolution must be a positive number [rad], got {resolution}")
+        resolution = as_scalar(resolution, "resolution", positive=True, unit="rad")
         self._sync()
         # joint limits form a box, so both ends inside means the whole segment is inside
         if not (self._in_limits(q0) and self._in_limits(q1)):

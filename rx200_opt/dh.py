@@ -38,7 +38,7 @@ import numpy.typing as npt
 
 from rx200_opt.errors import InputError, URDFError
 from rx200_opt.ik import parameters
-from rx200_opt.robot import Robot, as_configurations
+from rx200_opt.robot import Robot, as_configurations, as_count, as_scalar
 
 __all__ = [
     "REPORT_TABLE_MM",
@@ -94,7 +94,20 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
 
     The report prints the (1, 2) entry as ``s_theta c_alpha``; the standard (and orthonormal) entry is
     ``-s_theta c_alpha``, used here.
+
+    Raises:
+        InputError: A parameter that is not a finite number.
     """
+    return _link(
+        as_scalar(theta, "theta", unit="rad"),
+        as_scalar(d, "d", unit="m"),
+        as_scalar(a, "a", unit="m"),
+        as_scalar(alpha, "alpha", unit="rad"),
+    )
+
+
+def _link(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
+    """:func:`dh_transform` without the validation, for the inner loop of :meth:`DHTable.fk`."""
     ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
     return np.array(
         [
@@ -141,15 +154,15 @@ class DHTable:
             (4, 4) pose in the world frame [m], or (N, 4, 4).
         """
         Q, batch = as_configurations(q)
-        n = len(self.rows) if frame is None else int(frame)
-        if not 0 <= n <= len(self.rows):
-            raise InputError(f"frame must lie in [0, {len(self.rows)}], got {frame}")
+        n = len(self.rows) if frame is None else as_count(frame, "frame")
+        if n > len(self.rows):
+            raise InputError(f"frame must lie in [0, {len(self.rows)}] (the table's rows), got {frame}")
         out = np.empty((Q.shape[0], 4, 4))
         for k, qk in enumerate(Q):
             T = np.eye(4)
             for r in self.rows[:n]:
                 theta = r.theta_offset + (r.sign * qk[r.joint] if r.joint is not None else 0.0)
-                T = T @ dh_transform(theta, r.d, r.a, r.alpha)
+                T = T @ _link(theta, r.d, r.a, r.alpha)
             if tool and n == len(self.rows):
                 T = T @ self.tool
             out[k] = T
@@ -157,7 +170,10 @@ class DHTable:
 
     def as_markdown(self, unit: str = "mm") -> str:
         """The table as Markdown, lengths in ``unit`` ("mm" or "m"), angles in [rad]."""
-        scale = {"mm": 1e3, "m": 1.0}[unit]
+        scales = {"mm": 1e3, "m": 1.0}
+        if unit not in scales:
+            raise InputError(f"as_markdown: unit must be 'mm' or 'm', got {unit!r}")
+        scale = scales[unit]
         names = self.variables
 
         def theta(r: DHRow) -> str:

@@ -42,7 +42,7 @@ from rx200_opt.errors import (
     OutOfReachError,
     URDFError,
 )
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_pose
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_pose, as_scalar
 
 __all__ = [
     "IKSolution",
@@ -158,6 +158,8 @@ def parameters(robot: Robot) -> KinematicParameters:
     Raises:
         URDFError: The model's kinematic structure does not fit the method.
     """
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot must be a rx200_opt.Robot, got {type(robot).__name__}")
     cached = _PARAMS.get(robot)
     if cached is not None:
         return cached
@@ -551,8 +553,8 @@ def analytic(
     """
     P = parameters(robot)
     rows = _fast_pose(T)
-    if not 0.0 <= orientation_tol < math.inf:
-        raise InputError(f"orientation_tol must be a finite angle >= 0 [rad], got {orientation_tol!r}")
+    if type(orientation_tol) is not float or not 0.0 <= orientation_tol < math.inf:  # fast path for the default
+        orientation_tol = as_scalar(orientation_tol, "orientation_tol", nonnegative=True, unit="rad")
     found = _ranked(P, rows, _seed(q0), orientation_tol)
     found.sort(key=_first)
     return _solutions(found)
@@ -576,16 +578,8 @@ def pose(x: float, y: float, z: float, pitch: float, roll: float = 0.0) -> np.nd
     Raises:
         InputError: A value is not a finite number.
     """
-    vals = []
-    for name, v in (("x", x), ("y", y), ("z", z), ("pitch", pitch), ("roll", roll)):
-        try:
-            f = float(v)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"pose: {name} must be a number, got {v!r}") from exc
-        if not math.isfinite(f):
-            raise InputError(f"pose: {name} must be finite, got {f}")
-        vals.append(f)
-    x, y, z, pitch, roll = vals
+    x, y, z = (as_scalar(v, f"pose: {name}", unit="m") for name, v in (("x", x), ("y", y), ("z", z)))
+    pitch, roll = as_scalar(pitch, "pose: pitch", unit="rad"), as_scalar(roll, "pose: roll", unit="rad")
     yaw = math.atan2(y, x) if math.hypot(x, y) > 1e-12 else math.pi / 2
     cy, sy, cp, sp, cr, sr = (
         math.cos(yaw),
@@ -629,12 +623,7 @@ def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLik
         raise InputError(f"top_down: position must be 3 numbers [m], got {position!r}") from exc
     if pos.shape != (3,) or not np.all(np.isfinite(pos)):
         raise InputError(f"top_down: position must be 3 finite numbers [m], got {position!r}")
-    try:
-        psi = float(yaw)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"top_down: yaw must be a number [rad], got {yaw!r}") from exc
-    if not math.isfinite(psi):
-        raise InputError(f"top_down: yaw must be finite, got {psi}")
+    psi = as_scalar(yaw, "top_down: yaw", unit="rad")
     ref = _seed(q0)
     r5 = ref[4] if ref else 0.0
     P = parameters(robot)
@@ -718,6 +707,7 @@ def analytic_batch(
         InputError: ``Ts`` is not a batch of rigid transforms (nothing is solved).
     """
     P = parameters(robot)
+    orientation_tol = as_scalar(orientation_tol, "orientation_tol", nonnegative=True, unit="rad")
     arr = _as_pose_batch(Ts)
     n = arr.shape[0]
     R0, p0 = np.array(P.R0), np.array(P.p0)
@@ -847,14 +837,18 @@ def numeric(
     """
     if mode not in NUMERIC_MODES:
         raise InputError(f"numeric: mode must be one of {NUMERIC_MODES}, got {mode!r}")
-    for name, val in (("tol", tol), ("damping", damping)):
-        if not (isinstance(val, int | float) and math.isfinite(val) and val >= 0):
-            raise InputError(f"numeric: {name} must be a finite number >= 0, got {val!r}")
-    if int(max_iterations) < 1 or int(restarts) < 0:
-        raise InputError(f"numeric: max_iterations >= 1 and restarts >= 0, got {max_iterations}, {restarts}")
+    tol = as_scalar(tol, "numeric: tol", nonnegative=True)
+    damping = as_scalar(damping, "numeric: damping", nonnegative=True)
+    error_damping = as_scalar(error_damping, "numeric: error_damping", nonnegative=True)
+    stall_ratio = as_scalar(stall_ratio, "numeric: stall_ratio", nonnegative=True, maximum=1.0)
+    max_iterations = as_count(max_iterations, "numeric: max_iterations", minimum=1)
+    restarts = as_count(restarts, "numeric: restarts")
     T = as_pose(T)
     ref = _seed(q0)
-    gen = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    try:
+        gen = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"numeric: seed must be a non-negative integer or a numpy Generator, got {seed!r}") from exc
     model, data = robot.model, robot.data
     fid = robot.frame_id(TOOL_FRAME)
     lo, hi = robot.lower, robot.upper

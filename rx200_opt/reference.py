@@ -29,6 +29,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rx200_opt.errors import InputError
+from rx200_opt.robot import Robot, as_configurations, as_scalar
 
 #: Relative size of the eq. (19) denominator below which two segments count as parallel.
 PARALLEL_TOL = 1e-12
@@ -53,7 +54,10 @@ class SegmentDistance:
 
 
 def _point(p: npt.ArrayLike, name: str) -> np.ndarray:
-    arr = np.asarray(p, dtype=np.float64)
+    try:
+        arr = np.asarray(p, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a finite 3-vector [m], got {p!r}") from exc
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise InputError(f"{name} must be a finite 3-vector [m], got {p!r}")
     return arr
@@ -117,18 +121,37 @@ def cylinders_free(
     r2: float,
     d_s: float = 0.0,
 ) -> bool:
-    """The report's test: two cylinders are free when d_min > r_C1 + r_C2 + d_s [m]."""
-    return segment_distance(P1, P2, P3, P4).distance > float(r1) + float(r2) + float(d_s)
+    """The report's test: two cylinders are free when d_min > r_C1 + r_C2 + d_s [m].
+
+    Raises:
+        InputError: A malformed point, or a radius or offset that is negative or not finite.
+    """
+    r1 = as_scalar(r1, "r1", nonnegative=True, unit="m")
+    r2 = as_scalar(r2, "r2", nonnegative=True, unit="m")
+    d_s = as_scalar(d_s, "d_s", nonnegative=True, unit="m")
+    return segment_distance(P1, P2, P3, P4).distance > r1 + r2 + d_s
 
 
 def segment_distance_batch(P1: npt.ArrayLike, P2: npt.ArrayLike, P3: npt.ArrayLike, P4: npt.ArrayLike) -> np.ndarray:
     """:func:`segment_distance` vectorised over broadcastable (..., 3) arrays; returns (...) [m].
 
     The same cases as the scalar version, evaluated for every element and combined with masks.
+
+    Raises:
+        InputError: Non-numeric or non-finite points, shapes that do not broadcast, or a last axis
+            other than 3.
     """
-    P1, P2, P3, P4 = np.broadcast_arrays(*(np.asarray(p, dtype=np.float64) for p in (P1, P2, P3, P4)))
-    if P1.shape[-1] != 3:
+    try:
+        P1, P2, P3, P4 = np.broadcast_arrays(*(np.asarray(p, dtype=np.float64) for p in (P1, P2, P3, P4)))
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"points must be numeric arrays (..., 3) [m] that broadcast together: {exc}") from exc
+    if P1.ndim == 0 or P1.shape[-1] != 3:
         raise InputError(f"points must have a last axis of 3, got shape {P1.shape}")
+    for name, P in (("P1", P1), ("P2", P2), ("P3", P3), ("P4", P4)):
+        if not np.isfinite(P).all():
+            raise InputError(
+                f"{name} has a non-finite entry at index {tuple(int(i) for i in np.argwhere(~np.isfinite(P))[0])}"
+            )
     s1, s2, w = P2 - P1, P4 - P3, P1 - P3
     a = np.einsum("...i,...i->...", s1, s1)
     b = np.einsum("...i,...i->...", s1, s2)
@@ -188,9 +211,11 @@ class ReportCylinderModel:
     def __init__(self, robot, blocks: tuple[npt.ArrayLike, npt.ArrayLike], d_s: float = 0.005, allowed=None) -> None:
         from rx200_opt.collision import ALLOWED_COLLISIONS, BOARD_LINK
 
+        if not isinstance(robot, Robot):
+            raise InputError(f"robot must be a rx200_opt.Robot, got {type(robot).__name__}")
         allowed = ALLOWED_COLLISIONS if allowed is None else allowed
         self.robot = robot
-        self.d_s = float(d_s)
+        self.d_s = as_scalar(d_s, "d_s", nonnegative=True, unit="m")
         model = robot.model
         self._model, self._data = model, model.createData()
         gm = pin.buildGeomFromUrdfString(model, robot.urdf_text, pin.GeometryType.COLLISION)
@@ -224,8 +249,15 @@ class ReportCylinderModel:
         ).reshape(-1, 2)
         self._board_links = np.array([i for i, n in enumerate(links) if n != BOARD_LINK], dtype=np.intp)
         self._moving = self._board_links  # every link but the base moves
-        centres = np.asarray(blocks[0], dtype=np.float64).reshape(-1, 3)
-        sizes = np.broadcast_to(np.asarray(blocks[1], dtype=np.float64), centres.shape[:1])
+        try:
+            centres = np.asarray(blocks[0], dtype=np.float64).reshape(-1, 3)
+            sizes = np.broadcast_to(np.asarray(blocks[1], dtype=np.float64), centres.shape[:1])
+        except (TypeError, ValueError, IndexError) as exc:
+            raise InputError(f"blocks must be (centres (N, 3) [m], edge lengths (N,) [m]): {exc}") from exc
+        if not (np.isfinite(centres).all() and np.isfinite(sizes).all() and (sizes > 0).all()):
+            raise InputError(
+                f"blocks need finite centres [m] and finite edge lengths > 0 [m], got sizes {sizes.tolist()}"
+            )
         up = np.zeros_like(centres)
         up[:, 2] = 0.5 * sizes
         self._block_P3, self._block_P4 = centres - up, centres + up
@@ -233,7 +265,7 @@ class ReportCylinderModel:
 
     def link_segments(self, Q: npt.ArrayLike) -> np.ndarray:
         """World end points of every link cylinder for configurations Q (N, 5): (N, L, 2, 3) [m]."""
-        Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
+        Q, _ = as_configurations(Q, self._model.nq, "Q")
         out = np.empty((Q.shape[0], *self._local_ends.shape))
         for n, q in enumerate(Q):  # no batched FK in Pinocchio; the loop is as fast as numpy FK
             pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, q)

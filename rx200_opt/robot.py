@@ -6,6 +6,7 @@ URDF with the same joints) and answers kinematic queries in the world (board) fr
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
@@ -57,6 +58,85 @@ def as_configurations(q: npt.ArrayLike, nq: int = 5, name: str = "q") -> tuple[n
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise InputError(f"{name} has a non-finite value {arr[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
     return arr, batch
+
+
+def as_scalar(
+    value: object,
+    name: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    maximum: float | None = None,
+    unit: str = "",
+    hint: str = "",
+) -> float:
+    """Validate one real number and return it as a float.
+
+    Accepts Python and numpy numbers (and 0-d arrays); rejects strings, booleans, arrays of
+    other shapes, NaN and inf, and values outside the bounds asked for.
+
+    Args:
+        value: The value to check.
+        name: What it is, for the error message (e.g. ``"margin"`` or ``"pose: x"``).
+        positive: Require ``value > 0``.
+        nonnegative: Require ``value >= 0``.
+        maximum: Require ``value <= maximum`` when given.
+        unit: Unit of the value for the message, e.g. ``"m"``, ``"rad"``, ``"s"``.
+        hint: What to do about a bad value, appended to the message.
+
+    Returns:
+        The value as a Python float.
+
+    Raises:
+        InputError: The message names ``name``, gives the value, the bound it broke and the unit.
+
+    Example:
+        >>> as_scalar(0.25, "margin", nonnegative=True, unit="m")
+        0.25
+    """
+    if positive:
+        bound = f"> 0 and <= {maximum:g}" if maximum is not None else "> 0"
+    elif nonnegative:
+        bound = f"in [0, {maximum:g}]" if maximum is not None else ">= 0"
+    else:
+        bound = f"<= {maximum:g}" if maximum is not None else ""
+    want = f"a finite number {bound}".rstrip() + (f" [{unit}]" if unit else "")
+    tail = f"; {hint}" if hint else ""
+    if isinstance(value, str | bytes | bool | np.bool_) or (isinstance(value, np.ndarray) and value.ndim != 0):
+        raise InputError(f"{name} must be {want}, got {value!r}{tail}")
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {want}, got {value!r}{tail}") from exc
+    # "not <=" forms so that NaN fails every test
+    if not (
+        math.isfinite(out)
+        and not (positive and not out > 0.0)
+        and not (nonnegative and not out >= 0.0)
+        and not (maximum is not None and not out <= maximum)
+    ):
+        raise InputError(f"{name} must be {want}, got {out!r}{tail}")
+    return out
+
+
+def as_count(value: object, name: str, *, minimum: int = 0) -> int:
+    """Validate a whole number (an iteration count, a number of samples) ``>= minimum``.
+
+    Accepts Python and numpy integers, and floats with no fractional part; rejects booleans,
+    strings, fractions, NaN and inf.
+
+    Raises:
+        InputError: The message names ``name``, gives the value and the bound.
+    """
+    want = f"an integer >= {minimum}"
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer | float | np.floating):
+        raise InputError(f"{name} must be {want}, got {value!r}")
+    if isinstance(value, float | np.floating) and not (math.isfinite(value) and float(value).is_integer()):
+        raise InputError(f"{name} must be {want}, got {value!r}")
+    out = int(value)
+    if out < minimum:
+        raise InputError(f"{name} must be {want}, got {out}")
+    return out
 
 
 _BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])

@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import InputError, SceneError
+from rx200_opt.robot import as_pose, as_scalar
 
 #: Edge length of the lab's large blocks [m]. The report gives no sizes; these are the armlab ones.
 LARGE_BLOCK = 0.038
@@ -37,16 +38,6 @@ LARGE_BLOCK = 0.038
 SMALL_BLOCK = 0.025
 #: How far a block centre may sit below its resting height (half its edge) [m]: numeric slack only.
 _BELOW_TOL = 1e-4
-
-
-def _finite(value: Any, what: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{what} must be a finite number, got {value!r}") from exc
-    if not math.isfinite(out):
-        raise InputError(f"{what} must be a finite number, got {value!r}")
-    return out
 
 
 def _wrap(angle: float) -> float:
@@ -87,12 +78,12 @@ class Block:
             raise InputError(f"block {self.name!r}: position must be (x, y, z) [m], got {self.position!r}") from exc
         if len(coords) != 3:
             raise InputError(f"block {self.name!r}: position must be (x, y, z) [m], got {self.position!r}")
-        pos = tuple(_finite(c, f"block {self.name!r}: position[{i}] [m]") for i, c in enumerate(coords))
-        size = _finite(self.size, f"block {self.name!r}: size [m]")
-        if not 0.0 < size <= 0.2:
-            raise InputError(f"block {self.name!r}: size must be in (0, 0.2] m, got {size}; give it in metres")
+        pos = tuple(as_scalar(c, f"block {self.name!r}: position[{i}]", unit="m") for i, c in enumerate(coords))
+        size = as_scalar(
+            self.size, f"block {self.name!r}: size", positive=True, maximum=0.2, unit="m", hint="give it in metres"
+        )
         object.__setattr__(self, "position", pos)
-        object.__setattr__(self, "yaw", _wrap(_finite(self.yaw, f"block {self.name!r}: yaw [rad]")))
+        object.__setattr__(self, "yaw", _wrap(as_scalar(self.yaw, f"block {self.name!r}: yaw", unit="rad")))
         object.__setattr__(self, "size", size)
 
     @property
@@ -137,7 +128,7 @@ class Board:
         for axis in ("x", "y"):
             value = getattr(self, axis)
             try:
-                lo, hi = (_finite(v, f"board {axis} bound [m]") for v in value)
+                lo, hi = (as_scalar(v, f"board {axis} bound", unit="m") for v in value)
             except (TypeError, ValueError) as exc:
                 raise InputError(f"board {axis} must be (lower, upper) [m], got {value!r}") from exc
             if not lo < hi:
@@ -306,8 +297,6 @@ class Scene:
         Raises:
             SceneError: A block is already carried, or no such resting block.
         """
-        from rx200_opt.robot import as_pose  # robot imports nothing from here; kept local to stay light
-
         if self._carried is not None:
             raise SceneError(
                 f"cannot attach {name!r}: the gripper already carries {self._carried.block.name!r}; detach it first"
@@ -336,8 +325,6 @@ class Scene:
             SceneError: Nothing is carried, neither or both pose sources given, or the release
                 place is off or into the board (the block stays attached).
         """
-        from rx200_opt.robot import as_pose
-
         if self._carried is None:
             raise SceneError("detach: the gripper carries no block; attach one first")
         if (position is None) == (T_world_grasp is None):
@@ -475,12 +462,10 @@ def _block_from_entry(entry: Any, where: str, scale: float, counts: dict[str, in
         value = entry.get(key)
         if not isinstance(value, list | tuple) or len(value) != 3:
             raise SceneError(f"{where}: {key}: expected 3 numbers, got {value!r}")
-        out = []
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise SceneError(f"{where}: {key}: expected 3 finite numbers, got {value!r}")
-            out.append(float(v))
-        return out
+        try:
+            return [as_scalar(v, key) for v in value]
+        except InputError:
+            raise SceneError(f"{where}: {key}: expected 3 finite numbers, got {value!r}") from None
 
     if "pose_t" not in entry:
         raise SceneError(f"{where}: pose_t: missing (the block centre [x, y, z])")

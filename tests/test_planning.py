@@ -161,7 +161,7 @@ def test_start_in_collision_names_pair(slit):
     [
         ({"planner": "nope"}, "unknown planner 'nope'"),
         ({"planner": "ompl:Nope"}, "not in the installed OMPL"),
-        ({"time_limit": 0.0}, "time_limit must be a positive"),
+        ({"time_limit": 0.0}, r"time_limit must be a finite number > 0 \[s\], got 0.0"),
         ({"seed": -1}, "seed must be"),
         ({"stepp": 0.1}, "no option stepp"),
     ],

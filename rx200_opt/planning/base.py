@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from rx200_opt.errors import IKError, InputError, NoPathError, PlanningError
 from rx200_opt.planning.checking import DEFAULT_RESOLUTION, MotionChecker, path_length
-from rx200_opt.robot import as_configurations, as_pose
+from rx200_opt.robot import as_configurations, as_count, as_pose, as_scalar
 
 #: Slack on the joint limits for start and goal [rad]: float noise from IK or a CSV round trip.
 LIMIT_TOLERANCE = 1e-9
@@ -171,6 +171,8 @@ class Problem:
             goal_pose, goals = _pose_goals(checker, robot, as_pose(goal, "goal"))
         else:
             G, _ = as_configurations(goal, len(lower), "goal")
+            if len(G) == 0:
+                raise InputError(f"goal must hold at least one configuration, got shape {G.shape}")
             goals = np.stack([_within_limits(g, lower, upper, names, "goal") for g in G])
             free = np.asarray(checker.are_free(goals), dtype=bool)
             if not free.any():
@@ -277,18 +279,14 @@ class Planner(abc.ABC):
         """
 
     @staticmethod
-    def _positive(name: str, value: float) -> float:
-        v = float(value)
-        if not math.isfinite(v) or v <= 0.0:
-            raise InputError(f"{name} must be a positive finite number, got {value!r}")
-        return v
+    def _positive(name: str, value: float, unit: str = "rad") -> float:
+        """A planner setting that must be a finite number > 0 (an InputError otherwise)."""
+        return as_scalar(value, name, positive=True, unit=unit)
 
     @staticmethod
     def _fraction(name: str, value: float) -> float:
-        v = float(value)
-        if not 0.0 <= v <= 1.0:
-            raise InputError(f"{name} must be a probability in [0, 1], got {value!r}")
-        return v
+        """A planner setting that is a probability in [0, 1] (an InputError otherwise)."""
+        return as_scalar(value, name, nonnegative=True, maximum=1.0, hint="it is a probability")
 
 
 #: Options ``plan()`` itself takes; every other keyword goes to the planner's constructor.
@@ -378,17 +376,13 @@ def plan(
     resolution = Planner._positive("resolution", options.pop("resolution", DEFAULT_RESOLUTION))
     check_resolution = Planner._positive("check_resolution", options.pop("check_resolution", resolution))
     do_smooth = bool(options.pop("smooth", True))
-    maxiter = int(options.pop("maxiter", 50))
+    maxiter = as_count(options.pop("maxiter", 50), "maxiter")
     shorten = bool(options.pop("shorten", True))
-    shortcut_iterations = int(options.pop("shortcut_iterations", 60))
-    restarts = int(options.pop("restarts", 0))
-    time_limit = Planner._positive("time_limit", time_limit)
+    shortcut_iterations = as_count(options.pop("shortcut_iterations", 60), "shortcut_iterations")
+    restarts = as_count(options.pop("restarts", 0), "restarts")
+    time_limit = Planner._positive("time_limit", time_limit, unit="s")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    if maxiter < 0 or shortcut_iterations < 0 or restarts < 0:
-        raise InputError(
-            f"maxiter, shortcut_iterations and restarts must be >= 0, got {maxiter}, {shortcut_iterations}, {restarts}"
-        )
     solver = make_planner(planner, **options)
     problem = Problem.build(checker, start, goal)
     motion = MotionChecker(checker, resolution)

@@ -15,6 +15,9 @@ import math
 
 import numpy as np
 
+from rx200_opt.errors import InputError
+from rx200_opt.robot import as_configurations, as_scalar
+
 #: The resolution of every motion check [rad]: the largest joint-space step between two checked
 #: configurations (the issue asks for 0.01 rad or finer).
 DEFAULT_RESOLUTION = 0.01
@@ -76,17 +79,41 @@ class MotionChecker:
     Attributes:
         checks: Number of configurations handed to the checker so far.
         calls: Number of batched calls made.
+
+    Raises:
+        InputError: A checker without ``are_free``, or a resolution that is not a finite number > 0.
+
+    :meth:`edge_is_free`, :meth:`advance` and :meth:`first_collision` are the planners' inner loop:
+    they take float arrays already validated (by :meth:`Problem.build` or :meth:`as_path`).
     """
 
     def __init__(self, checker, resolution: float = DEFAULT_RESOLUTION) -> None:
+        if not callable(getattr(checker, "are_free", None)):
+            raise InputError(f"checker must have are_free(Q) (a CollisionChecker), got {type(checker).__name__}")
         self.checker = checker
-        self.resolution = float(resolution)
+        self.resolution = as_scalar(resolution, "resolution", positive=True, unit="rad")
         self.checks = 0
         self.calls = 0
         robot = getattr(checker, "robot", None)
         #: Joint limits (5,) [rad] of the checker's robot, None when it has none.
         self.lower = None if robot is None else np.asarray(robot.lower, float)
         self.upper = None if robot is None else np.asarray(robot.upper, float)
+
+    @property
+    def nq(self) -> int:
+        """Number of joints of the checker's robot (5 when it has none)."""
+        return 5 if self.lower is None else len(self.lower)
+
+    def as_path(self, waypoints: np.ndarray, name: str = "waypoints") -> np.ndarray:
+        """``waypoints`` validated as a joint-space polyline (K, nq) [rad], K >= 1.
+
+        Raises:
+            InputError: A wrong shape, an empty path or a non-finite value.
+        """
+        W, _ = as_configurations(waypoints, self.nq, name)
+        if len(W) == 0:
+            raise InputError(f"{name} must hold at least one configuration, got shape {W.shape}")
+        return W
 
     def are_free(self, Q: np.ndarray) -> np.ndarray:
         """Collision-free flags (N,) of configurations (N, 5), counted."""
@@ -167,7 +194,8 @@ class MotionChecker:
         Returns:
             Whether every sample is free, and the index of the first colliding segment (or -1).
         """
-        res = self.resolution if resolution is None else float(resolution)
+        res = self.resolution if resolution is None else as_scalar(resolution, "resolution", positive=True, unit="rad")
+        waypoints = self.as_path(waypoints)
         samples = [waypoints[:1]]
         seg_of = [np.array([0])]
         for i, (a, b) in enumerate(itertools.pairwise(waypoints)):

@@ -112,10 +112,12 @@ class OMPLPlanner(Planner):
         self.planner_class = name
         self.name = f"ompl:{name}"
         self.simplify = bool(simplify)
-        self.simplify_time = None if simplify_time is None else self._positive("simplify_time", simplify_time)
+        self.simplify_time = None if simplify_time is None else self._positive("simplify_time", simplify_time, unit="s")
         self.cost_threshold = None if cost_threshold is None else self._positive("cost_threshold", cost_threshold)
         self.range = None if range is None else self._positive("range", range)
         self.batched_motions = bool(batched_motions)
+        if settings is not None and not isinstance(settings, dict):
+            raise InputError(f"settings must be a dict of OMPL setter names to values, got {type(settings).__name__}")
         self.settings = dict(settings or {})
         _, og, _ = _ompl()
         for key in self.settings:

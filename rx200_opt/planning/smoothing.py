@@ -21,7 +21,18 @@ import itertools
 
 import numpy as np
 
+from rx200_opt.errors import InputError
 from rx200_opt.planning.checking import MotionChecker, path_length
+from rx200_opt.robot import as_configurations, as_count, as_scalar
+
+
+def _path(motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
+    """The smoothing functions' common arguments, validated; returns the waypoints (K, 5) [rad]."""
+    if not isinstance(motion, MotionChecker):
+        raise InputError(f"motion must be a MotionChecker (MotionChecker(checker)), got {type(motion).__name__}")
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise InputError(f"rng must be a numpy Generator (np.random.default_rng(seed)), got {type(rng).__name__}")
+    return motion.as_path(waypoints)
 
 
 def shortcut(motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator, maxiter: int = 50) -> np.ndarray:
@@ -35,9 +46,12 @@ def shortcut(motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Genera
 
     Returns:
         The shortened path (K', 5), K' <= K, same start and goal.
+
+    Raises:
+        InputError: Malformed arguments.
     """
-    W = np.asarray(waypoints, dtype=float)
-    for _ in range(int(maxiter)):
+    W = _path(motion, waypoints, rng)
+    for _ in range(as_count(maxiter, "maxiter")):
         K = len(W)
         if K < 3:
             break
@@ -55,8 +69,11 @@ def reduce_vertices(motion: MotionChecker, waypoints: np.ndarray) -> np.ndarray:
 
     Returns:
         The path with every skippable waypoint removed along that greedy walk.
+
+    Raises:
+        InputError: Malformed arguments.
     """
-    W = np.asarray(waypoints, dtype=float)
+    W = _path(motion, waypoints)
     if len(W) < 3:
         return W
     keep = [0]
@@ -90,10 +107,15 @@ def partial_shortcut(
 
     Returns:
         The shortened path.
+
+    Raises:
+        InputError: Malformed arguments.
     """
-    W = np.asarray(waypoints, dtype=float)
+    W = _path(motion, waypoints, rng)
+    max_empty = as_count(max_empty, "max_empty")
+    snap = as_scalar(snap, "snap", nonnegative=True, unit="rad")
     empty = 0
-    for _ in range(int(iterations)):
+    for _ in range(as_count(iterations, "iterations")):
         if len(W) < 3 or empty >= max_empty:
             break
         seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
@@ -152,9 +174,19 @@ def better_goal(
 
     Returns:
         The path, ending on the best goal found (the input when nothing shorter is free).
+
+    Raises:
+        InputError: Malformed arguments.
     """
-    W = np.asarray(waypoints, dtype=float)
-    G = np.atleast_2d(goals)
+    W = _path(motion, waypoints)
+    G, _ = as_configurations(goals, motion.nq, "goals")
+    tries = as_count(tries, "tries")
+    spacing = as_scalar(spacing, "spacing", positive=True, unit="rad")
+    try:
+        backs = tuple(backs)
+    except TypeError:
+        raise InputError(f"backs must be a sequence of distances [rad], got {backs!r}") from None
+    backs = tuple(as_scalar(x, "backs entry", positive=True, unit="rad") for x in backs)
     if len(G) < 2 or len(W) < 2:
         return W
     cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
@@ -176,7 +208,7 @@ def better_goal(
     via[:, ~inside] = np.inf
     options = np.concatenate([direct.ravel(), via.ravel()])
     current = cum[-1] - 1e-9
-    for flat in np.argsort(options)[: int(tries)]:
+    for flat in np.argsort(options)[:tries]:
         if options[flat] >= current:
             break
         if flat < direct.size:
@@ -220,8 +252,15 @@ def smooth(
     Returns:
         The smoothed path, never longer than the input, same start, and the same goal or a goal of
         ``goals``.
+
+    Raises:
+        InputError: Malformed arguments (all are checked first, whatever ``shorten`` is).
     """
-    W = shortcut(motion, waypoints, rng, maxiter)
+    W = _path(motion, waypoints, rng)
+    iterations, max_empty = as_count(iterations, "iterations"), as_count(max_empty, "max_empty")
+    if goals is not None:
+        goals, _ = as_configurations(goals, motion.nq, "goals")
+    W = shortcut(motion, W, rng, maxiter)
     if shorten:
         W = reduce_vertices(motion, W)
         if goals is not None:
