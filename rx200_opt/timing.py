@@ -45,7 +45,7 @@ from ruckig import InputParameter, Result, Ruckig, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
 from rx200_opt.errors import InputError, TrajectoryError
-from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations
+from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations, as_scalar
 
 if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
@@ -229,12 +229,7 @@ class Limits:
         Raises:
             InputError: ``speed`` not in (0, 1].
         """
-        try:
-            f = float(speed)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"speed must be a number in (0, 1], got {speed!r}") from exc
-        if not (0.0 < f <= 1.0):
-            raise InputError(f"speed must be in (0, 1] (a fraction of the limits), got {speed!r}")
+        f = as_scalar(speed, "speed", positive=True, maximum=1.0, hint="a fraction of the limits")
         if f == 1.0:
             return self
         return Limits(
@@ -444,12 +439,7 @@ class Trajectory:
         Raises:
             InputError: ``hz`` not a positive finite number.
         """
-        try:
-            f = float(hz)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"hz must be a positive control rate [Hz], got {hz!r}") from exc
-        if not (math.isfinite(f) and f > 0.0):
-            raise InputError(f"hz must be a positive finite control rate [Hz], got {hz!r}")
+        f = as_scalar(hz, "hz (the control rate)", positive=True, unit="Hz")
         n = math.ceil(self.duration * f - 1e-9)
         times = np.arange(n + 1, dtype=np.float64) / f
         q, qd, qdd = self.sample(times)
@@ -631,11 +621,19 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _eval_intervals(
-    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, t: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    t: np.ndarray,
+    position_only: bool = False,
+) -> tuple[np.ndarray, ...]:
     k = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
     s = (t - knots[k])[:, None]
     q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
+    if position_only:
+        return (q,)
     qd = V[k] + s * (A[k] + s * J[k] / 2)
     qdd = A[k] + s * J[k]
     return q, qd, qdd
@@ -672,9 +670,19 @@ def _check(
     upper: np.ndarray | None,
     checker: Any = None,
     offset: float = 0.0,
-    probe: int = 0,
+    probe: tuple[int, ...] = (),
+    sampled: bool = False,
+    details: bool = True,
 ) -> tuple[list[Violation], int, int]:
     """Limit and collision violations of constant-jerk intervals (local times, reported + offset).
+
+    The limits are checked exactly first: per interval the jerk is constant, the acceleration
+    linear, the velocity quadratic and the position cubic, so each one's extreme values lie at the
+    interval's ends or at the interior stationary points :func:`_stationary_times` finds in closed
+    form. Only when that finds a violation (or with ``sampled``) are the limits also sampled every
+    :data:`LIMIT_SAMPLE_PERIOD`, to report each violation as the run of 1 ms samples it spans. The
+    sampled check evaluates the same knots and stationary points plus the grid, so both find a
+    violation exactly when the other does (``tests/test_timing.py`` checks it).
 
     Args:
         knots: Interval boundaries (M+1,) from 0 [s].
@@ -687,35 +695,64 @@ def _check(
         upper: Upper joint limits (n,) [rad], or None.
         checker: Collision checker, or None not to check collisions.
         offset: Added to every reported time [s].
-        probe: If > 1, first check every ``probe``-th collision sample and, if one collides, stop
-            there and report only those collisions (for the blend search, which needs to know
-            that a segment fails, not all of how). A segment found free is always checked in full.
+        probe: Strides, descending (e.g. ``(16, 4)``): first check every ``probe[0]``-th collision
+            sample, then every ``probe[1]``-th of the rest, and so on; at the first level with a
+            collision stop there and report only what was found (for the blend search, which needs
+            to know that a segment fails, not all of how). A free segment is always checked in full.
+        sampled: Check the limits at the 1 ms samples (plus knots and extrema) even when the exact
+            check finds nothing (the same verdict, at more cost).
+        details: Name the colliding pairs in collision violations (``checker.contacts``).
 
     Returns:
         The violations, the number of limit samples and the number of collision samples.
     """
     T = knots[-1]
-    names = limits.joint_names
-    grid = np.arange(0.0, T, LIMIT_SAMPLE_PERIOD)
-    t = np.unique(np.concatenate((grid, knots, _stationary_times(knots, P, V, A, J))))
-    q, qd, qdd = _eval_intervals(knots, P, V, A, J, t)
-    tol = LIMIT_TOLERANCE
+    te = np.unique(np.concatenate((knots, _stationary_times(knots, P, V, A, J))))
     out: list[Violation] = []
     n_col = 0
     if checker is not None:
-        times = _collision_times(t, q)
-        Qc = _eval_intervals(knots, P, V, A, J, times)[0]
+        # the knots and extrema among the dense samples: each joint is monotone between two of them
+        grid = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), te)))
+        times = _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
+        Qc = _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
         free = np.ones(len(times), dtype=bool)
-        first = np.zeros(len(times), dtype=bool)
-        if probe > 1:
-            first[::probe] = True
-            free[first] = _are_free(checker, Qc[first])
-            n_col = int(first.sum())
+        todo = np.ones(len(times), dtype=bool)
+        for stride in probe:
+            level = np.zeros(len(times), dtype=bool)
+            level[::stride] = True
+            level &= todo
+            free[level] = _are_free(checker, Qc[level])
+            todo &= ~level
+            n_col += int(level.sum())
             if not free.all():
-                return _collision_violations(times, Qc, free, checker, offset), len(t), n_col
-        free[~first] = _are_free(checker, Qc[~first])
+                return _collision_violations(times, Qc, free, checker, offset, details), len(te), n_col
+        free[todo] = _are_free(checker, Qc[todo])
         n_col = len(times)
-        out += _collision_violations(times, Qc, free, checker, offset)
+        out += _collision_violations(times, Qc, free, checker, offset, details)
+    found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
+    if not found and not sampled:
+        return out, len(te), n_col
+    t = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), te)))
+    return out + _limit_violations(knots, P, V, A, J, t, limits, lower, upper, offset), len(t), n_col
+
+
+def _limit_violations(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    t: np.ndarray,
+    limits: Limits,
+    lower: np.ndarray | None,
+    upper: np.ndarray | None,
+    offset: float,
+) -> list[Violation]:
+    """Limit violations at the sample times ``t`` (sorted, with every knot), runs merged."""
+    names = limits.joint_names
+    q, qd, qdd = _eval_intervals(knots, P, V, A, J, t)
+    tol = LIMIT_TOLERANCE
+    out: list[Violation] = []
 
     def scan(values: np.ndarray, times: np.ndarray, kind: str, bound: np.ndarray) -> None:
         over = np.abs(values) > bound * (1 + tol)
@@ -751,7 +788,7 @@ def _check(
                         Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
                                   float(bounds[jn]))
                     )  # fmt: skip
-    return out, len(t), n_col
+    return out
 
 
 def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -785,13 +822,13 @@ def _are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
 
 
 def _collision_violations(
-    times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0
+    times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0, details: bool = True
 ) -> list[Violation]:
     out = []
     for i0, i1 in _runs(~free):
         w = (i0 + i1) // 2
         detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad"
-        contacts = getattr(checker, "contacts", None)
+        contacts = getattr(checker, "contacts", None) if details else None
         if contacts is not None:
             try:
                 pairs = contacts(Q[w])
@@ -843,13 +880,16 @@ def validate(
     limits: Limits | None = None,
     *,
     raise_on_violation: bool = False,
+    sampled: bool = False,
 ) -> ValidationReport:
     """Check a trajectory against joint limits, kinematic limits, continuity and collisions.
 
-    * Limits, sampled every :data:`LIMIT_SAMPLE_PERIOD` (1 ms) and also exactly at every knot and
-      at every interior extremum of position and velocity: position within the joint range,
-      |velocity|, |acceleration| and |jerk| within ``limits``, with a relative tolerance of
-      :data:`LIMIT_TOLERANCE` (1e-9). Jerk is constant per interval and is checked exactly.
+    * Limits: position within the joint range, |velocity|, |acceleration| and |jerk| within
+      ``limits``, with a relative tolerance of :data:`LIMIT_TOLERANCE` (1e-9), checked exactly at
+      every knot and at every interior extremum of position and velocity (closed form per
+      constant-jerk interval: no value in between can be worse). Where that finds a violation (or
+      with ``sampled``) the limits are also sampled every :data:`LIMIT_SAMPLE_PERIOD` (1 ms), and
+      each violation is reported as the run of samples it spans.
     * Continuity: position, velocity and acceleration agree on both sides of every knot (so also at
       every segment join) to :data:`CONTINUITY_TOLERANCE`: 1e-7 rad, and 1e-7 of the velocity and
       acceleration limits.
@@ -863,6 +903,10 @@ def validate(
         limits: The limits; None for the robot defaults (:meth:`Limits.default`). Position limits
             come from ``limits.lower``/``upper`` or else from ``checker.robot``.
         raise_on_violation: Raise instead of returning a report with violations.
+        sampled: Check the limits at every 1 ms sample even when the exact check (the knots and
+            the closed-form extrema of every constant-jerk interval, which the samples include)
+            finds nothing. Same verdict, more work; violations are always reported as runs of the
+            1 ms samples.
 
     Returns:
         A :class:`ValidationReport` listing every violation (runs of samples merged).
@@ -882,7 +926,16 @@ def validate(
         raise InputError(f"limits have {len(limits.joint_names)} joints, the trajectory {traj.position.shape[1]}")
     lower, upper = _position_bounds(limits, checker)
     violations, n_lim, n_col = _check(
-        traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk, limits, lower, upper, checker
+        traj.knots,
+        traj.position,
+        traj.velocity,
+        traj.acceleration,
+        traj.jerk,
+        limits,
+        lower,
+        upper,
+        checker,
+        sampled=sampled,
     )
     violations += _continuity_violations(traj, limits)
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
@@ -974,19 +1027,21 @@ def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
             + b.a + a[:7] + c.a + [prof.af] + b.j + prof.j + c.j + [0.0]
         )  # fmt: skip
     R = np.array(rows)  # (n, 4 * 12 + 12): durations, then p, v, a, j at each phase start
-    dur = R[:, :12]
-    st = R[:, 12:].reshape(n, 4, 12)
-    starts = np.concatenate((np.zeros((n, 1)), np.cumsum(dur, axis=1)[:, :-1]), axis=1)
-    active = dur > 0.0
+    ends = np.cumsum(R[:, :12], axis=1)
+    starts = np.zeros_like(ends)
+    starts[:, 1:] = ends[:, :-1]  # exactly the previous end: a phase starts where the last one ends
+    active = R[:, :12] > 0.0
     active[:, -1] = True  # the final hold
-    U = np.unique(np.concatenate((starts[active], (0.0,))))
+    U = np.unique(starts[active])
     U = U[U < T] if T > 0.0 else np.zeros(1)
-    # phase of each joint at each interval start: the last active phase starting at or before it
-    s_act = np.where(active, starts, np.inf)
-    k = np.argmax(np.where(s_act[:, None, :] <= U[None, :, None], np.arange(12), -1), axis=2)  # (n, M)
+    if len(U) == 0 or U[0] != 0.0:
+        U = np.concatenate(((0.0,), U))
+    # phase of each joint at each interval start: the phases that have ended by then are behind
+    # it (zero-length phases end where they start); past its last phase a joint holds (phase 11)
+    k = np.minimum((ends[:, None, :] <= U[None, :, None]).sum(axis=2), 11)  # (n, M)
     rowsel = np.arange(n)[:, None]
     s = U[None, :] - starts[rowsel, k]
-    p0, v0, a0, j = (st[rowsel, i, k] for i in range(4))
+    p0, v0, a0, j = (R[rowsel, 12 * (i + 1) + k] for i in range(4))
     P = (p0 + s * (v0 + s * (a0 / 2 + s * j / 6))).T
     V = (v0 + s * (a0 + s * j / 2)).T
     A = (a0 + s * j).T
@@ -1026,9 +1081,10 @@ def _within_range(tr: RuckigTrajectory, lower: np.ndarray | None, upper: np.ndar
     return all(lower[j] <= e.min and e.max <= upper[j] for j, e in enumerate(ext))
 
 
-#: The blend search checks every _PROBE-th collision sample of a re-timed segment first: a failing
-#: blend is usually found at a quarter of the cost.
-_PROBE = 4
+#: The blend search checks the collision samples of a re-timed segment coarse to fine: every 16th,
+#: then every 4th, then the rest, stopping at the first level that collides (a failing blend
+#: collides over a run of samples, usually found at a sixteenth to a quarter of the cost).
+_PROBE = (16, 4)
 
 #: Waypoints closer than this to a joint limit [rad] make the blend search check ruckig's position
 #: extrema (a blend overshoots its waypoints by much less at these limits).
@@ -1203,14 +1259,8 @@ def time_path(
             f"[{lower[j]:.6f}, {upper[j]:.6f}] rad; clamp or re-plan the path"
         )
     if method == "fixed":
-        for name, value in (("moving_time", moving_time), ("accel_time", accel_time)):
-            try:
-                ok = math.isfinite(float(value)) and float(value) > 0
-            except (TypeError, ValueError):
-                ok = False
-            if not ok or isinstance(value, bool | str):
-                raise InputError(f"{name} must be a positive time [s], got {value!r}")
-        moving_time, accel_time = float(moving_time), float(accel_time)
+        moving_time = as_scalar(moving_time, "moving_time", positive=True, unit="s")
+        accel_time = as_scalar(accel_time, "accel_time", positive=True, unit="s")
         if accel_time > moving_time / 2:
             raise InputError(f"accel_time {accel_time} s must be at most half of moving_time {moving_time} s")
     W = _dedupe(W)
@@ -1473,7 +1523,7 @@ def _time_blended(
             viol: list[Violation] = []
             n_lim = n_col = 0
             if validate_result:
-                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker, probe=_PROBE)
+                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker, probe=_PROBE, details=False)
             cache[key] = (pieces, viol, n_lim, n_col)
         return cache[key]
 
@@ -1496,8 +1546,11 @@ def _time_blended(
         for k, i in slow_these.items():
             blame(k, i)
         if not slow_these:  # a failing segment already at rest at both ends: the path itself is bad
-            i = bad[0]
-            ValidationReport(tuple(results[i][1]), results[i][2], results[i][3]).raise_if_invalid()
+            i = bad[0]  # the full report of that segment, naming the colliding pairs
+            viol, n_lim, n_col = _check(
+                *results[i][0], bounded, lower, upper, checker, offset=sum(r[0][0][-1] for r in results[:i])
+            )
+            ValidationReport(tuple(viol or results[i][1]), n_lim, n_col).raise_if_invalid()
     VW = np.array([velocity(k) for k in range(K)])
     traj = _assemble([r[0] for r in results], W, VW, "blended", names)
     if validate_result:

@@ -442,3 +442,28 @@ def test_bad_arguments_raise(robot, limits, path):
         time_path(path, limits, "fixed", robot=robot, moving_time=1.0, accel_time=0.8)
     with pytest.raises(InputError):
         validate("trajectory", None, limits)
+
+
+def test_exact_limit_check_agrees_with_the_1ms_samples(robot, limits, path):
+    """The closed-form limit check and the 1 ms sampled one give the same verdict and report."""
+    rng = np.random.default_rng(3)
+    traj = time_path(path, limits, "blended", robot=robot)
+    _, qd, qdd = traj.sample(np.linspace(0.0, traj.duration, 4001))
+    peak_v, peak_a = np.abs(qd).max(axis=0), np.abs(qdd).max(axis=0)
+    verdicts = []
+    for k in range(16):
+        # one limit at the trajectory's own peak (from 0.25 ms samples) times 1 -+ 1e-4, the rest loose
+        vel, acc = 1.01 * peak_v, 1.01 * peak_a
+        j = k % 5
+        f = rng.uniform(0.9999, 1.0001)
+        if k % 2:
+            vel[j] = peak_v[j] * f
+        else:
+            acc[j] = peak_a[j] * f
+        lim = limits.with_limits(velocity=np.maximum(vel, 1e-3), acceleration=np.maximum(acc, 1e-3))
+        exact, sampled = validate(traj, None, lim), validate(traj, None, lim, sampled=True)
+        assert exact.ok == sampled.ok
+        assert exact.violations == sampled.violations
+        verdicts.append(exact.ok)
+    assert any(verdicts) and not all(verdicts)  # both verdicts occurred
+    assert validate(traj, None, limits, sampled=True).n_limit_samples >= traj.duration / 1e-3
