@@ -45,7 +45,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rx200_opt.errors import InputError, SceneError
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_scalar
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_scalar
 from rx200_opt.scene import Scene
 
 #: Robot link pairs never checked against each other, with the reason (like an SRDF's
@@ -154,10 +154,7 @@ class CollisionChecker:
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a rx200_opt.Scene, got {type(scene).__name__}")
         margin = as_scalar(margin, "margin", nonnegative=True, maximum=0.1, unit="m")
-        if n_threads is None:
-            n_threads = 1
-        if not isinstance(n_threads, int) or n_threads < 1:
-            raise InputError(f"n_threads must be a positive integer, got {n_threads!r}")
+        n_threads = 1 if n_threads is None else as_count(n_threads, "n_threads", minimum=1)
         self.robot = robot
         self.scene = scene
         self.margin = margin
@@ -184,7 +181,13 @@ class CollisionChecker:
         link_of = [model.frames[g.parentFrame].name for g in gm.geometryObjects]
         links = set(link_of)
         allowed_set: set[frozenset[str]] = set()
+        try:
+            allowed = list(allowed)
+        except TypeError:
+            raise InputError(f"allowed must be an iterable of (link, link, ...) tuples, got {allowed!r}") from None
         for entry in allowed:
+            if not isinstance(entry, tuple | list) or len(entry) < 2:
+                raise InputError(f"allowed-collision entry {entry!r} must be a tuple (link_a, link_b[, reason])")
             a, b = entry[0], entry[1]
             for name in (a, b):
                 if name not in links:
@@ -350,9 +353,15 @@ class CollisionChecker:
         """Exclude the named blocks from every check until changed (an empty list includes all again).
 
         Raises:
+            InputError: A name that is not a string.
             SceneError: A name that is neither a resting nor the carried block.
         """
-        names = frozenset([names] if isinstance(names, str) else names)
+        try:
+            names = frozenset([names] if isinstance(names, str) else names)
+        except TypeError:
+            raise InputError(f"names must be block names (str), got {names!r}") from None
+        if not all(isinstance(n, str) for n in names):
+            raise InputError(f"names must be block names (str), got {sorted(map(repr, names))}")
         carried = self.scene.carried
         known = set(self.scene.blocks) | ({carried.name} if carried is not None else set())
         unknown = sorted(n for n in names if n not in known)

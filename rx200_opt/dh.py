@@ -171,7 +171,7 @@ class DHTable:
     def as_markdown(self, unit: str = "mm") -> str:
         """The table as Markdown, lengths in ``unit`` ("mm" or "m"), angles in [rad]."""
         scales = {"mm": 1e3, "m": 1.0}
-        if unit not in scales:
+        if not isinstance(unit, str) or unit not in scales:
             raise InputError(f"as_markdown: unit must be 'mm' or 'm', got {unit!r}")
         scale = scales[unit]
         names = self.variables

@@ -42,7 +42,7 @@ from rx200_opt.errors import (
     OutOfReachError,
     URDFError,
 )
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_pose, as_scalar
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_pose, as_rng, as_scalar
 
 __all__ = [
     "IKSolution",
@@ -219,8 +219,20 @@ def rotation_angle(Ra: npt.ArrayLike, Rb: npt.ArrayLike) -> float:
     """Rotation angle of ``Ra^T Rb`` [rad], accurate near 0 (from the chord, not from the trace).
 
     ``|Ra - Rb|_F = 2 sqrt(2) sin(angle / 2)``; the trace formula loses half the digits near 0.
+
+    Raises:
+        InputError: ``Ra`` or ``Rb`` is not a finite (3, 3) array.
     """
-    d = float(np.linalg.norm(np.asarray(Ra, dtype=float) - np.asarray(Rb, dtype=float)))
+    mats = []
+    for name, R in (("Ra", Ra), ("Rb", Rb)):
+        try:
+            arr = np.asarray(R, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"rotation_angle: {name} must be a numeric (3, 3) rotation, got {R!r}") from exc
+        if arr.shape != (3, 3) or not np.isfinite(arr).all():
+            raise InputError(f"rotation_angle: {name} must be a finite (3, 3) rotation, got shape {arr.shape}")
+        mats.append(arr)
+    d = float(np.linalg.norm(mats[0] - mats[1]))
     return 2.0 * math.asin(min(1.0, d / (2.0 * math.sqrt(2.0))))
 
 
@@ -835,7 +847,7 @@ def numeric(
         InputError: Malformed ``T``, ``q0``, ``mode`` or settings.
         ConvergenceError: No attempt met the tolerance; the message gives the best errors reached.
     """
-    if mode not in NUMERIC_MODES:
+    if not isinstance(mode, str) or mode not in NUMERIC_MODES:
         raise InputError(f"numeric: mode must be one of {NUMERIC_MODES}, got {mode!r}")
     tol = as_scalar(tol, "numeric: tol", nonnegative=True)
     damping = as_scalar(damping, "numeric: damping", nonnegative=True)
@@ -845,10 +857,7 @@ def numeric(
     restarts = as_count(restarts, "numeric: restarts")
     T = as_pose(T)
     ref = _seed(q0)
-    try:
-        gen = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"numeric: seed must be a non-negative integer or a numpy Generator, got {seed!r}") from exc
+    gen = as_rng(seed, "numeric: seed")
     model, data = robot.model, robot.data
     fid = robot.frame_id(TOOL_FRAME)
     lo, hi = robot.lower, robot.upper

@@ -252,7 +252,7 @@ class ReportCylinderModel:
         try:
             centres = np.asarray(blocks[0], dtype=np.float64).reshape(-1, 3)
             sizes = np.broadcast_to(np.asarray(blocks[1], dtype=np.float64), centres.shape[:1])
-        except (TypeError, ValueError, IndexError) as exc:
+        except (TypeError, ValueError, IndexError, KeyError) as exc:
             raise InputError(f"blocks must be (centres (N, 3) [m], edge lengths (N,) [m]): {exc}") from exc
         if not (np.isfinite(centres).all() and np.isfinite(sizes).all() and (sizes > 0).all()):
             raise InputError(

@@ -139,6 +139,22 @@ def as_count(value: object, name: str, *, minimum: int = 0) -> int:
     return out
 
 
+def as_rng(seed: object, name: str = "seed") -> np.random.Generator:
+    """A numpy Generator from a seed (a non-negative integer, None for fresh entropy) or a Generator.
+
+    Raises:
+        InputError: Anything else (a negative or fractional number, a string, ...).
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool | np.bool_ | float | np.floating):
+        raise InputError(f"{name} must be a non-negative integer or a numpy Generator, got {seed!r}")
+    try:
+        return np.random.default_rng(seed)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a non-negative integer or a numpy Generator, got {seed!r}") from exc
+
+
 _BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE3 = np.eye(3)
 
@@ -186,6 +202,8 @@ class Robot:
     """
 
     def __init__(self, urdf_path: str | Path | None = None) -> None:
+        if urdf_path is not None and not isinstance(urdf_path, str | Path):
+            raise InputError(f"urdf_path must be a file path (str or pathlib.Path), got {type(urdf_path).__name__}")
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
         try:
             self.urdf_text = path.read_text()
@@ -259,7 +277,13 @@ class Robot:
         return self.model.getFrameId(frame)
 
     def joint_placement(self, joint: str) -> pin.SE3:
-        """Placement of ``joint`` in its parent joint's frame, as written in the URDF."""
+        """Placement of ``joint`` in its parent joint's frame, as written in the URDF.
+
+        Raises:
+            InputError: ``joint`` is not one of :attr:`joint_names`.
+        """
+        if not isinstance(joint, str) or joint not in JOINT_NAMES:
+            raise InputError(f"joint must be one of {', '.join(JOINT_NAMES)}, got {joint!r}")
         return self.model.jointPlacements[self.model.getJointId(joint)].copy()
 
     def frame_in_parent_joint(self, frame: str) -> pin.SE3:
@@ -268,14 +292,20 @@ class Robot:
 
     def within_limits(self, q: npt.ArrayLike, tol: float = 0.0) -> np.ndarray | bool:
         """Whether configurations lie inside the position limits (with ``tol`` [rad] of slack)."""
+        if type(tol) is not float or not 0.0 <= tol < math.inf:
+            tol = as_scalar(tol, "tol", nonnegative=True, unit="rad")
         Q, batch = as_configurations(q)
         ok = np.all((Q >= self.lower - tol) & (Q <= self.upper + tol), axis=1)
         return ok if batch else bool(ok[0])
 
     def random_configurations(self, n: int, rng: np.random.Generator | int | None = 0) -> np.ndarray:
-        """Configurations (n, 5) drawn uniformly inside the position limits [rad], seeded."""
-        gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-        return gen.uniform(self.lower, self.upper, size=(int(n), self.nq))
+        """Configurations (n, 5) drawn uniformly inside the position limits [rad], seeded.
+
+        Raises:
+            InputError: ``n`` is not a count >= 0, or ``rng`` is neither a seed nor a Generator.
+        """
+        n = as_count(n, "n")
+        return as_rng(rng, "rng").uniform(self.lower, self.upper, size=(n, self.nq))
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: npt.ArrayLike, frame: str = TOOL_FRAME) -> np.ndarray:

@@ -129,6 +129,8 @@ class Board:
             value = getattr(self, axis)
             try:
                 lo, hi = (as_scalar(v, f"board {axis} bound", unit="m") for v in value)
+            except InputError:
+                raise
             except (TypeError, ValueError) as exc:
                 raise InputError(f"board {axis} must be (lower, upper) [m], got {value!r}") from exc
             if not lo < hi:
@@ -174,6 +176,10 @@ class Scene:
         self._carried: Carried | None = None
         #: Bumped by every change; a collision checker compares it to know when to update itself.
         self.version = 0
+        try:
+            blocks = list(blocks)
+        except TypeError:
+            raise InputError(f"blocks must be an iterable of Block, got {type(blocks).__name__}") from None
         for block in blocks:
             self.add_block(block)
 
@@ -378,8 +384,9 @@ class Scene:
 
         Raises:
             SceneError: The file cannot be written.
+            InputError: ``path`` is not a str or pathlib.Path.
         """
-        path = Path(path)
+        path = _as_path(path)
         try:
             path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
         except OSError as exc:
@@ -425,8 +432,9 @@ class Scene:
         Raises:
             SceneError: Unreadable file, invalid JSON, or a bad block; the message names the file,
                 the block index and the field. Nothing is half-loaded.
+            InputError: ``path`` is not a str or pathlib.Path.
         """
-        path = Path(path)
+        path = _as_path(path)
         try:
             text = path.read_text()
         except OSError as exc:
@@ -445,9 +453,15 @@ class Scene:
         """
         root = resources.files("rx200_opt").joinpath("data")
         names = sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".json"))
-        if name not in names:
+        if not isinstance(name, str) or name not in names:
             raise SceneError(f"no packaged scene {name!r}; there are: {', '.join(names)}")
         return cls.load(Path(str(root.joinpath(f"{name}.json"))))
+
+
+def _as_path(path: Any) -> Path:
+    if not isinstance(path, str | Path):
+        raise InputError(f"path must be a file path (str or pathlib.Path), got {type(path).__name__}")
+    return Path(path)
 
 
 def _block_from_entry(entry: Any, where: str, scale: float, counts: dict[str, int], scene: Scene) -> Block:

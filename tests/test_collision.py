@@ -375,3 +375,35 @@ def test_every_top_down_ik_solution_above_blocks_is_free(robot, empty_checker):
                 assert empty_checker.is_free(sol.q), (xy, z, empty_checker.contacts(sol.q))
                 n += 1
     assert n >= 30
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"margin": 0.2}, r"margin must be a finite number in \[0, 0.1\] \[m\], got 0.2"),
+        ({"margin": "5mm"}, r"margin must be a finite number in \[0, 0.1\] \[m\], got '5mm'"),
+        ({"margin": math.nan}, "margin must be a finite number"),
+        ({"n_threads": 0}, "n_threads must be an integer >= 1, got 0"),
+        ({"n_threads": True}, "n_threads must be an integer >= 1"),
+        ({"allowed": [("base_link",)]}, "must be a tuple"),
+        ({"allowed": 5}, "allowed must be an iterable"),
+    ],
+)
+def test_bad_constructor_arguments(robot, kwargs, match):
+    """Margins outside [0, 0.1] m, thread counts below 1 and malformed allowed lists raise InputError."""
+    with pytest.raises(InputError, match=match):
+        CollisionChecker(robot, Scene(), **kwargs)
+
+
+def test_bad_resolution_and_exclusions(empty_checker):
+    """A resolution that is not > 0 and block names that are not strings raise InputError; nothing is excluded."""
+    q = np.zeros(5)
+    for bad in (0.0, -0.01, math.inf, "0.01"):
+        with pytest.raises(InputError, match=r"resolution must be a finite number > 0 \[rad\]"):
+            empty_checker.edge_is_free(q, q, resolution=bad)
+    with pytest.raises(InputError, match="block names"):
+        empty_checker.set_excluded([1])
+    with pytest.raises(InputError, match="block names"):
+        with empty_checker.excluding([["a"]]):
+            pass
+    assert empty_checker.excluded == frozenset()

@@ -92,3 +92,20 @@ def test_bad_input(robot):
         table.fk(np.zeros(4))
     with pytest.raises(InputError):
         table.fk(np.zeros(5), frame=9)
+
+
+def test_bad_scalars_and_units(robot):
+    """Non-numeric DH parameters, fractional or negative frame numbers and unknown units raise InputError."""
+    table = dh.report_table()
+    with pytest.raises(InputError, match=r"theta must be a finite number \[rad\]"):
+        dh.dh_transform("0", 0.0, 0.0, 0.0)
+    with pytest.raises(InputError, match=r"d must be a finite number \[m\], got nan"):
+        dh.dh_transform(0.0, math.nan, 0.0, 0.0)
+    with pytest.raises(InputError, match="frame must be an integer >= 0"):
+        table.fk(np.zeros(5), frame=-1)
+    with pytest.raises(InputError, match="frame must be an integer >= 0"):
+        table.fk(np.zeros(5), frame=2.5)
+    with pytest.raises(InputError, match="unit must be 'mm' or 'm'"):
+        table.as_markdown("cm")
+    with pytest.raises(InputError, match="robot must be"):
+        dh.urdf_table("rx200")

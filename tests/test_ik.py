@@ -384,3 +384,29 @@ def test_waist_free_on_the_axis_takes_q0s_waist(robot):
         for s in sols:
             Tf = robot.fk(s.q)
             assert np.linalg.norm(Tf[:3, 3] - T[:3, 3]) < 1e-9 and rotation_angle(Tf[:3, :3], T[:3, :3]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda r, T: ik.pose("0.1", 0.2, 0.1, 0.0), r"pose: x must be a finite number \[m\], got '0.1'"),
+        (lambda r, T: ik.pose(0.1, 0.2, 0.1, math.nan), r"pose: pitch must be a finite number \[rad\], got nan"),
+        (lambda r, T: ik.top_down(r, (0.0, 0.25, 0.02), "north"), r"top_down: yaw must be a finite number \[rad\]"),
+        (lambda r, T: ik.analytic(r, T, orientation_tol=-0.1), r"orientation_tol must be a finite number >= 0 \[rad\]"),
+        (lambda r, T: ik.analytic(r, T, orientation_tol="x"), "orientation_tol must be a finite number"),
+        (lambda r, T: ik.analytic_batch(r, T[None], orientation_tol=math.nan), "orientation_tol must be"),
+        (lambda r, T: ik.analytic(None, T), "robot must be a rx200_opt.Robot"),
+        (lambda r, T: ik.numeric(r, T, tol=-1e-6), "numeric: tol must be a finite number >= 0, got -1e-06"),
+        (lambda r, T: ik.numeric(r, T, damping=math.inf), "numeric: damping must be"),
+        (lambda r, T: ik.numeric(r, T, stall_ratio=1.5), r"numeric: stall_ratio must be a finite number in \[0, 1\]"),
+        (lambda r, T: ik.numeric(r, T, max_iterations=0), "numeric: max_iterations must be an integer >= 1, got 0"),
+        (lambda r, T: ik.numeric(r, T, restarts=2.5), "numeric: restarts must be an integer >= 0"),
+        (lambda r, T: ik.numeric(r, T, seed=-3), "numeric: seed must be a non-negative integer"),
+        (lambda r, T: ik.numeric(r, T, mode=np.zeros(2)), "numeric: mode must be one of"),
+        (lambda r, T: ik.rotation_angle(np.eye(2), np.eye(3)), r"rotation_angle: Ra must be a finite \(3, 3\)"),
+    ],
+)
+def test_bad_scalars_raise_input_error_naming_them(robot, call, match):
+    """Bad scalar arguments raise InputError whose message names the argument, the bound and the value."""
+    with pytest.raises(InputError, match=match):
+        call(robot, robot.fk(np.zeros(5)))

@@ -334,3 +334,76 @@ def test_ompl_batched_motions_and_settings(slit):
     assert_valid(path, slit, START, GOAL)
     with pytest.raises(InputError, match="no setting 'Nope'"):
         plan(slit, START, GOAL, planner="ompl:RRTConnect", settings={"Nope": 1})
+
+
+# --------------------------------------------------------------------------- argument checks
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"time_limit": -1.0}, r"time_limit must be a finite number > 0 \[s\], got -1.0"),
+        ({"time_limit": "1s"}, r"time_limit must be a finite number > 0 \[s\], got '1s'"),
+        ({"resolution": float("nan")}, r"resolution must be a finite number > 0 \[rad\], got nan"),
+        ({"check_resolution": 0.0}, r"check_resolution must be a finite number > 0 \[rad\]"),
+        ({"maxiter": -1}, "maxiter must be an integer >= 0, got -1"),
+        ({"shortcut_iterations": 1.5}, "shortcut_iterations must be an integer >= 0"),
+        ({"restarts": "two"}, "restarts must be an integer >= 0"),
+        ({"seed": 1.0}, "seed must be a non-negative integer"),
+        ({"step": 0.0}, r"step must be a finite number > 0 \[rad\], got 0.0"),
+        (
+            {"planner": "rrt", "goal_bias": 1.5},
+            r"goal_bias must be a finite number in \[0, 1\], got 1.5; it is a probability",
+        ),
+        ({"planner": "rrt", "goal_tolerance": -0.1}, "goal_tolerance must be a finite number > 0"),
+        ({"reach": float("nan")}, "reach must be a finite number > 0"),
+        ({"nearest_goal_share": -0.1}, r"nearest_goal_share must be a finite number in \[0, 1\]"),
+        ({"planner": "ompl:RRTConnect", "range": -0.5}, r"range must be a finite number > 0 \[rad\]"),
+        ({"planner": "ompl:RRTConnect", "simplify_time": 0.0}, r"simplify_time must be a finite number > 0 \[s\]"),
+        ({"planner": "ompl:RRTConnect", "settings": ["Range"]}, "settings must be a dict"),
+        ({"planner": 3}, "planner must be a name"),
+    ],
+)
+def test_bad_settings_name_the_setting_bound_and_value(slit, kwargs, match):
+    """Every numeric plan() and planner setting outside its bounds raises InputError naming it, its bound and value."""
+    with pytest.raises(InputError, match=match):
+        plan(slit, START, GOAL, **kwargs)
+
+
+def test_empty_goal_set_raises_input_error(slit):
+    """A goal array with no configuration (0, 5) raises InputError, not a numpy error."""
+    with pytest.raises(InputError, match="at least one configuration"):
+        plan(slit, START, np.empty((0, 5)))
+
+
+def test_motion_checker_and_smoothing_reject_bad_arguments(slit):
+    """MotionChecker, the smoothing passes and path_length reject bad checkers, resolutions, paths and counts."""
+    from rx200_opt.planning.smoothing import better_goal, partial_shortcut, reduce_vertices
+
+    with pytest.raises(InputError, match="are_free"):
+        MotionChecker(object())
+    with pytest.raises(InputError, match=r"resolution must be a finite number > 0 \[rad\], got -0.01"):
+        MotionChecker(slit, -0.01)
+    motion = MotionChecker(slit)
+    rng = np.random.default_rng(0)
+    W = np.stack([START, GOAL])
+    with pytest.raises(InputError, match="resolution must be"):
+        motion.path_is_free(W, resolution=0.0)
+    with pytest.raises(InputError, match=r"waypoints must have shape \(5,\) or \(N, 5\)"):
+        motion.path_is_free(np.zeros((2, 4)))
+    with pytest.raises(InputError, match="waypoints has a non-finite value"):
+        shortcut(motion, np.full((3, 5), np.nan), rng)
+    with pytest.raises(InputError, match="at least one configuration"):
+        reduce_vertices(motion, np.empty((0, 5)))
+    with pytest.raises(InputError, match="motion must be a MotionChecker"):
+        shortcut(slit, W, rng)
+    with pytest.raises(InputError, match="rng must be a numpy Generator"):
+        smooth(motion, W, 0)
+    with pytest.raises(InputError, match="max_empty must be an integer >= 0"):
+        smooth(motion, W, rng, max_empty=-1, shorten=False)
+    with pytest.raises(InputError, match=r"snap must be a finite number >= 0 \[rad\]"):
+        partial_shortcut(motion, W, rng, snap=-1e-3)
+    with pytest.raises(InputError, match=r"spacing must be a finite number > 0 \[rad\]"):
+        better_goal(motion, W, W, spacing=0.0)
+    with pytest.raises(InputError, match="goals must have shape"):
+        better_goal(motion, W, np.zeros((2, 3)))
+    with pytest.raises(InputError, match=r"waypoints must have shape \(K, 5\)"):
+        path_length(np.zeros(5))

@@ -144,3 +144,28 @@ def test_report_model_conservative_against_checker():
     block_hits = ~exact & empty.are_free(Q)
     assert block_hits.any()
     assert not np.any(report & block_hits)
+
+
+def test_bad_radii_offsets_and_batches():
+    """Negative or non-finite radii and offsets, non-finite batch points and malformed models raise InputError."""
+    P1, P2, P3, P4 = [0, 0, 0], [1, 0, 0], [0.5, -1, 0.1], [0.5, 1, 0.1]
+    with pytest.raises(InputError, match=r"r1 must be a finite number >= 0 \[m\], got -0.03"):
+        cylinders_free(P1, P2, -0.03, P3, P4, 0.03)
+    with pytest.raises(InputError, match="d_s must be a finite number >= 0"):
+        cylinders_free(P1, P2, 0.03, P3, P4, 0.03, d_s=math.nan)
+    with pytest.raises(InputError, match="P1 must be a finite 3-vector"):
+        segment_distance("abc", P2, P3, P4)
+    with pytest.raises(InputError, match="P3 has a non-finite entry"):
+        segment_distance_batch(np.zeros((2, 3)), np.ones((2, 3)), np.array([[0, 0, np.inf], [0, 0, 0]]), np.ones(3))
+    with pytest.raises(InputError, match="broadcast"):
+        segment_distance_batch(np.zeros((2, 3)), np.zeros((3, 3)), np.zeros(3), np.zeros(3))
+    robot = Robot()
+    blocks = (np.array([[0.0, 0.25, 0.019]]), [0.038])
+    with pytest.raises(InputError, match="d_s must be"):
+        ReportCylinderModel(robot, blocks, d_s=-0.001)
+    with pytest.raises(InputError, match="edge lengths > 0"):
+        ReportCylinderModel(robot, (blocks[0], [0.0]))
+    with pytest.raises(InputError, match="robot must be"):
+        ReportCylinderModel("rx200", blocks)
+    with pytest.raises(InputError, match="Q has a non-finite value"):
+        ReportCylinderModel(robot, blocks).are_free(np.full((1, 5), np.nan))

@@ -196,3 +196,33 @@ def test_packaged_swap_scene():
     assert xy == [(-0.1, 0.225), (0.1, 0.225)]
     with pytest.raises(SceneError, match="no packaged scene"):
         Scene.packaged("nope")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"position": (0, "0.2", 0.02)}, r"block 'a': position\[1\] must be a finite number \[m\], got '0.2'"),
+        ({"size": 0.0}, r"block 'a': size must be a finite number > 0 and <= 0.2 \[m\], got 0.0; give it in metres"),
+        ({"size": 38.0}, r"size .* got 38.0; give it in metres"),
+        ({"yaw": math.nan}, r"block 'a': yaw must be a finite number \[rad\], got nan"),
+        ({"size": True}, "size must be a finite number"),
+    ],
+)
+def test_block_messages_name_field_value_and_bound(kwargs, match):
+    """A bad block field's InputError names the block, the field, its unit, the bound and the value."""
+    with pytest.raises(InputError, match=match):
+        Block(**{"name": "a", "position": (0, 0.2, 0.02), **kwargs})
+
+
+def test_scene_arguments_of_the_wrong_type_raise():
+    """Non-iterable blocks, non-path file names and non-string scene names raise RX200Error subclasses."""
+    with pytest.raises(InputError, match="blocks must be an iterable of Block"):
+        Scene(3)
+    with pytest.raises(InputError, match="path must be a file path"):
+        Scene.load(None)
+    with pytest.raises(InputError, match="path must be a file path"):
+        Scene().save(3.0)
+    with pytest.raises(SceneError, match="no packaged scene"):
+        Scene.packaged(["swap"])
+    with pytest.raises(InputError, match=r"board x bound must be a finite number \[m\]"):
+        Board(x=(math.nan, 0.5))

@@ -62,7 +62,18 @@ def path_samples(waypoints: np.ndarray, resolution: float) -> np.ndarray:
 
 
 def path_length(waypoints: np.ndarray) -> float:
-    """Length of a joint-space polyline: the sum of Euclidean segment lengths [rad]."""
+    """Length of a joint-space polyline (K, n): the sum of Euclidean segment lengths [rad].
+
+    Raises:
+        InputError: Not a numeric 2-D array.
+    """
+    if not (type(waypoints) is np.ndarray and waypoints.ndim == 2):
+        try:
+            waypoints = np.asarray(waypoints, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"waypoints must be a numeric (K, 5) array [rad], got {waypoints!r}") from exc
+        if waypoints.ndim != 2:
+            raise InputError(f"waypoints must have shape (K, 5), got {waypoints.shape}")
     if len(waypoints) < 2:
         return 0.0
     return float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
