@@ -119,7 +119,7 @@ def main() -> None:
     if t5:
         lines += [
             "",
-            f"Task 5 tower heights (goal {reach.blocks} blocks, {reach.height:.3f} m; the report stacked 15):",
+            f"Task 5 tower heights (goal {goal5} blocks; the report stacked 15):",
             "",
         ]
         for noise in NOISES:

@@ -154,6 +154,19 @@ def grasp_targets(
     return out
 
 
+def backed_off(robot: Robot, t: ToolTarget, distance: float = APPROACH_CLEARANCE) -> np.ndarray:
+    """The configuration (5,) [rad] with the tool ``distance`` [m] back along its approach from ``t``.
+
+    The approach of a side grasp of a column: along the gripper's own axis, on the branch of ``t.q``.
+
+    Raises:
+        IKError: Not reachable.
+    """
+    T = t.T.copy()
+    T[:3, 3] -= T[:3, 0] * distance
+    return _branch(robot, T, t.q)
+
+
 def upright_orientations(R_tool_block: np.ndarray) -> list[tuple[float, float]]:
     """The (pitch, roll) pairs [rad] of :func:`rx200_opt.ik.pose` that set a held block down upright.
 

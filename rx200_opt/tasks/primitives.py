@@ -25,7 +25,14 @@ import numpy.typing as npt
 
 from rx200_opt import ik
 from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError
-from rx200_opt.tasks.grasps import APPROACH_CLEARANCE, ToolTarget, grasp_targets, lowest_pad_point, place_targets
+from rx200_opt.tasks.grasps import (
+    APPROACH_CLEARANCE,
+    ToolTarget,
+    backed_off,
+    grasp_targets,
+    lowest_pad_point,
+    place_targets,
+)
 from rx200_opt.tasks.motion import Motion, Mover
 from rx200_opt.world import Detection, Grasp, Settle, closed_block_pose
 
@@ -190,19 +197,29 @@ def pick(
         targets = [t for t in targets if abs(t.pitch - pitch) < 1e-6]
     chosen = None
     for t in targets:
-        if not checker.is_free(t.q_above):
+        q_pre = t.q_above
+        if carry_column:
+            # a column is approached along the gripper's own axis, not down along the column (whose
+            # blocks stand off-centre by the placement errors)
+            try:
+                q_pre = backed_off(robot, t)
+            except IKError:
+                continue
+        if not checker.is_free(q_pre):
             continue
         with checker.excluding(block.name):
             if checker.is_free(t.q):
-                chosen = t
+                chosen = (t, q_pre)
                 break
     if chosen is None:
         why = "out of reach in both manners" if not targets else f"all {len(targets)} reachable grasps collide"
         raise TaskError(f"pick {block.name}: no grasp at {np.round(block.position, 4).tolist()} m ({why})")
+    chosen, q_start = chosen
     step = f"pick {block.name}"
     try:
-        mover.move_to(chosen.q_above, f"{step}: approach")
-        mover.line(chosen.T, f"{step}: descend", exclude=(block.name,), exclude_world=())
+        mover.move_to(q_start, f"{step}: approach")
+        mover.line(chosen.T, f"{step}: descend" if not carry_column else f"{step}: advance",
+                   exclude=(block.name,), exclude_world=())  # fmt: skip
         grasp = world.grasp(carry_column=carry_column)
         if grasp.block != block.name:
             raise TaskError(f"the fingers closed on {grasp.block!r}, not on {block.name!r}")

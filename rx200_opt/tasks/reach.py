@@ -19,7 +19,7 @@ import numpy.typing as npt
 from rx200_opt.errors import IKError, InputError, TaskError
 from rx200_opt.robot import Robot
 from rx200_opt.scene import LARGE_BLOCK, Block, Scene
-from rx200_opt.tasks.grasps import grasp_targets, place_targets
+from rx200_opt.tasks.grasps import backed_off, grasp_targets, place_targets
 from rx200_opt.world import GripperGeometry
 
 #: Radii of the tower places searched [m], straight ahead of the robot (+y).
@@ -243,7 +243,12 @@ def column_grasps(
     gripper = GripperGeometry.from_robot(robot)
     out = []
     for t in grasp_targets(robot, gripper, (xy[0], xy[1], size / 2), yaw, size):
-        if t.manner == "top-down" or not checker.is_free(t.q_above):
+        if t.manner == "top-down":
+            continue
+        try:
+            if not checker.is_free(backed_off(robot, t)):
+                continue
+        except IKError:
             continue
         with checker.excluding("c0"):
             if checker.is_free(t.q):
