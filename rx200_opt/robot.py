@@ -94,20 +94,16 @@ def as_scalar(
         >>> as_scalar(0.25, "margin", nonnegative=True, unit="m")
         0.25
     """
-    if positive:
-        bound = f"> 0 and <= {maximum:g}" if maximum is not None else "> 0"
-    elif nonnegative:
-        bound = f"in [0, {maximum:g}]" if maximum is not None else ">= 0"
+    tv = type(value)
+    if tv is float or tv is int:  # the common case first (type(True) is bool, not int)
+        out = float(value)
     else:
-        bound = f"<= {maximum:g}" if maximum is not None else ""
-    want = f"a finite number {bound}".rstrip() + (f" [{unit}]" if unit else "")
-    tail = f"; {hint}" if hint else ""
-    if isinstance(value, str | bytes | bool | np.bool_) or (isinstance(value, np.ndarray) and value.ndim != 0):
-        raise InputError(f"{name} must be {want}, got {value!r}{tail}")
-    try:
-        out = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be {want}, got {value!r}{tail}") from exc
+        if isinstance(value, str | bytes | bool | np.bool_) or (isinstance(value, np.ndarray) and value.ndim != 0):
+            raise InputError(_scalar_message(value, name, positive, nonnegative, maximum, unit, hint))
+        try:
+            out = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError) as exc:
+            raise InputError(_scalar_message(value, name, positive, nonnegative, maximum, unit, hint)) from exc
     # "not <=" forms so that NaN fails every test
     if not (
         math.isfinite(out)
@@ -115,8 +111,22 @@ def as_scalar(
         and not (nonnegative and not out >= 0.0)
         and not (maximum is not None and not out <= maximum)
     ):
-        raise InputError(f"{name} must be {want}, got {out!r}{tail}")
+        raise InputError(_scalar_message(out, name, positive, nonnegative, maximum, unit, hint))
     return out
+
+
+def _scalar_message(
+    value: object, name: str, positive: bool, nonnegative: bool, maximum: float | None, unit: str, hint: str
+) -> str:
+    """The :func:`as_scalar` error message (built only on failure: formatting costs more than the checks)."""
+    if positive:
+        bound = f"> 0 and <= {maximum:g}" if maximum is not None else "> 0"
+    elif nonnegative:
+        bound = f"in [0, {maximum:g}]" if maximum is not None else ">= 0"
+    else:
+        bound = f"<= {maximum:g}" if maximum is not None else ""
+    want = f"a finite number {bound}".rstrip() + (f" [{unit}]" if unit else "")
+    return f"{name} must be {want}, got {value!r}" + (f"; {hint}" if hint else "")
 
 
 def as_count(value: object, name: str, *, minimum: int = 0) -> int:
