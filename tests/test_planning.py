@@ -407,3 +407,12 @@ def test_motion_checker_and_smoothing_reject_bad_arguments(slit):
         better_goal(motion, W, np.zeros((2, 3)))
     with pytest.raises(InputError, match=r"waypoints must have shape \(K, 5\)"):
         path_length(np.zeros(5))
+
+
+def test_final_recheck_is_at_least_as_dense_as_the_trajectory_validator():
+    """plan()'s default final re-check samples no coarser than time_path's collision validation."""
+    from rx200_opt.planning.checking import CHECK_RESOLUTION, DEFAULT_RESOLUTION
+    from rx200_opt.timing import COLLISION_STEP
+
+    assert CHECK_RESOLUTION <= COLLISION_STEP
+    assert CHECK_RESOLUTION <= DEFAULT_RESOLUTION

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import IKError, InputError, NoPathError, PlanningError
-from rx200_opt.planning.checking import DEFAULT_RESOLUTION, MotionChecker, path_length
+from rx200_opt.planning.checking import CHECK_RESOLUTION, DEFAULT_RESOLUTION, MotionChecker, path_length
 from rx200_opt.robot import as_configurations, as_count, as_pose, as_scalar
 
 #: Slack on the joint limits for start and goal [rad]: float noise from IK or a CSV round trip.
@@ -296,7 +296,7 @@ PLAN_OPTIONS = {
     "maxiter": "Algorithm 2's Maxiter (50)",
     "shorten": "after Algorithm 2, vertex reduction and partial shortcuts (True)",
     "shortcut_iterations": "largest number of partial-shortcut attempts (60)",
-    "check_resolution": "resolution of the final re-check [rad] (= resolution)",
+    "check_resolution": "resolution of the final re-check [rad] (0.005, or resolution if finer)",
     "restarts": "extra planner runs within the time limit, each smoothed; the shortest is kept (0)",
 }
 
@@ -374,7 +374,7 @@ def plan(
     """
     t0 = time.perf_counter()
     resolution = Planner._positive("resolution", options.pop("resolution", DEFAULT_RESOLUTION))
-    check_resolution = Planner._positive("check_resolution", options.pop("check_resolution", resolution))
+    check_resolution = Planner._positive("check_resolution", options.pop("check_resolution", min(resolution, CHECK_RESOLUTION)))
     do_smooth = bool(options.pop("smooth", True))
     maxiter = as_count(options.pop("maxiter", 50), "maxiter")
     shorten = bool(options.pop("shorten", True))
@@ -481,12 +481,20 @@ def _finish(problem: Problem, motion: MotionChecker, rng, sol: Solution, planner
     smoothed = smooth_path(motion, base, rng, do_smooth, maxiter, shorten, shortcut_iterations, problem.goals)
     candidates = [smoothed] + ([base] if base is not smoothed else []) + ([raw] if raw is not base else [])
     first_bad = None
-    for W in candidates:
+    for i, W in enumerate(candidates):
         ok, bad = motion.path_is_free(W, check_resolution)
         if ok:
             return raw, W
         if first_bad is None:
             first_bad = (W, bad)
+        if i == 0 and do_smooth and check_resolution < motion.resolution:
+            # A shortcut passed the coarse checks but not the final one: smooth again, checking every
+            # shortcut at the final resolution (slower, so only on this rare path), before falling
+            # back to the planner's unsmoothed path.
+            fine = MotionChecker(motion.checker, check_resolution)
+            W = smooth_path(fine, base, rng, do_smooth, maxiter, shorten, shortcut_iterations, problem.goals)
+            if fine.path_is_free(W, check_resolution)[0]:
+                return raw, W
     W, bad = first_bad
     raise PlanningError(
         f"{planner} returned a path whose segment {bad} ({np.round(W[bad], 4).tolist()} -> "

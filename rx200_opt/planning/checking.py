@@ -22,6 +22,11 @@ from rx200_opt.robot import as_configurations, as_scalar
 #: configurations (the issue asks for 0.01 rad or finer).
 DEFAULT_RESOLUTION = 0.01
 
+#: The resolution of the final re-check of every returned path [rad]. It is no coarser than the
+#: trajectory validator's sampling (``rx200_opt.timing.COLLISION_STEP``, 0.005 rad of joint motion),
+#: so that a path ``plan()`` returns is checked at least as densely as ``time_path`` will check it.
+CHECK_RESOLUTION = 0.005
+
 
 def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start: bool = False) -> np.ndarray:
     """Configurations along the straight segment ``q0 -> q1`` at most ``resolution`` apart.
