@@ -374,7 +374,9 @@ def plan(
     """
     t0 = time.perf_counter()
     resolution = Planner._positive("resolution", options.pop("resolution", DEFAULT_RESOLUTION))
-    check_resolution = Planner._positive("check_resolution", options.pop("check_resolution", min(resolution, CHECK_RESOLUTION)))
+    check_resolution = Planner._positive(
+        "check_resolution", options.pop("check_resolution", min(resolution, CHECK_RESOLUTION))
+    )
     do_smooth = bool(options.pop("smooth", True))
     maxiter = as_count(options.pop("maxiter", 50), "maxiter")
     shorten = bool(options.pop("shorten", True))
