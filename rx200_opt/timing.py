@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from ruckig import InputParameter, Result, Ruckig, Synchronization
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
 from rx200_opt.errors import InputError, TrajectoryError
@@ -707,33 +707,60 @@ def _check(
         The violations, the number of limit samples and the number of collision samples.
     """
     T = knots[-1]
-    te = np.unique(np.concatenate((knots, _stationary_times(knots, P, V, A, J))))
+    te = _extremum_times(knots, P, V, A, J)
     out: list[Violation] = []
     n_col = 0
     if checker is not None:
-        # the knots and extrema among the dense samples: each joint is monotone between two of them
-        grid = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), te)))
-        times = _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
-        Qc = _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
+        times, Qc = _collision_samples(knots, P, V, A, J, te)
         free = np.ones(len(times), dtype=bool)
         todo = np.ones(len(times), dtype=bool)
-        for stride in probe:
-            level = np.zeros(len(times), dtype=bool)
-            level[::stride] = True
-            level &= todo
-            free[level] = _are_free(checker, Qc[level])
-            todo &= ~level
-            n_col += int(level.sum())
-            if not free.all():
-                return _collision_violations(times, Qc, free, checker, offset, details), len(te), n_col
-        free[todo] = _are_free(checker, Qc[todo])
-        n_col = len(times)
+        n_col = _probe_collisions(checker, Qc, free, todo, probe)
+        if todo.any():  # stopped at a coarse level that collides
+            return _collision_violations(times, Qc, free, checker, offset, details), len(te), n_col
         out += _collision_violations(times, Qc, free, checker, offset, details)
     found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
     if not found and not sampled:
         return out, len(te), n_col
     t = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), te)))
     return out + _limit_violations(knots, P, V, A, J, t, limits, lower, upper, offset), len(t), n_col
+
+
+def _extremum_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """The knots and the interior stationary points of position and velocity, sorted (exact checks)."""
+    return np.unique(np.concatenate((knots, _stationary_times(knots, P, V, A, J))))
+
+
+def _collision_samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collision sample times (at most :data:`COLLISION_STEP` apart) and their configurations."""
+    # 1 ms samples with the knots and extrema ``te`` among them: each joint is monotone between two
+    grid = np.unique(np.concatenate((np.arange(0.0, knots[-1], LIMIT_SAMPLE_PERIOD), te)))
+    times = _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
+    return times, _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
+
+
+def _probe_collisions(
+    checker: Any, Q: np.ndarray, free: np.ndarray, todo: np.ndarray, strides: tuple[int, ...], full: bool = True
+) -> int:
+    """Check the samples ``todo`` of ``Q`` coarse to fine, in place; returns how many were checked.
+
+    Every ``strides[0]``-th sample first, then every ``strides[1]``-th of the rest, and so on, then
+    (with ``full``) the rest; it stops after the first level that finds a collision. ``free`` gets
+    the results, ``todo`` loses the checked samples.
+    """
+    n = 0
+    for stride in (*strides, 1) if full else strides:
+        level = np.zeros(len(Q), dtype=bool)
+        level[::stride] = True
+        level &= todo
+        if level.any():
+            free[level] = _are_free(checker, Q[level])
+            todo &= ~level
+            n += int(level.sum())
+            if not free.all():
+                break
+    return n
 
 
 def _limit_violations(
@@ -1006,7 +1033,7 @@ class _Ruckig:
         tr = self.scratch if out is None else out
         try:
             res = self.otg.calculate(inp, tr)
-        except RuntimeError:  # ruckig raises on inputs it rejects
+        except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
             return None
         return tr if res in (Result.Working, Result.Finished) else None
 
@@ -1131,7 +1158,7 @@ def _blend_levels(
                 inp.current_velocity, inp.target_velocity = Cl[i][a], Cl[i + 1][b]
                 try:
                     res = otg.calculate(inp, tr)
-                except RuntimeError:  # ruckig raises on inputs it rejects
+                except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
                     res = None
                 good = res in ok and (not near[i] or _within_range(tr, lower, upper))
                 memo[key] = tr.duration if good else math.inf
@@ -1332,7 +1359,7 @@ def _line_profile(
     tr = RuckigTrajectory(1)
     try:
         res = solver.otg1.calculate(inp, tr)
-    except RuntimeError as exc:
+    except (RuntimeError, RuckigError) as exc:
         res = exc
     if res not in (Result.Working, Result.Finished):
         raise TrajectoryError(
@@ -1375,7 +1402,7 @@ def _joint_duration(solver: _Ruckig, j: int, q0: float, v0: float, q1: float, v1
     try:
         res = solver.otg1.calculate(inp, solver.scratch1)
         d = solver.scratch1.duration if res in (Result.Working, Result.Finished) else math.inf
-    except RuntimeError:  # ruckig raises on inputs it rejects
+    except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
         d = math.inf
     memo[key] = d
     return d
@@ -1425,6 +1452,8 @@ def _refine_joints(
                 other_a = max(Da[:j] + Da[j + 1 :])
                 other_b = max(Db[:j] + Db[j + 1 :])
                 here = max(other_a, Da[j]) + max(other_b, Db[j])
+                if other_a + other_b >= here - 1e-9:  # the other joints already take this long
+                    continue
                 v_in = (qk[j] - qa[j]) / Tl[k - 1]
                 v_out = (qb[j] - qk[j]) / Tl[k]
                 tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
@@ -1437,6 +1466,9 @@ def _refine_joints(
                     if v == vk:
                         continue
                     ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
+                    t = max(other_a, ta) + other_b
+                    if t >= here - 1e-9:  # cannot improve, whatever the outgoing segment takes
+                        continue
                     tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
                     t = max(other_a, ta) + max(other_b, tb)
                     if t < here - 1e-9:
@@ -1457,6 +1489,38 @@ def _refine_joints(
 def _near_range(W: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> bool:
     """Whether segment i's waypoints come within _RANGE_MARGIN of a joint limit."""
     return bool(np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN))
+
+
+class _Segment:
+    """One timed segment in the blend search and how far it has been validated."""
+
+    def __init__(self, pieces: tuple[np.ndarray, ...]) -> None:
+        self.pieces = pieces
+        self.violations: list[Violation] = []
+        self.times: np.ndarray | None = None
+
+    def screen(self, limits: Limits, lower: np.ndarray, upper: np.ndarray, checker: Any) -> None:
+        """The exact limit check and the coarse collision levels :data:`_PROBE`."""
+        knots, P, V, A, J = self.pieces
+        te = _extremum_times(knots, P, V, A, J)
+        self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
+        if self.violations or checker is None:
+            return
+        self.times, self.Q = _collision_samples(knots, P, V, A, J, te)
+        self.free = np.ones(len(self.times), dtype=bool)
+        self.todo = np.ones(len(self.times), dtype=bool)
+        _probe_collisions(checker, self.Q, self.free, self.todo, _PROBE, full=False)
+        self._collect(checker)
+
+    def finish(self, checker: Any) -> None:
+        """Check the remaining collision samples (after a passed :meth:`screen`)."""
+        if self.times is not None and self.todo.any():
+            _probe_collisions(checker, self.Q, self.free, self.todo, ())
+            self._collect(checker)
+
+    def _collect(self, checker: Any) -> None:
+        if not self.free.all():
+            self.violations = _collision_violations(self.times, self.Q, self.free, checker, details=False)
 
 
 def _time_blended(
@@ -1486,6 +1550,7 @@ def _time_blended(
     # waypoint stops (after BLEND_REDUCTIONS rounds).
     reductions = [0] * K
     along: list[np.ndarray | None] = [None] * K
+    cap = limits.velocity * (1.0 - 1e-6)
 
     def stops(k: int) -> bool:
         return not moving[k] or reductions[k] >= BLEND_REDUCTIONS
@@ -1498,8 +1563,11 @@ def _time_blended(
             return V0[k]
         a = along[k]
         if r < BLEND_REDUCTIONS - 2:
-            return a + (V0[k] - a) * BLEND_REDUCTION**r
-        return a if r == BLEND_REDUCTIONS - 2 else 0.5 * a
+            v = a + (V0[k] - a) * BLEND_REDUCTION**r
+        else:
+            v = a if r == BLEND_REDUCTIONS - 2 else 0.5 * a
+        # the part along a segment can exceed a joint's limit where the full velocity did not
+        return np.clip(v, -cap, cap)
 
     def blame(k: int, i: int) -> None:
         if along[k] is None:  # the component of the velocity along the failing segment i
@@ -1507,11 +1575,16 @@ def _time_blended(
             along[k] = d * (V0[k] @ d) / (d @ d)
         reductions[k] += 1
 
-    cache: dict[tuple, tuple[tuple[np.ndarray, ...], list[Violation], int, int]] = {}
+    # Each version of a segment (keyed by its end velocities) is timed and checked once. Its limits
+    # are checked exactly at once; its collision samples first only at the coarse levels _PROBE
+    # (a screen, which a failing blend rarely passes), and in full only once every segment has
+    # passed the screen: blends that are reduced again never pay for their fine samples.
+    cache: dict[tuple, _Segment] = {}
 
-    def segment(i: int) -> tuple[tuple[np.ndarray, ...], list[Violation], int, int]:
-        key = (i, stops(i), reductions[i], stops(i + 1), reductions[i + 1])
-        if key not in cache:
+    def segment(i: int) -> _Segment:
+        key = (i, velocity(i).tobytes(), velocity(i + 1).tobytes())
+        seg = cache.get(key)
+        if seg is None:
             if stops(i) and stops(i + 1):
                 pieces = _rest_segment(solver, W[i], W[i + 1])
             else:
@@ -1520,24 +1593,26 @@ def _time_blended(
                     moving[i] = moving[i + 1] = False
                     return segment(i)
                 pieces = _pieces(tr, n)
-            viol: list[Violation] = []
-            n_lim = n_col = 0
+            seg = cache[key] = _Segment(pieces)
             if validate_result:
-                viol, n_lim, n_col = _check(*pieces, bounded, lower, upper, checker, probe=_PROBE, details=False)
-            cache[key] = (pieces, viol, n_lim, n_col)
-        return cache[key]
+                seg.screen(bounded, lower, upper, checker)
+        return seg
 
     while True:
         results = [segment(i) for i in range(K - 1)]
-        bad = [i for i, r in enumerate(results) if r[1]]
+        bad = [i for i, r in enumerate(results) if r.violations]
+        if not bad and validate_result:
+            for r in results:
+                r.finish(checker)
+            bad = [i for i, r in enumerate(results) if r.violations]
         if not bad:
             break
         # Slow down the waypoint each violation lies nearer to (in time along its segment), or the
         # other end if that one already stops.
         slow_these: dict[int, int] = {}
         for i in bad:
-            T_i = results[i][0][0][-1]
-            for v in results[i][1]:
+            T_i = results[i].pieces[0][-1]
+            for v in results[i].violations:
                 near, far = (i, i + 1) if 0.5 * (v.time + v.end_time) < 0.5 * T_i else (i + 1, i)
                 for k in (near, far):
                     if 0 < k < K - 1 and not stops(k):
@@ -1548,11 +1623,11 @@ def _time_blended(
         if not slow_these:  # a failing segment already at rest at both ends: the path itself is bad
             i = bad[0]  # the full report of that segment, naming the colliding pairs
             viol, n_lim, n_col = _check(
-                *results[i][0], bounded, lower, upper, checker, offset=sum(r[0][0][-1] for r in results[:i])
+                *results[i].pieces, bounded, lower, upper, checker, offset=sum(r.pieces[0][-1] for r in results[:i])
             )
-            ValidationReport(tuple(viol or results[i][1]), n_lim, n_col).raise_if_invalid()
+            ValidationReport(tuple(viol or results[i].violations), n_lim, n_col).raise_if_invalid()
     VW = np.array([velocity(k) for k in range(K)])
-    traj = _assemble([r[0] for r in results], W, VW, "blended", names)
+    traj = _assemble([r.pieces for r in results], W, VW, "blended", names)
     if validate_result:
         # The segments were validated one by one above (the same checks validate() runs); what
         # remains is continuity across the joins and knots.

@@ -467,3 +467,18 @@ def test_exact_limit_check_agrees_with_the_1ms_samples(robot, limits, path):
         verdicts.append(exact.ok)
     assert any(verdicts) and not all(verdicts)  # both verdicts occurred
     assert validate(traj, None, limits, sampled=True).n_limit_samples >= traj.duration / 1e-3
+
+
+def test_reduced_blends_stay_within_the_velocity_limit(robot, limits):
+    """A blend reduced to its part along a segment is clipped to the limits: no ruckig error escapes."""
+    W = np.array(
+        [
+            [-1.643, 0.0, -0.101, -0.943, 0.0],
+            [-1.109, 0.0, 0.09, -1.695, 0.0],
+            [0.121, 0.0, -0.25, -1.354, 0.0],
+            [0.796, 0.0, -0.321, -1.059, 0.0],
+        ]
+    )
+    traj = time_path(W, limits, "blended", CorridorChecker(robot, W))
+    assert validate(traj, CorridorChecker(robot, W), limits).ok
+    assert np.all(np.abs(traj.waypoint_velocities) <= limits.velocity)
