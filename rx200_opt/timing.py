@@ -1022,14 +1022,19 @@ class _Ruckig:
         self.inp1.current_acceleration = self.inp1.target_acceleration = [0.0]
 
     def solve(
-        self, q0: np.ndarray, v0: np.ndarray, q1: np.ndarray, v1: np.ndarray, out: RuckigTrajectory | None = None
+        self,
+        q0: np.ndarray | list[float],
+        v0: np.ndarray | list[float],
+        q1: np.ndarray | list[float],
+        v1: np.ndarray | list[float],
+        out: RuckigTrajectory | None = None,
     ) -> RuckigTrajectory | None:
         """The time-optimal state-to-state segment (zero boundary accelerations), or None if none."""
         inp = self.inp
-        inp.current_position = q0.tolist()
-        inp.current_velocity = v0.tolist()
-        inp.target_position = q1.tolist()
-        inp.target_velocity = v1.tolist()
+        inp.current_position = q0 if type(q0) is list else q0.tolist()
+        inp.current_velocity = v0 if type(v0) is list else v0.tolist()
+        inp.target_position = q1 if type(q1) is list else q1.tolist()
+        inp.target_velocity = v1 if type(v1) is list else v1.tolist()
         tr = self.scratch if out is None else out
         try:
             res = self.otg.calculate(inp, tr)
@@ -1042,9 +1047,13 @@ def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
     """A ruckig trajectory as constant-jerk intervals over the union of its joints' phase times.
 
     Each joint's profile is its brake (pre-)profile (2 phases), the main 7-phase profile and its
-    accel (post-)profile (2 phases); after it ruckig holds the final acceleration (zero here).
+    accel (post-)profile (2 phases); after it ruckig holds the final acceleration (zero here). The
+    brake and accel profiles are empty for the states timed here (velocities within the limits,
+    zero accelerations), which is the fast path; the general layout is kept for the others.
     """
-    T = tr.duration
+    rows = _main_rows(tr)
+    if rows is not None:
+        return _intervals(np.array(rows), 8, tr.duration, n)
     rows = []
     for prof in tr.profiles[0]:
         b, c = prof.brake, prof.accel
@@ -1053,22 +1062,87 @@ def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
             b.t + prof.t + c.t + [0.0] + b.p + p[:7] + c.p + [prof.pf] + b.v + v[:7] + c.v + [prof.vf]
             + b.a + a[:7] + c.a + [prof.af] + b.j + prof.j + c.j + [0.0]
         )  # fmt: skip
-    R = np.array(rows)  # (n, 4 * 12 + 12): durations, then p, v, a, j at each phase start
-    ends = np.cumsum(R[:, :12], axis=1)
+    return _intervals(np.array(rows), 12, tr.duration, n)
+
+
+def _main_rows(tr: RuckigTrajectory) -> list[list[float]] | None:
+    """Per joint the 7 phase durations and the hold, then p, v, a, j at each phase start.
+
+    None when a joint has a brake or accel profile.
+    """
+    rows = []
+    for prof in tr.profiles[0]:
+        if prof.brake.duration != 0.0 or prof.accel.duration != 0.0:
+            return None
+        p, v, a = prof.p, prof.v, prof.a
+        p[7], v[7], a[7] = prof.pf, prof.vf, prof.af  # the target state itself, not integrated
+        rows.append([*prof.t, 0.0, *p, *v, *a, *prof.j, 0.0])
+    return rows
+
+
+def _pieces_many(trs: list[RuckigTrajectory], n: int) -> list[tuple[np.ndarray, ...]]:
+    """:func:`_pieces` of several trajectories, evaluated in one numpy pass (the same numbers)."""
+    rows: list[list[float]] = []
+    if not trs:
+        return []
+    for tr in trs:
+        r = _main_rows(tr)
+        if r is None:
+            return [_pieces(tr, n) for tr in trs]
+        rows += r
+    S, m = len(trs), 8
+    T = [tr.duration for tr in trs]
+    R = np.array(rows).reshape(S, n, 5 * m)
+    ends = np.cumsum(R[:, :, :m], axis=2)
+    starts = np.zeros_like(ends)
+    starts[:, :, 1:] = ends[:, :, :-1]
+    active = R[:, :, :m] > 0.0
+    active[:, :, -1] = True
+    Us = []
+    for s in range(S):
+        u = np.sort(starts[s][active[s]])
+        u = u[np.concatenate(((True,), u[1:] != u[:-1])) & (u < T[s])] if T[s] > 0.0 else np.zeros(1)
+        Us.append(u if len(u) and u[0] == 0.0 else np.concatenate(((0.0,), u)))
+    M = max(len(u) for u in Us)
+    Upad = np.array([np.concatenate((u, np.full(M - len(u), u[-1]))) for u in Us])  # (S, M)
+    k = np.minimum((ends[:, :, None, :] <= Upad[:, None, :, None]).sum(axis=3), m - 1)  # (S, n, M)
+    si, ni = np.arange(S)[:, None, None], np.arange(n)[None, :, None]
+    sv = Upad[:, None, :] - starts[si, ni, k]
+    st = R[:, :, m:].reshape(S, n, 4, m)[si, ni, :, k]  # (S, n, M, 4)
+    p0, v0, a0, j = st[..., 0], st[..., 1], st[..., 2], st[..., 3]
+    P = (p0 + sv * (v0 + sv * (a0 / 2 + sv * j / 6))).transpose(0, 2, 1)
+    V = (v0 + sv * (a0 + sv * j / 2)).transpose(0, 2, 1)
+    A = (a0 + sv * j).transpose(0, 2, 1)
+    J = j.transpose(0, 2, 1)
+    out = []
+    for s, u in enumerate(Us):
+        c = len(u)
+        out.append((np.append(u, T[s]), *(np.ascontiguousarray(X[s, :c]) for X in (P, V, A, J))))
+    return out
+
+
+def _intervals(R: np.ndarray, m: int, T: float, n: int) -> tuple[np.ndarray, ...]:
+    """Constant-jerk intervals from per-joint phases.
+
+    ``R`` (n, 5 m) holds m phase durations, then the position, velocity, acceleration and jerk at
+    each phase start; the last phase is the hold.
+    """
+    ends = np.cumsum(R[:, :m], axis=1)
     starts = np.zeros_like(ends)
     starts[:, 1:] = ends[:, :-1]  # exactly the previous end: a phase starts where the last one ends
-    active = R[:, :12] > 0.0
+    active = R[:, :m] > 0.0
     active[:, -1] = True  # the final hold
-    U = np.unique(starts[active])
-    U = U[U < T] if T > 0.0 else np.zeros(1)
+    U = np.sort(starts[active])
+    U = U[np.concatenate(((True,), U[1:] != U[:-1])) & (U < T)] if T > 0.0 else np.zeros(1)
     if len(U) == 0 or U[0] != 0.0:
         U = np.concatenate(((0.0,), U))
     # phase of each joint at each interval start: the phases that have ended by then are behind
-    # it (zero-length phases end where they start); past its last phase a joint holds (phase 11)
-    k = np.minimum((ends[:, None, :] <= U[None, :, None]).sum(axis=2), 11)  # (n, M)
+    # it (zero-length phases end where they start); past its last phase a joint holds
+    k = np.minimum((ends[:, None, :] <= U[None, :, None]).sum(axis=2), m - 1)  # (n, M)
     rowsel = np.arange(n)[:, None]
     s = U[None, :] - starts[rowsel, k]
-    p0, v0, a0, j = (R[rowsel, 12 * (i + 1) + k] for i in range(4))
+    st = R[:, m:].reshape(n, 4, m)[rowsel, :, k]  # (n, M, 4): the state at each phase start
+    p0, v0, a0, j = st[..., 0], st[..., 1], st[..., 2], st[..., 3]
     P = (p0 + s * (v0 + s * (a0 / 2 + s * j / 6))).T
     V = (v0 + s * (a0 + s * j / 2)).T
     A = (a0 + s * j).T
@@ -1140,11 +1214,7 @@ def _blend_levels(
     memo: dict[tuple[int, int, int], float] = {}
     # Ruckig's position extrema cost more than a solve; ask only near the joint range. This is a
     # filter for the search; the validation afterwards checks the range exactly either way.
-    near = [
-        lower is not None
-        and bool(np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN))
-        for i in range(K - 1)
-    ]
+    near = _near_ranges(W, lower, upper)
     Wl = W.tolist()
     Cl = [c.tolist() for c in cands]
 
@@ -1374,6 +1444,29 @@ def _rest_duration(solver: _Ruckig, q0: np.ndarray, q1: np.ndarray) -> float:
     return float(_line_profile(solver, q0, q1).duration)
 
 
+def _rest_durations(solver: _Ruckig, W: np.ndarray) -> np.ndarray:
+    """:func:`_rest_duration` of every segment of ``W`` (K-1,) [s]: the 1-DOF limits all at once."""
+    ad = np.abs(np.diff(W, axis=0))
+    lim = solver.limits
+    with np.errstate(divide="ignore"):
+        per = [np.min(x / ad, axis=1).tolist() for x in (lim.velocity, lim.acceleration, lim.jerk)]
+    inp, otg, tr = solver.inp1, solver.otg1, solver.scratch1
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
+    inp.minimum_duration = None
+    out = []
+    for i, (v, a, j) in enumerate(zip(*per, strict=True)):
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+        try:
+            res = otg.calculate(inp, tr)
+        except (RuntimeError, RuckigError):
+            res = None
+        if res not in (Result.Working, Result.Finished):
+            return np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(len(W) - 1)])  # its error
+        out.append(tr.duration)
+    return np.array(out)
+
+
 def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
     segs = [_rest_segment(solver, W[i], W[i + 1]) for i in range(len(W) - 1)]
     return _assemble(segs, W, np.zeros_like(W), "rest", solver.limits.joint_names)
@@ -1432,12 +1525,12 @@ def _refine_joints(
     Tl = T_rest.tolist()
     D = [[_joint_duration(solver, j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j]) for j in range(n)]
          for i in range(K - 1)]  # fmt: skip
-    near = [lower is not None and _near_range(W, i, lower, upper) for i in range(K - 1)]
+    near = _near_ranges(W, lower, upper)
 
     def true_duration(i: int, v0: list[float], v1: list[float]) -> float:
         if not any(v0) and not any(v1):
             return Tl[i]
-        tr = solver.solve(W[i], np.array(v0), W[i + 1], np.array(v1))
+        tr = solver.solve(Wl[i], v0, Wl[i + 1], v1)
         if tr is None or (near[i] and not _within_range(tr, lower, upper)):
             return math.inf
         return tr.duration
@@ -1486,9 +1579,12 @@ def _refine_joints(
     return np.array(Vl)
 
 
-def _near_range(W: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> bool:
-    """Whether segment i's waypoints come within _RANGE_MARGIN of a joint limit."""
-    return bool(np.any(np.minimum(W[i : i + 2].min(axis=0) - lower, upper - W[i : i + 2].max(axis=0)) < _RANGE_MARGIN))
+def _near_ranges(W: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None) -> list[bool]:
+    """Whether each segment's waypoints come within _RANGE_MARGIN of a joint limit (K-1,)."""
+    if lower is None:
+        return [False] * (len(W) - 1)
+    lo, hi = np.minimum(W[:-1], W[1:]), np.maximum(W[:-1], W[1:])
+    return np.any(np.minimum(lo - lower, upper - hi) < _RANGE_MARGIN, axis=1).tolist()
 
 
 class _Segment:
@@ -1535,7 +1631,7 @@ def _time_blended(
 ) -> Trajectory:
     K, n = W.shape
     names = limits.joint_names
-    T_rest = np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(K - 1)])
+    T_rest = _rest_durations(solver, W)
     cands = _vertex_candidates(W, T_rest, limits.velocity)
     levels = _blend_levels(solver, W, cands, T_rest, lower, upper)
     V0 = np.array([cands[k][levels[k]] for k in range(K)])
@@ -1597,6 +1693,15 @@ def _time_blended(
             if validate_result:
                 seg.screen(bounded, lower, upper, checker)
         return seg
+
+    # the first round's segments in one batch
+    batch = [i for i in range(K - 1) if not (stops(i) and stops(i + 1))]
+    trs = [solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n)) for i in batch]
+    if batch and all(tr is not None for tr in trs):
+        for i, pieces in zip(batch, _pieces_many(trs, n), strict=True):
+            seg = cache[(i, velocity(i).tobytes(), velocity(i + 1).tobytes())] = _Segment(pieces)
+            if validate_result:
+                seg.screen(bounded, lower, upper, checker)
 
     while True:
         results = [segment(i) for i in range(K - 1)]
