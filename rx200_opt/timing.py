@@ -1199,8 +1199,10 @@ def _blend_levels(
     T_rest: np.ndarray,
     lower: np.ndarray | None,
     upper: np.ndarray | None,
-) -> list[int]:
+) -> tuple[list[int], list[float]]:
     """The pass-through candidates (indices into each ladder) giving the shortest chain.
+
+    Returns the candidate index per waypoint and the durations of the chain's segments [s].
 
     A segment's duration depends only on the velocities at its two ends, so over a ladder the least
     total is found exactly by dynamic programming. It runs on the coarse rungs
@@ -1259,7 +1261,7 @@ def _blend_levels(
                         here, levels[k], changed = t, c, True
         if not changed:
             break
-    return levels
+    return levels, [cost(i, levels[i], levels[i + 1]) for i in range(K - 1)]
 
 
 def _assemble(segments: list[tuple[np.ndarray, ...]], W: np.ndarray, VW: np.ndarray, method: str,
@@ -1502,7 +1504,13 @@ def _joint_duration(solver: _Ruckig, j: int, q0: float, v0: float, q1: float, v1
 
 
 def _refine_joints(
-    solver: _Ruckig, W: np.ndarray, V: np.ndarray, T_rest: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    solver: _Ruckig,
+    W: np.ndarray,
+    V: np.ndarray,
+    T_rest: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    durations: list[float] | None = None,
 ) -> np.ndarray:
     """Improve the pass-through velocities joint by joint (coordinate descent).
 
@@ -1535,7 +1543,7 @@ def _refine_joints(
             return math.inf
         return tr.duration
 
-    S = [true_duration(i, Vl[i], Vl[i + 1]) for i in range(K - 1)]
+    S = [true_duration(i, Vl[i], Vl[i + 1]) for i in range(K - 1)] if durations is None else list(durations)
     for k in range(1, K - 1):
         qa, qk, qb = Wl[k - 1], Wl[k], Wl[k + 1]
         for _step in range(n):
@@ -1547,6 +1555,7 @@ def _refine_joints(
                 here = max(other_a, Da[j]) + max(other_b, Db[j])
                 if other_a + other_b >= here - 1e-9:  # the other joints already take this long
                     continue
+                b_first = Db[j] - other_b > Da[j] - other_a
                 v_in = (qk[j] - qa[j]) / Tl[k - 1]
                 v_out = (qb[j] - qk[j]) / Tl[k]
                 tangent = (qb[j] - qa[j]) / (Tl[k - 1] + Tl[k])
@@ -1558,19 +1567,34 @@ def _refine_joints(
                     v = min(max(v, -cap[j]), cap[j])
                     if v == vk:
                         continue
-                    ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
-                    t = max(other_a, ta) + other_b
-                    if t >= here - 1e-9:  # cannot improve, whatever the outgoing segment takes
-                        continue
-                    tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
+                    # the side where joint j is more of a bottleneck first: if that one alone
+                    # already rules the trial out, the other side's call is skipped
+                    if b_first:
+                        tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
+                        if other_a + max(other_b, tb) >= here - 1e-9:
+                            continue
+                        ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
+                    else:
+                        ta = _joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
+                        if max(other_a, ta) + other_b >= here - 1e-9:
+                            continue
+                        tb = _joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
                     t = max(other_a, ta) + max(other_b, tb)
                     if t < here - 1e-9:
                         screened.append((t, v, ta, tb))
                 # the joints' own durations screen the trials; all joints together decide
-                for _t, v, ta, tb in sorted(screened)[:3]:
+                # a synchronised segment takes at least as long as each of its joints alone: the
+                # screened bound t and, once sa is known, sa + max(other_b, tb) skip hopeless calls
+                budget = S[k - 1] + S[k] - 1e-9
+                for t, v, ta, tb in sorted(screened)[:3]:
+                    if t >= budget:
+                        break
                     vnew = [*Vl[k][:j], v, *Vl[k][j + 1 :]]
-                    sa, sb = true_duration(k - 1, Vl[k - 1], vnew), true_duration(k, vnew, Vl[k + 1])
-                    if sa + sb < S[k - 1] + S[k] - 1e-9:
+                    sa = true_duration(k - 1, Vl[k - 1], vnew)
+                    if sa + max(other_b, tb) >= budget:
+                        continue
+                    sb = true_duration(k, vnew, Vl[k + 1])
+                    if sa + sb < budget:
                         Vl[k], Da[j], Db[j], S[k - 1], S[k] = vnew, ta, tb, sa, sb
                         improved = True
                         break
@@ -1633,10 +1657,10 @@ def _time_blended(
     names = limits.joint_names
     T_rest = _rest_durations(solver, W)
     cands = _vertex_candidates(W, T_rest, limits.velocity)
-    levels = _blend_levels(solver, W, cands, T_rest, lower, upper)
+    levels, durations = _blend_levels(solver, W, cands, T_rest, lower, upper)
     V0 = np.array([cands[k][levels[k]] for k in range(K)])
     if refine and K > 2:
-        V0 = _refine_joints(solver, W, V0, T_rest, lower, upper)
+        V0 = _refine_joints(solver, W, V0, T_rest, lower, upper, durations)
     moving = [bool(np.any(V0[k] != 0.0)) for k in range(K)]
     bounded = _with_bounds(limits, lower, upper)
 
