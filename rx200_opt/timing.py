@@ -32,6 +32,7 @@ A trajectory is stored exactly, as ruckig computes it: piecewise constant jerk. 
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -673,6 +674,7 @@ def _check(
     probe: tuple[int, ...] = (),
     sampled: bool = False,
     details: bool = True,
+    starts: list[int] | None = None,
 ) -> tuple[list[Violation], int, int]:
     """Limit and collision violations of constant-jerk intervals (local times, reported + offset).
 
@@ -702,6 +704,9 @@ def _check(
         sampled: Check the limits at the 1 ms samples (plus knots and extrema) even when the exact
             check finds nothing (the same verdict, at more cost).
         details: Name the colliding pairs in collision violations (``checker.contacts``).
+        starts: First interval of each waypoint-to-waypoint segment: the collision samples are
+            then spaced segment by segment, each segment's own ends included (the samples the
+            blend search checks), rather than along the whole trajectory.
 
     Returns:
         The violations, the number of limit samples and the number of collision samples.
@@ -711,7 +716,19 @@ def _check(
     out: list[Violation] = []
     n_col = 0
     if checker is not None:
-        times, Qc = _collision_samples(knots, P, V, A, J, te)
+        if starts is None or len(starts) < 2:
+            times, Qc = _collision_samples(knots, P, V, A, J, te)
+        else:  # segment by segment, as the blend search checked them
+            parts = []
+            for a, b in itertools.pairwise((*starts, len(P))):
+                k0 = knots[a]
+                kl = knots[a : b + 1] - k0
+                tl, Ql = _collision_samples(
+                    kl, P[a:b], V[a:b], A[a:b], J[a:b], _extremum_times(kl, *(X[a:b] for X in (P, V, A, J)))
+                )
+                parts.append((tl + k0, Ql))
+            times = np.concatenate([p[0] for p in parts])
+            Qc = np.vstack([p[1] for p in parts])
         free = np.ones(len(times), dtype=bool)
         todo = np.ones(len(times), dtype=bool)
         n_col = _probe_collisions(checker, Qc, free, todo, probe)
@@ -922,7 +939,10 @@ def validate(
       acceleration limits.
     * Collisions (with a checker): one batched ``checker.are_free`` call on samples at
       most :data:`COLLISION_STEP` (0.005 rad, max over joints) of joint motion apart, with the
-      checker's own margin.
+      checker's own margin. The samples are spaced segment by segment (waypoint to waypoint, both
+      ends included): exactly the configurations :func:`time_path`'s blend search checked, so
+      what it returns passes here too (two different sample sets of the same density can
+      disagree on a graze thinner than the spacing).
 
     Args:
         traj: The trajectory.
@@ -963,6 +983,7 @@ def validate(
         upper,
         checker,
         sampled=sampled,
+        starts=np.flatnonzero(np.diff(traj.segment, prepend=traj.segment[0] - 1)).tolist(),
     )
     violations += _continuity_violations(traj, limits)
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
