@@ -482,3 +482,34 @@ def test_reduced_blends_stay_within_the_velocity_limit(robot, limits):
     traj = time_path(W, limits, "blended", CorridorChecker(robot, W))
     assert validate(traj, CorridorChecker(robot, W), limits).ok
     assert np.all(np.abs(traj.waypoint_velocities) <= limits.velocity)
+
+
+class RecordingChecker(BoxChecker):
+    """A BoxChecker that keeps every configuration it was asked about."""
+
+    def __init__(self, robot, boxes=()):
+        super().__init__(robot, boxes)
+        self.seen = []
+
+    def are_free(self, Q):
+        self.seen.append(np.array(Q, float))
+        return super().are_free(Q)
+
+
+def test_validate_checks_the_configurations_time_path_checked(robot, limits, path):
+    """validate() samples the same configurations the blend search checked (to rounding)."""
+    free = time_path(path, limits, "blended", robot=robot)
+    t = np.linspace(free.waypoint_times[1], free.waypoint_times[3], 400)
+    q, _, _ = free.sample(t)
+    d = np.minimum(segment_distance(q, path[1], path[2]), segment_distance(q, path[2], path[3]))
+    k = int(np.argmax(d))
+    h = min(0.5 * d[k], COLLISION_STEP)
+    box = [(q[k] - h, q[k] + h)]  # on the bulge of one blend, off the polyline: that blend is reduced
+    search = RecordingChecker(robot, box)
+    traj = time_path(path, limits, "blended", search)
+    again = RecordingChecker(robot, box)
+    assert validate(traj, again, limits).ok
+    seen, checked = np.vstack(search.seen), np.vstack(again.seen)
+    assert len(seen) > len(checked)  # the search also checked the blends it gave up
+    nearest = np.array([np.abs(seen - q).max(axis=1).min() for q in checked])
+    assert nearest.max() < 1e-9
