@@ -750,9 +750,20 @@ def _extremum_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarr
 def _collision_samples(
     knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Collision sample times (at most :data:`COLLISION_STEP` apart) and their configurations."""
-    # 1 ms samples with the knots and extrema ``te`` among them: each joint is monotone between two
-    grid = np.unique(np.concatenate((np.arange(0.0, knots[-1], LIMIT_SAMPLE_PERIOD), te)))
+    """Collision sample times (at most :data:`COLLISION_STEP` apart) and their configurations.
+
+    The motion is measured along a grid of period ``h`` with the knots and the extrema ``te`` among
+    its times, so each joint is monotone between two grid times and the sum of the largest joint
+    steps bounds every joint's motion. Inside a grid step a joint moves at most
+    ``a_max h^2 / 8`` off the straight line the interpolation assumes (``a_max``: the largest
+    |acceleration| of the trajectory, exact per constant-jerk interval), twice for the two ends
+    of a sample interval; ``h`` keeps that within the 1 % slack of :func:`_collision_times`.
+    """
+    dt = np.diff(knots)[:, None]
+    a_max = float(max(np.abs(A).max(initial=0.0), np.abs(A + dt * J).max(initial=0.0)))
+    h = math.sqrt(0.04 * COLLISION_STEP / a_max) if a_max > 0.0 else float(knots[-1])
+    h = max(h, 1e-5)  # a bound on the grid's size only: 1e-5 s is exact up to 2e4 rad/s^2
+    grid = np.unique(np.concatenate((np.arange(0.0, knots[-1], h), te)))
     times = _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
     return times, _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
 
@@ -839,7 +850,8 @@ def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Times whose configurations are at most :data:`COLLISION_STEP` of joint motion apart.
 
     Args:
-        t: Dense sample times (N,), sorted, from 0 to the end, at most 1 ms apart [s].
+        t: Dense sample times (N,), sorted, from 0 to the end, each joint monotone between two
+            (see :func:`_collision_samples` for how dense) [s].
         q: The configurations there (N, n) [rad].
     """
     T = t[-1]
