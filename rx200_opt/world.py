@@ -28,8 +28,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from rx200_opt.errors import CollisionError, InputError, TaskError
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations
+from rx200_opt.errors import CollisionError, TaskError
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_rng, as_scalar
 
 #: Playback rate of :meth:`World.execute` [Hz]; 1 ms steps move the tool at most a few tenths of a mm.
 PLAYBACK_RATE = 1000.0
@@ -240,12 +240,9 @@ class Detector:
     """
 
     def __init__(self, position_sigma: float = 0.0, yaw_sigma: float = 0.0, seed: int = 0) -> None:
-        for name, v in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
-            if not np.isfinite(v) or v < 0:
-                raise InputError(f"{name} must be a finite value >= 0, got {v}")
-        self.position_sigma = float(position_sigma)
-        self.yaw_sigma = float(yaw_sigma)
-        self._rng = np.random.default_rng(seed)
+        self.position_sigma = as_scalar(position_sigma, "position_sigma", nonnegative=True, unit="m")
+        self.yaw_sigma = as_scalar(yaw_sigma, "yaw_sigma", nonnegative=True, unit="rad")
+        self._rng = as_rng(seed, "seed")
 
     def detect(self, world: World) -> list[Detection]:
         """Every block on the board or on other blocks (not the one in the gripper)."""
@@ -294,8 +291,7 @@ class World:
         self.robot: Robot = self.checker.robot
         self.scene = self.checker.scene
         self.q = np.zeros(self.robot.nq) if self.q is None else as_configurations(self.q)[0][0].copy()
-        if not np.isfinite(self.rate) or self.rate <= 0:
-            raise InputError(f"rate must be a positive playback rate [Hz], got {self.rate}")
+        self.rate = as_scalar(self.rate, "rate", positive=True, unit="Hz", hint="the playback rate")
         self.gripper = GripperGeometry.from_robot(self.robot)
         # The world's physics: true contact (no margin) between every link, block and the board. The
         # planning checker keeps its safety margin; this one only fails on real touching.

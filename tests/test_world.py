@@ -245,3 +245,14 @@ def test_tilting_a_column_fails_loudly(robot):
     q1[3] += 0.3  # wrist_angle: the pitch changes
     with pytest.raises(TaskError, match="column tilts"):
         w.execute(time_path(np.array([w.q, q1]), robot=robot), exclude=("c0",))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"position_sigma": "x"}, {"position_sigma": float("nan")}, {"yaw_sigma": -0.1}, {"seed": -1}, {"seed": 1.5}],
+)
+def test_detector_rejects_bad_settings(kwargs):
+    """A non-numeric, negative or non-finite sigma, or a bad seed, raises InputError naming it."""
+    name = next(iter(kwargs))
+    with pytest.raises(InputError, match=name):
+        Detector(**kwargs)

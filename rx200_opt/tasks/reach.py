@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rx200_opt.errors import IKError, InputError, TaskError
-from rx200_opt.robot import Robot
+from rx200_opt.errors import IKError, TaskError
+from rx200_opt.robot import Robot, as_scalar
 from rx200_opt.scene import LARGE_BLOCK, Block, Scene
 from rx200_opt.tasks.grasps import backed_off, grasp_targets, place_targets
 from rx200_opt.world import GripperGeometry
@@ -131,12 +131,7 @@ def tallest_tower(robot: Robot | None = None, size: float = LARGE_BLOCK) -> Reac
     Raises:
         InputError: A size that is not in (0, 0.2] m.
     """
-    try:
-        size = float(size)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"size must be a block side in metres, got {size!r}") from exc
-    if not (math.isfinite(size) and 0.0 < size <= 0.2):
-        raise InputError(f"size must be in (0, 0.2] m, got {size}")
+    size = as_scalar(size, "size", positive=True, maximum=0.2, unit="m", hint="a block side in metres")
     robot = Robot() if robot is None else robot
     key = (robot.urdf_text, size)
     if key not in _CACHE:
