@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
+import coal
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -301,6 +302,11 @@ class World:
         # blocks standing on the carried one (a small tower lifted by its bottom block): name and pose
         # in the tool frame; they stay resting blocks of the scene, moved with the gripper
         self._riders: list[tuple[str, np.ndarray]] = []
+        # true-contact Box-Box tests of the riders (rider_contacts): one request/result, boxes by size
+        self._coal_request = coal.CollisionRequest()
+        self._coal_request.security_margin = 0.0
+        self._coal_result = coal.CollisionResult()
+        self._coal_boxes: dict[float, coal.Box] = {}
 
     # ------------------------------------------------------------------ state
     @property
@@ -340,6 +346,72 @@ class World:
             Tb = T @ T_tr
             self.scene.move_block(name, tuple(Tb[:3, 3]), _upright_yaw(Tb[:3, :3]))
 
+    def rider_contacts(self, Q: npt.ArrayLike, exclude: Iterable[str] = ()) -> tuple[int, str, str] | None:
+        """The first configuration of ``Q`` at which a block riding on the carried one touches something.
+
+        Each rider (:attr:`riders`, posed with the gripper) is checked for true contact (no margin,
+        as :attr:`physics`) against the board and every resting block outside the column and outside
+        ``exclude``. The column's own blocks are not checked against each other: each stands on the
+        one below (kept :data:`RIDER_GAP` apart). The held block itself needs no check here:
+        :attr:`physics` already checks it against the board and the blocks.
+
+        The scene's collision checkers hold one carried block, and the riders are resting blocks to
+        them, which they never check against each other or the board. So the riders are checked
+        here directly: the board in closed form (a cube touches the board's top, z = 0, when its
+        lowest corner reaches it; the board slab is far wider than the arm's reach), a block by a
+        bounding-sphere screen on all samples at once in numpy and then coal's exact Box-Box test,
+        with one reused request/result, only where the spheres meet. That is far cheaper than a
+        second checker's broadphase per sample, which would also have to be resynchronised with
+        every rider move.
+
+        Args:
+            Q: Configurations (N, 5) [rad], in time order.
+            exclude: Blocks not checked (those the motion leaves out).
+
+        Returns:
+            ``(index, rider, other)`` of the first contact (``other`` a block name or ``"board"``),
+            or None when the column stays clear (or nothing rides on the carried block).
+        """
+        if not self._riders:
+            return None
+        Q = as_configurations(Q, self.robot.nq)[0]
+        T = np.asarray(self.robot.fk(Q), dtype=float).reshape(-1, 4, 4)
+        skip = {self.held, *self.riders, *exclude}
+        others = [b for name, b in self.scene.blocks.items() if name not in skip]
+        req, res = self._coal_request, self._coal_result
+        first: tuple[int, str, str] | None = None
+        for name, T_tr in self._riders:
+            size = self.scene.block(name).size
+            Tr = T @ T_tr
+            c = Tr[:, :3, 3]
+            low = c[:, 2] - 0.5 * size * np.abs(Tr[:, 2, :3]).sum(axis=1)
+            hit = np.flatnonzero(low <= 0.0)
+            if hit.size and (first is None or hit[0] < first[0]):
+                first = (int(hit[0]), name, "board")
+            box = self._coal_box(size)
+            for o in others:
+                reach = (size + o.size) * np.sqrt(3.0) / 2.0
+                near = np.flatnonzero(np.linalg.norm(c - np.asarray(o.position, dtype=float), axis=1) <= reach)
+                if not near.size or (first is not None and near[0] >= first[0]):
+                    continue
+                P = o.pose
+                tf_o = coal.Transform3s(P[:3, :3], P[:3, 3])
+                box_o = self._coal_box(o.size)
+                for i in near:
+                    if first is not None and i >= first[0]:
+                        break
+                    res.clear()
+                    if coal.collide(box, coal.Transform3s(Tr[i, :3, :3], c[i]), box_o, tf_o, req, res):
+                        first = (int(i), name, o.name)
+                        break
+        return first
+
+    def _coal_box(self, size: float) -> coal.Box:
+        box = self._coal_boxes.get(size)
+        if box is None:
+            box = self._coal_boxes[size] = coal.Box(size, size, size)
+        return box
+
     def tool_pose(self, q: npt.ArrayLike | None = None) -> np.ndarray:
         """Pose of the tool frame (4, 4) at ``q`` (the current configuration by default)."""
         return self.robot.fk(self.q if q is None else q)
@@ -366,8 +438,10 @@ class World:
         """Play a timed trajectory back at :attr:`rate`, moving the carried block with the gripper.
 
         Every sample is checked for true contact (no margin; the blocks in ``exclude`` left out) and
-        against the joint limits. A ``guard`` (a predicate on the configuration) stops the motion at
-        the first sample where it holds: the guarded descent of the place technique. The arm stops
+        against the joint limits; the blocks riding on a carried column are checked against the
+        board and the other blocks too (:meth:`rider_contacts`). A ``guard`` (a predicate on the
+        configuration) stops the motion at the first sample where it holds: the guarded descent of
+        the place technique. The arm stops
         there at once (the servos' own deceleration is not modelled; descents are slow).
 
         Args:
@@ -388,10 +462,15 @@ class World:
         ts = np.linspace(0.0, duration, n)
         Q = np.asarray(trajectory.sample(ts)[0], dtype=float).reshape(n, -1)
         with self.physics.excluding(*exclude):
+            rider_hit = self.rider_contacts(Q, exclude)
             if self._riders:
-                # the lifted column moves sample by sample, so each sample is checked on its own
+                # the lifted column moves sample by sample, so each sample is checked on its own, up
+                # to the first sample where a rider touches a block or the board (rider_contacts)
                 free = np.ones(n, dtype=bool)
-                for i, q in enumerate(Q):
+                last = n if rider_hit is None else rider_hit[0]
+                if rider_hit is not None:
+                    free[last] = False
+                for i, q in enumerate(Q[:last]):
                     self._move_riders(q)
                     tilt = _tilt(self.tool_pose(q) @ self.scene.T_grasp_carried)
                     if tilt > COLUMN_TILT:
@@ -403,6 +482,7 @@ class World:
                         )
                     if not self.physics.is_free(q):
                         free[i] = False
+                        rider_hit = None
                         break
             else:
                 free = self.physics.are_free(Q)
@@ -414,7 +494,10 @@ class World:
                         stop = i
                         break
             if first_hit < stop:
-                pairs = self.physics.contacts(Q[first_hit]) or [("?", "?")]
+                if rider_hit is not None and rider_hit[0] == first_hit:
+                    pairs = [rider_hit[1:]]
+                else:
+                    pairs = self.physics.contacts(Q[first_hit]) or [("?", "?")]
                 k = max(first_hit - 1, 0)
                 self.q = Q[k].copy()
                 if self._riders:

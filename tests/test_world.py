@@ -256,3 +256,59 @@ def test_detector_rejects_bad_settings(kwargs):
     name = next(iter(kwargs))
     with pytest.raises(InputError, match=name):
         Detector(**kwargs)
+
+
+def column_sweep(robot, turn=0.4):
+    """A lifted column, a waist turn carrying it and the rider's pose partway through [m]."""
+    w = column_world(robot)
+    q1 = w.q.copy()
+    q1[0] += turn
+    traj = time_path(np.array([w.q, q1]), robot=robot)
+    T_rider = robot.fk(traj.sample(0.5 * traj.duration)[0]) @ w._riders[0][1]
+    return w, traj, T_rider[:3, 3]
+
+
+def test_a_column_carried_into_a_block_fails_loudly(robot):
+    """A rider of a carried column meeting another block raises with the time and the pair."""
+    w, traj, rider_mid = column_sweep(robot)
+    w.scene.add_block(Block("shelf", tuple(rider_mid), size=SMALL_BLOCK))  # only the rider's path crosses it
+    hit = w.rider_contacts(traj.sample(np.linspace(0.0, traj.duration, 200))[0], exclude=("c0",))
+    assert hit is not None and hit[1:] == ("c1", "shelf")
+    with pytest.raises(CollisionError, match=r"collision at t = [0-9.]+ s .*'c1' and 'shelf'"):
+        w.execute(traj, exclude=("c0",), label="turn")
+    assert 0.0 < w.clock < traj.duration
+    assert w.rider_contacts(w.q[None]) is None  # left at the last sample clear of the shelf
+
+
+def test_a_column_carried_clear_of_a_block_plays(robot):
+    """A column whose riders pass beside another block plays through, and no contact is reported."""
+    w, traj, rider_mid = column_sweep(robot)
+    w.scene.add_block(Block("shelf", tuple(rider_mid + np.array([0.0, 0.0, 0.04])), size=SMALL_BLOCK))  # over it
+    assert w.rider_contacts(traj.sample(np.linspace(0.0, traj.duration, 200))[0], exclude=("c0",)) is None
+    ex = w.execute(traj, exclude=("c0",))
+    assert not ex.stopped and ex.duration == pytest.approx(traj.duration)
+
+
+def test_a_rider_lowered_onto_the_board_is_a_contact(robot):
+    """A configuration that would put a rider's bottom at or below the board is reported against the board."""
+    w = column_world(robot)
+    T = w.tool_pose()
+    T[2, 3] -= w.scene.block("c1").position[2] - 0.5 * LARGE_BLOCK + 0.002  # the rider 2 mm into the board
+    q_low = min((s.q for s in ik.analytic(robot, T)), key=lambda q: float(np.sum((q - w.q) ** 2)))
+    assert w.rider_contacts(q_low[None]) == (0, "c1", "board")
+    assert w.rider_contacts(w.q[None]) is None
+
+
+def test_a_planned_column_move_into_a_block_is_refused_before_it_moves(robot):
+    """The motion layer checks a column's riders before playing: a move into a block raises, the arm stays."""
+    from rx200_opt.tasks.motion import Mover
+
+    w, _, rider_mid = column_sweep(robot)
+    w.scene.add_block(Block("shelf", tuple(rider_mid), size=SMALL_BLOCK))
+    q0, clock = w.q.copy(), w.clock
+    q1 = w.q.copy()
+    q1[0] += 0.4
+    with pytest.raises(CollisionError, match=r"'c1' touches 'shelf'.*nothing moved"):
+        Mover(w).joint_move(q1, "turn", exclude=("c0",))
+    np.testing.assert_array_equal(w.q, q0)
+    assert w.clock == clock

@@ -16,7 +16,7 @@ import numpy as np
 from ruckig import RuckigError  # time_path lets some escape unwrapped (reported); guarded here
 
 from rx200_opt import ik
-from rx200_opt.errors import IKError, PlanningError, TaskError, TrajectoryError
+from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, TrajectoryError
 from rx200_opt.planning import plan
 from rx200_opt.timing import Limits, Trajectory, time_path
 from rx200_opt.world import World
@@ -65,8 +65,11 @@ class Mover:
         motions: Every motion played, in order.
 
     While the world carries a column (:attr:`World.riders`), its riders are left out of the planning
-    checks (the planning scene has one carried block); the world's playback still checks them against
-    the arm, sample by sample.
+    checker (the planning scene has one carried block); every timed motion is then checked with
+    :meth:`World.rider_contacts` (riders against the board and the other blocks, true contact) before
+    it is played, and raises :class:`~rx200_opt.errors.CollisionError` without moving anything; the
+    playback checks the riders against the arm, sample by sample. A guarded motion is checked to its
+    end, so a hit past the point where the guard would stop it is still refused (conservative).
     """
 
     world: World
@@ -119,6 +122,21 @@ class Mover:
         exclude_world: Iterable[str],
         guard: Callable[[np.ndarray], bool] | None,
     ) -> Motion:
+        exclude_world = tuple(exclude_world)
+        if self.world.riders:
+            # the planning checker holds one carried block, so the column's riders are checked here,
+            # before anything moves, on the samples the playback will check (the same true-contact test)
+            t0 = time.perf_counter()
+            n = max(2, int(np.ceil(traj.duration * self.world.rate)) + 1)
+            ts = np.linspace(0.0, traj.duration, n)
+            hit = self.world.rider_contacts(np.asarray(traj.sample(ts)[0]).reshape(n, -1), exclude_world)
+            planning_time += time.perf_counter() - t0
+            if hit is not None:
+                i, a, b = hit
+                raise CollisionError(
+                    f"{label}: the planned motion carries the column into a collision: {a!r} touches {b!r} "
+                    f"at t = {ts[i]:.3f} s of {traj.duration:.3f} s (nothing moved); plan the column around it"
+                )
         ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label)
         m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped)
         self.motions.append(m)
