@@ -641,23 +641,18 @@ def _eval_intervals(
 
 
 def _stationary_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """Times inside intervals where some joint's velocity or position is extremal (exact checks)."""
+    """Times inside intervals where some joint's velocity or position is extremal (exact checks).
+
+    Velocity extremum: ``a + j s = 0``; position extrema: ``v + a s + j s^2 / 2 = 0`` (both roots,
+    or ``-v / a`` where the jerk is zero). Candidates that are not finite or not strictly inside
+    their interval are dropped (NaN and inf fail the comparisons).
+    """
     dt = np.diff(knots)[:, None]
-    out = []
-    # velocity extremum: a + j s = 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = -A / J
-    ok = np.isfinite(s) & (s > 0) & (s < dt)
-    out.append((knots[:-1, None] + s)[ok])
-    # position extrema: v + a s + j s^2 / 2 = 0
-    a2, b, c = J / 2, A, V
-    disc = b * b - 4 * a2 * c
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
-        for s in ((-b + sq) / (2 * a2), (-b - sq) / (2 * a2), np.where(b != 0, -c / b, np.nan)):
-            ok = np.isfinite(s) & (s > 0) & (s < dt)
-            out.append((knots[:-1, None] + s)[ok])
-    return np.concatenate(out) if out else np.empty(0)
+        sq = np.sqrt(A * A - 2.0 * J * V)
+        S = np.stack((-A / J, (-A + sq) / J, (-A - sq) / J, -V / A))
+        ok = (S > 0.0) & (S < dt)
+    return (knots[:-1, None] + S)[ok]
 
 
 def _check(
@@ -779,14 +774,13 @@ def _probe_collisions(
     """
     n = 0
     for stride in (*strides, 1) if full else strides:
-        level = np.zeros(len(Q), dtype=bool)
-        level[::stride] = True
-        level &= todo
-        if level.any():
-            free[level] = _are_free(checker, Q[level])
-            todo &= ~level
-            n += int(level.sum())
-            if not free.all():
+        idx = np.flatnonzero(todo[::stride]) * stride
+        if idx.size:
+            res = _are_free(checker, Q[idx])
+            free[idx] = res
+            todo[idx] = False
+            n += idx.size
+            if not res.all():
                 break
     return n
 
