@@ -110,6 +110,9 @@ BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
 BLEND_REDUCTION = 0.7
 BLEND_REDUCTIONS = 6
 
+#: Ruckig's results that carry a trajectory.
+_OK = (Result.Working, Result.Finished)
+
 Method = Literal["blended", "rest", "fixed"]
 _METHODS = ("blended", "rest", "fixed")
 
@@ -1067,7 +1070,7 @@ class _Ruckig:
             res = self.otg.calculate(inp, tr)
         except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
             return None
-        return tr if res in (Result.Working, Result.Finished) else None
+        return tr if res in _OK else None
 
 
 def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
@@ -1240,7 +1243,7 @@ def _blend_levels(
     """
     K = len(W)
     inp, otg, tr = solver.inp, solver.otg, solver.scratch
-    ok = (Result.Working, Result.Finished)
+    ok = _OK
     memo: dict[tuple[int, int, int], float] = {}
     # Ruckig's position extrema cost more than a solve; ask only near the joint range. This is a
     # filter for the search; the validation afterwards checks the range exactly either way.
@@ -1461,7 +1464,7 @@ def _line_profile(
         res = solver.otg1.calculate(inp, tr)
     except (RuntimeError, RuckigError) as exc:
         res = exc
-    if res not in (Result.Working, Result.Finished):
+    if res not in _OK:
         raise TrajectoryError(
             f"ruckig found no rest-to-rest motion from {np.round(q0, 6).tolist()} to {np.round(q1, 6).tolist()} "
             f"rad with {lim!r} ({res}); check the limits"
@@ -1492,7 +1495,7 @@ def _rest_durations(solver: _Ruckig, W: np.ndarray) -> np.ndarray:
             res = otg.calculate(inp, tr)
         except (RuntimeError, RuckigError):
             res = None
-        if res not in (Result.Working, Result.Finished):
+        if res not in _OK:
             return np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(len(W) - 1)])  # its error
         out.append(tr.duration)
     return np.array(out)
@@ -1518,14 +1521,15 @@ def _joint_duration(solver: _Ruckig, j: int, q0: float, v0: float, q1: float, v1
     """Time-optimal duration of joint ``j`` alone from (q0, v0) to (q1, v1), at rest acceleration [s]."""
     key = (j, q0, v0, q1, v1)
     memo = solver.joint_memo
-    if key in memo:
-        return memo[key]
+    d = memo.get(key)
+    if d is not None:
+        return d
     inp = solver.inp_joint[j]
     inp.current_position, inp.target_position = [q0], [q1]
     inp.current_velocity, inp.target_velocity = [v0], [v1]
+    tr = solver.scratch1
     try:
-        res = solver.otg1.calculate(inp, solver.scratch1)
-        d = solver.scratch1.duration if res in (Result.Working, Result.Finished) else math.inf
+        d = tr.duration if solver.otg1.calculate(inp, tr) in _OK else math.inf
     except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
         d = math.inf
     memo[key] = d
