@@ -37,8 +37,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import planning_scenes as ps
 from tqdm import tqdm
 
-from rx200_opt import CollisionChecker, NoPathError, Robot, Scene, plan
+from rx200_opt import CollisionChecker, NoPathError, PlanningError, Robot, Scene, plan
 from rx200_opt.errors import InputError
+from rx200_opt.planning.checking import DEFAULT_RESOLUTION
 from rx200_opt.planning.ompl_planners import ANYTIME, available_ompl_planners
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
@@ -90,6 +91,7 @@ def options(planner: str) -> dict:
 
 def run_one(checker, problem, planner: str, time_limit: float, seed: int) -> dict:
     rec = {"scene": problem.scene, "problem": problem.name, "planner": planner, "seed": seed}
+    t0 = time.perf_counter()
     try:
         name = parse_spec(planner)[0]
         path = plan(checker, problem.start, problem.goals, name, time_limit, seed, **options(planner))
@@ -97,6 +99,13 @@ def run_one(checker, problem, planner: str, time_limit: float, seed: int) -> dic
         s = exc.stats
         rec |= {"solved": False, "plan_time": s.plan_time, "smooth_time": 0.0, "time": s.time}
         rec |= {"plan_checks": s.plan_checks, "checks": s.collision_checks, "nodes": s.nodes}
+        rec |= {"raw_length": math.nan, "length": math.nan, "raw_waypoints": 0, "waypoints": 0}
+        return rec
+    except PlanningError:
+        # the planner's path failed plan()'s final dense re-check: a failure, at its wall time
+        elapsed = time.perf_counter() - t0
+        rec |= {"solved": False, "plan_time": elapsed, "smooth_time": 0.0, "time": elapsed}
+        rec |= {"plan_checks": 0, "checks": 0, "nodes": 0, "rejected": True}
         rec |= {"raw_length": math.nan, "length": math.nan, "raw_waypoints": 0, "waypoints": 0}
         return rec
     s = path.stats
@@ -153,7 +162,8 @@ def write_ompl_log(path: pathlib.Path, problem, records: list[dict], planners, a
         f"Starting at {started.strftime('%Y-%m-%d %H:%M:%S')}",
         "<<<|",
         f"rx200-opt planner benchmark: scene {problem.scene}, start {np.round(problem.start, 4).tolist()} rad,",
-        f"{len(problem.goals)} goal configurations (top-down grasp IK solutions); checker resolution 0.01 rad",
+        f"{len(problem.goals)} goal configurations (top-down grasp IK solutions); "
+        f"checker resolution {DEFAULT_RESOLUTION} rad",
         "|>>>",
         "<<<|",
         cpu_info(),
@@ -398,7 +408,8 @@ def main(argv: list[str] | None = None) -> int:
         f"(grasp to grasp, top-down IK) in {len(names)} scenes x {len(planners)} planners x {args.runs} runs, "
         f"{total:.0f} s in all, {started.strftime('%Y-%m-%d %H:%M')} UTC on {cpu_info()} "
         f"({socket.gethostname()}); collision checker: margin {jobs[0][0].margin} m, {threads} thread(s); "
-        "every motion checked every 0.01 rad (Euclidean joint-space step, OMPL's resolution set to match).",
+        f"every motion checked every {DEFAULT_RESOLUTION} rad "
+        "(Euclidean joint-space step, OMPL's resolution set to match).",
         "",
         "Time is the planner's time to its first path (failures count at the time limit); our smoothing "
         "and OMPL's simplifier come on top (last column). Lengths are medians over solved runs; "

@@ -291,7 +291,7 @@ class Planner(abc.ABC):
 
 #: Options ``plan()`` itself takes; every other keyword goes to the planner's constructor.
 PLAN_OPTIONS = {
-    "resolution": "largest joint-space step between checked configurations [rad] (0.01)",
+    "resolution": "largest joint-space step between checked configurations [rad] (0.005)",
     "smooth": "run the shortcut smoothing (True)",
     "maxiter": "Algorithm 2's Maxiter (50)",
     "shorten": "after Algorithm 2, vertex reduction and partial shortcuts (True)",

@@ -18,14 +18,15 @@ import numpy as np
 from rx200_opt.errors import InputError
 from rx200_opt.robot import as_configurations, as_scalar
 
-#: The resolution of every motion check [rad]: the largest joint-space step between two checked
-#: configurations (the issue asks for 0.01 rad or finer).
-DEFAULT_RESOLUTION = 0.01
+#: The resolution of every motion check [rad]: the largest (Euclidean) joint-space step between two
+#: checked configurations. The issue asks for 0.01 rad or finer; 0.005 rad matches the trajectory
+#: validator's sampling (``rx200_opt.timing.COLLISION_STEP``), so the planners, the final re-check
+#: and ``time_path`` look at equally dense samples. The coarse-to-fine checks make the finer step
+#: nearly free for the project's planners (measured: the same median time at 0.01 and 0.005 rad).
+DEFAULT_RESOLUTION = 0.005
 
-#: The resolution of the final re-check of every returned path [rad]. It is no coarser than the
-#: trajectory validator's sampling (``rx200_opt.timing.COLLISION_STEP``, 0.005 rad of joint motion),
-#: so that a path ``plan()`` returns is checked at least as densely as ``time_path`` will check it.
-CHECK_RESOLUTION = 0.005
+#: The resolution of the final re-check of every returned path [rad]: the planners' own.
+CHECK_RESOLUTION = DEFAULT_RESOLUTION
 
 
 def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start: bool = False) -> np.ndarray:

@@ -9,7 +9,7 @@ Both grow trees of joint configurations (report section II.C.2, Algorithm 1):
   *Advanced* when its motion is free, repeated until the sample is *Reached* or the tree is
   *Trapped* by a collision (:meth:`MotionChecker.advance`).
 
-Where the report checks the new node only, every motion here is checked densely (at most 0.01 rad
+Where the report checks the new node only, every motion here is checked densely (at most 0.005 rad
 between checked configurations), and all of an extension's motions go to the checker in a few
 batched calls. The nearest neighbour is a vectorised numpy scan over the tree's node array: the
 trees stay at a few thousand nodes at most, where a scan (tens of microseconds) beats rebuilding a
