@@ -111,6 +111,10 @@ def _bisection_order(n: int) -> np.ndarray:
     return np.asarray(order, dtype=np.intp)
 
 
+#: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row.
+_NUMPY_LIMITS_FROM = 32
+
+
 class CollisionChecker:
     """Collision checks of RX-200 configurations in a :class:`~rx200_opt.scene.Scene`.
 
@@ -428,7 +432,15 @@ class CollisionChecker:
             # trees re-sort the static blocks per configuration (benchmarks/results/collision.md);
             # the limits test per row also rejects NaN (with an InputError) without a numpy pass.
             in_limits, collides = self._in_limits, self._collides
-            return np.fromiter((in_limits(q) and not collides(q) for q in Q), dtype=bool, count=n)
+            if n < _NUMPY_LIMITS_FROM:
+                return np.fromiter((in_limits(q) and not collides(q) for q in Q), dtype=bool, count=n)
+            # long batches (trajectory validation): one numpy pass over the limits is cheaper
+            if not np.all(np.isfinite(Q)):
+                as_configurations(Q, self._nq, "Q")  # raises, naming the entry
+            ok = np.all((Q >= self._lower_arr) & (Q <= self._upper_arr), axis=1)
+            idx = np.flatnonzero(ok)
+            ok[idx] = np.fromiter((not collides(q) for q in Q[idx]), dtype=bool, count=idx.size)
+            return ok
         if not np.all(np.isfinite(Q)):
             as_configurations(Q, self._nq, "Q")  # raises, naming the entry
         ok = np.all((Q >= self._lower_arr) & (Q <= self._upper_arr), axis=1)

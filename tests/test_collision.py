@@ -309,6 +309,13 @@ def test_bad_input(robot, empty_checker):
             empty_checker.is_free(bad)
     with pytest.raises(InputError):
         empty_checker.are_free(np.zeros((3, 4)))
+    for n in (3, 100):  # short batches test the limits per row, long ones in one numpy pass
+        Q = np.zeros((n, 5))
+        Q[-1, 2] = np.nan
+        with pytest.raises(InputError):
+            empty_checker.are_free(Q)
+        Q[-1, 2] = 10.0  # out of the elbow's limits: not free, whatever the geometry says
+        assert not empty_checker.are_free(Q)[-1] and empty_checker.are_free(Q)[0]
     with pytest.raises(InputError):
         CollisionChecker(robot, Scene(), margin=-0.01)
     assert empty_checker.is_free([0.0] * 5)  # lists are accepted
