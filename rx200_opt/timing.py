@@ -34,7 +34,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -633,7 +633,9 @@ def _eval_intervals(
     t: np.ndarray,
     position_only: bool = False,
 ) -> tuple[np.ndarray, ...]:
-    k = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    # t >= 0 = knots[0] (every caller), so only the last interval needs clamping (t = T)
+    k = np.searchsorted(knots, t, side="right") - 1
+    np.minimum(k, len(knots) - 2, out=k)
     s = (t - knots[k])[:, None]
     q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
     if position_only:
@@ -748,7 +750,15 @@ def _extremum_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarr
 def _collision_samples(
     knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Collision sample times (at most :data:`COLLISION_STEP` apart) and their configurations.
+    """Collision sample times (:func:`_collision_sample_times`) and their configurations."""
+    times = _collision_sample_times(knots, P, V, A, J, te)
+    return times, _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
+
+
+def _collision_sample_times(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
+) -> np.ndarray:
+    """Collision sample times, at most :data:`COLLISION_STEP` of joint motion apart [s].
 
     The motion is measured along a grid of period ``h`` with the knots and the extrema ``te`` among
     its times, so each joint is monotone between two grid times and the sum of the largest joint
@@ -762,23 +772,31 @@ def _collision_samples(
     h = math.sqrt(0.04 * COLLISION_STEP / a_max) if a_max > 0.0 else float(knots[-1])
     h = max(h, 1e-5)  # a bound on the grid's size only: 1e-5 s is exact up to 2e4 rad/s^2
     grid = np.unique(np.concatenate((np.arange(0.0, knots[-1], h), te)))
-    times = _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
-    return times, _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
+    return _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
 
 
 def _probe_collisions(
-    checker: Any, Q: np.ndarray, free: np.ndarray, todo: np.ndarray, strides: tuple[int, ...], full: bool = True
+    checker: Any,
+    Q: np.ndarray,
+    free: np.ndarray,
+    todo: np.ndarray,
+    strides: tuple[int, ...],
+    full: bool = True,
+    configs: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> int:
     """Check the samples ``todo`` of ``Q`` coarse to fine, in place; returns how many were checked.
 
     Every ``strides[0]``-th sample first, then every ``strides[1]``-th of the rest, and so on, then
     (with ``full``) the rest; it stops after the first level that finds a collision. ``free`` gets
-    the results, ``todo`` loses the checked samples.
+    the results, ``todo`` loses the checked samples. With ``configs``, the rows of ``Q`` are not
+    filled in yet: ``configs(idx)`` computes the ones a level checks, which are stored in ``Q``.
     """
     n = 0
     for stride in (*strides, 1) if full else strides:
         idx = np.flatnonzero(todo[::stride]) * stride
         if idx.size:
+            if configs is not None:
+                Q[idx] = configs(idx)
             res = _are_free(checker, Q[idx])
             free[idx] = res
             todo[idx] = False
@@ -856,12 +874,23 @@ def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
         return np.zeros(1)
     # Equal steps of cumulative max-joint motion along the dense samples (an upper bound of the
     # max-norm distance between any two times), with 1 % slack for the linearisation inside a step.
-    s = np.concatenate(([0.0], np.cumsum(np.abs(np.diff(q, axis=0)).max(axis=1))))
+    s = np.empty(len(t))
+    s[0] = 0.0
+    np.cumsum(np.abs(np.diff(q, axis=0)).max(axis=1), out=s[1:])
     n = max(1, math.ceil(s[-1] / (0.99 * COLLISION_STEP)))
     levels = np.linspace(0.0, s[-1], n + 1)
     # np.interp needs increasing s: where the arm stands still s is flat; keep the first such time
-    keep = np.concatenate(([True], np.diff(s) > 0))
-    return np.unique(np.concatenate((np.interp(levels, s[keep], t[keep]), [0.0, T])))
+    keep = np.empty(len(s), dtype=bool)
+    keep[0] = True
+    np.greater(s[1:], s[:-1], out=keep[1:])
+    x = np.interp(levels, s[keep], t[keep])
+    # The times, once each, with 0 and T: interp's output is already sorted (increasing levels),
+    # so dropping repeats and appending T is np.unique's answer without its sort; if rounding
+    # ever broke the order, np.unique itself.
+    if x[0] == 0.0 and np.all(x[1:] >= x[:-1]):
+        x = x[np.concatenate(((True,), x[1:] != x[:-1]))]
+        return x if x[-1] == T else np.append(x, T)
+    return np.unique(np.concatenate((x, [0.0, T])))
 
 
 def _are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
@@ -1659,16 +1688,24 @@ class _Segment:
         self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
         if self.violations or checker is None:
             return
-        self.times, self.Q = _collision_samples(knots, P, V, A, J, te)
-        self.free = np.ones(len(self.times), dtype=bool)
-        self.todo = np.ones(len(self.times), dtype=bool)
-        _probe_collisions(checker, self.Q, self.free, self.todo, _PROBE, full=False)
+        # The configurations are computed only where a level checks them (the same numbers as
+        # all at once: each one is evaluated on its own): a blend that fails or is reduced again
+        # never pays for its fine samples' configurations either.
+        times = self.times = _collision_sample_times(knots, P, V, A, J, te)
+        self.Q = np.full((len(times), P.shape[1]), np.nan)
+        self.free = np.ones(len(times), dtype=bool)
+        self.todo = np.ones(len(times), dtype=bool)
+        _probe_collisions(checker, self.Q, self.free, self.todo, _PROBE, full=False, configs=self._configs)
         self._collect(checker)
+
+    def _configs(self, idx: np.ndarray) -> np.ndarray:
+        knots, P, V, A, J = self.pieces
+        return _eval_intervals(knots, P, V, A, J, self.times[idx], position_only=True)[0]
 
     def finish(self, checker: Any) -> None:
         """Check the remaining collision samples (after a passed :meth:`screen`)."""
         if self.times is not None and self.todo.any():
-            _probe_collisions(checker, self.Q, self.free, self.todo, ())
+            _probe_collisions(checker, self.Q, self.free, self.todo, (), configs=self._configs)
             self._collect(checker)
 
     def _collect(self, checker: Any) -> None:
@@ -1751,16 +1788,22 @@ def _time_blended(
                 seg.screen(bounded, lower, upper, checker)
         return seg
 
-    # the first round's segments in one batch
-    batch = [i for i in range(K - 1) if not (stops(i) and stops(i + 1))]
-    trs = [solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n)) for i in batch]
-    if batch and all(tr is not None for tr in trs):
+    def prefetch() -> None:
+        """Time each round's new blended segments in one batch (:func:`_pieces_many`, the same numbers)."""
+        keys = {i: (i, velocity(i).tobytes(), velocity(i + 1).tobytes()) for i in range(K - 1)}
+        batch = [i for i in range(K - 1) if keys[i] not in cache and not (stops(i) and stops(i + 1))]
+        if len(batch) < 2:  # nothing to share: segment() times it alone
+            return
+        trs = [solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n)) for i in batch]
+        if any(tr is None for tr in trs):  # segment() stops the waypoints of the failing one
+            return
         for i, pieces in zip(batch, _pieces_many(trs, n), strict=True):
-            seg = cache[(i, velocity(i).tobytes(), velocity(i + 1).tobytes())] = _Segment(pieces)
+            seg = cache[keys[i]] = _Segment(pieces)
             if validate_result:
                 seg.screen(bounded, lower, upper, checker)
 
     while True:
+        prefetch()
         results = [segment(i) for i in range(K - 1)]
         bad = [i for i, r in enumerate(results) if r.violations]
         if not bad and validate_result:

@@ -513,3 +513,22 @@ def test_validate_checks_the_configurations_time_path_checked(robot, limits, pat
     assert len(seen) > len(checked)  # the search also checked the blends it gave up
     nearest = np.array([np.abs(seen - q).max(axis=1).min() for q in checked])
     assert nearest.max() < 1e-9
+
+
+def test_screened_segment_checks_each_sample_configuration_once(robot, limits, path):
+    """The blend search's screen and finish check each collision sample of a segment exactly once."""
+    from rx200_opt.timing import _collision_samples, _extremum_times, _Segment
+
+    traj = time_path(path, limits, "blended", robot=robot)
+    sl = traj.segment_slice(1)
+    knots = traj.knots[sl.start : sl.stop + 1] - traj.knots[sl.start]
+    pieces = (knots, *(X[sl] for X in (traj.position, traj.velocity, traj.acceleration, traj.jerk)))
+    seg = _Segment(pieces)
+    rec = RecordingChecker(robot)
+    seg.screen(limits, robot.lower, robot.upper, rec)
+    assert len(rec.seen) >= 1 and sum(map(len, rec.seen)) < len(seg.times)  # the screen is coarse
+    seg.finish(rec)
+    times, Q = _collision_samples(*pieces, _extremum_times(*pieces))
+    seen = np.vstack(rec.seen)
+    assert np.array_equal(seg.times, times) and np.array_equal(seg.Q, Q)  # computed lazily, same numbers
+    assert len(seen) == len(Q) and np.array_equal(np.unique(seen, axis=0), np.unique(Q, axis=0))
