@@ -42,7 +42,7 @@ from rx200_opt.errors import (
     OutOfReachError,
     URDFError,
 )
-from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_pose, as_rng, as_scalar
+from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_point, as_pose, as_rng, as_scalar
 
 __all__ = [
     "IKSolution",
@@ -629,12 +629,7 @@ def top_down(robot: Robot, position: npt.ArrayLike, yaw: float, q0: npt.ArrayLik
         InputError: Malformed position, yaw or q0.
         IKError: No top-down grasp is reachable (the subclass says why).
     """
-    try:
-        pos = np.asarray(position, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"top_down: position must be 3 numbers [m], got {position!r}") from exc
-    if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-        raise InputError(f"top_down: position must be 3 finite numbers [m], got {position!r}")
+    pos = as_point(position, "top_down: position")
     psi = as_scalar(yaw, "top_down: yaw", unit="rad")
     ref = _seed(q0)
     r5 = ref[4] if ref else 0.0

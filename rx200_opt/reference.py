@@ -29,7 +29,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rx200_opt.errors import InputError
-from rx200_opt.robot import Robot, as_configurations, as_scalar
+from rx200_opt.robot import Robot, as_configurations, as_point, as_scalar
 
 #: Relative size of the eq. (19) denominator below which two segments count as parallel.
 PARALLEL_TOL = 1e-12
@@ -53,16 +53,6 @@ class SegmentDistance:
     case: str
 
 
-def _point(p: npt.ArrayLike, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(p, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a finite 3-vector [m], got {p!r}") from exc
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} must be a finite 3-vector [m], got {p!r}")
-    return arr
-
-
 def segment_distance(P1: npt.ArrayLike, P2: npt.ArrayLike, P3: npt.ArrayLike, P4: npt.ArrayLike) -> SegmentDistance:
     """Minimum distance between segments P1P2 and P3P4 by the report's eqs. (18)-(20).
 
@@ -75,7 +65,7 @@ def segment_distance(P1: npt.ArrayLike, P2: npt.ArrayLike, P3: npt.ArrayLike, P4
     Returns:
         The distance [m], the closest-point parameters and the case that gave them.
     """
-    P1, P2, P3, P4 = (_point(p, n) for p, n in ((P1, "P1"), (P2, "P2"), (P3, "P3"), (P4, "P4")))
+    P1, P2, P3, P4 = (as_point(p, n) for p, n in ((P1, "P1"), (P2, "P2"), (P3, "P3"), (P4, "P4")))
     s1, s2, w = P2 - P1, P4 - P3, P1 - P3
     a, b, c = float(s1 @ s1), float(s1 @ s2), float(s2 @ s2)
     d, e = float(w @ s1), float(w @ s2)

@@ -149,6 +149,21 @@ def as_count(value: object, name: str, *, minimum: int = 0) -> int:
     return out
 
 
+def as_point(value: object, name: str, unit: str = "m") -> np.ndarray:
+    """Validate a point or vector of 3 finite numbers; returns it as float64 (3,).
+
+    Raises:
+        InputError: Not 3 numbers, or a NaN or inf among them; the message names ``name``.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be 3 finite numbers [{unit}], got {value!r}") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be 3 finite numbers [{unit}], got {value!r}")
+    return arr
+
+
 def as_rng(seed: object, name: str = "seed") -> np.random.Generator:
     """A numpy Generator from a seed (a non-negative integer, None for fresh entropy) or a Generator.
 

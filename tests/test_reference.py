@@ -153,7 +153,7 @@ def test_bad_radii_offsets_and_batches():
         cylinders_free(P1, P2, -0.03, P3, P4, 0.03)
     with pytest.raises(InputError, match="d_s must be a finite number >= 0"):
         cylinders_free(P1, P2, 0.03, P3, P4, 0.03, d_s=math.nan)
-    with pytest.raises(InputError, match="P1 must be a finite 3-vector"):
+    with pytest.raises(InputError, match="P1 must be 3 finite numbers"):
         segment_distance("abc", P2, P3, P4)
     with pytest.raises(InputError, match="P3 has a non-finite entry"):
         segment_distance_batch(np.zeros((2, 3)), np.ones((2, 3)), np.array([[0, 0, np.inf], [0, 0, 0]]), np.ones(3))

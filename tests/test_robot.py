@@ -186,3 +186,13 @@ def test_robot_methods_reject_bad_arguments(robot, tmp_path):
     with pytest.raises(InputError, match="urdf_path"):
         Robot(3.0)
     assert robot.within_limits(np.zeros(5), tol=np.float64(0.0))
+
+
+@pytest.mark.parametrize("bad", [(0.0, 0.0), (0.0, np.nan, 0.0), (np.inf, 0.0, 0.0), "abc", [[0.0, 0.0, 0.0]]])
+def test_as_point_rejects_what_is_not_three_finite_numbers(bad):
+    """as_point accepts exactly 3 finite numbers and names the argument otherwise."""
+    from rx200_opt.robot import as_point
+
+    np.testing.assert_array_equal(as_point([1, 2, 3], "p"), (1.0, 2.0, 3.0))
+    with pytest.raises(InputError, match="target"):
+        as_point(bad, "target")
