@@ -82,6 +82,15 @@ def segment_distance(q, a, b):
     return np.linalg.norm(q - (a + np.outer(u, d)), axis=1)
 
 
+def blend_bulge(traj, path):
+    """The configuration where the blend through waypoint 2 strays farthest off the polyline, and how far."""
+    t = np.linspace(traj.waypoint_times[1], traj.waypoint_times[3], 400)
+    q, _, _ = traj.sample(t)
+    d = np.minimum(segment_distance(q, path[1], path[2]), segment_distance(q, path[2], path[3]))
+    k = int(np.argmax(d))
+    return q[k], float(d[k])
+
+
 # ------------------------------------------------------------------ limits
 
 
@@ -207,12 +216,9 @@ def test_blended_keeps_the_blends_that_stay_free(robot, limits, path):
     """An obstacle next to one blend stops only there; the other waypoints keep their speed."""
     free = time_path(path, limits, "blended", robot=robot)
     # the blended motion through waypoint 2 bulges off the polyline; put a box on the bulge
-    t = np.linspace(free.waypoint_times[1], free.waypoint_times[3], 400)
-    q, _, _ = free.sample(t)
-    d = np.minimum(segment_distance(q, path[1], path[2]), segment_distance(q, path[2], path[3]))
-    k = int(np.argmax(d))
-    assert d[k] > 1e-3
-    box = BoxChecker(robot, [(q[k] - 2e-4, q[k] + 2e-4)])
+    q_bulge, off = blend_bulge(free, path)
+    assert off > 1e-3
+    box = BoxChecker(robot, [(q_bulge - 2e-4, q_bulge + 2e-4)])
     assert box.are_free(path).all()
     traj = time_path(path, limits, "blended", box)
     assert validate(traj, box, limits).ok
@@ -499,12 +505,9 @@ class RecordingChecker(BoxChecker):
 def test_validate_checks_the_configurations_time_path_checked(robot, limits, path):
     """validate() samples the same configurations the blend search checked (to rounding)."""
     free = time_path(path, limits, "blended", robot=robot)
-    t = np.linspace(free.waypoint_times[1], free.waypoint_times[3], 400)
-    q, _, _ = free.sample(t)
-    d = np.minimum(segment_distance(q, path[1], path[2]), segment_distance(q, path[2], path[3]))
-    k = int(np.argmax(d))
-    h = min(0.5 * d[k], COLLISION_STEP)
-    box = [(q[k] - h, q[k] + h)]  # on the bulge of one blend, off the polyline: that blend is reduced
+    q_bulge, off = blend_bulge(free, path)
+    h = min(0.5 * off, COLLISION_STEP)
+    box = [(q_bulge - h, q_bulge + h)]  # on the bulge of one blend, off the polyline: that blend is reduced
     search = RecordingChecker(robot, box)
     traj = time_path(path, limits, "blended", search)
     again = RecordingChecker(robot, box)
