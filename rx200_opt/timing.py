@@ -35,7 +35,7 @@ import csv
 import itertools
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -45,6 +45,7 @@ import numpy.typing as npt
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
+from rx200_opt import pieces as kernels
 from rx200_opt.errors import InputError, TrajectoryError
 from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations, as_scalar
 
@@ -365,6 +366,21 @@ class Trajectory:
         if self.waypoint_times.shape != (K,):
             raise InputError(f"trajectory waypoint_times must have shape ({K},), got {self.waypoint_times.shape}")
 
+    @classmethod
+    def _trusted(cls, *values: Any) -> Trajectory:
+        """A trajectory from arrays this module computed (consistent by construction): no checks.
+
+        The same object :meth:`__init__` makes (the fields in its order, read-only arrays), without
+        the shape and finiteness checks that guard user data (about a tenth of the timing of a
+        short path). Each array must be new (it is frozen in place, not copied).
+        """
+        traj = object.__new__(cls)
+        for f, value in zip(_TRAJECTORY_FIELDS, values, strict=True):
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(traj, f, value)
+        return traj
+
     # -- queries ---------------------------------------------------------------------------------
 
     @property
@@ -533,6 +549,10 @@ class Trajectory:
             f"Trajectory(method={self.method!r}, duration={self.duration:.4f} s, waypoints={len(self.waypoints)}, "
             f"intervals={len(self.knots) - 1})"
         )
+
+
+#: The fields of :class:`Trajectory`, in order (for :meth:`Trajectory._trusted`).
+_TRAJECTORY_FIELDS = tuple(f.name for f in fields(Trajectory))
 
 
 def _f(x: float) -> str:
@@ -748,31 +768,32 @@ def _extremum_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarr
 
 
 def _collision_samples(
-    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Collision sample times (:func:`_collision_sample_times`) and their configurations."""
-    times = _collision_sample_times(knots, P, V, A, J, te)
-    return times, _eval_intervals(knots, P, V, A, J, times, position_only=True)[0]
+    """Collision sample times, at most :data:`COLLISION_STEP` of joint motion apart [s], and their configurations.
 
-
-def _collision_sample_times(
-    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray
-) -> np.ndarray:
-    """Collision sample times, at most :data:`COLLISION_STEP` of joint motion apart [s].
-
-    The motion is measured along a grid of period ``h`` with the knots and the extrema ``te`` among
-    its times, so each joint is monotone between two grid times and the sum of the largest joint
-    steps bounds every joint's motion. Inside a grid step a joint moves at most
-    ``a_max h^2 / 8`` off the straight line the interpolation assumes (``a_max``: the largest
-    |acceleration| of the trajectory, exact per constant-jerk interval), twice for the two ends
-    of a sample interval; ``h`` keeps that within the 1 % slack of :func:`_collision_times`.
+    The motion is measured along a dense grid that has the knots and every extremum among its
+    times, so each joint is monotone between two grid times and the sum of the largest joint steps
+    bounds every joint's motion (:func:`rx200_opt.pieces.screen_segment`, whose limit verdict is
+    not needed here). ``te`` is accepted for symmetry with the exact limit check and not needed:
+    the kernel finds the extrema itself.
     """
-    dt = np.diff(knots)[:, None]
-    a_max = float(max(np.abs(A).max(initial=0.0), np.abs(A + dt * J).max(initial=0.0)))
-    h = math.sqrt(0.04 * COLLISION_STEP / a_max) if a_max > 0.0 else float(knots[-1])
-    h = max(h, 1e-5)  # a bound on the grid's size only: 1e-5 s is exact up to 2e4 rad/s^2
-    grid = np.unique(np.concatenate((np.arange(0.0, knots[-1], h), te)))
-    return _collision_times(grid, _eval_intervals(knots, P, V, A, J, grid, position_only=True)[0])
+    _, times, k = kernels.screen_segment(
+        knots, P, V, A, J, *_NO_LIMITS[P.shape[1]], False, LIMIT_TOLERANCE, COLLISION_STEP
+    )
+    return times, kernels.positions(knots, P, V, A, J, times, k)
+
+
+class _NoLimits(dict):
+    """Infinite limits per joint count, for kernel calls that only want the collision samples."""
+
+    def __missing__(self, n: int) -> tuple[np.ndarray, ...]:
+        inf = np.full(n, np.inf)
+        self[n] = (inf, inf, inf, -inf, inf)
+        return self[n]
+
+
+_NO_LIMITS = _NoLimits()
 
 
 def _probe_collisions(
@@ -859,38 +880,6 @@ def _limit_violations(
                                   float(bounds[jn]))
                     )  # fmt: skip
     return out
-
-
-def _collision_times(t: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Times whose configurations are at most :data:`COLLISION_STEP` of joint motion apart.
-
-    Args:
-        t: Dense sample times (N,), sorted, from 0 to the end, each joint monotone between two
-            (see :func:`_collision_samples` for how dense) [s].
-        q: The configurations there (N, n) [rad].
-    """
-    T = t[-1]
-    if T <= 0.0:
-        return np.zeros(1)
-    # Equal steps of cumulative max-joint motion along the dense samples (an upper bound of the
-    # max-norm distance between any two times), with 1 % slack for the linearisation inside a step.
-    s = np.empty(len(t))
-    s[0] = 0.0
-    np.cumsum(np.abs(np.diff(q, axis=0)).max(axis=1), out=s[1:])
-    n = max(1, math.ceil(s[-1] / (0.99 * COLLISION_STEP)))
-    levels = np.linspace(0.0, s[-1], n + 1)
-    # np.interp needs increasing s: where the arm stands still s is flat; keep the first such time
-    keep = np.empty(len(s), dtype=bool)
-    keep[0] = True
-    np.greater(s[1:], s[:-1], out=keep[1:])
-    x = np.interp(levels, s[keep], t[keep])
-    # The times, once each, with 0 and T: interp's output is already sorted (increasing levels),
-    # so dropping repeats and appending T is np.unique's answer without its sort; if rounding
-    # ever broke the order, np.unique itself.
-    if x[0] == 0.0 and np.all(x[1:] >= x[:-1]):
-        x = x[np.concatenate(((True,), x[1:] != x[:-1]))]
-        return x if x[-1] == T else np.append(x, T)
-    return np.unique(np.concatenate((x, [0.0, T])))
 
 
 def _are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
@@ -1140,73 +1129,17 @@ def _main_rows(tr: RuckigTrajectory) -> list[list[float]] | None:
 
 
 def _pieces_many(trs: list[RuckigTrajectory], n: int) -> list[tuple[np.ndarray, ...]]:
-    """:func:`_pieces` of several trajectories, evaluated in one numpy pass (the same numbers)."""
-    rows: list[list[float]] = []
-    if not trs:
-        return []
-    for tr in trs:
-        r = _main_rows(tr)
-        if r is None:
-            return [_pieces(tr, n) for tr in trs]
-        rows += r
-    S, m = len(trs), 8
-    T = [tr.duration for tr in trs]
-    R = np.array(rows).reshape(S, n, 5 * m)
-    ends = np.cumsum(R[:, :, :m], axis=2)
-    starts = np.zeros_like(ends)
-    starts[:, :, 1:] = ends[:, :, :-1]
-    active = R[:, :, :m] > 0.0
-    active[:, :, -1] = True
-    Us = []
-    for s in range(S):
-        u = np.sort(starts[s][active[s]])
-        u = u[np.concatenate(((True,), u[1:] != u[:-1])) & (u < T[s])] if T[s] > 0.0 else np.zeros(1)
-        Us.append(u if len(u) and u[0] == 0.0 else np.concatenate(((0.0,), u)))
-    M = max(len(u) for u in Us)
-    Upad = np.array([np.concatenate((u, np.full(M - len(u), u[-1]))) for u in Us])  # (S, M)
-    k = np.minimum((ends[:, :, None, :] <= Upad[:, None, :, None]).sum(axis=3), m - 1)  # (S, n, M)
-    si, ni = np.arange(S)[:, None, None], np.arange(n)[None, :, None]
-    sv = Upad[:, None, :] - starts[si, ni, k]
-    st = R[:, :, m:].reshape(S, n, 4, m)[si, ni, :, k]  # (S, n, M, 4)
-    p0, v0, a0, j = st[..., 0], st[..., 1], st[..., 2], st[..., 3]
-    P = (p0 + sv * (v0 + sv * (a0 / 2 + sv * j / 6))).transpose(0, 2, 1)
-    V = (v0 + sv * (a0 + sv * j / 2)).transpose(0, 2, 1)
-    A = (a0 + sv * j).transpose(0, 2, 1)
-    J = j.transpose(0, 2, 1)
-    out = []
-    for s, u in enumerate(Us):
-        c = len(u)
-        out.append((np.append(u, T[s]), *(np.ascontiguousarray(X[s, :c]) for X in (P, V, A, J))))
-    return out
+    """:func:`_pieces` of several trajectories."""
+    return [_pieces(tr, n) for tr in trs]
 
 
 def _intervals(R: np.ndarray, m: int, T: float, n: int) -> tuple[np.ndarray, ...]:
-    """Constant-jerk intervals from per-joint phases.
+    """Constant-jerk intervals from per-joint phases (:func:`rx200_opt.pieces.intervals`).
 
     ``R`` (n, 5 m) holds m phase durations, then the position, velocity, acceleration and jerk at
     each phase start; the last phase is the hold.
     """
-    ends = np.cumsum(R[:, :m], axis=1)
-    starts = np.zeros_like(ends)
-    starts[:, 1:] = ends[:, :-1]  # exactly the previous end: a phase starts where the last one ends
-    active = R[:, :m] > 0.0
-    active[:, -1] = True  # the final hold
-    U = np.sort(starts[active])
-    U = U[np.concatenate(((True,), U[1:] != U[:-1])) & (U < T)] if T > 0.0 else np.zeros(1)
-    if len(U) == 0 or U[0] != 0.0:
-        U = np.concatenate(((0.0,), U))
-    # phase of each joint at each interval start: the phases that have ended by then are behind
-    # it (zero-length phases end where they start); past its last phase a joint holds
-    k = np.minimum((ends[:, None, :] <= U[None, :, None]).sum(axis=2), m - 1)  # (n, M)
-    rowsel = np.arange(n)[:, None]
-    s = U[None, :] - starts[rowsel, k]
-    st = R[:, m:].reshape(n, 4, m)[rowsel, :, k]  # (n, M, 4): the state at each phase start
-    p0, v0, a0, j = st[..., 0], st[..., 1], st[..., 2], st[..., 3]
-    P = (p0 + s * (v0 + s * (a0 / 2 + s * j / 6))).T
-    V = (v0 + s * (a0 + s * j / 2)).T
-    A = (a0 + s * j).T
-    knots = np.append(U, T)
-    return knots, np.ascontiguousarray(P), np.ascontiguousarray(V), np.ascontiguousarray(A), np.ascontiguousarray(j.T)
+    return kernels.intervals(np.ascontiguousarray(R, dtype=np.float64), m, float(T), n)
 
 
 def _as_waypoints(path_or_waypoints: Any, n: int) -> np.ndarray:
@@ -1326,30 +1259,20 @@ def _blend_levels(
 
 def _assemble(segments: list[tuple[np.ndarray, ...]], W: np.ndarray, VW: np.ndarray, method: str,
               names: tuple[str, ...]) -> Trajectory:  # fmt: skip
-    knots, P, V, A, J, seg = [], [], [], [], [], []
-    t0 = 0.0
-    times = [0.0]
-    for i, (k, p, v, a, j) in enumerate(segments):
-        knots.append(k[:-1] + t0)
-        P.append(p)
-        V.append(v)
-        A.append(a)
-        J.append(j)
-        seg.append(np.full(len(p), i))
-        t0 += k[-1]
-        times.append(t0)
-    return Trajectory(
-        knots=np.append(np.concatenate(knots), t0),
-        position=np.vstack(P),
-        velocity=np.vstack(V),
-        acceleration=np.vstack(A),
-        jerk=np.vstack(J),
-        segment=np.concatenate(seg),
-        waypoints=W,
-        waypoint_times=np.array(times),
-        waypoint_velocities=VW,
-        method=method,
-        joint_names=names,
+    durations = [k[-1] for k, *_ in segments]
+    times = np.concatenate(((0.0,), np.cumsum(durations)))  # the running sum, as a loop adds them
+    t0 = times[:-1].tolist()
+    knots = np.concatenate([k[:-1] + t for (k, *_), t in zip(segments, t0, strict=True)] + [times[-1:]])
+    counts = [len(p) for _, p, *_ in segments]
+    return Trajectory._trusted(
+        knots,
+        *(np.concatenate([s[i] for s in segments]) for i in range(1, 5)),
+        np.repeat(np.arange(len(segments)), counts),
+        W,
+        times,
+        VW,
+        method,
+        names,
     )
 
 
@@ -1682,16 +1605,31 @@ class _Segment:
         self.times: np.ndarray | None = None
 
     def screen(self, limits: Limits, lower: np.ndarray, upper: np.ndarray, checker: Any) -> None:
-        """The exact limit check and the coarse collision levels :data:`_PROBE`."""
+        """The exact limit check and the coarse collision levels :data:`_PROBE`.
+
+        One pass serves both (:func:`rx200_opt.pieces.screen_segment`): the collision grid holds
+        the knots and every extremum, so the limits are checked at their extreme values on it;
+        only a segment that breaks a limit gets the exact report (:func:`_limit_violations`),
+        whose runs decide which waypoint slows down.
+        """
         knots, P, V, A, J = self.pieces
-        te = _extremum_times(knots, P, V, A, J)
-        self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
-        if self.violations or checker is None:
+        if checker is None:
+            te = _extremum_times(knots, P, V, A, J)
+            self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
             return
-        # The configurations are computed only where a level checks them (the same numbers as
-        # all at once: each one is evaluated on its own): a blend that fails or is reduced again
-        # never pays for its fine samples' configurations either.
-        times = self.times = _collision_sample_times(knots, P, V, A, J, te)
+        breaks, times, self.k = kernels.screen_segment(
+            knots, P, V, A, J, limits.velocity, limits.acceleration, limits.jerk, lower, upper, True,
+            LIMIT_TOLERANCE, COLLISION_STEP,
+        )  # fmt: skip
+        if breaks:
+            te = _extremum_times(knots, P, V, A, J)
+            self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
+            if self.violations:
+                return
+        # The configurations are computed only where a level checks them (each one on its own:
+        # the same numbers as all at once), so a blend that fails or is reduced again never pays
+        # for its fine samples' configurations either.
+        self.times = times
         self.Q = np.full((len(times), P.shape[1]), np.nan)
         self.free = np.ones(len(times), dtype=bool)
         self.todo = np.ones(len(times), dtype=bool)
@@ -1700,7 +1638,7 @@ class _Segment:
 
     def _configs(self, idx: np.ndarray) -> np.ndarray:
         knots, P, V, A, J = self.pieces
-        return _eval_intervals(knots, P, V, A, J, self.times[idx], position_only=True)[0]
+        return kernels.positions(knots, P, V, A, J, self.times[idx], self.k[idx])
 
     def finish(self, checker: Any) -> None:
         """Check the remaining collision samples (after a passed :meth:`screen`)."""
