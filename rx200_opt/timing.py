@@ -34,6 +34,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
@@ -101,9 +102,9 @@ SDK_ACCEL_TIME = 0.3
 #: joint-by-joint refinement (:func:`_refine_joints`) then moves individual joints off the ladder.
 BLEND_SCALES: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 
-#: The rungs of :data:`BLEND_SCALES` the dynamic programme runs on (0, 1 and 3 times the tangent)
-#: before the coordinate descent over all of them.
-BLEND_COARSE: tuple[int, ...] = (0, 2, 5)
+#: The rungs of :data:`BLEND_SCALES` the dynamic programme runs on (a stop and the tangent) before
+#: the coordinate descent over all of them.
+BLEND_COARSE: tuple[int, ...] = (0, 2)
 
 #: A blend that fails validation is reduced one step per round: the part of its pass-through
 #: velocity across the failing segment is scaled by BLEND_REDUCTION per round and then dropped,
@@ -1037,6 +1038,9 @@ def _robot_of(checker: Any, robot: Robot | None = None) -> Robot:
     return r if r is not None else _packaged_robot()
 
 
+_SOLVERS = threading.local()
+
+
 class _Ruckig:
     """One reusable ruckig solver for a (K, n) chain of state-to-state segments."""
 
@@ -1068,6 +1072,20 @@ class _Ruckig:
             self.inp_joint.append(ij)
         self.joint_memo: dict[tuple, float] = {}
         self.inp1.current_acceleration = self.inp1.target_acceleration = [0.0]
+
+    @classmethod
+    def for_limits(cls, limits: Limits) -> _Ruckig:
+        """The solver of ``limits``, reused by the next call in this thread with the same object.
+
+        Building one costs more than timing a short segment; :class:`Limits` are immutable, so a
+        solver made for them stays right. One per thread, as ruckig's buffers are not shared.
+        """
+        cached = getattr(_SOLVERS, "last", None)
+        if cached is not None and cached.limits is limits:
+            cached.joint_memo.clear()  # its entries are right but would grow without bound
+            return cached
+        _SOLVERS.last = solver = cls(limits)
+        return solver
 
     def solve(
         self,
@@ -1199,13 +1217,16 @@ def _blend_levels(
 
     A segment's duration depends only on the velocities at its two ends, so over a ladder the least
     total is found exactly by dynamic programming. It runs on the coarse rungs
-    :data:`BLEND_COARSE` (|C_i| |C_i+1| ruckig calls per segment), then coordinate descent moves
-    each waypoint to a neighbouring rung of the full ladder while that shortens its two segments:
-    on the test paths as fast as the full dynamic programme within 0.5 %, at a third of the calls.
+    :data:`BLEND_COARSE` (a stop or the tangent: four ruckig calls per segment), then coordinate
+    descent moves each waypoint to a neighbouring rung of the full ladder while that shortens its
+    two segments, sweep after sweep until none does. On the planner benchmark's paths (with the
+    collision reductions after it) this ends 0.03 % slower in total than a programme on the rungs
+    (0, 1, 3) and 0.06 % faster than the full programme on all six, at about half the calls of
+    the first and a quarter of the second.
     """
     K = len(W)
     inp, otg, tr = solver.inp, solver.otg, solver.scratch
-    ok = _OK
+    working, finished = Result.Working, Result.Finished
     memo: dict[tuple[int, int, int], float] = {}
     # Ruckig's position extrema cost more than a solve; ask only near the joint range. This is a
     # filter for the search; the validation afterwards checks the range exactly either way.
@@ -1213,21 +1234,27 @@ def _blend_levels(
     Wl = W.tolist()
     Cl = [c.tolist() for c in cands]
 
+    at = [-1]  # the segment whose end positions are set in ``inp``
+
     def cost(i: int, a: int, b: int) -> float:
         key = (i, a, b)
-        if key not in memo:
+        d = memo.get(key)
+        if d is None:
             if a == 0 and b == 0:  # stop at both ends: the straight rest-to-rest segment
-                memo[key] = float(T_rest[i])
+                d = float(T_rest[i])
             else:
-                inp.current_position, inp.target_position = Wl[i], Wl[i + 1]
+                if at[0] != i:
+                    inp.current_position, inp.target_position = Wl[i], Wl[i + 1]
+                    at[0] = i
                 inp.current_velocity, inp.target_velocity = Cl[i][a], Cl[i + 1][b]
                 try:
                     res = otg.calculate(inp, tr)
                 except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
                     res = None
-                good = res in ok and (not near[i] or _within_range(tr, lower, upper))
-                memo[key] = tr.duration if good else math.inf
-        return memo[key]
+                good = (res is working or res is finished) and (not near[i] or _within_range(tr, lower, upper))
+                d = tr.duration if good else math.inf
+            memo[key] = d
+        return d
 
     rungs = [[k for k in BLEND_COARSE if k < len(c)] for c in cands]
     best: dict[int, float] = {0: 0.0}
@@ -1236,14 +1263,18 @@ def _blend_levels(
         new: dict[int, float] = {}
         arg: dict[int, int] = {}
         for b in rungs[i + 1]:
-            a, c = min(((a, ca + cost(i, a, b)) for a, ca in best.items()), key=lambda x: x[1])
-            new[b], arg[b] = c, a
+            a_best, c_best = -1, math.inf
+            for a, ca in best.items():  # the first of equal totals, as min() would
+                c = ca + cost(i, a, b)
+                if a_best < 0 or c < c_best:
+                    a_best, c_best = a, c
+            new[b], arg[b] = c_best, a_best
         back.append(arg)
         best = new
     levels = [0] * K
     for i in range(K - 2, -1, -1):
         levels[i] = back[i][levels[i + 1]]
-    for _ in range(2):  # coordinate descent over the full ladder
+    for _ in range(len(BLEND_SCALES)):  # coordinate descent over the full ladder, until nothing improves
         changed = False
         for k in range(1, K - 1):
             here = cost(k - 1, levels[k - 1], levels[k]) + cost(k, levels[k], levels[k + 1])
@@ -1350,7 +1381,7 @@ def time_path(
     if len(W) == 1:
         traj = _standstill(W, method, names)
     else:
-        solver = _Ruckig(limits)
+        solver = _Ruckig.for_limits(limits)
         if method == "fixed":
             traj = _time_fixed(solver, W, limits, float(moving_time), float(accel_time))
         elif method == "rest":
