@@ -1,17 +1,22 @@
 """Collision checking of the RX-200 against itself, the board, the blocks and the carried block.
 
 Pinocchio's ``GeometryModel`` / ``GeometryData`` hold coal shapes: the URDF's collision primitives,
-the board as a slab under z = 0, one box per block and a box for the carried block, attached to
-the ``ee_grasp`` frame's joint. Queries take the fastest path measured here (LIBRARIES.md, and
+a box for the carried block (attached to the ``ee_grasp`` frame's joint), the board as a slab under
+z = 0 and one box per block. Queries take the fastest path measured here (LIBRARIES.md, and
 ``benchmarks/results/collision.md``):
 
-- one configuration: Pinocchio's broadphase manager over coal's sweep-and-prune
-  (``SSaPCollisionManager``, the fastest of coal's managers here) with stop-at-first-collision, so
-  far-away blocks cost next to nothing;
-- a batch or an edge: the same manager in a loop without per-row validation (an edge stops at its
-  first collision, ends and midpoints first), or with ``n_threads > 1`` Pinocchio's
-  ``computeCollisionsInParallel`` over a pool of tree broadphase managers (one dynamic AABB tree
-  per joint subtree);
+- one configuration, a batch or an edge on one thread: two Pinocchio broadphase managers over coal's
+  naive manager (sweep-and-prune from about 50 static objects on). The *moving* one holds the robot
+  links and the carried block and is updated per configuration; the *static* one holds the board
+  and the resting blocks, their AABBs widened by the margin, and is updated only when the scene or
+  the exclusions change. A query updates the placements and the moving manager, checks it against
+  itself (self-collision, carried block against the links) and against the static manager, both
+  through Pinocchio's callback and pair list, and stops at the first collision. Before this split
+  one sweep-and-prune manager re-sorted every object per configuration, static blocks included:
+  about twice the time at 20-30 blocks (the same verdicts);
+- an edge stops at its first collision, ends and midpoints first; with ``n_threads > 1`` batches
+  and edges go to Pinocchio's ``computeCollisionsInParallel`` over a pool of tree broadphase
+  managers (one dynamic AABB tree per joint subtree);
 - :meth:`CollisionChecker.distance` and :meth:`CollisionChecker.contacts`: every pair, narrowphase
   (slower, for diagnostics and error messages).
 
@@ -28,13 +33,16 @@ Pairs checked:
   sits in and the fingers that hold it), the board and the resting blocks.
 
 A pair collides when its distance is below the margin (coal's ``security_margin``), so a
-configuration is free only if every pair is more than ``margin`` apart.
+configuration is free only if every pair is more than ``margin`` apart. The broadphase culls no such
+pair, also none whose boxes do not overlap but are closer than the margin: Pinocchio widens both
+AABBs of a moving pair by half of coal's ``break_distance`` + margin, and the static objects' AABBs
+by the whole of it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
@@ -46,7 +54,7 @@ import pinocchio as pin
 
 from rx200_opt.errors import InputError, SceneError
 from rx200_opt.robot import TOOL_FRAME, Robot, as_configurations, as_count, as_scalar
-from rx200_opt.scene import Scene
+from rx200_opt.scene import LARGE_BLOCK, Scene
 
 #: Robot link pairs never checked against each other, with the reason (like an SRDF's
 #: ``disable_collisions``). Adjacent links touch at their joint by construction, and their
@@ -111,6 +119,18 @@ def _bisection_order(n: int) -> np.ndarray:
     return np.asarray(order, dtype=np.intp)
 
 
+def _box(size: float) -> coal.Box:
+    """A cube of edge ``size`` [m] with its local AABB computed (a fresh ``coal.Box`` has none yet)."""
+    box = coal.Box(size, size, size)
+    box.computeLocalAABB()
+    return box
+
+
+#: Up to this many static objects (board and block boxes) the checker uses coal's naive broadphase manager,
+#: beyond it sweep-and-prune: measured crossover about 50 (0 / 10 / 30 / 60 / 100 blocks: 1.7 / 1.9 / 2.5 /
+#: 3.3 / 5.1 us per free configuration naive against 2.0 / 2.3 / 2.7 / 3.2 / 3.7 us sweep-and-prune).
+_NAIVE_UP_TO = 48
+
 #: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row.
 _NUMPY_LIMITS_FROM = 32
 
@@ -171,8 +191,8 @@ class CollisionChecker:
         self._upper = robot.upper.tolist()
         self._lower_arr, self._upper_arr = robot.lower, robot.upper
         self._excluded: frozenset[str] = frozenset()
-        self._build_robot_geometry(allowed)
         self._slots: list[_Slot] = []
+        self._build_robot_geometry(allowed)
         self._stamp: tuple[int, int, frozenset[str]] | None = None
         self._rebuild_data()
         self._sync()
@@ -211,6 +231,19 @@ class CollisionChecker:
             for j in range(i + 1, self._n_robot):
                 if link_of[i] != link_of[j] and frozenset((link_of[i], link_of[j])) not in allowed_set:
                     gm.addCollisionPair(pin.CollisionPair(i, j))
+        fid = self.robot.frame_id(TOOL_FRAME)
+        self._tool_joint = model.frames[fid].parentJoint
+        self._tool_frame = fid
+        self._tool_placement = model.frames[fid].placement.copy()
+        # The one carried-block object comes right after the links, and its pairs with the links right
+        # after theirs: the objects that move with q and the pairs among them then lead the model, which
+        # lets the per-configuration manager (_rebuild_data) be a small model over that prefix.
+        carried = pin.GeometryObject("carried", self._tool_joint, fid, pin.SE3(np.eye(3), _PARKED), _box(LARGE_BLOCK))
+        self._carried = _Slot(gm.addGeometryObject(carried), LARGE_BLOCK, carried=True)
+        self._names.append("carried")
+        for i in range(self._n_robot):
+            if link_of[i] not in CARRIED_ALLOWED:
+                gm.addCollisionPair(pin.CollisionPair(i, self._carried.gid))
         # A box, not coal.Halfspace: the broadphase ignores the margin for half-spaces (measured).
         top = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * _TABLE[2]]))
         board = pin.GeometryObject("board", 0, 0, top, coal.Box(*_TABLE))
@@ -219,39 +252,29 @@ class CollisionChecker:
         for i in range(self._n_robot):
             if link_of[i] != BOARD_LINK:
                 gm.addCollisionPair(pin.CollisionPair(i, self._board))
+        # the carried block second in its pairs with the board and the blocks, as names are listed
+        gm.addCollisionPair(pin.CollisionPair(self._board, self._carried.gid))
+        self._n_moving = self._carried.gid + 1  # robot links and the carried block: gids 0 .. _n_moving - 1
+        self._slots.append(self._carried)
         self._gm = gm
-        fid = self.robot.frame_id(TOOL_FRAME)
-        self._tool_joint = model.frames[fid].parentJoint
-        self._tool_frame = fid
-        self._tool_placement = model.frames[fid].placement.copy()
 
-    def _add_slot(self, size: float, carried: bool) -> _Slot:
-        """Append a box of edge ``size`` [m] and its pairs to the geometry model (parked, inactive)."""
+    def _add_slot(self, size: float) -> _Slot:
+        """Append a resting-block box of edge ``size`` [m] and its pairs to the geometry model (parked, inactive)."""
         gm = self._gm
         park = pin.SE3(np.eye(3), _PARKED + np.array([0.0, 0.0, -(len(self._slots) * 1.0)]))
-        if carried:
-            obj = pin.GeometryObject(
-                f"carried_{len(self._slots)}", self._tool_joint, self._tool_frame, park, coal.Box(size, size, size)
-            )
-        else:
-            obj = pin.GeometryObject(f"block_{len(self._slots)}", 0, 0, park, coal.Box(size, size, size))
+        obj = pin.GeometryObject(f"block_{len(self._slots)}", 0, 0, park, _box(size))
         gid = gm.addGeometryObject(obj)
         self._names.append(obj.name)
         for i in range(self._n_robot):
-            if not (carried and self._link_of[i] in CARRIED_ALLOWED):
-                gm.addCollisionPair(pin.CollisionPair(i, gid))
-        for other in self._slots:
-            if other.carried != carried:
-                gm.addCollisionPair(pin.CollisionPair(min(gid, other.gid), max(gid, other.gid)))
-        if carried:
-            gm.addCollisionPair(pin.CollisionPair(self._board, gid))
-        slot = _Slot(gid, size, carried)
+            gm.addCollisionPair(pin.CollisionPair(i, gid))
+        gm.addCollisionPair(pin.CollisionPair(gid, self._carried.gid))
+        slot = _Slot(gid, size, carried=False)
         self._slots.append(slot)
         return slot
 
     def _rebuild_data(self) -> None:
-        """Remake the per-query data after the geometry model grew (cheap: about 0.1 ms)."""
-        gm = self._gm
+        """Remake the per-query data and managers after the geometry model grew (cheap: about 0.2 ms)."""
+        gm, model = self._gm, self._model
         self._pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], dtype=np.intp).reshape(-1, 2)
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
@@ -259,15 +282,90 @@ class CollisionChecker:
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
         self._active = np.ones(len(self._pairs), dtype=bool)
-        # single queries: sweep-and-prune was the fastest manager here (benchmarks/results/collision.md)
-        self._bp = pin.BroadPhaseManager_SSaPCollisionManager(self._model, gm, self._gd)
-        # bp.collide(callback) skips the long overload resolution of pin.computeCollisions (about 2 us)
+        # Single queries, batches and edges on one thread: two broadphase managers. One holds the robot
+        # links and the carried block and is updated per configuration; the other holds the board and
+        # the resting blocks and is updated only when the scene changes (_refresh_static). One manager
+        # updating and re-sorting every object per configuration, static blocks included, cost about
+        # twice as much at 20-30 blocks (benchmarks/results/collision.md).
+        moving = self._n_moving
+        among_moving = np.all(self._pairs < moving, axis=1)
+        n_moving_pairs = len(among_moving) if among_moving.all() else int(np.argmin(among_moving))
+        if among_moving[n_moving_pairs:].any():  # the construction order guarantees it
+            raise RuntimeError("internal: the pairs among moving objects must lead the geometry model")
+        # The moving manager's model is the prefix of the full one: the same shapes and indices
+        # (the callback maps them to the full model's pairs), and pairs 0 .. n_moving_pairs - 1, the
+        # same as the full model's, so the full GeometryData serves both (placements, requests and
+        # active flags are read by index). Its pairs give each object's AABB half the margin.
+        dyn = pin.GeometryModel()
+        for gid in range(moving):
+            dyn.addGeometryObject(gm.geometryObjects[gid])
+        for a, b in self._pairs[:n_moving_pairs]:
+            dyn.addCollisionPair(pin.CollisionPair(int(a), int(b)))
+        self._gm_moving = dyn
+        # The static manager sees the full model with every moving object disabled; its AABBs are
+        # widened by a whole margin in _refresh_static (Pinocchio would give them none: it inflates an
+        # object only for pairs whose two objects it holds).
+        static = gm.copy()
+        for gid in range(moving):
+            static.geometryObjects[gid].disableCollision = True
+        self._gm_static = static
+        # Pinocchio widens each of a pair's two AABBs by half of (break_distance + security_margin); the
+        # moving side may get less (an object whose pairs all lead to static ones gets none), so the
+        # static side takes the whole of it: the broadphase culls no pair the margin would flag.
+        self._widen = max((r.break_distance + r.security_margin for r in self._gd.collisionRequests), default=0.0)
+        pin.updateGeometryPlacements(model, self._data, gm, self._gd, pin.neutral(model))
+        # Up to a few dozen static objects, coal's naive manager (every moving box against every static
+        # one, nothing to sort) was the fastest; beyond, sweep-and-prune (benchmarks/results/collision.md).
+        n_static = gm.ngeoms - moving
+        manager = (
+            pin.BroadPhaseManager_NaiveCollisionManager
+            if n_static <= _NAIVE_UP_TO
+            else pin.BroadPhaseManager_SSaPCollisionManager
+        )
+        self._bp_moving = manager(model, dyn, self._gd)
+        self._bp_static = manager(model, static, self._gd)
+        # one collision object per geometry object, by index (no filter); the vector is never resized
+        self._static_objects = list(self._bp_static.getCollisionObjects())
+        # which objects the managers hold: every one at first (createData activates every pair)
+        self._enabled = np.ones(gm.ngeoms, dtype=bool)
+        # collide(callback) skips the long overload resolution of pin.computeCollisions (about 2 us)
         self._callback = pin.CollisionCallBackDefault(gm, self._gd, True)
-        # batches: one broadphase per joint subtree, so the static blocks are not re-sorted per configuration
-        self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, gm, self.n_threads)
+        self._collides = self._make_collides()
+        self._static_stale = True
+        # n_threads > 1: one broadphase per joint subtree
+        self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, gm, self.n_threads)
         # placements must be valid before the pool copies this data into its managers
-        pin.updateGeometryPlacements(self._model, self._data, gm, self._gd, pin.neutral(self._model))
         self._pool.update(self._gd)
+
+    def _make_collides(self) -> Callable[[np.ndarray], bool]:
+        """The broadphase check of one in-limit configuration, its callees bound once (no validation, no sync).
+
+        Four calls into C++: the placements, the moving manager's update, its self-check (robot
+        links among themselves and with the carried block) and its check against the static manager
+        (board and resting blocks), both through Pinocchio's callback and its pair list (the allowed
+        pairs, the activations), stopping at the first collision.
+        """
+        place, model, data, gm, gd = pin.updateGeometryPlacements, self._model, self._data, self._gm, self._gd
+        bp, static, callback = self._bp_moving, self._bp_static, self._callback
+        update, collide = bp.update, bp.collide
+
+        def collides(q: np.ndarray) -> bool:
+            place(model, data, gm, gd, q)
+            update(False)
+            return collide(callback) or collide(static, callback)
+
+        return collides
+
+    def _refresh_static(self) -> None:
+        """Re-register, re-place and re-sort the static manager's objects, their AABBs widened by the margin."""
+        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd)  # static objects: no q needed
+        bp = self._bp_static
+        bp.update(False)
+        objects, widen = self._static_objects, self._widen
+        for gid in np.flatnonzero(self._enabled[self._n_moving :]) + self._n_moving:
+            objects[gid].getAABB().expand(widen)
+        bp.getManager().update()  # re-sort on the widened boxes
+        self._static_stale = False
 
     # ------------------------------------------------------------------ following the scene
     def _sync(self) -> None:
@@ -292,7 +390,7 @@ class CollisionChecker:
             if slot is None or slot.name != name:
                 slot = next((s for s in self._slots if s.name is None and not s.carried and s.size == block.size), None)
                 if slot is None:
-                    slot = self._add_slot(block.size, carried=False)
+                    slot = self._add_slot(block.size)
                     structural = True
                 slot.name = name
             key = (*block.position, block.yaw)
@@ -300,16 +398,15 @@ class CollisionChecker:
                 slot.pose_key = key
                 self._gm.geometryObjects[slot.gid].placement = pin.SE3(block.pose)
                 moved.append(slot.gid)
-        carried = scene.carried
-        for slot in self._slots:
-            if slot.carried:
-                slot.name = None
+        carried, slot = scene.carried, self._carried
+        slot.name = None if carried is None else carried.name
         if carried is not None:
-            slot = next((s for s in self._slots if s.carried and s.size == carried.size), None)
-            if slot is None:
-                slot = self._add_slot(carried.size, carried=True)
-                structural = True
-            slot.name = carried.name
+            if carried.size != slot.size:
+                # one carried object for every size: a new box in both models that hold it
+                box = _box(carried.size)
+                self._gm.geometryObjects[slot.gid].geometry = box
+                self._gm_moving.geometryObjects[slot.gid].geometry = box
+                slot.size, slot.pose_key = carried.size, None
             T = self._tool_placement * pin.SE3(scene.T_grasp_carried)
             key = tuple(T.homogeneous.ravel())
             if key != slot.pose_key:
@@ -330,10 +427,23 @@ class CollisionChecker:
                 else:
                     gd.deactivateCollisionPair(int(k))
         self._active = active
+        # inactive objects leave the managers (Pinocchio's update (un)registers them on the flag)
+        for gid in np.flatnonzero(active_geom != self._enabled):
+            gm = self._gm_moving if gid < self._n_moving else self._gm_static
+            gm.geometryObjects[int(gid)].disableCollision = not active_geom[gid]
+        self._enabled = active_geom
+        if structural or changed.size or any(gid >= self._n_moving for gid in moved):
+            self._static_stale = True
+        if self._static_stale:
+            self._refresh_static()
         if structural or changed.size:
             self._pool.update(self._gd)
         if moved and not structural:
             self._pool.sync(self._gm, moved)
+        if structural or changed.size or self._carried.gid in moved:
+            # the pool's own models: no carried box in its trees while none is carried (sync copies the flag)
+            for pool_gm in self._pool.getGeometryModels():
+                pool_gm.geometryObjects[self._carried.gid].disableCollision = not active_geom[self._carried.gid]
         self._stamp = stamp
 
     @contextmanager
@@ -428,8 +538,8 @@ class CollisionChecker:
         self.n_checks += n
         self._fresh()
         if self.n_threads == 1:
-            # One thread: a loop over the sweep-and-prune manager beat Pinocchio's pool, whose AABB
-            # trees re-sort the static blocks per configuration (benchmarks/results/collision.md);
+            # One thread: a loop over the moving/static managers beat Pinocchio's pool, whose AABB
+            # trees update the static blocks per configuration (benchmarks/results/collision.md);
             # the limits test per row also rejects NaN (with an InputError) without a numpy pass.
             in_limits, collides = self._in_limits, self._collides
             if n < _NUMPY_LIMITS_FROM:
@@ -456,12 +566,6 @@ class CollisionChecker:
         scene = self.scene
         if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
             self._sync()
-
-    def _collides(self, q: np.ndarray) -> bool:
-        """Broadphase check of one in-limit configuration (no validation, no sync)."""
-        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, q)
-        self._bp.update(False)
-        return self._bp.collide(self._callback)
 
     def edge_is_free(self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01) -> bool:
         """Whether the straight joint-space motion from ``q0`` to ``q1`` is free.

@@ -414,3 +414,117 @@ def test_bad_resolution_and_exclusions(empty_checker):
         with empty_checker.excluding([["a"]]):
             pass
     assert empty_checker.excluded == frozenset()
+
+
+def _random_scene(n, seed):
+    """n large blocks at random on the board within the arm's reach (some stacked), seeded."""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    while len(blocks) < n:
+        x, y = rng.uniform(-0.4, 0.4), rng.uniform(-0.2, 0.45)
+        if 0.12 < math.hypot(x, y) < 0.45:
+            level = int(rng.integers(0, 3)) if len(blocks) % 4 == 0 else 0
+            blocks.append(Block(f"b{len(blocks)}", (x, y, 0.019 + 0.038 * level), yaw=rng.uniform(-0.7, 0.7)))
+    return Scene(blocks)
+
+
+def _near_blocks(robot, scene):
+    """Top-down configurations just above every resting block, square to it and turned 45 degrees (grazing it)."""
+    from rx200_opt import IKError, ik
+
+    Q = []
+    for block in scene.blocks.values():
+        x, y, z = block.position
+        for dz in (0.004, 0.012, 0.03):
+            for turn in (0.0, math.pi / 4):
+                try:
+                    Q.extend(sol.q for sol in ik.top_down(robot, (x, y, z + dz), block.yaw + turn)[:2])
+                except IKError:
+                    pass
+    return np.array(Q).reshape(-1, 5)
+
+
+def _assert_agrees_with_every_pair(robot, checker, n, seed, pool=None):
+    """are_free (one thread, batched), is_free and the two-thread pool against the narrowphase over every pair.
+
+    On random configurations and on configurations grazing the blocks (where a stale or missing block shows).
+    """
+    Q = np.vstack([robot.random_configurations(n, rng=seed), _near_blocks(robot, checker.scene)])
+    batch = checker.are_free(Q)
+    exact = np.array([not checker.contacts(q) for q in Q])  # pin.computeCollisions over every active pair
+    np.testing.assert_array_equal(batch, exact)
+    np.testing.assert_array_equal([checker.is_free(q) for q in Q[:300]], exact[:300])
+    if pool is None:
+        pool = CollisionChecker(robot, checker.scene, margin=checker.margin, n_threads=2)
+    pool.set_excluded(checker.excluded)
+    np.testing.assert_array_equal(pool.are_free(Q), exact)
+    assert 0.05 < exact.mean() < 0.95  # both verdicts well represented
+    return exact
+
+
+@pytest.mark.parametrize("n_blocks", [0, 12, 30, 60])
+def test_split_broadphase_agrees_with_every_pair(robot, n_blocks):
+    """The moving/static managers give the exhaustive narrowphase's verdict, naive and sweep-and-prune alike."""
+    checker = CollisionChecker(robot, _random_scene(n_blocks, n_blocks))
+    _assert_agrees_with_every_pair(robot, checker, 1500, n_blocks)
+
+
+def test_split_broadphase_follows_scene_changes(robot):
+    """Moved, removed and added blocks, carried blocks of two sizes and exclusions: same verdicts as every pair."""
+    scene = _random_scene(20, 5)
+    checker = CollisionChecker(robot, scene)
+    pool = CollisionChecker(robot, scene, n_threads=2)  # follows the same changes
+    _assert_agrees_with_every_pair(robot, checker, 600, 1, pool)
+    rng = np.random.default_rng(2)
+    for name in list(scene.blocks)[:8]:  # move blocks, into the arm's usual sweep among others
+        scene.move_block(name, (rng.uniform(-0.3, 0.3), rng.uniform(0.05, 0.35), 0.019), yaw=rng.uniform(-1, 1))
+    _assert_agrees_with_every_pair(robot, checker, 600, 6, pool)
+    scene.remove_block("b3")
+    scene.add_block(Block("small", (0.15, 0.2, SMALL_BLOCK / 2), size=SMALL_BLOCK))  # a new size: the model grows
+    _assert_agrees_with_every_pair(robot, checker, 600, 2, pool)
+    scene.attach("small")  # the carried object takes the small size
+    _assert_agrees_with_every_pair(robot, checker, 600, 3, pool)
+    scene.detach(position=(-0.2, 0.25, SMALL_BLOCK / 2))
+    scene.attach("b5")  # and the large one
+    exact = _assert_agrees_with_every_pair(robot, checker, 600, 4, pool)
+    with checker.excluding("b5", "b0", "b1"):
+        excluded = _assert_agrees_with_every_pair(robot, checker, 600, 4, pool)
+    assert excluded.sum() > exact.sum()  # fewer obstacles, more free configurations
+    np.testing.assert_array_equal(checker.are_free(robot.random_configurations(600, rng=4)), exact[:600])
+
+
+def _probe_below_fingers(robot, scene, q, gap):
+    """Add a small block `gap` [m] below the finger pads at q: no AABB overlap, only the margin can flag it."""
+    tip = robot.fk(q, "left_finger_link")
+    z = q_finger_bottom(robot, q) - gap - SMALL_BLOCK / 2
+    scene.add_block(Block("probe", (tip[0, 3], tip[1, 3], z), size=SMALL_BLOCK))
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_margin_flags_pairs_whose_boxes_do_not_overlap(robot, n_threads):
+    """3 mm from a block, the board or (carried) a block below: in collision with a 5 mm margin, free with 2 mm.
+
+    The boxes are 3 mm apart, so only the broadphase's margin inflation keeps the pair for the narrowphase;
+    every query path must see it (single, short and long batches, edges).
+    """
+    q = top_down(robot, (0.0, 0.3, 0.08))
+    cases = []
+    scene = Scene()
+    _probe_below_fingers(robot, scene, q, 0.003)  # a finger pad above a resting block
+    cases.append((scene, q))
+    q_low = top_down(robot, (0.0, 0.3, 0.08 - q_finger_bottom(robot, q) + 0.003))  # the pads above the board
+    assert q_finger_bottom(robot, q_low) == pytest.approx(0.003, abs=1e-9)
+    cases.append((Scene(), q_low))
+    scene = Scene([Block("base", (0.0, 0.3, SMALL_BLOCK / 2), size=SMALL_BLOCK), Block("held", (0.2, 0.2, 0.019))])
+    scene.attach("held")  # centred between the fingers, faces square to them
+    q_held = top_down(robot, (0.0, 0.3, SMALL_BLOCK + 0.019 + 0.003))  # its bottom face 3 mm above the base
+    cases.append((scene, q_held))
+    for scene, q_case in cases:
+        tight = CollisionChecker(robot, scene, margin=0.005, n_threads=n_threads)
+        loose = CollisionChecker(robot, scene, margin=0.002, n_threads=n_threads)
+        assert tight.distance(q_case) == pytest.approx(0.003, abs=1e-6)
+        batch = np.repeat(q_case[None], 40, axis=0)
+        assert not tight.is_free(q_case)
+        assert not tight.are_free(q_case[None])[0] and not tight.are_free(batch).any()
+        assert not tight.edge_is_free(q_case, q_case)
+        assert loose.is_free(q_case) and loose.are_free(batch).all() and loose.edge_is_free(q_case, q_case)
