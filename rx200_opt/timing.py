@@ -789,8 +789,10 @@ class _NoLimits(dict):
     """Infinite limits per joint count, for kernel calls that only want the collision samples."""
 
     def __missing__(self, n: int) -> tuple[np.ndarray, ...]:
-        inf = np.full(n, np.inf)
-        self[n] = (inf, inf, inf, -inf, inf)
+        inf, minus_inf = np.full(n, np.inf), np.full(n, -np.inf)
+        for x in (inf, minus_inf):  # read-only, like Limits' arrays: one compiled kernel variant
+            x.setflags(write=False)
+        self[n] = (inf, inf, inf, minus_inf, inf)
         return self[n]
 
 
@@ -1631,6 +1633,8 @@ class _Segment:
     """One timed segment in the blend search and how far it has been validated."""
 
     def __init__(self, pieces: tuple[np.ndarray, ...]) -> None:
+        for X in pieces[1:]:  # read-only, like a Trajectory's: one compiled kernel variant serves both
+            X.setflags(write=False)
         self.pieces = pieces
         self.violations: list[Violation] = []
         self.times: np.ndarray | None = None
