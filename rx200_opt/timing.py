@@ -1212,10 +1212,13 @@ def _blend_levels(
     T_rest: np.ndarray,
     lower: np.ndarray | None,
     upper: np.ndarray | None,
-) -> tuple[list[int], list[float]]:
+) -> tuple[list[int], list[float], list[list[float] | None]]:
     """The pass-through candidates (indices into each ladder) giving the shortest chain.
 
-    Returns the candidate index per waypoint and the durations of the chain's segments [s].
+    Returns the candidate index per waypoint, the durations of the chain's segments [s] and, per
+    segment, each joint's own time-optimal duration there [s] (ruckig's independent minimum
+    durations: the same numbers as a 1-DOF solve of that joint), or None for a segment at rest at
+    both ends (not solved).
 
     A segment's duration depends only on the velocities at its two ends, so over a ladder the least
     total is found exactly by dynamic programming. It runs on the coarse rungs
@@ -1230,6 +1233,7 @@ def _blend_levels(
     inp, otg, tr = solver.inp, solver.otg, solver.scratch
     working, finished = Result.Working, Result.Finished
     memo: dict[tuple[int, int, int], float] = {}
+    alone: dict[tuple[int, int, int], list[float]] = {}
     # Ruckig's position extrema cost more than a solve; ask only near the joint range. This is a
     # filter for the search; the validation afterwards checks the range exactly either way.
     near = _near_ranges(W, lower, upper)
@@ -1255,6 +1259,8 @@ def _blend_levels(
                     res = None
                 good = (res is working or res is finished) and (not near[i] or _within_range(tr, lower, upper))
                 d = tr.duration if good else math.inf
+                if good:  # each joint's own time-optimal duration: the refinement's starting point
+                    alone[key] = tr.independent_min_durations
             memo[key] = d
         return d
 
@@ -1287,7 +1293,8 @@ def _blend_levels(
                         here, levels[k], changed = t, c, True
         if not changed:
             break
-    return levels, [cost(i, levels[i], levels[i + 1]) for i in range(K - 1)]
+    chain = [(i, levels[i], levels[i + 1]) for i in range(K - 1)]
+    return levels, [cost(*key) for key in chain], [alone.get(key) for key in chain]
 
 
 def _assemble(segments: list[tuple[np.ndarray, ...]], W: np.ndarray, VW: np.ndarray, method: str,
@@ -1529,6 +1536,7 @@ def _refine_joints(
     lower: np.ndarray,
     upper: np.ndarray,
     durations: list[float] | None = None,
+    alone: list[list[float] | None] | None = None,
 ) -> np.ndarray:
     """Improve the pass-through velocities joint by joint (coordinate descent).
 
@@ -1549,7 +1557,8 @@ def _refine_joints(
     cap = (solver.limits.velocity * (1.0 - 1e-6)).tolist()
     Wl, Vl = W.tolist(), V.tolist()
     Tl = T_rest.tolist()
-    D = [[_joint_duration(solver, j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j]) for j in range(n)]
+    D = [list(alone[i]) if alone is not None and alone[i] is not None
+         else [_joint_duration(solver, j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j]) for j in range(n)]
          for i in range(K - 1)]  # fmt: skip
     near = _near_ranges(W, lower, upper)
 
@@ -1700,10 +1709,10 @@ def _time_blended(
     names = limits.joint_names
     T_rest = _rest_durations(solver, W)
     cands = _vertex_candidates(W, T_rest, limits.velocity)
-    levels, durations = _blend_levels(solver, W, cands, T_rest, lower, upper)
+    levels, durations, alone = _blend_levels(solver, W, cands, T_rest, lower, upper)
     V0 = np.array([cands[k][levels[k]] for k in range(K)])
     if refine and K > 2:
-        V0 = _refine_joints(solver, W, V0, T_rest, lower, upper, durations)
+        V0 = _refine_joints(solver, W, V0, T_rest, lower, upper, durations, alone)
     moving = [bool(np.any(V0[k] != 0.0)) for k in range(K)]
     bounded = _with_bounds(limits, lower, upper)
 
