@@ -7,11 +7,18 @@ random in-limit configurations:
 - project, batched: ``CollisionChecker.are_free`` on the whole batch: one thread (a loop over the
   single-query manager without per-row validation) and two (Pinocchio's parallel pool);
 - project, batches of 16: ``are_free`` on chunks of 16 rows, as the planners' motion checks call it;
+- previous broadphase, single / batched / batches of 16: the same three with the checker's path before
+  the moving/static split (one sweep-and-prune manager over every object, static blocks included,
+  updated and re-sorted per configuration), rebuilt here from Pinocchio calls and swapped into a second
+  checker, so validation and loops are the same code and only the broadphase differs;
 - Pinocchio narrowphase: ``pin.computeCollisions`` over every pair (what the broadphase avoids);
 - report, single / batched: the report's cylinders and eqs. 18-20 in numpy
   (:class:`rx200_opt.reference.ReportCylinderModel`).
 
-Also the fraction of configurations found free and how often the report's verdict agrees.
+Also the fraction of configurations found free and how often the report's verdict agrees, and for
+every planner-benchmark scene (``benchmarks/scenes/*.json``) the previous and the current broadphase
+side by side on ``are_free`` batches, over all the random configurations and over the free ones only
+(what the trajectory validator mostly sees).
 Goals (issue 3): <= 15 us single and <= 8 us batched per configuration with 30 blocks.
 
 Run: ``python benchmarks/collision.py`` (or ``rx200-opt bench collision``); writes
@@ -33,6 +40,7 @@ from rx200_opt import Block, CollisionChecker, Robot, Scene
 from rx200_opt.reference import ReportCylinderModel
 
 RESULTS = Path(__file__).resolve().parent / "results" / "collision.md"
+SCENES = Path(__file__).resolve().parent / "scenes"
 
 
 def random_scene(n: int, seed: int) -> Scene:
@@ -62,10 +70,78 @@ def per_config_us(fn, n: int, repeats: int) -> tuple[float, float]:
     return float(np.min(wall)) / n * 1e6, float(np.min(cpu)) / n * 1e6
 
 
+def side_by_side(fns: dict, n: int, repeats: int) -> dict:
+    """Best of `repeats` runs of each fn, the runs interleaved (a, b, a, b, ...): {key: (wall, CPU)} [us].
+
+    Interleaving exposes every method to the same bursts of other jobs on a shared machine, so their
+    ratios hold even when the absolute times drift.
+    """
+    wall: dict = {key: [] for key in fns}
+    cpu: dict = {key: [] for key in fns}
+    for _ in range(repeats):
+        for key, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[key].append(time.perf_counter() - t0)
+            cpu[key].append(time.process_time() - c0)
+    return {key: (min(wall[key]) / n * 1e6, min(cpu[key]) / n * 1e6) for key in fns}
+
+
+def previous_checker(robot: Robot, scene: Scene) -> CollisionChecker:
+    """A checker whose broadphase is the one before the moving/static split, for side-by-side timing.
+
+    One ``BroadPhaseManager_SSaPCollisionManager`` over every object of the checker's geometry model
+    (objects in no checked pair disabled, as they did not exist then), updated per configuration, and
+    Pinocchio's stop-at-first callback: what ``CollisionChecker._collides`` was. It replaces the private
+    ``_collides`` of a second checker (the scene must not change afterwards).
+    """
+    checker = CollisionChecker(robot, scene, n_threads=1)
+    model, data = robot.model, robot.model.createData()
+    gm = checker.geometry_model.copy()
+    gd = gm.createData()
+    for req in gd.collisionRequests:
+        req.security_margin = checker.margin
+    pairs = np.array([(p.first, p.second) for p in gm.collisionPairs])
+    active = checker._active  # the checker's pair activations (blocks in use, exclusions)
+    for k in np.flatnonzero(~active):
+        gd.deactivateCollisionPair(int(k))
+    for gid in sorted(set(range(gm.ngeoms)) - set(pairs[active].ravel().tolist())):
+        gm.geometryObjects[gid].disableCollision = True
+    pin.updateGeometryPlacements(model, data, gm, gd, pin.neutral(model))
+    manager = pin.BroadPhaseManager_SSaPCollisionManager(model, gm, gd)
+    callback = pin.CollisionCallBackDefault(gm, gd, True)
+    place, update, collide = pin.updateGeometryPlacements, manager.update, manager.collide
+
+    def collides(q: np.ndarray) -> bool:
+        place(model, data, gm, gd, q)
+        update(False)
+        return collide(callback)
+
+    checker._collides = collides
+    checker._previous = (gm, gd, manager, callback)  # keep them alive with the checker
+    return checker
+
+
+def timed_scene(robot: Robot, Q: np.ndarray, scene: Scene, repeats: int) -> dict:
+    """Previous against current broadphase on are_free batches in one scene: all and free-only configurations."""
+    current, previous = CollisionChecker(robot, scene, n_threads=1), previous_checker(robot, scene)
+    free = current.are_free(Q)
+    if not np.array_equal(free, previous.are_free(Q)):
+        raise RuntimeError("previous and current broadphase answers differ")
+    Qf = Q[free]
+    out = {"blocks": len(scene.blocks), "free": free.mean()}
+    for key, rows in (("all", Q), ("free", Qf)):
+        fns = {"prev": lambda rows=rows: previous.are_free(rows), "cur": lambda rows=rows: current.are_free(rows)}
+        for which, (_, cpu) in side_by_side(fns, len(rows), repeats).items():
+            out[f"{which}_{key}"] = cpu
+    return out
+
+
 def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: argparse.Namespace) -> dict:
     """Every method's time per configuration on one random scene of n_blocks blocks."""
     scene = random_scene(n_blocks, args.seed + n_blocks)
     checker = CollisionChecker(robot, scene, n_threads=1)
+    previous = previous_checker(robot, scene)
     checker2 = CollisionChecker(robot, scene, n_threads=2)
     centres = np.array([b.position for b in scene.blocks.values()]).reshape(-1, 3)
     report = ReportCylinderModel(robot, (centres, 0.038), d_s=checker.margin)
@@ -79,10 +155,7 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
         return [pin.computeCollisions(robot.model, data, gm, gd, q, True) for q in Q]
 
     timed = {
-        "single": (lambda: [checker.is_free(q) for q in Q], len(Q), args.repeats),
-        "batch1": (lambda: checker.are_free(Q), len(Q), args.repeats),
         "batch2": (lambda: checker2.are_free(Q), len(Q), args.repeats),
-        "chunks": (lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)], len(Q), args.repeats),
         "narrow": (narrowphase, len(Q), args.repeats),
         "rep_single": (lambda: [report.are_free(q[None]) for q in Qs], len(Qs), 3),
         "rep_batch": (lambda: report.are_free(Q), len(Q), 3),
@@ -90,10 +163,23 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
     out = {"blocks": n_blocks, "pairs": len(checker.checked_pairs())}
     for key, (fn, n, repeats) in timed.items():
         out[key], out[key + "_cpu"] = per_config_us(fn, n, repeats)
+    # the project's one-thread methods and the previous broadphase's, interleaved
+    paired = {
+        "single": lambda: [checker.is_free(q) for q in Q],
+        "prev_single": lambda: [previous.is_free(q) for q in Q],
+        "batch1": lambda: checker.are_free(Q),
+        "prev_batch1": lambda: previous.are_free(Q),
+        "chunks": lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)],
+        "prev_chunks": lambda: [previous.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)],
+    }
+    for key, (wall, cpu) in side_by_side(paired, len(Q), args.repeats).items():
+        out[key], out[key + "_cpu"] = wall, cpu
     free = checker.are_free(Q)
     single = np.array([checker.is_free(q) for q in Q])
     if not (np.array_equal(free, checker2.are_free(Q)) and np.array_equal(free, single)):
         raise RuntimeError("batched and single answers differ")
+    if not np.array_equal(free, previous.are_free(Q)):
+        raise RuntimeError("previous and current broadphase answers differ")
     if not np.array_equal(~free | ~checker.robot.within_limits(Q), np.array(narrowphase())):
         raise RuntimeError("broadphase and narrowphase answers differ")
     rfree = report.are_free(Q)
@@ -155,6 +241,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['rep_batch']:6.1f} us; free {r['free']:.1%}, report free {r['rfree']:.1%}"
         )
     margin = CollisionChecker(robot).margin
+    scenes = []
+    for path in sorted(SCENES.glob("*.json")):
+        r = timed_scene(robot, Q, Scene.load(path), args.repeats)
+        r["name"] = path.stem
+        scenes.append(r)
+        print(
+            f"{path.stem:>16}: {r['blocks']:2d} blocks, are_free previous / current {r['prev_all']:.2f} / "
+            f"{r['cur_all']:.2f} us (all), {r['prev_free']:.2f} / {r['cur_free']:.2f} us (free only)"
+        )
 
     at30 = next(r for r in rows if r["blocks"] == 30)
     cols = ["single", "batch1", "batch2", "chunks", "narrow", "rep_single", "rep_batch"]
@@ -192,6 +287,37 @@ def main(argv: list[str] | None = None) -> int:
         "Wall time per configuration:",
         "",
         *table(""),
+        "",
+        "Previous broadphase (one sweep-and-prune manager, every object updated per configuration) against "
+        "the current one (moving and static managers), CPU time per configuration, runs interleaved, same "
+        "verdicts (checked in the run); the ratio is previous / current:",
+        "",
+        "| blocks | single: previous / current | ratio | batched, 1 thread: previous / current | ratio "
+        "| batches of 16: previous / current | ratio |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+        *(
+            f"| {r['blocks']} | "
+            + " | ".join(
+                f"{r[f'prev_{c}_cpu']:.2f} / {r[f'{c}_cpu']:.2f} | {r[f'prev_{c}_cpu'] / r[f'{c}_cpu']:.2f}x"
+                for c in ("single", "batch1", "chunks")
+            )
+            + " |"
+            for r in rows
+        ),
+        "",
+        f"The planner-benchmark scenes (`benchmarks/scenes/*.json`), `are_free` on one batch, CPU time per "
+        f"configuration, previous / current broadphase (runs interleaved), over the {args.n} random "
+        "configurations and over "
+        "the free ones only (the trajectory validator's configurations are mostly free):",
+        "",
+        "| scene | blocks | free | all: previous / current | ratio | free only: previous / current | ratio |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+        *(
+            f"| {r['name']} | {r['blocks']} | {r['free']:.0%} | {r['prev_all']:.2f} / {r['cur_all']:.2f} | "
+            f"{r['prev_all'] / r['cur_all']:.2f}x | {r['prev_free']:.2f} / {r['cur_free']:.2f} | "
+            f"{r['prev_free'] / r['cur_free']:.2f}x |"
+            for r in scenes
+        ),
         "",
         "| blocks | free (project) | free (report) | verdicts agree |",
         "|---:|---:|---:|---:|",

@@ -273,7 +273,7 @@ class CollisionChecker:
         return slot
 
     def _rebuild_data(self) -> None:
-        """Remake the per-query data and managers after the geometry model grew (cheap: about 0.2 ms)."""
+        """Remake the per-query data and managers after the geometry model grew (about 2 ms at 23 blocks)."""
         gm, model = self._gm, self._model
         self._pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], dtype=np.intp).reshape(-1, 2)
         self._gd = gm.createData()
