@@ -528,3 +528,19 @@ def test_margin_flags_pairs_whose_boxes_do_not_overlap(robot, n_threads):
         assert not tight.are_free(q_case[None])[0] and not tight.are_free(batch).any()
         assert not tight.edge_is_free(q_case, q_case)
         assert loose.is_free(q_case) and loose.are_free(batch).all() and loose.edge_is_free(q_case, q_case)
+
+
+def test_no_self_pairs_still_flags_margin_only_pairs(robot):
+    """Every link pair allowed: the links get no AABB widening of their own, yet blocks and board see the margin."""
+    links = sorted({n for pair in CollisionChecker(robot, Scene()).checked_pairs() for n in pair if n != "board"})
+    every = [(a, b, "test: no self-collision") for a, b in itertools.combinations(links, 2)]
+    scene = _random_scene(12, 3)
+    checker = CollisionChecker(robot, scene, allowed=every)
+    assert all("board" in p or any(n.startswith("b") and n[1:].isdigit() for n in p) for p in checker.checked_pairs())
+    _assert_agrees_with_every_pair(robot, checker, 800, 9, CollisionChecker(robot, scene, n_threads=2, allowed=every))
+    q = top_down(robot, (0.0, 0.3, 0.08))
+    probe_scene = Scene()
+    _probe_below_fingers(robot, probe_scene, q, 0.003)
+    tight = CollisionChecker(robot, probe_scene, margin=0.005, allowed=every)
+    assert not tight.is_free(q) and not tight.are_free(np.repeat(q[None], 40, axis=0)).any()
+    assert CollisionChecker(robot, probe_scene, margin=0.002, allowed=every).is_free(q)
