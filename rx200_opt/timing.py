@@ -112,6 +112,13 @@ BLEND_COARSE: tuple[int, ...] = (0, 2)
 BLEND_REDUCTION = 0.7
 BLEND_REDUCTIONS = 6
 
+#: The velocity along a failing segment that a reduced blend keeps is at least this fraction of the
+#: fastest motion along the segment within the velocity limits (and the blend's own component along
+#: it where that is faster). On the planner benchmark's paths: 1.3 % shorter in total than keeping
+#: the component alone, and the swap mission 0.836 of rest instead of 0.850 (0.3: 0.6 %, 0.843;
+#: 0.7: 0.8 % longer, 0.830).
+BLEND_ALONG = 0.5
+
 #: Ruckig's results that carry a trajectory.
 _OK = (Result.Working, Result.Finished)
 
@@ -1742,9 +1749,13 @@ def _time_blended(
         return np.clip(v, -cap, cap)
 
     def blame(k: int, i: int) -> None:
-        if along[k] is None:  # the component of the velocity along the failing segment i
+        if along[k] is None:  # the velocity along the failing segment i the blend shrinks towards
             d = W[i + 1] - W[i]
-            along[k] = d * (V0[k] @ d) / (d @ d)
+            u = d / np.linalg.norm(d)
+            # at least BLEND_ALONG of the fastest motion along it within the velocity limits: the
+            # projection of a blend that mostly follows the other segment is all but a stop
+            fastest = float(np.min(limits.velocity / np.maximum(np.abs(u), 1e-12)))
+            along[k] = u * max(float(V0[k] @ u), BLEND_ALONG * fastest)
         reductions[k] += 1
 
     # Each version of a segment (keyed by its end velocities) is timed and checked once. Its limits
