@@ -55,8 +55,6 @@ RESULTS = Path(__file__).resolve().parent / "results"
 #: plan()'s default (0.01 rad) about one path in eight grazes an obstacle between its samples, which
 #: the validation then finds and time_path refuses (as it must).
 PLAN_OPTIONS = {"check_resolution": 0.0025}
-#: More waypoints than this: plan() returned its raw RRT path (its smoothed one failed the re-check).
-RAW_WAYPOINTS = 12
 METHODS = ("fixed", "rest", "blended")
 
 #: The report's swap mission [m]: the two block places and the intermediate place.
@@ -376,12 +374,12 @@ def main(argv: list[str] | None = None) -> int:
     violations = sum(r.violations for r in everything)
     failures = [f"{r.label}: {f}" for r in everything for f in r.failures]
     n_traj = sum(len(r.durations) for r in everything)
-    ratios_c = [r.durations["blended"] / r.topp.duration for r in probs
+    # blended / TOPP-RA per path (swap motions and corpus paths), and whether TOPP-RA's own trajectory collides
+    per_path = [(r.durations["blended"] / r.topp.duration, r.label, r.topp.collides) for r in everything
                 if "blended" in r.durations and r.topp and not r.topp.failed]  # fmt: skip
-    smoothed = [r for r in probs if r.n_waypoints <= RAW_WAYPOINTS]
-    ratios_s = [r.durations["blended"] / r.topp.duration for r in smoothed
-                if "blended" in r.durations and r.topp and not r.topp.failed]  # fmt: skip
-    tsm = totals(smoothed)
+    free_paths = [x for x in per_path if not x[2]]
+    worst_free = max(free_paths) if free_paths else (math.nan, "", False)
+    above = sorted((x for x in per_path if x[0] > 1.25), reverse=True)
 
     def med(results: list[PathResult], what: str) -> float:
         vals = [getattr(r, what)["blended"] for r in results if "blended" in getattr(r, what)]
@@ -399,12 +397,11 @@ def main(argv: list[str] | None = None) -> int:
         ("blended / TOPP-RA, swap mission", ts["blended"] / ts["toppra"], 1.25),
         ("blended / TOPP-RA, corpus total", tc["blended"] / tc["toppra"], 1.25),
         (
-            f"blended / TOPP-RA, smoothed corpus paths (K <= {RAW_WAYPOINTS}) total",
-            tsm["blended"] / tsm["toppra"],
+            f"blended / TOPP-RA, worst of the {len(free_paths)} paths on which TOPP-RA's trajectory is "
+            f"collision-free ({worst_free[1]})",
+            worst_free[0],
             1.25,
         ),
-        ("blended / TOPP-RA, smoothed corpus paths, worst", max(ratios_s) if ratios_s else math.nan, 1.25),
-        ("blended / TOPP-RA, any corpus path, worst", max(ratios_c) if ratios_c else math.nan, 1.25),
         ("blended timing alone, median per motion, swap [ms]", med(swap, "timing_ms"), 1.0),
         ("blended timing alone, median per path, corpus [ms]", med(probs, "timing_ms"), 1.0),
         ("blended with validation, median per motion, swap [ms]", med(swap, "validated_ms"), 5.0),
@@ -435,6 +432,16 @@ def main(argv: list[str] | None = None) -> int:
         f"deviation from the checked polyline is {_fmt(max(r.topp.deviation for r in everything if r.topp))} rad "
         f"and it exceeds the velocity limit by up to "
         f"{100 * max(r.topp.over_velocity for r in everything if r.topp and not r.topp.failed):.3f} %.",
+        "",
+        f"Per path (all {len(per_path)}), blended / TOPP-RA: median {np.median([x[0] for x in per_path]):.3f}, "
+        f"worst {max(per_path)[0]:.3f} ({max(per_path)[1]}). Above 1.25: "
+        + (
+            ", ".join(f"{name} {x:.3f} (TOPP-RA {'collides' if c else 'collision-free'})" for x, name, c in above)
+            or "none"
+        )
+        + ". TOPP-RA leaves the waypoints, so on a path whose corridor it cuts its duration is out of reach of any "
+        "trajectory through them: `benchmarks/results/blend_search.md` has the fastest collision-free blends a slow "
+        "search finds there.",
         "",
         "## Swap mission (report Fig. 3: (-100, 225) and (100, 225) mm swapped through (250, 75) mm)",
         "",
