@@ -1184,14 +1184,11 @@ def _dedupe(W: np.ndarray) -> np.ndarray:
 
 def _vertex_candidates(W: np.ndarray, T_rest: np.ndarray, vmax: np.ndarray) -> list[np.ndarray]:
     """Pass-through velocity candidates per waypoint (:data:`BLEND_SCALES`); index 0 is a stop."""
-    K, n = W.shape
+    n = W.shape[1]
     cap = vmax * (1.0 - 1e-6)  # strictly inside the limit: ruckig needs a reachable target state
-    cands = [np.zeros((1, n))]
-    for i in range(1, K - 1):
-        tangent = (W[i + 1] - W[i - 1]) / max(T_rest[i - 1] + T_rest[i], 1e-12)
-        cands.append(np.clip(np.multiply.outer(BLEND_SCALES, tangent), -cap, cap))
-    cands.append(np.zeros((1, n)))
-    return cands
+    tangent = (W[2:] - W[:-2]) / np.maximum(T_rest[:-1] + T_rest[1:], 1e-12)[:, None]  # (K-2, n)
+    ladders = np.clip(np.asarray(BLEND_SCALES)[None, :, None] * tangent[:, None, :], -cap, cap)
+    return [np.zeros((1, n)), *ladders, np.zeros((1, n))]
 
 
 def _within_range(tr: RuckigTrajectory, lower: np.ndarray | None, upper: np.ndarray | None) -> bool:
@@ -1720,7 +1717,7 @@ def _time_blended(
     V0 = np.array([cands[k][levels[k]] for k in range(K)])
     if refine and K > 2:
         V0 = _refine_joints(solver, W, V0, T_rest, lower, upper, durations, alone)
-    moving = [bool(np.any(V0[k] != 0.0)) for k in range(K)]
+    moving = np.any(V0 != 0.0, axis=1).tolist()
     bounded = _with_bounds(limits, lower, upper)
 
     # A blend that fails is reduced waypoint by waypoint, one step per round: first the part of
