@@ -731,7 +731,7 @@ def _check(
             to know that a segment fails, not all of how). A free segment is always checked in full.
         sampled: Check the limits at the 1 ms samples (plus knots and extrema) even when the exact
             check finds nothing (the same verdict, at more cost).
-        details: Name the colliding pairs in collision violations (``checker.contacts``).
+        details: Describe collision violations: the configuration and the colliding pairs (``checker.contacts``).
         starts: First interval of each waypoint-to-waypoint segment: the collision samples are
             then spaced segment by segment, each segment's own ends included (the samples the
             blend search checks), rather than along the whole trajectory.
@@ -908,7 +908,8 @@ def _collision_violations(
     out = []
     for i0, i1 in _runs(~free):
         w = (i0 + i1) // 2
-        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad"
+        # without details (the blend search, which only needs where a segment collides) no text
+        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad" if details else ""
         contacts = getattr(checker, "contacts", None) if details else None
         if contacts is not None:
             try:
