@@ -1755,6 +1755,30 @@ def _time_blended(
             fastest = float(np.min(limits.velocity / np.maximum(np.abs(u), 1e-12)))
             along[k] = u * max(float(V0[k] @ u), BLEND_ALONG * fastest)
         reductions[k] += 1
+        # A reduced blend can take its two segments longer than a stop would (a velocity along one
+        # segment that the other must brake and turn round): such a step is skipped.
+        a, b, z = velocity(k - 1), velocity(k + 1), np.zeros(n)
+        stop = None
+        while not stops(k):
+            v = velocity(k)
+            if stop is None:
+                stop = duration(k - 1, a, z) + duration(k, z, b)
+            if duration(k - 1, a, v) + duration(k, v, b) < stop:
+                break
+            reductions[k] += 1
+
+    timed: dict[tuple, float] = {}
+
+    def duration(i: int, v0: np.ndarray, v1: np.ndarray) -> float:
+        """The duration [s] of segment i between these velocities (limits only), each pair once."""
+        if not v0.any() and not v1.any():
+            return float(T_rest[i])
+        key = (i, v0.tobytes(), v1.tobytes())
+        d = timed.get(key)
+        if d is None:
+            tr = solver.solve(W[i], v0, W[i + 1], v1)
+            d = timed[key] = tr.duration if tr is not None else math.inf
+        return d
 
     # Each version of a segment (keyed by its end velocities) is timed and checked once. Its limits
     # are checked exactly at once; its collision samples first only at the coarse levels _PROBE

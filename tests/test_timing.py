@@ -535,3 +535,46 @@ def test_screened_segment_checks_each_sample_configuration_once(robot, limits, p
     seen = np.vstack(rec.seen)
     assert np.array_equal(seg.times, times) and np.array_equal(seg.Q, Q)  # computed lazily, same numbers
     assert len(seen) == len(Q) and np.array_equal(np.unique(seen, axis=0), np.unique(Q, axis=0))
+
+
+class SlabChecker:
+    """Obstacles hugging segment 0 of W: collides within ``radius`` of its line (but not on it) over u in [0, 0.9]."""
+
+    def __init__(self, robot, W, radius=0.05, tube=1e-6):
+        self.robot = robot
+        self.a, self.d = np.asarray(W[0], float), np.asarray(W[1], float) - np.asarray(W[0], float)
+        self.radius, self.tube = radius, tube
+
+    def are_free(self, Q):
+        Q = np.atleast_2d(Q)
+        u = (Q - self.a) @ self.d / (self.d @ self.d)
+        dist = np.linalg.norm(Q - (self.a + u[:, None] * self.d), axis=1)
+        return ~((dist > self.tube) & (dist < self.radius) & (u >= 0.0) & (u <= 0.9))
+
+
+def test_a_reduced_blend_keeps_moving_along_its_tight_segment(robot, limits):
+    """A short tight segment into a waypoint, a long free one out: the blend is reduced to a velocity
+    along the tight segment of at least BLEND_ALONG of the fastest motion along it (more than the
+    component along it of the blend that mostly follows the long segment)."""
+    from rx200_opt.timing import BLEND_ALONG
+
+    W = np.array([np.zeros(5), [0.1, 0, 0, 0, 0], [1.3, 0, 0.6, 0, 0]])
+    checker = SlabChecker(robot, W)
+    free = time_path(W, limits, "blended", robot=robot)
+    assert not validate(free, checker, limits).ok  # the unreduced blend bulges into the slab
+    traj = time_path(W, limits, "blended", checker)
+    assert validate(traj, checker, limits).ok
+    v = traj.waypoint_velocities[1]
+    assert np.allclose(v[1:], 0.0, atol=1e-12)  # along segment 0 (the waist) only
+    assert v[0] >= BLEND_ALONG * limits.velocity[0] * (1 - 1e-6) > free.waypoint_velocities[1][0]
+    assert traj.duration < time_path(W, limits, "rest", robot=robot).duration
+
+
+def test_a_reduced_blend_is_never_slower_than_a_stop(robot, limits):
+    """Where moving on along the tight segment would make the turn into the other one slower than
+    stopping (a perpendicular long segment), the reduction skips to a slower blend or a stop."""
+    W = np.array([np.zeros(5), [0.1, 0, 0, 0, 0], [0.1, 0, 1.0, 0, 0]])
+    checker = SlabChecker(robot, W)
+    traj = time_path(W, limits, "blended", checker)
+    assert validate(traj, checker, limits).ok
+    assert traj.duration <= time_path(W, limits, "rest", robot=robot).duration * (1 + 1e-12)
