@@ -16,8 +16,10 @@ timed four ways on the same waypoints:
 
 Compute times: the timing alone (``validate_result=False``) and with the validation against the
 checker that ``time_path`` always runs; per path the best of ``--repeats`` runs (the one least
-disturbed on a shared machine), then median and 95th percentile over the paths. Every returned trajectory is
-validated once more independently (``validate``): the violations column must be zero.
+disturbed on a shared machine), taken round robin over all paths and methods so that a burst of
+load costs a path one run, not all of them; then median and 95th percentile over the paths. Every
+returned trajectory is validated once more independently (``validate``): the violations column must
+be zero.
 
 Goals (issue 5): blended <= 0.85x rest and <= 0.35x fixed on the swap mission; within 1.25x of
 TOPP-RA; <= 1 ms per path for the timing alone, <= 5 ms with validation; zero violations.
@@ -147,6 +149,9 @@ class PathResult:
     failures: list[str] = field(default_factory=list)
     topp: ToppResult | None = None
     trajectories: dict = field(default_factory=dict)
+    W: np.ndarray | None = None
+    limits: Limits | None = None
+    checker: CollisionChecker | None = None
 
 
 class CountingChecker:
@@ -168,19 +173,12 @@ class CountingChecker:
         return out
 
 
-def best_ms(fn, repeats: int) -> float:
-    """Best of ``repeats`` runs of fn() [ms]: the run least disturbed by other processes."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.min(times)) * 1e3
-
-
 def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecker, repeats: int) -> PathResult:
-    """Time W with every method (compute times: medians of ``repeats``), validate, run TOPP-RA."""
+    """Time W with every method, validate, run TOPP-RA; the compute times come later (:func:`measure`)."""
     res = PathResult(label, len(W))
+    res.W, res.limits = W, limits
+    # a checker of its own on a copy of the scene as it is now: the swap mission moves blocks on
+    res.checker = CollisionChecker(checker.robot, checker.scene.copy(), margin=checker.margin)
     for m in METHODS:
         try:
             traj = time_path(W, limits, m, checker)
@@ -189,14 +187,32 @@ def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecke
             continue
         res.trajectories[m] = traj
         res.durations[m] = traj.duration
-        res.timing_ms[m] = best_ms(lambda m=m: time_path(W, limits, m, checker, validate_result=False), repeats)
-        res.validated_ms[m] = best_ms(lambda m=m: time_path(W, limits, m, checker), repeats)
         counting = CountingChecker(checker)
         time_path(W, limits, m, counting)
         res.checker_ms[m], res.samples[m] = counting.seconds * 1e3, counting.n
         res.violations += len(validate(traj, checker, limits).violations)
     res.topp = time_toppra(W, limits, checker)
     return res
+
+
+def measure(results: list[PathResult], repeats: int) -> None:
+    """Compute times [ms] of every path and method, timing alone and with validation: the best of ``repeats``.
+
+    The runs go round robin over all paths and methods, ``repeats`` rounds, so a burst of load from
+    another process on the shared machine costs each path at most one of its runs, not all of them;
+    the best run per path is the one least disturbed.
+    """
+    jobs = [(r, m) for r in results for m in METHODS if m in r.durations]
+    best = {(id(r), m, v): math.inf for r, m in jobs for v in (False, True)}
+    for _ in range(repeats):
+        for r, m in jobs:
+            for v in (False, True):
+                t0 = time.perf_counter()
+                time_path(r.W, r.limits, m, r.checker, validate_result=v)
+                best[id(r), m, v] = min(best[id(r), m, v], time.perf_counter() - t0)
+    for r, m in jobs:
+        r.timing_ms[m] = best[id(r), m, False] * 1e3
+        r.validated_ms[m] = best[id(r), m, True] * 1e3
 
 
 # ----------------------------------------------------------------------------------------------
@@ -354,7 +370,7 @@ def sensitivity(robot: Robot, swap_paths: list[np.ndarray]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeats", type=int, default=7, help="repeats per compute-time median")
+    ap.add_argument("--repeats", type=int, default=15, help="rounds of compute-time runs (the best per path counts)")
     ap.add_argument("--per-scene", type=int, default=4, help="problems per planner-benchmark scene")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS / "timing.md")
@@ -368,6 +384,8 @@ def main(argv: list[str] | None = None) -> int:
     swap, _ = swap_mission(robot, limits, args.repeats, args.seed)
     print("planner benchmark problems:", flush=True)
     probs, skipped = corpus(robot, limits, args.repeats, args.per_scene, args.seed)
+    print(f"compute times: {args.repeats} rounds over all paths and methods", flush=True)
+    measure(swap + probs, args.repeats)
 
     ts, tc = totals(swap), totals(probs)
     everything = swap + probs
@@ -412,7 +430,8 @@ def main(argv: list[str] | None = None) -> int:
         "# Trajectory timing benchmark (issue 5)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
-        f"compute times per path: best of {args.repeats} runs, then median / p95 over paths; "
+        f"compute times per path: best of {args.repeats} runs, taken round robin over all paths and methods, "
+        f"then median / p95 over paths; "
         f"load average (1 min) {load0:.2f} at the start, "
         f"{os.getloadavg()[0]:.2f} at the end (a shared 2-core machine: compute times are only comparable within "
         f"this run). Limits: `Limits.default(robot)` = {limits!r}.",
