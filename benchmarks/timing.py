@@ -187,9 +187,6 @@ def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecke
             continue
         res.trajectories[m] = traj
         res.durations[m] = traj.duration
-        counting = CountingChecker(checker)
-        time_path(W, limits, m, counting)
-        res.checker_ms[m], res.samples[m] = counting.seconds * 1e3, counting.n
         res.violations += len(validate(traj, checker, limits).violations)
     res.topp = time_toppra(W, limits, checker)
     return res
@@ -203,16 +200,23 @@ def measure(results: list[PathResult], repeats: int) -> None:
     the best run per path is the one least disturbed.
     """
     jobs = [(r, m) for r in results for m in METHODS if m in r.durations]
-    best = {(id(r), m, v): math.inf for r, m in jobs for v in (False, True)}
+    best = {(id(r), m, v): math.inf for r, m in jobs for v in ("alone", "validated", "checks")}
     for _ in range(repeats):
         for r, m in jobs:
             for v in (False, True):
                 t0 = time.perf_counter()
                 time_path(r.W, r.limits, m, r.checker, validate_result=v)
-                best[id(r), m, v] = min(best[id(r), m, v], time.perf_counter() - t0)
+                key = (id(r), m, "validated" if v else "alone")
+                best[key] = min(best[key], time.perf_counter() - t0)
+            # the share of the collision checks, in a run of its own (the counting adds a little)
+            counting = CountingChecker(r.checker)
+            time_path(r.W, r.limits, m, counting)
+            best[id(r), m, "checks"] = min(best[id(r), m, "checks"], counting.seconds)
+            r.samples[m] = counting.n
     for r, m in jobs:
-        r.timing_ms[m] = best[id(r), m, False] * 1e3
-        r.validated_ms[m] = best[id(r), m, True] * 1e3
+        r.timing_ms[m] = best[id(r), m, "alone"] * 1e3
+        r.validated_ms[m] = best[id(r), m, "validated"] * 1e3
+        r.checker_ms[m] = best[id(r), m, "checks"] * 1e3
 
 
 # ----------------------------------------------------------------------------------------------
