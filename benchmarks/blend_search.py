@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from ruckig import Trajectory as RuckigTrajectory
 from scipy.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # planning_scenes and the timing benchmark
@@ -33,8 +34,10 @@ import planning_scenes
 import timing as timing_benchmark
 
 from rx200_opt import CollisionChecker, Limits, Robot, Scene, plan, time_path
-from rx200_opt import timing as rx_timing
 from rx200_opt.errors import PlanningError
+from rx200_opt.timing.limits import _with_bounds
+from rx200_opt.timing.ruckig_segments import _pieces, _rest_segment, _Ruckig
+from rx200_opt.timing.validation import _check
 
 RESULTS = Path(__file__).resolve().parent / "results" / "blend_search.md"
 
@@ -46,8 +49,8 @@ class ChainSearch:
         self.W, self.checker = W, checker
         robot = checker.robot
         self.lower, self.upper = robot.lower, robot.upper
-        self.limits = rx_timing._with_bounds(limits, self.lower, self.upper)
-        self.solver = rx_timing._Ruckig(limits)
+        self.limits = _with_bounds(limits, self.lower, self.upper)
+        self.solver = _Ruckig(limits)
         self.cap = limits.velocity * (1.0 - 1e-6)
         self.memo: dict[tuple, tuple[float, bool]] = {}
 
@@ -56,14 +59,14 @@ class ChainSearch:
         if key not in self.memo:
             W, s = self.W, self.solver
             if not v0.any() and not v1.any():
-                pieces = rx_timing._rest_segment(s, W[i], W[i + 1])
+                pieces = _rest_segment(s, W[i], W[i + 1])
             else:
-                tr = s.solve(W[i], v0, W[i + 1], v1, out=rx_timing.RuckigTrajectory(len(v0)))
+                tr = s.solve(W[i], v0, W[i + 1], v1, out=RuckigTrajectory(len(v0)))
                 if tr is None:
                     self.memo[key] = (np.inf, False)
                     return self.memo[key]
-                pieces = rx_timing._pieces(tr, len(v0))
-            viol, _, _ = rx_timing._check(*pieces, self.limits, self.lower, self.upper, self.checker, details=False)
+                pieces = _pieces(tr, len(v0))
+            viol, _, _ = _check(*pieces, self.limits, self.lower, self.upper, self.checker, details=False)
             self.memo[key] = (float(pieces[0][-1]), not viol)
         return self.memo[key]
 

@@ -1,4 +1,4 @@
-"""Tests of rx200_opt.pieces: the compiled constant-jerk kernels against ruckig and numpy."""
+"""Tests of rx200_opt.timing.pieces: the compiled constant-jerk kernels against ruckig and numpy."""
 
 import itertools
 
@@ -7,8 +7,10 @@ import pytest
 from ruckig import InputParameter, Ruckig, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
-from rx200_opt import Limits, Robot, pieces
-from rx200_opt.timing import COLLISION_STEP, LIMIT_TOLERANCE, _extremum_times, _limit_violations, _pieces
+from rx200_opt import Limits, Robot
+from rx200_opt.timing import COLLISION_STEP, LIMIT_TOLERANCE, pieces
+from rx200_opt.timing.ruckig_segments import _pieces
+from rx200_opt.timing.validation import _extremum_times, _limit_violations
 
 
 @pytest.fixture(scope="module")

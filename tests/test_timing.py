@@ -520,7 +520,8 @@ def test_validate_checks_the_configurations_time_path_checked(robot, limits, pat
 
 def test_screened_segment_checks_each_sample_configuration_once(robot, limits, path):
     """The blend search's screen and finish check each collision sample of a segment exactly once."""
-    from rx200_opt.timing import _collision_samples, _extremum_times, _Segment
+    from rx200_opt.timing.blend import _Segment
+    from rx200_opt.timing.validation import _collision_samples, _extremum_times
 
     traj = time_path(path, limits, "blended", robot=robot)
     sl = traj.segment_slice(1)

@@ -1,0 +1,54 @@
+"""Time-optimal, jerk-limited timing of joint-space paths with ruckig, and a validator.
+
+The ROB 550 report sets the accelerate time and moving time of every motion by hand and names as
+future work (Sec. III) "assign them based on the length of the path and distribution of the
+obstacles"; the Interbotix SDK commands every waypoint with moving_time 2.0 s and accel_time 0.3 s.
+Here :func:`time_path` times a planner's waypoints under per-joint velocity, acceleration and jerk
+limits (:class:`Limits`) with ruckig's time-optimal state-to-state solver, and :func:`validate`
+proves the result: every :class:`Trajectory` that :func:`time_path` returns has passed it.
+
+Modules: :mod:`~rx200_opt.timing.limits` (:class:`Limits`), :mod:`~rx200_opt.timing.trajectory`
+(:class:`Trajectory`), :mod:`~rx200_opt.timing.validation` (:func:`validate`),
+:mod:`~rx200_opt.timing.methods` (:func:`time_path` and its three methods: ``"rest"``,
+``"blended"``, ``"fixed"``), :mod:`~rx200_opt.timing.blend` (the blend search),
+:mod:`~rx200_opt.timing.ruckig_segments` (ruckig's solver, its trajectories as constant-jerk
+segments) and :mod:`~rx200_opt.timing.pieces` (their compiled kernels).
+"""
+
+from rx200_opt.timing.blend import BLEND_ALONG as BLEND_ALONG
+from rx200_opt.timing.blend import BLEND_COARSE as BLEND_COARSE
+from rx200_opt.timing.blend import BLEND_REDUCTION as BLEND_REDUCTION
+from rx200_opt.timing.blend import BLEND_REDUCTIONS as BLEND_REDUCTIONS
+from rx200_opt.timing.blend import BLEND_SCALES as BLEND_SCALES
+from rx200_opt.timing.limits import ACCELERATION_TIME, JERK_TIME, Limits
+from rx200_opt.timing.methods import SDK_ACCEL_TIME as SDK_ACCEL_TIME
+from rx200_opt.timing.methods import SDK_MOVING_TIME as SDK_MOVING_TIME
+from rx200_opt.timing.methods import Method as Method
+from rx200_opt.timing.methods import time_path
+from rx200_opt.timing.trajectory import Trajectory
+from rx200_opt.timing.validation import (
+    COLLISION_STEP,
+    CONTINUITY_TOLERANCE,
+    LIMIT_SAMPLE_PERIOD,
+    LIMIT_TOLERANCE,
+    ValidationReport,
+    Violation,
+    validate,
+)
+
+# The names imported ``as`` themselves are re-exported (PEP 484's explicit re-export) without joining
+# ``__all__``, which keeps the names ``from rx200_opt.timing import *`` has always given.
+__all__ = [
+    "ACCELERATION_TIME",
+    "COLLISION_STEP",
+    "CONTINUITY_TOLERANCE",
+    "JERK_TIME",
+    "LIMIT_SAMPLE_PERIOD",
+    "LIMIT_TOLERANCE",
+    "Limits",
+    "Trajectory",
+    "ValidationReport",
+    "Violation",
+    "time_path",
+    "validate",
+]

@@ -1,0 +1,206 @@
+"""Per-joint kinematic limits for timing and validation: velocity, acceleration, jerk, joint range.
+
+The defaults (:meth:`Limits.default`) are the URDF's velocity limits with the acceleration and jerk
+given as ramp times, :data:`ACCELERATION_TIME` and :data:`JERK_TIME`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rx200_opt.errors import InputError
+from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations, as_scalar
+
+__all__ = ["ACCELERATION_TIME", "JERK_TIME", "Limits"]
+
+#: Default acceleration limit as a ramp time: a joint reaches its URDF velocity limit from rest in
+#: this time [s]. It is the Interbotix SDK's own default accel_time, i.e. ramps the arm already runs.
+ACCELERATION_TIME = 0.3
+
+#: Default jerk limit as a ramp time: a joint reaches its acceleration limit from zero in this time
+#: [s] (jerk = acceleration / JERK_TIME): a sixth of the acceleration ramp, the acceleration
+#: changing at a 20 Hz rate, well inside the servos' position-loop bandwidth.
+JERK_TIME = 0.05
+
+
+def _limit_vector(value: npt.ArrayLike, name: str, n: int, allow_inf: bool = False) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {n} positive numbers, got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"{name} must have shape ({n},) (one value per joint), got shape {arr.shape}")
+    bad = np.isnan(arr) | (arr <= 0.0) | (np.isinf(arr) & (not allow_inf))
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise InputError(f"{name}[{i}] = {arr[i]} is not a positive finite limit; give a value > 0")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Limits:
+    """Per-joint kinematic limits for timing and validation.
+
+    Attributes:
+        velocity: Maximum |joint velocity| (5,) [rad/s].
+        acceleration: Maximum |joint acceleration| (5,) [rad/s^2].
+        jerk: Maximum |joint jerk| (5,) [rad/s^3].
+        lower: Lower joint position limits (5,) [rad], or None to take them from the robot.
+        upper: Upper joint position limits (5,) [rad], or None to take them from the robot.
+        joint_names: Joint names, in order, for per-joint overrides and messages.
+
+    Raises:
+        InputError: A limit that is not positive and finite, a wrong shape, or lower > upper.
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+
+    def __post_init__(self) -> None:
+        names = tuple(str(n) for n in self.joint_names)
+        n = len(names)
+        object.__setattr__(self, "joint_names", names)
+        object.__setattr__(self, "velocity", _limit_vector(self.velocity, "velocity", n))
+        object.__setattr__(self, "acceleration", _limit_vector(self.acceleration, "acceleration", n))
+        object.__setattr__(self, "jerk", _limit_vector(self.jerk, "jerk", n))
+        if (self.lower is None) != (self.upper is None):
+            raise InputError("give both lower and upper position limits, or neither")
+        if self.lower is not None:
+            lo, _ = as_configurations(self.lower, n, "lower")
+            hi, _ = as_configurations(self.upper, n, "upper")
+            lo, hi = lo[0].copy(), hi[0].copy()
+            if np.any(lo > hi):
+                i = int(np.argmax(lo > hi))
+                raise InputError(f"lower[{i}] = {lo[i]} rad is above upper[{i}] = {hi[i]} rad ({names[i]})")
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            object.__setattr__(self, "lower", lo)
+            object.__setattr__(self, "upper", hi)
+
+    @classmethod
+    def default(
+        cls,
+        robot: Robot,
+        speed: float = 1.0,
+        *,
+        velocity: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        acceleration: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        jerk: Mapping[str | int, float] | npt.ArrayLike | None = None,
+    ) -> Limits:
+        """The default limits of a robot, optionally slowed down and overridden per joint.
+
+        Velocity: the URDF's velocity limits (pi rad/s, shoulder 1 rad/s on the RX-200).
+        Acceleration: velocity / :data:`ACCELERATION_TIME` (reach full speed in 0.3 s, the SDK's
+        accel_time). Jerk: acceleration / :data:`JERK_TIME` (reach full acceleration in 0.1 s).
+        Position limits: the URDF's.
+
+        Args:
+            robot: The robot whose URDF gives the limits.
+            speed: Speed fraction in (0, 1], applied by :meth:`scaled` after the overrides.
+            velocity: Overrides [rad/s]: a mapping from joint name (or index) to value, or a full (5,)
+                array.
+            acceleration: Overrides [rad/s^2], as ``velocity``.
+            jerk: Overrides [rad/s^3], as ``velocity``.
+
+        Returns:
+            The limits.
+
+        Raises:
+            InputError: A bad speed fraction, joint name or limit value.
+        """
+        v = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
+        a = v / ACCELERATION_TIME
+        j = a / JERK_TIME
+        lim = cls(v, a, j, robot.lower, robot.upper, tuple(robot.joint_names))
+        lim = lim.with_limits(velocity=velocity, acceleration=acceleration, jerk=jerk)
+        return lim.scaled(speed)
+
+    def scaled(self, speed: float) -> Limits:
+        """These limits slowed down by a speed fraction (a pure time scaling).
+
+        Velocity scales by ``speed``, acceleration by ``speed**2`` and jerk by ``speed**3``, so any
+        trajectory within these limits, played ``1/speed`` times slower, is within the new ones.
+
+        Args:
+            speed: Fraction in (0, 1].
+
+        Raises:
+            InputError: ``speed`` not in (0, 1].
+        """
+        f = as_scalar(speed, "speed", positive=True, maximum=1.0, hint="a fraction of the limits")
+        if f == 1.0:
+            return self
+        return Limits(
+            self.velocity * f, self.acceleration * f**2, self.jerk * f**3, self.lower, self.upper, self.joint_names
+        )
+
+    def with_limits(
+        self,
+        *,
+        velocity: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        acceleration: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        jerk: Mapping[str | int, float] | npt.ArrayLike | None = None,
+    ) -> Limits:
+        """A copy with some limits replaced, per joint (mapping name or index -> value) or whole.
+
+        Raises:
+            InputError: An unknown joint name or index, or a bad value.
+        """
+        return Limits(
+            self._override(self.velocity, velocity, "velocity"),
+            self._override(self.acceleration, acceleration, "acceleration"),
+            self._override(self.jerk, jerk, "jerk"),
+            self.lower,
+            self.upper,
+            self.joint_names,
+        )
+
+    def _override(self, base: np.ndarray, new: Any, name: str) -> np.ndarray:
+        if new is None:
+            return base
+        if not isinstance(new, Mapping):
+            return _limit_vector(new, name, len(self.joint_names))
+        out = base.copy()
+        for key, value in new.items():
+            if isinstance(key, str):
+                if key not in self.joint_names:
+                    raise InputError(
+                        f"{name} override for unknown joint {key!r}; joints: {', '.join(self.joint_names)}"
+                    )
+                i = self.joint_names.index(key)
+            elif isinstance(key, int | np.integer) and 0 <= int(key) < len(out):
+                i = int(key)
+            else:
+                raise InputError(f"{name} override key must be a joint name or index 0..{len(out) - 1}, got {key!r}")
+            try:
+                out[i] = float(value)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"{name} override for {self.joint_names[i]} must be a number, got {value!r}") from exc
+        return _limit_vector(out, name, len(out))
+
+    def __repr__(self) -> str:
+        def fmt(x: np.ndarray | None) -> str:
+            return "None" if x is None else "[" + ", ".join(f"{v:.4g}" for v in x) + "]"
+
+        return (
+            f"Limits(velocity={fmt(self.velocity)}, acceleration={fmt(self.acceleration)}, "
+            f"jerk={fmt(self.jerk)}, lower={fmt(self.lower)}, upper={fmt(self.upper)})"
+        )
+
+
+def _with_bounds(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits:
+    if limits.lower is not None:
+        return limits
+    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)

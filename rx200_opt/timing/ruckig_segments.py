@@ -1,0 +1,274 @@
+"""Ruckig's solver and its trajectories as constant-jerk segments: state-to-state and rest-to-rest.
+
+:class:`_Ruckig` holds the reusable solvers of one :class:`~rx200_opt.timing.limits.Limits`;
+:func:`_pieces` turns a ruckig trajectory into the constant-jerk intervals of a
+:class:`~rx200_opt.timing.trajectory.Trajectory` (with the kernels of :mod:`rx200_opt.timing.pieces`),
+:func:`_rest_segment` times a straight segment rest to rest and :func:`_assemble` chains segments.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
+from ruckig import Trajectory as RuckigTrajectory
+
+from rx200_opt.errors import TrajectoryError
+from rx200_opt.timing import pieces as kernels
+from rx200_opt.timing.limits import Limits
+from rx200_opt.timing.trajectory import Trajectory
+
+#: Ruckig's results that carry a trajectory.
+_OK = (Result.Working, Result.Finished)
+
+_SOLVERS = threading.local()
+
+
+class _Ruckig:
+    """One reusable ruckig solver for a (K, n) chain of state-to-state segments."""
+
+    def __init__(self, limits: Limits) -> None:
+        n = len(limits.joint_names)
+        self.n = n
+        self.otg = Ruckig(n)
+        self.inp = InputParameter(n)
+        self.inp.max_velocity = limits.velocity.tolist()
+        self.inp.max_acceleration = limits.acceleration.tolist()
+        self.inp.max_jerk = limits.jerk.tolist()
+        self.inp.current_acceleration = [0.0] * n
+        self.inp.target_acceleration = [0.0] * n
+        self.inp.synchronization = Synchronization.Phase
+        self.scratch = RuckigTrajectory(n)
+        self.limits = limits
+        # the 1-DOF problem of a straight rest-to-rest segment in its normalised coordinate
+        self.otg1 = Ruckig(1)
+        self.inp1 = InputParameter(1)
+        self.scratch1 = RuckigTrajectory(1)
+        # one 1-DOF input per joint, with its limits, for the joint-by-joint blend refinement
+        self.inp_joint = []
+        for j in range(n):
+            ij = InputParameter(1)
+            ij.max_velocity = [float(limits.velocity[j])]
+            ij.max_acceleration = [float(limits.acceleration[j])]
+            ij.max_jerk = [float(limits.jerk[j])]
+            ij.current_acceleration = ij.target_acceleration = [0.0]
+            self.inp_joint.append(ij)
+        self.joint_memo: dict[tuple, float] = {}
+        self.inp1.current_acceleration = self.inp1.target_acceleration = [0.0]
+
+    @classmethod
+    def for_limits(cls, limits: Limits) -> _Ruckig:
+        """The solver of ``limits``, reused by the next call in this thread with the same object.
+
+        Building one costs more than timing a short segment; :class:`~rx200_opt.timing.limits.Limits`
+        are immutable, so a solver made for them stays right. One per thread, as ruckig's buffers are
+        not shared.
+        """
+        cached = getattr(_SOLVERS, "last", None)
+        if cached is not None and cached.limits is limits:
+            cached.joint_memo.clear()  # its entries are right but would grow without bound
+            return cached
+        _SOLVERS.last = solver = cls(limits)
+        return solver
+
+    def solve(
+        self,
+        q0: np.ndarray | list[float],
+        v0: np.ndarray | list[float],
+        q1: np.ndarray | list[float],
+        v1: np.ndarray | list[float],
+        out: RuckigTrajectory | None = None,
+    ) -> RuckigTrajectory | None:
+        """The time-optimal state-to-state segment (zero boundary accelerations), or None if none."""
+        inp = self.inp
+        inp.current_position = q0 if type(q0) is list else q0.tolist()
+        inp.current_velocity = v0 if type(v0) is list else v0.tolist()
+        inp.target_position = q1 if type(q1) is list else q1.tolist()
+        inp.target_velocity = v1 if type(v1) is list else v1.tolist()
+        tr = self.scratch if out is None else out
+        try:
+            res = self.otg.calculate(inp, tr)
+        except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
+            return None
+        return tr if res in _OK else None
+
+
+def _pieces(tr: RuckigTrajectory, n: int) -> tuple[np.ndarray, ...]:
+    """A ruckig trajectory as constant-jerk intervals over the union of its joints' phase times.
+
+    Each joint's profile is its brake (pre-)profile (2 phases), the main 7-phase profile and its
+    accel (post-)profile (2 phases); after it ruckig holds the final acceleration (zero here). The
+    brake and accel profiles are empty for the states timed here (velocities within the limits,
+    zero accelerations), which is the fast path; the general layout is kept for the others.
+    """
+    rows = _main_rows(tr)
+    if rows is not None:
+        return _intervals(np.array(rows), 8, tr.duration, n)
+    rows = []
+    for prof in tr.profiles[0]:
+        b, c = prof.brake, prof.accel
+        p, v, a = prof.p, prof.v, prof.a
+        rows.append(
+            b.t + prof.t + c.t + [0.0] + b.p + p[:7] + c.p + [prof.pf] + b.v + v[:7] + c.v + [prof.vf]
+            + b.a + a[:7] + c.a + [prof.af] + b.j + prof.j + c.j + [0.0]
+        )  # fmt: skip
+    return _intervals(np.array(rows), 12, tr.duration, n)
+
+
+def _main_rows(tr: RuckigTrajectory) -> list[list[float]] | None:
+    """Per joint the 7 phase durations and the hold, then p, v, a, j at each phase start.
+
+    None when a joint has a brake or accel profile.
+    """
+    rows = []
+    for prof in tr.profiles[0]:
+        if prof.brake.duration != 0.0 or prof.accel.duration != 0.0:
+            return None
+        p, v, a = prof.p, prof.v, prof.a
+        p[7], v[7], a[7] = prof.pf, prof.vf, prof.af  # the target state itself, not integrated
+        rows.append([*prof.t, 0.0, *p, *v, *a, *prof.j, 0.0])
+    return rows
+
+
+def _pieces_many(trs: list[RuckigTrajectory], n: int) -> list[tuple[np.ndarray, ...]]:
+    """:func:`_pieces` of several trajectories."""
+    return [_pieces(tr, n) for tr in trs]
+
+
+def _intervals(R: np.ndarray, m: int, T: float, n: int) -> tuple[np.ndarray, ...]:
+    """Constant-jerk intervals from per-joint phases (:func:`rx200_opt.timing.pieces.intervals`).
+
+    ``R`` (n, 5 m) holds m phase durations, then the position, velocity, acceleration and jerk at
+    each phase start; the last phase is the hold.
+    """
+    return kernels.intervals(np.ascontiguousarray(R, dtype=np.float64), m, float(T), n)
+
+
+def _assemble(segments: list[tuple[np.ndarray, ...]], W: np.ndarray, VW: np.ndarray, method: str,
+              names: tuple[str, ...]) -> Trajectory:  # fmt: skip
+    durations = [k[-1] for k, *_ in segments]
+    times = np.concatenate(((0.0,), np.cumsum(durations)))  # the running sum, as a loop adds them
+    t0 = times[:-1].tolist()
+    knots = np.concatenate([k[:-1] + t for (k, *_), t in zip(segments, t0, strict=True)] + [times[-1:]])
+    counts = [len(p) for _, p, *_ in segments]
+    return Trajectory._trusted(
+        knots,
+        *(np.concatenate([s[i] for s in segments]) for i in range(1, 5)),
+        np.repeat(np.arange(len(segments)), counts),
+        W,
+        times,
+        VW,
+        method,
+        names,
+    )
+
+
+def _standstill(W: np.ndarray, method: str, names: tuple[str, ...]) -> Trajectory:
+    n = W.shape[1]
+    z = np.zeros((1, n))
+    return Trajectory(np.zeros(2), W[:1], z, z, z, np.zeros(1, np.int64), W[:1], np.zeros(1), z, method, names)
+
+
+def _rest_segment(
+    solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, minimum_duration: float | None = None, path_accel: float = np.inf
+) -> tuple[np.ndarray, ...]:
+    """Rest-to-rest on the straight segment, phase-synchronised: as constant-jerk intervals.
+
+    Phase synchronisation means every joint follows the same normalised profile ``s(t)`` from 0 to
+    1, ``q(t) = q0 + s(t) (q1 - q0)``; ruckig solves that profile directly as a 1-DOF problem with
+    the tightest joint's limits divided by its travel (``max_velocity = min_j v_j / |d_j|``, ...).
+    This is the time-optimal straight motion and stays on the line to rounding, where ruckig's own
+    5-DOF phase synchronisation falls back to time synchronisation (and leaves the line) whenever
+    per-joint limits are not proportional to the travel, as in the ``fixed`` baseline.
+
+    Args:
+        solver: The solver (its limits are used).
+        q0: Start configuration (n,) [rad].
+        q1: End configuration (n,) [rad], different from ``q0``.
+        minimum_duration: Lower bound on the duration [s] (``fixed``).
+        path_accel: Cap on the normalised acceleration ``|s''|`` [1/s^2] (``fixed``).
+
+    Raises:
+        TrajectoryError: Ruckig found no motion (it reports an error).
+    """
+    d = q1 - q0
+    tr = _line_profile(solver, q0, q1, minimum_duration, path_accel)
+    knots, S, SD, SDD, SJ = _pieces(tr, 1)
+    return knots, q0 + S * d, SD * d, SDD * d, SJ * d
+
+
+def _line_profile(
+    solver: _Ruckig, q0: np.ndarray, q1: np.ndarray, minimum_duration: float | None = None, path_accel: float = np.inf
+) -> RuckigTrajectory:
+    """The 1-DOF ruckig profile s(t) of a straight rest-to-rest segment (see :func:`_rest_segment`)."""
+    ad = np.abs(q1 - q0)
+    moving = ad > 0.0
+    lim = solver.limits
+    inp = solver.inp1  # shared with _joint_duration: set every field
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
+    inp.max_velocity = [float(np.min(lim.velocity[moving] / ad[moving]))]
+    inp.max_acceleration = [float(min(np.min(lim.acceleration[moving] / ad[moving]), path_accel))]
+    inp.max_jerk = [float(np.min(lim.jerk[moving] / ad[moving]))]
+    inp.minimum_duration = minimum_duration
+    tr = RuckigTrajectory(1)
+    try:
+        res = solver.otg1.calculate(inp, tr)
+    except (RuntimeError, RuckigError) as exc:
+        res = exc
+    if res not in _OK:
+        raise TrajectoryError(
+            f"ruckig found no rest-to-rest motion from {np.round(q0, 6).tolist()} to {np.round(q1, 6).tolist()} "
+            f"rad with {lim!r} ({res}); check the limits"
+        )
+    return tr
+
+
+def _rest_duration(solver: _Ruckig, q0: np.ndarray, q1: np.ndarray) -> float:
+    """Duration of the straight rest-to-rest segment [s]."""
+    return float(_line_profile(solver, q0, q1).duration)
+
+
+def _rest_durations(solver: _Ruckig, W: np.ndarray) -> np.ndarray:
+    """:func:`_rest_duration` of every segment of ``W`` (K-1,) [s]: the 1-DOF limits all at once."""
+    ad = np.abs(np.diff(W, axis=0))
+    moving = ad > 0.0
+    d = np.where(moving, ad, 1.0)
+    lim = solver.limits
+    per = [np.min(np.where(moving, x / d, np.inf), axis=1).tolist() for x in (lim.velocity, lim.acceleration, lim.jerk)]
+    inp, otg, tr = solver.inp1, solver.otg1, solver.scratch1
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
+    inp.minimum_duration = None
+    out = []
+    for i, (v, a, j) in enumerate(zip(*per, strict=True)):
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+        try:
+            res = otg.calculate(inp, tr)
+        except (RuntimeError, RuckigError):
+            res = None
+        if res not in _OK:
+            return np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(len(W) - 1)])  # its error
+        out.append(tr.duration)
+    return np.array(out)
+
+
+def _joint_duration(solver: _Ruckig, j: int, q0: float, v0: float, q1: float, v1: float) -> float:
+    """Time-optimal duration of joint ``j`` alone from (q0, v0) to (q1, v1), at rest acceleration [s]."""
+    key = (j, q0, v0, q1, v1)
+    memo = solver.joint_memo
+    d = memo.get(key)
+    if d is not None:
+        return d
+    inp = solver.inp_joint[j]
+    inp.current_position, inp.target_position = [q0], [q1]
+    inp.current_velocity, inp.target_velocity = [v0], [v1]
+    tr = solver.scratch1
+    try:
+        d = tr.duration if solver.otg1.calculate(inp, tr) in _OK else math.inf
+    except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
+        d = math.inf
+    memo[key] = d
+    return d
