@@ -13,7 +13,7 @@ from pathlib import Path
 
 from rx200_opt.errors import RX200Error
 
-BENCHMARKS = ("ik", "collision", "planners", "timing", "tasks")
+BENCHMARKS = ("ik", "collision", "planners", "timing", "blend_search", "tasks")
 
 
 def _benchmarks_dir() -> Path:
@@ -172,7 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser(
         "bench",
-        help="run a benchmark program of benchmarks/ (ik, collision, planners, timing, tasks)",
+        help="run a benchmark program of benchmarks/ (ik, collision, planners, timing, blend_search, tasks)",
         description="Run benchmarks/NAME.py from the source checkout; it prints its tables and writes them "
         "under benchmarks/results/. Options after NAME go to the program (try NAME --help).",
     )
