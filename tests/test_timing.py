@@ -521,7 +521,7 @@ def test_validate_checks_the_configurations_time_path_checked(robot, limits, pat
 def test_screened_segment_checks_each_sample_configuration_once(robot, limits, path):
     """The blend search's screen and finish check each collision sample of a segment exactly once."""
     from rx200_opt.timing.blend import _Segment
-    from rx200_opt.timing.validation import _collision_samples, _extremum_times
+    from rx200_opt.timing.validation import _collision_samples
 
     traj = time_path(path, limits, "blended", robot=robot)
     sl = traj.segment_slice(1)
@@ -532,7 +532,7 @@ def test_screened_segment_checks_each_sample_configuration_once(robot, limits, p
     seg.screen(limits, robot.lower, robot.upper, rec)
     assert len(rec.seen) >= 1 and sum(map(len, rec.seen)) < len(seg.times)  # the screen is coarse
     seg.finish(rec)
-    times, Q = _collision_samples(*pieces, _extremum_times(*pieces))
+    times, Q = _collision_samples(*pieces)
     seen = np.vstack(rec.seen)
     assert np.array_equal(seg.times, times) and np.array_equal(seg.Q, Q)  # computed lazily, same numbers
     assert len(seen) == len(Q) and np.array_equal(np.unique(seen, axis=0), np.unique(Q, axis=0))

@@ -21,7 +21,6 @@ from rx200_opt.timing.ruckig_segments import (
     _assemble,
     _joint_duration,
     _pieces,
-    _pieces_many,
     _rest_durations,
     _rest_segment,
     _Ruckig,
@@ -455,25 +454,7 @@ def _time_blended(
                 seg.screen(bounded, lower, upper, checker)
         return seg
 
-    def prefetch() -> None:
-        """Time each round's new blended segments in one batch (the same numbers).
-
-        The batch goes through :func:`~rx200_opt.timing.ruckig_segments._pieces_many`.
-        """
-        keys = {i: (i, velocity(i).tobytes(), velocity(i + 1).tobytes()) for i in range(K - 1)}
-        batch = [i for i in range(K - 1) if keys[i] not in cache and not (stops(i) and stops(i + 1))]
-        if len(batch) < 2:  # nothing to share: segment() times it alone
-            return
-        trs = [solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n)) for i in batch]
-        if any(tr is None for tr in trs):  # segment() stops the waypoints of the failing one
-            return
-        for i, pieces in zip(batch, _pieces_many(trs, n), strict=True):
-            seg = cache[keys[i]] = _Segment(pieces)
-            if validate_result:
-                seg.screen(bounded, lower, upper, checker)
-
     while True:
-        prefetch()
         results = [segment(i) for i in range(K - 1)]
         bad = [i for i, r in enumerate(results) if r.violations]
         if not bad and validate_result:

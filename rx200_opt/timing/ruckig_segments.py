@@ -132,11 +132,6 @@ def _main_rows(tr: RuckigTrajectory) -> list[list[float]] | None:
     return rows
 
 
-def _pieces_many(trs: list[RuckigTrajectory], n: int) -> list[tuple[np.ndarray, ...]]:
-    """:func:`_pieces` of several trajectories."""
-    return [_pieces(tr, n) for tr in trs]
-
-
 def _intervals(R: np.ndarray, m: int, T: float, n: int) -> tuple[np.ndarray, ...]:
     """Constant-jerk intervals from per-joint phases (:func:`rx200_opt.timing.pieces.intervals`).
 

@@ -223,15 +223,13 @@ def _check(
     n_col = 0
     if checker is not None:
         if starts is None or len(starts) < 2:
-            times, Qc = _collision_samples(knots, P, V, A, J, te)
+            times, Qc = _collision_samples(knots, P, V, A, J)
         else:  # segment by segment, as the blend search checked them
             parts = []
             for a, b in itertools.pairwise((*starts, len(P))):
                 k0 = knots[a]
                 kl = knots[a : b + 1] - k0
-                tl, Ql = _collision_samples(
-                    kl, P[a:b], V[a:b], A[a:b], J[a:b], _extremum_times(kl, *(X[a:b] for X in (P, V, A, J)))
-                )
+                tl, Ql = _collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
                 parts.append((tl + k0, Ql))
             times = np.concatenate([p[0] for p in parts])
             Qc = np.vstack([p[1] for p in parts])
@@ -254,15 +252,14 @@ def _extremum_times(knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarr
 
 
 def _collision_samples(
-    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, te: np.ndarray | None = None
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Collision sample times, at most :data:`COLLISION_STEP` of joint motion apart [s], and their configurations.
 
     The motion is measured along a dense grid that has the knots and every extremum among its
     times, so each joint is monotone between two grid times and the sum of the largest joint steps
     bounds every joint's motion (:func:`rx200_opt.timing.pieces.screen_segment`, whose limit verdict is
-    not needed here). ``te`` is accepted for symmetry with the exact limit check and not needed:
-    the kernel finds the extrema itself.
+    not needed here); the kernel finds the extrema itself.
     """
     _, times, k = kernels.screen_segment(
         knots, P, V, A, J, *_NO_LIMITS[P.shape[1]], False, LIMIT_TOLERANCE, COLLISION_STEP
