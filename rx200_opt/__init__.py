@@ -5,10 +5,11 @@ the paths. Every length is in [m], angle in [rad], time in [s]; the world frame 
 report's board frame.
 """
 
-from rx200_opt import ik
+from rx200_opt import dynamics, ik, servos
 from rx200_opt.collision import CollisionChecker
 from rx200_opt.errors import (
     CollisionError,
+    DynamicsError,
     IKError,
     InputError,
     PlanningError,
@@ -30,6 +31,7 @@ __all__ = [
     "CollisionChecker",
     "CollisionError",
     "Detector",
+    "DynamicsError",
     "IKError",
     "IKSolution",
     "InputError",
@@ -50,11 +52,13 @@ __all__ = [
     "Violation",
     "World",
     "align",
+    "dynamics",
     "ik",
     "pick",
     "place",
     "plan",
     "run_task",
+    "servos",
     "tallest_tower",
     "time_path",
     "validate",

@@ -102,6 +102,24 @@ class TrajectoryError(RX200Error):
     """A trajectory that breaks a limit or collides, or cannot be timed."""
 
 
+class DynamicsError(RX200Error):
+    """A pose or motion the servos cannot hold or follow.
+
+    A torque above a servo's limit, or a compensated command outside the joint range.
+
+    Attributes:
+        joint: Name of the joint (empty where none applies).
+        value: The offending value (a torque [N m] or a command [rad]).
+        limit: The bound it broke, in the same unit.
+    """
+
+    def __init__(self, message: str, joint: str, value: float, limit: float) -> None:
+        self.joint = joint
+        self.value = float(value)
+        self.limit = float(limit)
+        super().__init__(message)
+
+
 class TaskError(RX200Error):
     """A pick, place or task step that failed; the message names the step and the reason."""
 
