@@ -23,6 +23,12 @@ JOINT_NAMES: tuple[str, ...] = ("waist", "shoulder", "elbow", "wrist_angle", "wr
 #: The tool frame: the grasp point between the fingers.
 TOOL_FRAME = "ee_grasp"
 
+#: The finger joints (prismatic, mirrored: each the distance of a finger's inner face from the centre line).
+FINGER_JOINTS: tuple[str, ...] = ("left_finger", "right_finger")
+
+#: Opening of the fingers at which the arm model locks them, by default [m] (inner faces apart).
+DEFAULT_OPENING = 0.060
+
 
 def default_urdf_path() -> Path:
     """Path of the URDF shipped inside the installed package."""
@@ -214,9 +220,14 @@ class Robot:
 
     Args:
         urdf_path: A URDF file; the packaged ``rx200.urdf`` when omitted.
+        opening: The finger opening the arm model holds [m] (inner faces apart, within the
+            URDF's 0.030-0.074 m); the fingers are locked there (``pin.buildReducedModel``), so
+            the model, FK, collision geometry and planning see a 5-DOF arm.
 
     Attributes:
-        model: The Pinocchio model (5 revolute joints).
+        model: The Pinocchio model of the arm (5 revolute joints; the fingers locked at ``opening``).
+        full_model: The URDF's whole model, the finger joints included (7 joints).
+        opening: The finger opening of :attr:`model` [m].
         urdf_path: The file it was loaded from.
         urdf_text: That file's text, for the collision model and cross-checks.
 
@@ -226,7 +237,7 @@ class Robot:
         [0.0, 0.422, 0.30457]
     """
 
-    def __init__(self, urdf_path: str | Path | None = None) -> None:
+    def __init__(self, urdf_path: str | Path | None = None, opening: float = DEFAULT_OPENING) -> None:
         if urdf_path is not None and not isinstance(urdf_path, str | Path):
             raise InputError(f"urdf_path must be a file path (str or pathlib.Path), got {type(urdf_path).__name__}")
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
@@ -235,20 +246,45 @@ class Robot:
         except OSError as exc:
             raise URDFError(f"cannot read URDF {path}: {exc}") from exc
         try:
-            self.model = pin.buildModelFromXML(self.urdf_text)
+            full = pin.buildModelFromXML(self.urdf_text)
         except (RuntimeError, ValueError) as exc:
             raise URDFError(f"Pinocchio cannot parse URDF {path}: {exc}") from exc
         self.urdf_path = path
+        self.full_model = full
+        self.opening = self._check_opening(full, path, opening)
+        fingers = [n for n in FINGER_JOINTS if full.existJointName(n)]
+        if fingers:
+            # the arm model: the fingers locked at the opening in use (each joint is half of it)
+            q_ref = pin.neutral(full)
+            for n in fingers:
+                q_ref[full.joints[full.getJointId(n)].idx_q] = self.opening / 2
+            self.model = pin.buildReducedModel(full, [full.getJointId(n) for n in fingers], q_ref)
+        else:
+            self.model = full
         names = tuple(self.model.names[1:])
         if names != JOINT_NAMES or self.model.nq != len(JOINT_NAMES):
             raise URDFError(
                 f"URDF {path} must have exactly the revolute joints {JOINT_NAMES} in that order "
-                f"(other joints fixed), got {names} with nq = {self.model.nq}"
+                f"(and the prismatic fingers {FINGER_JOINTS}; other joints fixed), got {names} "
+                f"with nq = {self.model.nq}"
             )
         if not self.model.existFrame(TOOL_FRAME):
             raise URDFError(f"URDF {path} has no frame {TOOL_FRAME!r} (the grasp point)")
         self.data = self.model.createData()
         self._tool_id = self.model.getFrameId(TOOL_FRAME)
+
+    @staticmethod
+    def _check_opening(full: pin.Model, path: Path, opening: object) -> float:
+        """The finger opening [m], checked against the finger joints' limits (twice each joint's range)."""
+        value = as_scalar(opening, "opening", positive=True, unit="m", hint="the fingers' inner faces apart")
+        if full.existJointName(FINGER_JOINTS[0]):
+            j = full.joints[full.getJointId(FINGER_JOINTS[0])]
+            lo, hi = 2 * full.lowerPositionLimit[j.idx_q], 2 * full.upperPositionLimit[j.idx_q]
+            if not lo - 1e-12 <= value <= hi + 1e-12:
+                raise InputError(
+                    f"opening must lie in the gripper's range [{lo:.3f}, {hi:.3f}] m (URDF {path.name}), got {value!r}"
+                )
+        return value
 
     @classmethod
     def from_urdf(cls, path: str | Path) -> Robot:
@@ -372,4 +408,4 @@ class Robot:
         return pin.computeGeneralizedGravity(self.model, self.data, Q[0]).copy()
 
     def __repr__(self) -> str:
-        return f"Robot(urdf_path={str(self.urdf_path)!r})"
+        return f"Robot(urdf_path={str(self.urdf_path)!r}, opening={self.opening!r})"

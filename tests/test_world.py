@@ -41,7 +41,9 @@ def test_gripper_geometry_from_urdf(robot):
     g = GripperGeometry.from_robot(robot)
     y_left = robot.frame_in_parent_joint("left_finger_link").translation[1]
     y_right = robot.frame_in_parent_joint("right_finger_link").translation[1]
-    assert g.opening < abs(y_left - y_right)
+    # each finger link's origin is on its inner face: the opening is their distance, the robot's opening
+    assert g.opening == pytest.approx(abs(y_left - y_right), abs=1e-12)
+    assert g.opening == pytest.approx(robot.opening, abs=1e-12)
     assert LARGE_BLOCK < g.opening < 0.1
     assert g.pad_x[0] < 0.0 < g.pad_x[1]  # the pads reach past the grasp point
     assert g.pad_half_z > 0

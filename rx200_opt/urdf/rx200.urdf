@@ -12,8 +12,10 @@
               gripper (the report's calibrated d6); x along the approach, y along the finger travel.
 
   Joint names, axes and signs follow the Interbotix description (and so the servos and ROS).
-  The fingers are fixed at a default opening (inner faces 0.060 m apart); the opening range is
-  0.030 to 0.074 m (gripper_opening below). Collision geometry is made of primitives only.
+  The fingers are two mirrored prismatic joints (opening 0.030 to 0.074 m); the arm model locks them
+  at the opening in use. Masses, centres of mass and inertias are Interbotix's published ones (their
+  rx200 description: each inertial origin turned rpy = (0, 0, pi/2) as there), with the gripper
+  prop and bar. Collision geometry is made of primitives only.
 -->
 <robot name="rx200">
   <link name="world"/>
@@ -26,9 +28,9 @@
 
   <link name="base_link">
     <inertial>
-      <origin xyz="-0.0100 0 0.0300" rpy="0 0 0"/>
-      <mass value="0.766"/>
-      <inertia ixx="0.00140" ixy="0" ixz="0" iyy="0.00150" iyz="0" izz="0.00250"/>
+      <origin xyz="-0.0354389 -0.00335861 0.0253408" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.766135"/>
+      <inertia ixx="3.353e-3" ixy="-1.246e-4" ixz="1.106e-5" iyy="1.357e-3" iyz="2.103e-4" izz="4.111e-3"/>
     </inertial>
     <collision name="base_body">
       <origin xyz="-0.0150 0 0.0320" rpy="0 0 0"/>
@@ -46,9 +48,9 @@
 
   <link name="shoulder_link">
     <inertial>
-      <origin xyz="0 0 0.0120" rpy="0 0 0"/>
-      <mass value="0.258"/>
-      <inertia ixx="0.000140" ixy="0" ixz="0" iyy="0.000100" iyz="0" izz="0.000170"/>
+      <origin xyz="-8.53644e-5 1.7369e-5 0.0132005" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.257774"/>
+      <inertia ixx="2.663e-4" ixy="9e-10" ixz="5.11e-8" iyy="4.428e-4" iyz="4.416e-7" izz="4.711e-4"/>
     </inertial>
     <collision name="shoulder_body">
       <origin xyz="0 0 0.0160" rpy="0 0 0"/>
@@ -66,9 +68,9 @@
 
   <link name="upper_arm_link">
     <inertial>
-      <origin xyz="0.0170 0 0.1000" rpy="0 0 0"/>
-      <mass value="0.298"/>
-      <inertia ixx="0.00110" ixy="0" ixz="-0.00010" iyy="0.00110" iyz="0" izz="0.000100"/>
+      <origin xyz="0.0119513 -1.16923e-4 0.13943" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.297782"/>
+      <inertia ixx="1.71e-3" ixy="-9.773e-7" ixz="2.0936e-6" iyy="1.631e-3" iyz="2.132e-4" izz="1.478e-4"/>
     </inertial>
     <!-- along the segment from the shoulder axis to the elbow axis, (0.05, 0, 0.2) -->
     <collision name="upper_arm_body">
@@ -87,9 +89,9 @@
 
   <link name="forearm_link">
     <inertial>
-      <origin xyz="0.1000 0 0" rpy="0 0 0"/>
-      <mass value="0.259"/>
-      <inertia ixx="0.000060" ixy="0" ixz="0" iyy="0.00100" iyz="0" izz="0.00100"/>
+      <origin xyz="0.114745 -9.38376e-5 0" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.258863"/>
+      <inertia ixx="1.055e-3" ixy="-1.8286e-6" ixz="0" iyy="6.421e-5" iyz="0" izz="1.076e-3"/>
     </inertial>
     <collision name="forearm_body">
       <origin xyz="0.1000 0 0" rpy="0 1.5707963267948966 0"/>
@@ -115,9 +117,9 @@
 
   <link name="wrist_link">
     <inertial>
-      <origin xyz="0.0400 0 0.0100" rpy="0 0 0"/>
-      <mass value="0.085"/>
-      <inertia ixx="0.000030" ixy="0" ixz="0" iyy="0.000040" iyz="0" izz="0.000040"/>
+      <origin xyz="0.04236 -1.0411e-5 0.010577" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.084957"/>
+      <inertia ixx="3.082e-5" ixy="1.91e-8" ixz="2.3e-9" iyy="2.822e-5" iyz="2.5481e-6" izz="3.152e-5"/>
     </inertial>
     <collision name="wrist_body">
       <origin xyz="0.0380 0 0" rpy="0 1.5707963267948966 0"/>
@@ -135,9 +137,9 @@
 
   <link name="gripper_link">
     <inertial>
-      <origin xyz="0.0300 0 0.0100" rpy="0 0 0"/>
-      <mass value="0.073"/>
-      <inertia ixx="0.000030" ixy="0" ixz="0" iyy="0.000030" iyz="0" izz="0.000030"/>
+      <origin xyz="0.02163 0 0.01141" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.072885"/>
+      <inertia ixx="2.537e-5" ixy="0" ixz="0" iyy="1.836e-5" iyz="4.34e-7" izz="1.674e-5"/>
     </inertial>
     <!-- servo body and finger carriage between the wrist_rotate axis and the fingers -->
     <collision name="gripper_body">
@@ -157,6 +159,35 @@
   </joint>
   <link name="ee_arm_link"/>
 
+  <!-- the gripper servo's horn (prop) and the finger carriage (bar), inertia only: their collision
+       volume is the gripper_link's gripper_bar box. The prop turns with the gripper servo; it is
+       fixed here (its 4 g matter, its spin does not). -->
+  <joint name="gripper_prop" type="fixed">
+    <parent link="ee_arm_link"/>
+    <child link="gripper_prop_link"/>
+    <origin xyz="0.0055 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="gripper_prop_link">
+    <inertial>
+      <origin xyz="8.46e-4 -1.933e-6 4.2e-5" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.00434"/>
+      <inertia ixx="5.923e-7" ixy="0" ixz="3.195e-7" iyy="1.1156e-6" iyz="-4e-10" izz="5.743e-7"/>
+    </inertial>
+  </link>
+
+  <joint name="gripper_bar" type="fixed">
+    <parent link="ee_arm_link"/>
+    <child link="gripper_bar_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="gripper_bar_link">
+    <inertial>
+      <origin xyz="0.009687 5.66e-7 0.004962" rpy="0 0 1.5707963267948966"/>
+      <mass value="0.034199"/>
+      <inertia ixx="7.4125e-6" ixy="-8e-10" ixz="-6e-10" iyy="2.843e-5" iyz="-1.3889e-6" izz="2.86e-5"/>
+    </inertial>
+  </link>
+
   <joint name="ee_bar" type="fixed">
     <parent link="ee_arm_link"/>
     <child link="fingers_link"/>
@@ -164,37 +195,47 @@
   </joint>
   <link name="fingers_link"/>
 
-  <!-- fingers fixed at the default opening: inner faces at y = +-0.030 m -->
-  <joint name="left_finger" type="fixed">
+  <!-- The fingers: two prismatic joints, mirrored (left along +y, right along -y of fingers_link),
+       each joint value the distance of its finger's inner face from the centre line, so the opening
+       is twice it: 0.015-0.037 m each, an opening of 0.030-0.074 m (Interbotix: finger travel
+       0.015-0.037 m). One gripper servo drives both; a model that moves them must keep them equal
+       (the physics world ties them by an equality constraint). The arm model of rx200_opt.Robot locks
+       them at the opening in use (0.060 m by default). Each finger link's origin is on its inner
+       face; the pad (a box) lies outward of it. -->
+  <joint name="left_finger" type="prismatic">
     <parent link="fingers_link"/>
     <child link="left_finger_link"/>
-    <origin xyz="0 0.0340 0" rpy="0 0 0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0.015" upper="0.037" effort="5" velocity="1"/>
   </joint>
   <link name="left_finger_link">
     <inertial>
-      <origin xyz="0.0250 0 0" rpy="0 0 0"/>
-      <mass value="0.016"/>
-      <inertia ixx="0.0000020" ixy="0" ixz="0" iyy="0.0000040" iyz="0" izz="0.0000040"/>
+      <origin xyz="0.013816 0 0" rpy="3.141592653589793 3.141592653589793 1.5707963267948966"/>
+      <mass value="0.016246"/>
+      <inertia ixx="4.731e-6" ixy="-4.56e-7" ixz="0" iyy="1.5506e-6" iyz="0" izz="3.7467e-6"/>
     </inertial>
     <collision name="left_finger_pad">
-      <origin xyz="0.0250 0 0" rpy="0 0 0"/>
+      <origin xyz="0.0250 0.0040 0" rpy="0 0 0"/>
       <geometry><box size="0.0500 0.0080 0.0200"/></geometry>
     </collision>
   </link>
 
-  <joint name="right_finger" type="fixed">
+  <joint name="right_finger" type="prismatic">
     <parent link="fingers_link"/>
     <child link="right_finger_link"/>
-    <origin xyz="0 -0.0340 0" rpy="0 0 0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="0.015" upper="0.037" effort="5" velocity="1"/>
   </joint>
   <link name="right_finger_link">
     <inertial>
-      <origin xyz="0.0250 0 0" rpy="0 0 0"/>
-      <mass value="0.016"/>
-      <inertia ixx="0.0000020" ixy="0" ixz="0" iyy="0.0000040" iyz="0" izz="0.0000040"/>
+      <origin xyz="0.013816 0 0" rpy="0 3.141592653589793 1.5707963267948966"/>
+      <mass value="0.016246"/>
+      <inertia ixx="4.731e-6" ixy="4.56e-7" ixz="0" iyy="1.5506e-6" iyz="0" izz="3.7467e-6"/>
     </inertial>
     <collision name="right_finger_pad">
-      <origin xyz="0.0250 0 0" rpy="0 0 0"/>
+      <origin xyz="0.0250 -0.0040 0" rpy="0 0 0"/>
       <geometry><box size="0.0500 0.0080 0.0200"/></geometry>
     </collision>
   </link>
