@@ -328,12 +328,42 @@ def test_docs_example_runs():
     assert namespace["checker"].are_free(path_samples(path.waypoints, FINE)).all()
 
 
-def test_ompl_batched_motions_and_settings(slit):
-    """OMPL with the batched motion validator and a planner setting still returns free paths."""
-    path = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=4, batched_motions=True, settings={"Range": 0.5})
+@pytest.mark.parametrize("motions", ["batched", "per_state"])
+def test_ompl_motion_modes_and_settings(slit, motions):
+    """OMPL through the batched motion check or its own per-state validator returns free paths, counted and timed."""
+    path = plan(slit, START, GOAL, planner="ompl:RRTConnect", seed=4, motions=motions, settings={"Range": 0.5})
     assert_valid(path, slit, START, GOAL)
+    s = path.stats
+    assert s.plan_checks > 0 and 0.0 < s.plan_check_time < s.plan_time
     with pytest.raises(InputError, match="no setting 'Nope'"):
         plan(slit, START, GOAL, planner="ompl:RRTConnect", settings={"Nope": 1})
+    with pytest.raises(InputError, match="motions must be one of"):
+        plan(slit, START, GOAL, planner="ompl:RRTConnect", motions="lazy")
+
+
+def test_ompl_prm_answers_several_goals_itself(robot):
+    """OMPL's PRM, its own query end to end, with several goal configurations: no deadlock, a goal reached."""
+    door = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, -0.2, 1.0)))
+    goals = np.array([GOAL, GOAL + [0.0, 0.0, 0.0, 0.0, 0.5], GOAL + [0.0, 0.0, 0.0, 0.0, -0.5]])
+    for name in ("PRM", "PRMstar"):
+        path = plan(door, START, goals, planner=f"ompl:{name}", time_limit=0.3, seed=3, smooth=False)
+        assert np.min(np.linalg.norm(goals - path.goal, axis=1)) == 0.0
+        assert door.are_free(path_samples(path.waypoints, FINE)).all()
+
+
+def test_recording_keeps_each_query_and_its_world(towers, robot):
+    """record_queries keeps every validated plan() query with the blocks the checker saw (exclusions left out)."""
+    from rx200_opt.planning.recording import record_queries
+
+    start, goals = grasp_set(robot, towers, "side")[0], grasp_set(robot, towers, "target")
+    with record_queries() as queries, towers.excluding("left_4"):
+        plan(towers, start, goals, seed=0)
+    plan(towers, start, goals, seed=0)  # outside: not recorded
+    assert len(queries) == 1
+    q = queries[0]
+    assert np.array_equal(q.start, start) and np.array_equal(q.goals, goals) and q.planner == "rrt_connect"
+    names = {b["name"] for b in q.scene_dict()["blocks"]}
+    assert "left_4" not in names and names == set(towers.scene.blocks) - {"left_4"}
 
 
 # --------------------------------------------------------------------------- argument checks

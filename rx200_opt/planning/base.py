@@ -52,6 +52,9 @@ class PlanStats:
         solved: Whether a path was found (False only in a :class:`NoPathError`).
         paths: Planner solutions smoothed and compared (1 + the restarts that finished in time);
             ``plan_time`` is the time to the first.
+        plan_check_time: Of ``plan_time``, the wall time spent inside the collision checker [s]
+            (``plan_check_time / plan_checks`` is the cost per check; the rest is the planner's
+            own work and, for OMPL, the calls across the bindings).
     """
 
     planner: str
@@ -71,6 +74,7 @@ class PlanStats:
     resolution: float
     solved: bool = True
     paths: int = 1
+    plan_check_time: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -247,6 +251,7 @@ class Solution:
     simplified: np.ndarray | None = None  # the planner's own shortened path (OMPL's simplifier)
     simplify_time: float = 0.0  # [s], part of plan()'s smooth_time
     simplify_checks: int = 0  # configurations the simplifier checked, not counted as the planner's
+    simplify_check_time: float = 0.0  # [s] of those checks
 
 
 class PlanningTimeout(Exception):  # noqa: N818 (internal signal, turned into NoPathError by plan())
@@ -361,7 +366,7 @@ def plan(
         **options: ``plan()`` options (see :data:`PLAN_OPTIONS`: ``resolution``, ``smooth``,
             ``maxiter``, ``shorten``, ``shortcut_iterations``, ``check_resolution``) and the
             planner's own (``step``, ``goal_bias``, ... ; for OMPL ``simplify``, ``cost_threshold``,
-            ``range``, ``batched_motions``).
+            ``range``, ``motions``).
 
     Returns:
         The path, re-checked at ``check_resolution``; ``path.stats`` has the figures.
@@ -387,6 +392,9 @@ def plan(
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     solver = make_planner(planner, **options)
     problem = Problem.build(checker, start, goal)
+    from rx200_opt.planning import recording  # the benchmark's hook: records the query when asked
+
+    recording.notify(problem, planner, time_limit, int(seed))
     motion = MotionChecker(checker, resolution)
     rng = np.random.default_rng(int(seed))
 
@@ -412,6 +420,7 @@ def plan(
             goal_index=-1,
             resolution=resolution,
             solved=False,
+            plan_check_time=motion.seconds,
         )
         raise NoPathError(
             f"{planner} found no path in {elapsed:.3f} s (time limit {time_limit} s; {exc.reason}): "
@@ -421,6 +430,7 @@ def plan(
         ) from None
     plan_time = time.perf_counter() - t_plan - sol.simplify_time
     plan_checks = motion.checks - sol.simplify_checks
+    plan_check_time = motion.seconds - sol.simplify_check_time
 
     smooth_args = (do_smooth, maxiter, shorten, shortcut_iterations, check_resolution)
     t_smooth = time.perf_counter()
@@ -458,6 +468,7 @@ def plan(
         goal_index=int(np.argmin(np.linalg.norm(problem.goals - W[-1], axis=1))),
         resolution=resolution,
         paths=paths,
+        plan_check_time=plan_check_time,
     )
     return Path(W, stats, raw)
 

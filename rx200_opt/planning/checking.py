@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 
@@ -96,6 +97,8 @@ class MotionChecker:
     Attributes:
         checks: Number of configurations handed to the checker so far.
         calls: Number of batched calls made.
+        seconds: Wall time spent inside the checker's ``are_free`` (or, for OMPL's per-state
+            checks, ``is_free``) so far [s]: the cost per check is ``seconds / checks``.
 
     Raises:
         InputError: A checker without ``are_free``, or a resolution that is not a finite number > 0.
@@ -111,6 +114,7 @@ class MotionChecker:
         self.resolution = as_scalar(resolution, "resolution", positive=True, unit="rad")
         self.checks = 0
         self.calls = 0
+        self.seconds = 0.0
         robot = getattr(checker, "robot", None)
         #: Joint limits (5,) [rad] of the checker's robot, None when it has none.
         self.lower = None if robot is None else np.asarray(robot.lower, float)
@@ -136,7 +140,10 @@ class MotionChecker:
         """Collision-free flags (N,) of configurations (N, 5), counted."""
         self.checks += len(Q)
         self.calls += 1
-        return np.asarray(self.checker.are_free(Q), dtype=bool)
+        t0 = time.perf_counter()
+        free = self.checker.are_free(Q)
+        self.seconds += time.perf_counter() - t0
+        return np.asarray(free, dtype=bool)
 
     def first_collision(self, samples: np.ndarray, first_chunk: int = 16) -> int:
         """Index of the first colliding row of ``samples``, or ``len(samples)`` when all are free.

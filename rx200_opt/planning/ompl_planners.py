@@ -1,16 +1,27 @@
 """OMPL's geometric planners on the project's collision checker: ``plan(..., planner="ompl:NAME")``.
 
 Any planner class of ``ompl.geometric`` (OMPL 2, nanobind bindings) is available by its class name:
-``RRT``, ``RRTConnect``, ``RRTstar``, ``BITstar``, ``PRM``, ``KPIECE1``, ... The joint space is an
-``ompl.base.RealVectorStateSpace`` bounded by the URDF limits, with the checker's ``is_free`` as the
-state validity checker. Two OMPL pitfalls are handled here:
+``RRT``, ``RRTConnect``, ``RRTstar``, ``BITstar``, ``PRM``, ``KPIECE1``, ... Each runs end to end in
+OMPL (its own ``solve``, its own query, OMPL's ``PathSimplifier`` when asked). The joint space is an
+``ompl.base.RealVectorStateSpace`` bounded by the URDF limits; states are checked by the checker's
+``is_free`` and motions, by default, by the same batched motion check the project's planners use
+(a Python subclass of ``ompl.base.MotionValidator``, which the OMPL 2 bindings allow through a
+nanobind trampoline, calling :meth:`MotionChecker.edge_is_free`). OMPL pitfalls handled here:
 
 - OMPL's motion-check resolution is a *fraction of the space's maximum extent*, not radians; it is
-  set to ``resolution / extent`` so that OMPL checks a motion every ``resolution`` rad of Euclidean
-  joint-space distance, exactly like the project's planners.
+  set to ``resolution / extent`` so that OMPL's own validator (``motions="per_state"``) checks a
+  motion every ``resolution`` rad of Euclidean joint-space distance, exactly like the project's.
+- The bindings' ``MotionValidator`` trampoline forwards ``checkMotion(s1, s2, lastValid)`` to
+  ``checkMotion(s1, s2)`` without filling ``lastValid``: planners that keep the valid part of a
+  blocked motion (KPIECE1, BKPIECE1, LBKPIECE1, ...) then see a valid fraction of 0 and drop it,
+  exactly as after a blocked first step. Their figures with ``motions="batched"`` are those of that
+  variant; ``motions="per_state"`` gives them OMPL's own validator.
 - Anytime planners (RRT*, BIT*, PRM, ...) use their whole budget unless the objective has a cost
-  threshold: pass ``cost_threshold`` [rad] to let them stop at a good-enough path, or they get the
-  time limit.
+  threshold: pass ``cost_threshold`` [rad] to let them stop at a good-enough path.
+- PRM's ``solve`` adds goal milestones from a second thread while the first grows the roadmap, and
+  the bindings keep the GIL in ``solve``: with Python checks the two deadlock. Every goal is made a
+  milestone first, in the calling thread, by zero-time ``solve`` calls (each adds one); the real
+  ``solve`` then has no Python work left for the second thread.
 
 OMPL's log output is switched off while it runs (and restored after), and no OMPL object outlives a
 call, so Python exits without nanobind's "leaked instances" warnings.
@@ -19,7 +30,6 @@ call, so Python exits without nanobind's "leaked instances" warnings.
 from __future__ import annotations
 
 import contextlib
-import math
 import time
 from collections.abc import Iterator
 
@@ -27,14 +37,20 @@ import numpy as np
 
 from rx200_opt.errors import InputError
 from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
-from rx200_opt.planning.checking import MotionChecker, path_length
+from rx200_opt.planning.checking import MotionChecker
 
 #: Planners that keep improving their path until the time limit or a cost threshold.
 ANYTIME = frozenset({"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRM", "PRMstar", "AORRTC"})
 
-#: Roadmap planners whose ``solve`` runs two threads that both call the (Python) validity checker:
-#: they deadlock with the bindings' GIL handling, so the query runs in Python (see ``_roadmap_solve``).
+#: Roadmap planners whose ``solve`` checks for a solution in a second thread. That thread adds goal
+#: milestones (validity and motion checks in Python) while the first grows the roadmap holding the GIL,
+#: which deadlocks; every goal is made a milestone first, in the calling thread (see ``_preload_goals``).
 ROADMAP = frozenset({"PRM", "PRMstar"})
+
+#: How OMPL checks motions: ``"batched"`` through the project's batched motion check (a Python
+#: ``MotionValidator`` calling :meth:`MotionChecker.edge_is_free`, like the project's planners),
+#: ``"per_state"`` through OMPL's own ``DiscreteMotionValidator`` calling the checker state by state.
+MOTIONS = ("batched", "per_state")
 
 #: Planners whose ``getPlannerData`` leaves OMPL objects alive until exit (measured with OMPL 2.0.1:
 #: BITstar's keeps its SpaceInformation, reported by nanobind as leaked); their node count is -1.
@@ -73,23 +89,27 @@ class OMPLPlanner(Planner):
 
     Args:
         name: OMPL class name (``"RRTConnect"``, ``"BITstar"``, ...).
-        simplify: Run OMPL's own path simplification (``SimpleSetup.simplifySolution``) after the
-            planner; ``plan()`` then smooths (if asked) the simplified path, and reports the
-            planner's raw path length as ``raw_length``. Pass ``smooth=False`` to ``plan()`` for
-            OMPL's simplification alone.
+        simplify: Run OMPL's own path simplification (``PathSimplifier``) after the planner;
+            ``plan()`` then smooths (if asked) the simplified path, and reports the planner's raw
+            path length as ``raw_length``. Pass ``smooth=False`` to ``plan()`` for OMPL's
+            simplification alone.
         simplify_time: Budget of the simplification [s]; None runs it until it stops improving
             (OMPL's ``simplifyMax``).
         cost_threshold: For anytime planners, a path length [rad] at which to stop early; None lets
             them use the whole time limit.
         range: The planner's maximum motion length [rad] (``setRange``), where it has one; None keeps
             OMPL's default (a fifth of the space's extent).
-        batched_motions: Check each motion with the project's batched edge check (one checker call
-            per motion) instead of OMPL's state-by-state discrete motion validator.
+        motions: ``"batched"`` (default): every motion through the project's batched motion check,
+            the one its own planners use; ``"per_state"``: OMPL's ``DiscreteMotionValidator``,
+            one Python call per configuration (see :data:`MOTIONS`).
+        batched_motions: Deprecated spelling of ``motions``: True is ``"batched"``, False
+            ``"per_state"``.
         settings: Other planner settings by their OMPL setter name without ``set``, e.g.
             ``{"GoalBias": 0.1}`` calls ``planner.setGoalBias(0.1)``.
 
     Raises:
-        InputError: An unknown planner name (the message lists the available ones) or setting.
+        InputError: An unknown planner name (the message lists the available ones), setting or
+            motion mode.
     """
 
     name = "ompl"
@@ -101,7 +121,8 @@ class OMPLPlanner(Planner):
         simplify_time: float | None = None,
         cost_threshold: float | None = None,
         range: float | None = None,
-        batched_motions: bool = False,
+        motions: str = "batched",
+        batched_motions: bool | None = None,
         settings: dict | None = None,
     ) -> None:
         available = available_ompl_planners()
@@ -115,7 +136,11 @@ class OMPLPlanner(Planner):
         self.simplify_time = None if simplify_time is None else self._positive("simplify_time", simplify_time, unit="s")
         self.cost_threshold = None if cost_threshold is None else self._positive("cost_threshold", cost_threshold)
         self.range = None if range is None else self._positive("range", range)
-        self.batched_motions = bool(batched_motions)
+        if batched_motions is not None:
+            motions = "batched" if batched_motions else "per_state"
+        if motions not in MOTIONS:
+            raise InputError(f"motions must be one of {', '.join(map(repr, MOTIONS))}, got {motions!r}")
+        self.motions = motions
         if settings is not None and not isinstance(settings, dict):
             raise InputError(f"settings must be a dict of OMPL setter names to values, got {type(settings).__name__}")
         self.settings = dict(settings or {})
@@ -146,18 +171,11 @@ class OMPLPlanner(Planner):
             bounds.setHigh(i, float(problem.upper[i]))
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
-        is_free = problem.checker.is_free
-
         # The callables capture only the project's objects, never an OMPL one (that would be a
         # reference cycle through the bindings, reported as leaked at exit).
-        def valid(state) -> bool:
-            motion.checks += 1
-            motion.calls += 1
-            return bool(is_free(np.array(state[0:dim])))
-
-        si.setStateValidityChecker(valid)
+        si.setStateValidityChecker(_state_checker(motion, problem.checker, dim))
         si.setStateValidityCheckingResolution(motion.resolution / si.getMaximumExtent())
-        if self.batched_motions:
+        if self.motions == "batched":
             si.setMotionValidator(_batched_validator(ob, si, motion, dim))
         si.setup()
 
@@ -185,22 +203,20 @@ class OMPLPlanner(Planner):
         ss.setPlanner(planner)
 
         if self.planner_class in ROADMAP:
-            W, nodes = self._roadmap_solve(ob, si, ss, planner, problem, motion, deadline, dim)
-            if W is None:
-                return PlanningTimeout(nodes=nodes, iterations=0, reason="no roadmap path in time")
-        else:
-            remaining = deadline - time.perf_counter()
-            # A timed termination condition avoids the monitor thread of ss.solve(seconds).
-            ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
-            nodes = -1  # unknown
-            if self.planner_class not in NO_PLANNER_DATA:
-                data = ob.PlannerData(si)
-                planner.getPlannerData(data)
-                nodes = data.numVertices()
-            if not ss.haveExactSolutionPath():
-                return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
-            W = _waypoints(ss.getSolutionPath(), dim)
-        simplified, simplify_time, checks0 = None, 0.0, motion.checks
+            _preload_goals(ob, ss, len(problem.goals))
+        remaining = deadline - time.perf_counter()
+        # A timed termination condition avoids the monitor thread of ss.solve(seconds).
+        ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
+        nodes = -1  # unknown
+        if self.planner_class not in NO_PLANNER_DATA:
+            data = ob.PlannerData(si)
+            planner.getPlannerData(data)
+            nodes = data.numVertices()
+            del data
+        if not ss.haveExactSolutionPath():
+            return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
+        W = _waypoints(ss.getSolutionPath(), dim)
+        simplified, simplify_time, checks0, seconds0 = None, 0.0, motion.checks, motion.seconds
         if self.simplify:
             t0 = time.perf_counter()
             path = og.PathGeometric(si)
@@ -217,77 +233,46 @@ class OMPLPlanner(Planner):
             simplify_time = time.perf_counter() - t0
             simplified = _waypoints(path, dim)
         goal_index = int(np.argmin(np.linalg.norm(problem.goals - W[-1], axis=1)))
-        return Solution(W, int(nodes), 0, goal_index, simplified, simplify_time, motion.checks - checks0)
-
-    def _roadmap_solve(self, ob, si, ss, planner, problem: Problem, motion: MotionChecker, deadline: float, dim: int):
-        """PRM-family planners: OMPL grows the roadmap, the query runs here.
-
-        OMPL's ``PRM::solve`` checks for a solution in a second thread while it grows the roadmap,
-        and the bindings keep the GIL during ``solve``: with a Python validity checker the two
-        threads deadlock (seen: the growing thread waits for the roadmap mutex holding the GIL, the
-        other holds the mutex and waits for the GIL). So the roadmap grows in single-threaded
-        ``growRoadmap`` slices, and after each slice the start and goals are joined to their nearest
-        milestones with the project's motion checks and the shortest roadmap path is found with
-        scipy's Dijkstra. Like OMPL's PRM the search uses the whole time limit unless a
-        ``cost_threshold`` is met; the best path found is returned.
-
-        Returns:
-            Waypoints (K, dim) or None, and the number of milestones.
-        """
-        ss.setup()
-        best, best_len, slice_time = None, math.inf, 0.01
-        while (remaining := deadline - time.perf_counter()) > 1e-4:
-            planner.growRoadmap(min(slice_time, remaining))
-            slice_time = min(2.0 * slice_time, 0.2)
-            W = _roadmap_query(ob, si, planner, problem, motion, dim)
-            if W is not None and path_length(W) < best_len:
-                best, best_len = W, path_length(W)
-            if best is not None and self.cost_threshold is not None and best_len <= self.cost_threshold:
-                break
-        return best, int(planner.milestoneCount())
+        return Solution(
+            W,
+            int(nodes),
+            0,
+            goal_index,
+            simplified,
+            simplify_time,
+            motion.checks - checks0,
+            motion.seconds - seconds0,
+        )
 
 
-def _roadmap_query(ob, si, planner, problem: Problem, motion: MotionChecker, dim: int, k: int = 10):
-    """Shortest path start -> any goal through the planner's roadmap, or None."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
+def _preload_goals(ob, ss, n_goals: int) -> None:
+    """Make every goal a PRM milestone in this thread, before the real ``solve``.
 
-    data = ob.PlannerData(si)
-    planner.getPlannerData(data)
-    n = data.numVertices()
-    if n == 0:
-        return None
-    V = np.array([data.getVertex(i).getState()[0:dim] for i in range(n)], dtype=float)
-    rows, cols = [], []
-    for i in range(n):
-        for j in data.getEdges(i):
-            rows.append(i)
-            cols.append(int(j))
-    del data
-    ends = np.concatenate([problem.start[None], problem.goals])
-    # join the start (node n) and each goal (nodes n+1...) to their k nearest milestones
-    for e, q in enumerate(ends):
-        near = np.argsort(np.linalg.norm(V - q, axis=1))[:k]
-        for j in near:
-            if motion.edge_is_free(q, V[j]):
-                rows.append(n + e)
-                cols.append(int(j))
-    if not any(r == n for r in rows) or not any(r > n for r in rows):
-        return None
-    X = np.concatenate([V, ends])
-    r, c = np.array(rows), np.array(cols)
-    w = np.linalg.norm(X[r] - X[c], axis=1) + 1e-12
-    graph = coo_matrix((w, (r, c)), shape=(len(X), len(X))).tocsr()
-    dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
-    g = int(np.argmin(dist[n + 1 :]))
-    if not np.isfinite(dist[n + 1 + g]):
-        return None
-    chain, i = [], n + 1 + g
-    while i != n:
-        chain.append(i)
-        i = int(pred[i])
-    chain.append(n)
-    return X[chain[::-1]]
+    Each ``solve`` call of OMPL's PRM adds one goal milestone in the calling thread; with a
+    terminating condition already true, its solution-checking thread stops at once and the roadmap
+    does not grow. After ``n_goals`` such calls the solution thread of the real ``solve`` only
+    searches the graph (no Python), so it cannot deadlock with the roadmap thread over the GIL.
+    """
+    ss.setup()
+    for _ in range(n_goals):
+        ss.solve(ob.timedPlannerTerminationCondition(0.0))
+    ss.getProblemDefinition().clearSolutionPaths()
+
+
+def _state_checker(motion: MotionChecker, checker, dim: int):
+    """OMPL's state validity callable: the checker's ``is_free``, counted and timed."""
+    is_free, clock = checker.is_free, time.perf_counter
+
+    def valid(state) -> bool:
+        q = np.array(state[0:dim])
+        t0 = clock()
+        ok = is_free(q)
+        motion.seconds += clock() - t0
+        motion.checks += 1
+        motion.calls += 1
+        return bool(ok)
+
+    return valid
 
 
 def _waypoints(path, dim: int) -> np.ndarray:
@@ -296,10 +281,10 @@ def _waypoints(path, dim: int) -> np.ndarray:
 
 
 def _batched_validator(ob, si, motion: MotionChecker, dim: int):
-    """An OMPL MotionValidator that checks a whole motion in one batched checker call."""
+    """An OMPL MotionValidator that checks a whole motion with the project's batched motion check."""
 
     class BatchedMotionValidator(ob.MotionValidator):
-        def checkMotion(self, s1, s2, *last_valid) -> bool:  # OMPL's name
+        def checkMotion(self, s1, s2) -> bool:  # OMPL's name
             return motion.edge_is_free(np.array(s1[0:dim]), np.array(s2[0:dim]))
 
     return BatchedMotionValidator(si)
