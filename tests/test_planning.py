@@ -344,7 +344,8 @@ def test_ompl_motion_modes_and_settings(slit, motions):
 def test_ompl_prm_answers_several_goals_itself(robot):
     """OMPL's PRM, its own query end to end, with several goal configurations: no deadlock, a goal reached."""
     door = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, -0.2, 1.0)))
-    goals = np.array([GOAL, GOAL + [0.0, 0.0, 0.0, 0.0, 0.5], GOAL + [0.0, 0.0, 0.0, 0.0, -0.5]])
+    turn = np.array([0.0, 0.0, 0.0, 0.0, 0.5])
+    goals = np.array([GOAL, GOAL + turn, GOAL - turn])
     for name in ("PRM", "PRMstar"):
         path = plan(door, START, goals, planner=f"ompl:{name}", time_limit=0.3, seed=3, smooth=False)
         assert np.min(np.linalg.norm(goals - path.goal, axis=1)) == 0.0
