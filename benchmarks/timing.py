@@ -45,7 +45,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # planning_scenes, beside this file
 
-import planning_scenes  # engineer P's scenes and problems, reused as they are
+import planning_scenes  # the planner benchmark's scenes and problems, reused as they are
 
 from rx200_opt import CollisionChecker, Limits, Robot, Scene, ik, plan, time_path, validate
 from rx200_opt.errors import PlanningError, TrajectoryError

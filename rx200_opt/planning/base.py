@@ -215,7 +215,7 @@ def _collision_free(checker, q: np.ndarray, what: str) -> None:
 
 def _pose_goals(checker, robot, T) -> tuple[np.ndarray, np.ndarray]:
     """The collision-free analytic IK solutions of tool pose ``T`` (m, 5)."""
-    from rx200_opt import ik  # engineer K's module; imported late so planning loads without it
+    from rx200_opt import ik  # the inverse kinematics; imported late so planning loads without it
 
     try:
         solutions = ik.analytic(robot, T)
