@@ -91,7 +91,13 @@ class SceneError(RX200Error):
 
 
 class CollisionError(RX200Error):
-    """A configuration or motion that collides where it must not."""
+    """A contact where there must be none: every contact the library finds is one of these.
+
+    Where the contact was found adds a second base: :class:`PlanningCollisionError` (a start or
+    goal in collision) is also a :class:`PlanningError`, :class:`TrajectoryCollisionError` (a timed
+    trajectory's samples) also a :class:`TrajectoryError`, :class:`TaskCollisionError` (a task step's
+    motion) also a :class:`TaskError`. ``except CollisionError`` catches contacts wherever they are found.
+    """
 
 
 class PlanningError(RX200Error):
@@ -99,7 +105,7 @@ class PlanningError(RX200Error):
 
 
 class TrajectoryError(RX200Error):
-    """A trajectory that breaks a limit or collides, or cannot be timed."""
+    """A trajectory that breaks a limit or collides, or cannot be timed (ruckig's failures included)."""
 
 
 class DynamicsError(RX200Error):
@@ -122,6 +128,29 @@ class DynamicsError(RX200Error):
 
 class TaskError(RX200Error):
     """A pick, place or task step that failed; the message names the step and the reason."""
+
+
+class PlanningCollisionError(CollisionError, PlanningError):
+    """The start or a goal of a planning problem is in collision; the message names the pairs."""
+
+
+class TrajectoryCollisionError(CollisionError, TrajectoryError):
+    """A timed trajectory collides (among its violations); the message gives the times and pairs."""
+
+
+class TaskCollisionError(CollisionError, TaskError):
+    """A task step failed on a contact; the message names the step and the pair."""
+
+
+def task_error(step: str, exc: BaseException) -> TaskError:
+    """A :class:`TaskError` for a step that failed with ``exc``, naming ``step`` once.
+
+    A contact (``exc`` a :class:`CollisionError`) stays a contact: the result is a
+    :class:`TaskCollisionError`. Anything else gives a plain :class:`TaskError`.
+    """
+    text = str(exc) if isinstance(exc, TaskError) else f"{type(exc).__name__}: {exc}"
+    text = text if text.startswith(step) else f"{step}: {text}"
+    return TaskCollisionError(text) if isinstance(exc, CollisionError) else TaskError(text)
 
 
 class NoPathError(PlanningError):

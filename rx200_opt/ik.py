@@ -73,6 +73,10 @@ ORIENTATION_TOL = 1e-6
 class IKSolution:
     """One inverse-kinematics solution.
 
+    Two solutions are equal when their joint values and errors are the same numbers (``q`` compared
+    element by element, exactly); equal solutions hash alike, so solutions can go in sets and dicts.
+    Use ``np.allclose(a.q, b.q)`` to compare configurations with a tolerance.
+
     Attributes:
         q: Joint values (5,) [rad], in the URDF's order and signs, inside the joint limits (read-only;
             copy it to modify).
@@ -83,6 +87,20 @@ class IKSolution:
     q: np.ndarray
     position_error: float
     rotation_error: float
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, IKSolution):
+            return NotImplemented
+        return (
+            self.position_error == other.position_error
+            and self.rotation_error == other.rotation_error
+            and np.array_equal(self.q, other.q)
+        )
+
+    def __hash__(self) -> int:
+        # + 0.0 turns -0.0 into 0.0: equal values give equal bytes
+        q = (np.asarray(self.q, dtype=np.float64) + 0.0).tobytes()
+        return hash((q, self.position_error, self.rotation_error))
 
 
 @dataclass(frozen=True)

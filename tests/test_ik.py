@@ -5,11 +5,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from rx200_opt import IKError, IKSolution, ik
-from rx200_opt.errors import InputError, JointLimitError, OrientationError, OutOfReachError
+from rx200_opt.errors import ConvergenceError, InputError, JointLimitError, OrientationError, OutOfReachError
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True)
 unit = st.floats(0.0, 1.0, allow_nan=False)
@@ -101,8 +101,7 @@ def test_orientation_off_the_arm_plane_raises_with_the_angle(robot, fractions, a
     q = config_from(robot, fractions)
     T = robot.fk(q)
     a = T[:3, 0]
-    if np.hypot(a[0], a[1]) < 0.2 or np.hypot(T[0, 3], T[1, 3]) < 0.05:  # too little leaves the plane
-        return
+    assume(np.hypot(a[0], a[1]) >= 0.2 and np.hypot(T[0, 3], T[1, 3]) >= 0.05)  # else too little leaves the plane
     c, s = math.cos(angle), math.sin(angle)
     Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     T2 = T.copy()
@@ -195,6 +194,9 @@ def test_pose_convention(robot, x, y, z, pitch, roll):
     try:
         sols = ik.analytic(robot, T)
     except (OutOfReachError, JointLimitError):
+        # a genuine failure: the numeric IK, an independent method, cannot reach the pose either
+        with pytest.raises(ConvergenceError):
+            ik.numeric(robot, T, restarts=20)
         return
     for s in sols:
         Tf = robot.fk(s.q)
@@ -221,6 +223,10 @@ def test_top_down_grasps_align_fingers_with_a_face(robot, x, y, z, yaw):
     try:
         sols = ik.top_down(robot, (x, y, z), yaw)
     except (OutOfReachError, JointLimitError):
+        # a genuine failure: the numeric IK (tool point and a straight-down approach, any roll: the
+        # wrist_rotate range is a full turn) cannot reach it either
+        with pytest.raises(ConvergenceError):
+            ik.numeric(robot, ik.pose(x, y, z, math.pi / 2), mode="position_approach", restarts=20)
         return
     for s in sols:
         T = robot.fk(s.q)
@@ -410,3 +416,15 @@ def test_bad_scalars_raise_input_error_naming_them(robot, call, match):
     """Bad scalar arguments raise InputError whose message names the argument, the bound and the value."""
     with pytest.raises(InputError, match=match):
         call(robot, robot.fk(np.zeros(5)))
+
+
+def test_solutions_compare_and_hash_by_value(robot):
+    """IKSolution: == by value (not an ambiguous array truth), equal solutions hash alike, usable in sets."""
+    T = robot.fk(np.array([0.3, -0.2, 0.4, 0.5, -1.0]))
+    a, b = ik.analytic(robot, T), ik.analytic(robot, T)
+    assert a == b and a[0] == b[0] and hash(a[0]) == hash(b[0])
+    assert len(set(a) | set(b)) == len(a)
+    other = IKSolution(a[0].q + 1e-12, a[0].position_error, a[0].rotation_error)
+    assert other != a[0] and a[0] != "q" and (a[0] == 1) is False
+    zero = IKSolution(np.zeros(5), 0.0, 0.0)
+    assert zero == IKSolution(-np.zeros(5), 0.0, 0.0) and hash(zero) == hash(IKSolution(-np.zeros(5), 0.0, 0.0))

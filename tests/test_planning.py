@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -240,13 +242,37 @@ def test_interpolation_resolution():
 
 
 # --------------------------------------------------------------------------- OMPL
-@pytest.mark.parametrize("name", ["RRT", "RRTConnect", "RRTstar", "BITstar", "PRM", "KPIECE1"])
-def test_ompl_planners_by_name(robot, name):
-    """OMPL planners by name return free paths at 0.005 rad on the same checker."""
-    door = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, -0.2, 1.0)))
-    path = plan(door, START, GOAL, planner=f"ompl:{name}", time_limit=2.0, seed=1, cost_threshold=4.0)
-    assert_valid(path, door, START, GOAL)
+def dense(W: np.ndarray, step: float = 0.002) -> np.ndarray:
+    """The polyline ``W`` sampled every ``step`` rad or finer (the test's own re-check, not the library's)."""
+    parts = [W[:1]]
+    for a, b in itertools.pairwise(W):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        parts.append(a + np.linspace(0.0, 1.0, k + 1)[1:, None] * (b - a))
+    return np.concatenate(parts)
+
+
+def _ompl_names() -> list[str]:
+    from rx200_opt.planning.ompl_planners import available_ompl_planners
+
+    return available_ompl_planners()
+
+
+@pytest.mark.parametrize("name", _ompl_names())
+def test_ompl_planners_by_name_through_a_door(robot, name):
+    """Every OMPL planner the bindings expose finds a free path through a door off the straight line."""
+    # waist wall at [-0.2, 0.2] rad; the door is at shoulder 0.3..0.9 rad, the start and goal at shoulder 0
+    door = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, 0.3, 0.9)))
+    assert not door.exactly_free(dense(np.array([START, GOAL]))).all()  # the straight line is blocked
+    # the FMT family is not anytime: it plans on a fixed number of samples, fewer here to keep the test short
+    options = {"settings": {"NumSamples": 300}, "time_limit": 6.0} if "FMT" in name else {"time_limit": 2.0}
+    path = plan(door, START, GOAL, planner=f"ompl:{name}", seed=1, cost_threshold=8.0, **options)
     assert path.stats.planner == f"ompl:{name}" and path.stats.plan_checks > 0
+    W = path.waypoints
+    assert np.array_equal(W[0], START) and np.array_equal(W[-1], GOAL)
+    assert np.all(W >= robot.lower) and np.all(W <= robot.upper)
+    samples = dense(W)
+    assert door.exactly_free(samples).all()
+    assert samples[:, 1].max() > 0.3  # it went through the door
 
 
 def test_ompl_simplify_option(slit):

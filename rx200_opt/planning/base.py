@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from rx200_opt.errors import IKError, InputError, NoPathError, PlanningError
+from rx200_opt.errors import IKError, InputError, NoPathError, PlanningCollisionError, PlanningError
 from rx200_opt.planning.checking import CHECK_RESOLUTION, DEFAULT_RESOLUTION, MotionChecker, path_length
 from rx200_opt.robot import as_configurations, as_count, as_pose, as_scalar
 
@@ -207,7 +207,7 @@ def _collision_free(checker, q: np.ndarray, what: str) -> None:
     if not checker.is_free(q):
         pairs = checker.contacts(q)
         named = ", ".join(f"{a} - {b}" for a, b in pairs) or "(the checker reports no pair)"
-        raise PlanningError(
+        raise PlanningCollisionError(
             f"{what} configuration {np.round(q, 4).tolist()} rad is in collision: {named}; "
             f"choose a free {what} or exclude the grasped block from the checker"
         )
@@ -232,7 +232,7 @@ def _pose_goals(checker, robot, T) -> tuple[np.ndarray, np.ndarray]:
             + (", ".join(f"{a} - {b}" for a, b in checker.contacts(q)) or "collides")
             for i, q in enumerate(Q)
         )
-        raise PlanningError(
+        raise PlanningCollisionError(
             f"every IK solution of the goal pose is in collision ({detail}); "
             "move the goal or exclude the grasped block from the checker"
         )

@@ -35,7 +35,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from rx200_opt.errors import InputError
+from rx200_opt.errors import InputError, PlanningError, RX200Error
 from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
 from rx200_opt.planning.checking import MotionChecker
 
@@ -144,6 +144,9 @@ class OMPLPlanner(Planner):
         if settings is not None and not isinstance(settings, dict):
             raise InputError(f"settings must be a dict of OMPL setter names to values, got {type(settings).__name__}")
         self.settings = dict(settings or {})
+        for key, value in self.settings.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise InputError(f"OMPL setting {key} must be finite, got {value!r}")
         _, og, _ = _ompl()
         for key in self.settings:
             if not hasattr(getattr(og, name), f"set{key}"):
@@ -155,14 +158,19 @@ class OMPLPlanner(Planner):
         with quiet_ompl():
             # OMPL seeds every RNG it creates from one seed generator: reseed it before building.
             ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))
-            result = self._solve(ob, og, problem, motion, deadline)
+            try:
+                result = self._solve(ob, og, problem, motion, deadline)
+            except (RuntimeError, TypeError, ValueError) as exc:  # OMPL's own failures, as the project's error
+                result = PlanningError(f"OMPL {self.planner_class} failed: {type(exc).__name__}: {exc}")
         # Raised here, not inside _solve: a traceback holding _solve's frame would keep its OMPL
         # objects alive (and reported as leaked at exit) for as long as the exception is kept.
-        if isinstance(result, PlanningTimeout):
+        if isinstance(result, PlanningTimeout | RX200Error):
             raise result
         return result
 
-    def _solve(self, ob, og, problem: Problem, motion: MotionChecker, deadline: float) -> Solution | PlanningTimeout:
+    def _solve(
+        self, ob, og, problem: Problem, motion: MotionChecker, deadline: float
+    ) -> Solution | PlanningTimeout | RX200Error:
         dim = len(problem.lower)
         space = ob.RealVectorStateSpace(dim)
         bounds = ob.RealVectorBounds(dim)
@@ -199,7 +207,10 @@ class OMPLPlanner(Planner):
         if self.range is not None and hasattr(planner, "setRange"):
             planner.setRange(self.range)
         for key, value in self.settings.items():
-            getattr(planner, f"set{key}")(value)
+            try:
+                getattr(planner, f"set{key}")(value)
+            except (TypeError, ValueError, RuntimeError) as exc:  # returned, not raised: see solve()
+                return InputError(f"OMPL {self.planner_class} rejects setting {key} = {value!r}: {exc}")
         ss.setPlanner(planner)
 
         if self.planner_class in ROADMAP:

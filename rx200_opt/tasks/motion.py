@@ -13,10 +13,9 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-from ruckig import RuckigError  # time_path lets some escape unwrapped (reported); guarded here
 
 from rx200_opt import ik
-from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, TrajectoryError
+from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, TrajectoryError, task_error
 from rx200_opt.planning import plan
 from rx200_opt.timing import Limits, Trajectory, time_path
 from rx200_opt.world import World
@@ -105,13 +104,10 @@ class Mover:
         """
         try:
             return time_path(waypoints, limits, method=self.method, checker=self.checker)
-        except (TrajectoryError, RuckigError):
+        except TrajectoryError:
             if self.method == "rest":
                 raise
-        try:
-            return time_path(waypoints, limits, method="rest", checker=self.checker)
-        except RuckigError as exc:
-            raise TrajectoryError(f"ruckig found no trajectory along {len(waypoints)} waypoints: {exc}") from exc
+        return time_path(waypoints, limits, method="rest", checker=self.checker)
 
     def _play(
         self,
@@ -167,7 +163,7 @@ class Mover:
                     waypoints = path.waypoints
                 traj = self._time(waypoints, self.limits)
         except (PlanningError, TrajectoryError) as exc:
-            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+            raise task_error(label, exc) from exc
         return self._play(label, "plan", traj, time.perf_counter() - t0, exclude, None)
 
     def line_waypoints(self, T_goal: np.ndarray) -> np.ndarray:
@@ -242,9 +238,9 @@ class Mover:
             with self.checker.excluding(*exclude, *self.world.riders):
                 traj = self._time(waypoints, limits)
         except TaskError as exc:
-            raise TaskError(f"{label}: {exc}") from exc
+            raise task_error(label, exc) from exc
         except TrajectoryError as exc:
-            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+            raise task_error(label, exc) from exc
         world_ex = exclude if exclude_world is None else tuple(exclude_world)
         return self._play(label, "line", traj, time.perf_counter() - t0, world_ex, guard)
 
@@ -262,5 +258,5 @@ class Mover:
                     np.array([self.world.q, q_goal]), self.limits, method=self.method, checker=self.checker
                 )
         except TrajectoryError as exc:
-            raise TaskError(f"{label}: {type(exc).__name__}: {exc}") from exc
+            raise task_error(label, exc) from exc
         return self._play(label, "line", traj, time.perf_counter() - t0, exclude, None)

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt import ik
-from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError
+from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError, task_error
 from rx200_opt.tasks.grasps import (
     APPROACH_CLEARANCE,
     ToolTarget,
@@ -116,9 +116,8 @@ def _pose(position: npt.ArrayLike, yaw: float) -> np.ndarray:
 
 
 def _step(step: str, exc: Exception) -> TaskError:
-    """A TaskError naming ``step`` (once) and the reason."""
-    text = str(exc) if isinstance(exc, TaskError) else f"{type(exc).__name__}: {exc}"
-    return TaskError(text if text.startswith(step) else f"{step}: {text}")
+    """A TaskError naming ``step`` (once) and the reason; a contact stays a CollisionError (``task_error``)."""
+    return task_error(step, exc)
 
 
 def recover(mover: Mover, rise: float = 0.04) -> bool:

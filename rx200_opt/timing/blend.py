@@ -15,7 +15,7 @@ import numpy as np
 from ruckig import Result, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
-from rx200_opt.timing import pieces as kernels
+from rx200_opt._lazy import LazyModule
 from rx200_opt.timing.limits import Limits, _with_bounds
 from rx200_opt.timing.ruckig_segments import (
     _assemble,
@@ -38,6 +38,9 @@ from rx200_opt.timing.validation import (
     _limit_violations,
     _probe_collisions,
 )
+
+#: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
+kernels = LazyModule("rx200_opt.timing.pieces")
 
 #: Pass-through velocities tried at each interior waypoint by ``method="blended"``, as multiples of
 #: the waypoint's tangent ``(q[i+1] - q[i-1]) / (T[i-1] + T[i])`` (``T``: the rest-to-rest durations

@@ -15,10 +15,13 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
+from rx200_opt._lazy import LazyModule
 from rx200_opt.errors import TrajectoryError
-from rx200_opt.timing import pieces as kernels
 from rx200_opt.timing.limits import Limits
 from rx200_opt.timing.trajectory import Trajectory
+
+#: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
+kernels = LazyModule("rx200_opt.timing.pieces")
 
 #: Ruckig's results that carry a trajectory.
 _OK = (Result.Working, Result.Finished)

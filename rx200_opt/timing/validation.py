@@ -16,11 +16,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rx200_opt.errors import InputError, TrajectoryError
+from rx200_opt._lazy import LazyModule
+from rx200_opt.errors import InputError, TrajectoryCollisionError, TrajectoryError
 from rx200_opt.robot import Robot
-from rx200_opt.timing import pieces as kernels
 from rx200_opt.timing.limits import Limits
 from rx200_opt.timing.trajectory import Trajectory
+
+#: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
+kernels = LazyModule("rx200_opt.timing.pieces")
 
 if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
@@ -105,11 +108,16 @@ class ValidationReport:
         return not self.violations
 
     def raise_if_invalid(self) -> None:
-        """Raise :class:`TrajectoryError` listing the violations, if there are any."""
+        """Raise :class:`TrajectoryError` listing the violations, if there are any.
+
+        A trajectory with a collision among its violations raises :class:`TrajectoryCollisionError`
+        (a :class:`TrajectoryError` and a :class:`~rx200_opt.errors.CollisionError`).
+        """
         if self.violations:
             shown = "; ".join(str(v) for v in self.violations[:8])
             more = f" (and {len(self.violations) - 8} more)" if len(self.violations) > 8 else ""
-            raise TrajectoryError(
+            collides = any(v.kind == "collision" for v in self.violations)
+            raise (TrajectoryCollisionError if collides else TrajectoryError)(
                 f"trajectory is invalid: {len(self.violations)} violation(s): {shown}{more}. "
                 "Lower the pass-through speeds (method='rest'), slow the limits down or re-plan."
             )
