@@ -49,7 +49,7 @@ def test_a_start_in_collision_is_a_collision_and_a_planning_error(blocked):
 
 
 def test_a_colliding_trajectory_is_a_collision_and_a_trajectory_error(blocked):
-    checker, q = blocked
+    checker, _ = blocked
     a, b = np.array([-1.0, 0, 0, 0, 0]), np.array([1.0, 0, 0, 0, 0])  # sweeps through the block at waist 0
     traj = time_path([a, b])
     assert not validate(traj, checker).ok

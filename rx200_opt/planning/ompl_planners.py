@@ -30,6 +30,7 @@ call, so Python exits without nanobind's "leaked instances" warnings.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Iterator
 
