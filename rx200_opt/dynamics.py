@@ -244,3 +244,246 @@ def compensate(
             limit=float(bound),
         )
     return q_cmd
+
+
+def _batch(robot: Robot, X: npt.ArrayLike, name: str) -> tuple[np.ndarray, bool]:
+    return as_configurations(X, robot.nq, name)
+
+
+def inverse_dynamics(
+    robot: Robot,
+    q: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    qdd: npt.ArrayLike,
+    payload: Payload | float = 0.0,
+) -> np.ndarray:
+    """Rigid-body joint torques [N m] along a motion, with ``payload`` fixed in the gripper (RNEA).
+
+    ``tau = M(q) qdd + C(q, qd) qd + g(q)`` of the arm and payload, by Pinocchio's recursive
+    Newton-Euler algorithm (``pin.rnea``); the servos' own rotor inertia, back-EMF and friction are
+    not included (:meth:`DynamicLimits.torques` adds them).
+
+    Args:
+        robot: The arm.
+        q: Configurations (5,) or (N, 5) [rad].
+        qd: Joint velocities, the same shape [rad/s].
+        qdd: Joint accelerations, the same shape [rad/s^2].
+        payload: A :class:`Payload` or a mass [kg] at the tool point.
+
+    Returns:
+        Torques of the same shape as ``q`` [N m].
+
+    Raises:
+        InputError: Shapes that differ or non-finite values.
+    """
+    Q, batch = _batch(robot, q, "q")
+    QD, _ = _batch(robot, qd, "qd")
+    QDD, _ = _batch(robot, qdd, "qdd")
+    if not (Q.shape == QD.shape == QDD.shape):
+        raise InputError(f"q, qd and qdd must have the same shape, got {Q.shape}, {QD.shape} and {QDD.shape}")
+    model = payload_model(robot, payload)
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(Q, QD, QDD, strict=True)])
+    return tau if batch else tau[0]
+
+
+#: Share of the holding limit the column acceleration limit keeps in reserve (see :class:`Column`).
+COLUMN_SAFETY = 0.5
+
+#: Default allowance for the offset of each rider's centre from the block below [m] (see :class:`Column`).
+COLUMN_OFFSET = 0.004
+
+
+@dataclass(frozen=True)
+class Column:
+    """Blocks riding on the held block (the report's task 5: a small tower lifted by its bottom block).
+
+    The riders are held by friction and their own weight only. In the frame of the held block,
+    which accelerates with ``a = (a_h, a_z)`` (horizontal, vertical), the riders feel gravity
+    ``g + a_z`` down and an inertial force ``m a_h`` sideways, at their centre of mass, half their
+    height ``h`` above the top of the held block. They stay put when neither happens:
+
+    - sliding: the sideways force exceeds what friction holds, ``m a_h > mu m (g + a_z)``, so
+      ``a_h <= mu (g + a_z)``;
+    - tipping about an edge of their footprint (width ``w``): the moment of the sideways force
+      about that edge, ``m a_h h / 2``, exceeds that of the weight, ``m (g + a_z) w_eff / 2``, so
+      ``a_h <= (g + a_z) w_eff / h``.
+
+    Any interface higher up carries fewer blocks on the same footprint, so the whole rider stack
+    on the held block is the binding case. Stacked blocks stand off-centre by their placement
+    errors, which moves the centre of mass towards one edge; ``w_eff = w - 2 offset`` allows an
+    offset of ``offset`` of the stack's centre of mass. The limit applied is
+
+        ``|a_h| <= safety * min(mu, w_eff / h) * (g + a_z)``
+
+    at the riders' centre of mass (the acceleration of that point of the gripper, rotations
+    included), with ``safety`` (:data:`COLUMN_SAFETY`) for what the rigid model leaves out (contact
+    compliance, the grasp's own give).
+
+    Attributes:
+        width: Side of the riders' footprint [m].
+        height: Height of the rider stack [m].
+        friction: Friction coefficient between blocks.
+        com: The riders' centre of mass in the tool frame (3,) [m].
+        offset: Allowance for the stack's centre of mass off the footprint's centre [m].
+        safety: Fraction of the holding limit used, in (0, 1].
+    """
+
+    width: float
+    height: float
+    friction: float
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    offset: float = COLUMN_OFFSET
+    safety: float = COLUMN_SAFETY
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height", "friction", "safety"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (0.0 < float(v) < math.inf):
+                raise InputError(f"column {name} must be a finite number > 0, got {v!r}")
+        if self.safety > 1.0:
+            raise InputError(f"column safety must be in (0, 1], got {self.safety!r}")
+        o = self.offset
+        if isinstance(o, bool) or not isinstance(o, int | float) or not (0.0 <= float(o) < self.width / 2):
+            raise InputError(f"column offset must be in [0, width / 2 = {self.width / 2:.4f}) m, got {o!r}")
+        com = np.asarray(self.com, dtype=float)
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise InputError(f"column com must be 3 finite numbers [m], got {self.com!r}")
+        object.__setattr__(self, "com", tuple(float(c) for c in com))
+
+    @property
+    def ratio(self) -> float:
+        """The largest horizontal acceleration per unit of effective gravity, ``safety min(mu, w_eff / h)``."""
+        return self.safety * min(self.friction, (self.width - 2.0 * self.offset) / self.height)
+
+    @property
+    def acceleration_limit(self) -> float:
+        """The horizontal acceleration limit with the tool at no vertical acceleration [m/s^2]."""
+        return self.ratio * GRAVITY
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicLimits:
+    """What the servos can give along a motion, with a payload in the gripper (and a column on it).
+
+    The torque a joint's servos must produce is the rigid-body torque of the arm and payload
+    (:func:`inverse_dynamics`), plus what the drive itself needs, from the servo table
+    (:mod:`rx200_opt.servos`): its reflected rotor inertia times the joint acceleration, its
+    friction, and the back-EMF of its motor, ``damping * qd``: a DC motor at speed ``w`` gives at
+    most ``stall (1 - w / w0)``, so ``|tau + damping qd + friction sign(qd)| <= stall`` is its
+    torque-speed line. The limit is the stall torque at 12 V (:func:`rx200_opt.servos.torque_limits`).
+
+    Build with :meth:`of`; the timing stage checks it when :class:`rx200_opt.timing.Limits` carry it.
+
+    Attributes:
+        robot: The arm.
+        payload: The body in the gripper.
+        torque_limit: Per-joint limits (5,) [N m].
+        armature: Reflected rotor inertia (5,) [kg m^2].
+        damping: Back-EMF slope (5,) [N m s/rad].
+        friction: Coulomb friction (5,) [N m].
+        column: Riders on the payload and their acceleration limit, or None.
+    """
+
+    robot: Robot
+    payload: Payload
+    torque_limit: np.ndarray
+    armature: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    column: Column | None = None
+
+    @classmethod
+    def of(cls, robot: Robot, payload: Payload | float = 0.0, column: Column | None = None) -> DynamicLimits:
+        """The servo table's limits for ``robot`` carrying ``payload`` (and ``column`` on it)."""
+        if not isinstance(robot, Robot):
+            raise InputError(f"robot must be a Robot, got {type(robot).__name__}")
+        if column is not None and not isinstance(column, Column):
+            raise InputError(f"column must be a Column or None, got {type(column).__name__}")
+        drives = servos.arm_servos()
+        arrays = [np.array([getattr(s, f) for s in drives]) for f in ("torque_limit", "armature", "damping",
+                                                                     "frictionloss")]  # fmt: skip
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(robot, Payload.of(payload), *arrays, column)
+
+    def with_payload(self, payload: Payload | float, column: Column | None = None) -> DynamicLimits:
+        """The same servos with another payload (and column)."""
+        return DynamicLimits(self.robot, Payload.of(payload), self.torque_limit, self.armature, self.damping,
+                             self.friction, column)  # fmt: skip
+
+    def _model(self) -> pin.Model:
+        return payload_model(self.robot, self.payload)
+
+    def torques(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
+        """The servos' torques (N, 5) [N m] along samples (N, 5) of a motion (see the class)."""
+        return inverse_dynamics(self.robot, Q, QD, QDD, self.payload) + self.drive_torques(QD, QDD)
+
+    def drive_torques(self, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
+        """The drives' own share (N, 5) [N m]: rotor inertia, back-EMF and friction."""
+        return self.armature * QDD + self.damping * QD + self.friction * np.sign(QD)
+
+    def parts(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The torques split by how they change when the motion is played ``1/s`` times faster.
+
+        Returns ``(static, linear, quadratic)`` (each (N, 5) [N m]): the torque of the motion
+        time-scaled by ``s`` (``q(s t)``) at the same points is ``static + s linear + s^2 quadratic``:
+        gravity and friction stay, back-EMF grows with speed, inertial and Coriolis torques with its
+        square.
+        """
+        model = self._model()
+        data = model.createData()
+        G = np.array([pin.computeGeneralizedGravity(model, data, q) for q in Q])
+        dyn = np.array([pin.rnea(model, data, q, qd, qdd) for q, qd, qdd in zip(Q, QD, QDD, strict=True)]) - G
+        return G + self.friction * np.sign(QD), self.damping * QD, dyn + self.armature * QDD
+
+    def rider_acceleration(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
+        """The acceleration (N, 3) [m/s^2] of the riders' centre of mass in the world (no gravity).
+
+        Raises:
+            InputError: There is no column.
+        """
+        if self.column is None:
+            raise InputError("these limits carry no column: give DynamicLimits.of(..., column=Column(...))")
+        model, fid = _rider_frame_model(self.robot, self.column.com)
+        data = model.createData()
+        out = np.empty((len(Q), 3))
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for i, (q, qd, qdd) in enumerate(zip(Q, QD, QDD, strict=True)):
+            pin.forwardKinematics(model, data, q, qd, qdd)
+            pin.updateFramePlacement(model, data, fid)
+            out[i] = pin.getFrameClassicalAcceleration(model, data, fid, world).linear
+        return out
+
+    def column_excess(self, A_rider: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Horizontal acceleration magnitudes (N,) and their bounds (N,) [m/s^2] (see :class:`Column`)."""
+        a_h = np.hypot(A_rider[:, 0], A_rider[:, 1])
+        bound = self.column.ratio * np.maximum(GRAVITY + A_rider[:, 2], 0.0)
+        return a_h, bound
+
+    def check_static(self, q: npt.ArrayLike) -> np.ndarray:
+        """Gravity torques (5,) [N m] holding ``q`` with the payload, after checking them against the limits.
+
+        Raises:
+            DynamicsError: Holding ``q`` needs more than a joint's servos give (the payload is too
+                heavy for this pose), naming the joint, the torque and the limit.
+        """
+        q = _one(self.robot, q, "q")
+        tau = gravity_torques(self.robot, q, self.payload)
+        _check_torques(self.robot, tau, self.payload, self.torque_limit)
+        return tau
+
+
+def _rider_frame_model(robot: Robot, com: tuple[float, float, float]) -> tuple[pin.Model, int]:
+    cache = robot.__dict__.setdefault("_rider_models", {})
+    hit = cache.get(com)
+    if hit is None:
+        if len(cache) >= _CACHE_SIZE:
+            cache.clear()
+        model = pin.Model(robot.model)
+        tool = model.frames[robot.frame_id(TOOL_FRAME)]
+        placement = tool.placement * pin.SE3(np.eye(3), np.asarray(com))
+        fid = model.addFrame(pin.Frame("riders_com", tool.parentJoint, tool.parentFrame, placement,
+                                       pin.FrameType.OP_FRAME))  # fmt: skip
+        hit = cache[com] = (model, fid)
+    return hit

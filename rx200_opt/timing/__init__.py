@@ -9,6 +9,7 @@ proves the result: every :class:`Trajectory` that :func:`time_path` returns has 
 
 Modules: :mod:`~rx200_opt.timing.limits` (:class:`Limits`), :mod:`~rx200_opt.timing.trajectory`
 (:class:`Trajectory`), :mod:`~rx200_opt.timing.validation` (:func:`validate`),
+:mod:`~rx200_opt.timing.torques` (the servos' torques and a carried column's acceleration, sampled),
 :mod:`~rx200_opt.timing.methods` (:func:`time_path` and its three methods: ``"rest"``,
 ``"blended"``, ``"fixed"``), :mod:`~rx200_opt.timing.blend` (the blend search),
 :mod:`~rx200_opt.timing.ruckig_segments` (ruckig's solver, its trajectories as constant-jerk

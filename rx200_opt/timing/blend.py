@@ -25,6 +25,7 @@ from rx200_opt.timing.ruckig_segments import (
     _rest_segment,
     _Ruckig,
 )
+from rx200_opt.timing.torques import DYNAMIC_KINDS, _dynamic_violations, _time_scale
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import (
     COLLISION_STEP,
@@ -319,6 +320,8 @@ class _Segment:
         if checker is None:
             te = _extremum_times(knots, P, V, A, J)
             self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
+            if not self.violations:
+                self.check_dynamics(limits)
             return
         breaks, times, self.k = kernels.screen_segment(
             knots, P, V, A, J, limits.velocity, limits.acceleration, limits.jerk, lower, upper, True,
@@ -329,6 +332,8 @@ class _Segment:
             self.violations = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
             if self.violations:
                 return
+        if self.check_dynamics(limits):
+            return
         # The configurations are computed only where a level checks them (each one on its own:
         # the same numbers as all at once), so a blend that fails or is reduced again never pays
         # for its fine samples' configurations either.
@@ -338,6 +343,12 @@ class _Segment:
         self.todo = np.ones(len(times), dtype=bool)
         _probe_collisions(checker, self.Q, self.free, self.todo, _PROBE, full=False, configs=self._configs)
         self._collect(checker)
+
+    def check_dynamics(self, limits: Limits) -> bool:
+        """The torque and column checks (:mod:`rx200_opt.timing.torques`); whether they found violations."""
+        if limits.dynamics is not None:
+            self.violations = _dynamic_violations(*self.pieces, limits.dynamics, limits.joint_names)
+        return bool(self.violations)
 
     def _configs(self, idx: np.ndarray) -> np.ndarray:
         knots, P, V, A, J = self.pieces
@@ -440,12 +451,19 @@ def _time_blended(
     # passed the screen: blends that are reduced again never pay for their fine samples.
     cache: dict[tuple, _Segment] = {}
 
+    # A segment at rest at both ends that breaks the dynamic limits (torques, a column's
+    # acceleration) is played slower: time scale[i] (:mod:`rx200_opt.timing.torques`).
+    scale = [1.0] * (K - 1)
+    dyn = limits.dynamics
+
     def segment(i: int) -> _Segment:
-        key = (i, velocity(i).tobytes(), velocity(i + 1).tobytes())
+        at_rest = stops(i) and stops(i + 1)
+        key = (i, velocity(i).tobytes(), velocity(i + 1).tobytes(), scale[i] if at_rest else 1.0)
         seg = cache.get(key)
         if seg is None:
-            if stops(i) and stops(i + 1):
-                pieces = _rest_segment(solver, W[i], W[i + 1])
+            if at_rest:
+                sv = solver if scale[i] == 1.0 else _Ruckig(limits.scaled(scale[i]))
+                pieces = _rest_segment(sv, W[i], W[i + 1])
             else:
                 tr = solver.solve(W[i], velocity(i), W[i + 1], velocity(i + 1), out=RuckigTrajectory(n))
                 if tr is None:  # ruckig found no motion for these velocities: stop at both ends
@@ -455,6 +473,8 @@ def _time_blended(
             seg = cache[key] = _Segment(pieces)
             if validate_result:
                 seg.screen(bounded, lower, upper, checker)
+            else:  # unchecked, but still within the servos' limits
+                seg.check_dynamics(bounded)
         return seg
 
     while True:
@@ -479,7 +499,14 @@ def _time_blended(
                         break
         for k, i in slow_these.items():
             blame(k, i)
-        if not slow_these:  # a failing segment already at rest at both ends: the path itself is bad
+        slowed = False
+        for i in bad:
+            viol = results[i].violations
+            if dyn is not None and stops(i) and stops(i + 1) and all(v.kind in DYNAMIC_KINDS for v in viol):
+                f = _time_scale(*results[i].pieces, dyn)
+                scale[i] *= f if f < 1.0 else 0.97  # samples at other points of the path than last time
+                slowed = True
+        if not slow_these and not slowed:  # a failing segment already at rest at both ends: the path itself is bad
             i = bad[0]  # the full report of that segment, naming the colliding pairs
             viol, n_lim, n_col = _check(
                 *results[i].pieces, bounded, lower, upper, checker, offset=sum(r.pieces[0][-1] for r in results[:i])

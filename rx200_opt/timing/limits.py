@@ -1,7 +1,8 @@
-"""Per-joint kinematic limits for timing and validation: velocity, acceleration, jerk, joint range.
+"""Limits for timing and validation: per-joint velocity, acceleration, jerk, joint range, and torques.
 
 The defaults (:meth:`Limits.default`) are the URDF's velocity limits with the acceleration and jerk
-given as ramp times, :data:`ACCELERATION_TIME` and :data:`JERK_TIME`.
+given as ramp times, :data:`ACCELERATION_TIME` and :data:`JERK_TIME`, and the servos' torque limits
+with a payload (:class:`~rx200_opt.dynamics.DynamicLimits`, checked by :mod:`rx200_opt.timing.torques`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from rx200_opt.dynamics import Column, DynamicLimits, Payload
 from rx200_opt.errors import InputError
 from rx200_opt.robot import JOINT_NAMES, Robot, as_configurations, as_scalar
 
@@ -56,6 +58,9 @@ class Limits:
         lower: Lower joint position limits (5,) [rad], or None to take them from the robot.
         upper: Upper joint position limits (5,) [rad], or None to take them from the robot.
         joint_names: Joint names, in order, for per-joint overrides and messages.
+        dynamics: The servos' torque limits with a payload (and a carried column's acceleration
+            limit), checked at samples (:mod:`rx200_opt.timing.torques`); None not to check them.
+            :meth:`default` fills it; :meth:`with_payload` changes the payload.
 
     Raises:
         InputError: A limit that is not positive and finite, a wrong shape, or lower > upper.
@@ -67,10 +72,16 @@ class Limits:
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+    dynamics: DynamicLimits | None = None
 
     def __post_init__(self) -> None:
         names = tuple(str(n) for n in self.joint_names)
         n = len(names)
+        if self.dynamics is not None:
+            if not isinstance(self.dynamics, DynamicLimits):
+                raise InputError(f"dynamics must be a DynamicLimits or None, got {type(self.dynamics).__name__}")
+            if self.dynamics.robot.nq != n:
+                raise InputError(f"dynamics are for {self.dynamics.robot.nq} joints, these limits have {n}")
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "velocity", _limit_vector(self.velocity, "velocity", n))
         object.__setattr__(self, "acceleration", _limit_vector(self.acceleration, "acceleration", n))
@@ -98,13 +109,16 @@ class Limits:
         velocity: Mapping[str | int, float] | npt.ArrayLike | None = None,
         acceleration: Mapping[str | int, float] | npt.ArrayLike | None = None,
         jerk: Mapping[str | int, float] | npt.ArrayLike | None = None,
+        payload: Payload | float | None = 0.0,
+        column: Column | None = None,
     ) -> Limits:
         """The default limits of a robot, optionally slowed down and overridden per joint.
 
         Velocity: the URDF's velocity limits (pi rad/s, shoulder 1 rad/s on the RX-200).
         Acceleration: velocity / :data:`ACCELERATION_TIME` (reach full speed in 0.3 s, the SDK's
         accel_time). Jerk: acceleration / :data:`JERK_TIME` (reach full acceleration in 0.1 s).
-        Position limits: the URDF's.
+        Position limits: the URDF's. Torques: the servo table's, with ``payload`` in the gripper
+        (:class:`~rx200_opt.dynamics.DynamicLimits`).
 
         Args:
             robot: The robot whose URDF gives the limits.
@@ -113,6 +127,9 @@ class Limits:
                 array.
             acceleration: Overrides [rad/s^2], as ``velocity``.
             jerk: Overrides [rad/s^3], as ``velocity``.
+            payload: The body in the gripper (a :class:`~rx200_opt.dynamics.Payload` or a mass [kg]
+                at the tool point); None not to check torques at all.
+            column: Blocks riding on the payload, whose acceleration limit then applies too.
 
         Returns:
             The limits.
@@ -123,7 +140,8 @@ class Limits:
         v = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
         a = v / ACCELERATION_TIME
         j = a / JERK_TIME
-        lim = cls(v, a, j, robot.lower, robot.upper, tuple(robot.joint_names))
+        dyn = None if payload is None else DynamicLimits.of(robot, payload, column)
+        lim = cls(v, a, j, robot.lower, robot.upper, tuple(robot.joint_names), dyn)
         lim = lim.with_limits(velocity=velocity, acceleration=acceleration, jerk=jerk)
         return lim.scaled(speed)
 
@@ -143,8 +161,35 @@ class Limits:
         if f == 1.0:
             return self
         return Limits(
-            self.velocity * f, self.acceleration * f**2, self.jerk * f**3, self.lower, self.upper, self.joint_names
+            self.velocity * f,
+            self.acceleration * f**2,
+            self.jerk * f**3,
+            self.lower,
+            self.upper,
+            self.joint_names,
+            self.dynamics,
         )
+
+    def with_payload(
+        self, payload: Payload | float | None, column: Column | None = None, *, robot: Robot | None = None
+    ) -> Limits:
+        """A copy whose torque checks carry ``payload`` (and ``column`` on it); None turns them off.
+
+        Args:
+            payload: A :class:`~rx200_opt.dynamics.Payload`, a mass [kg] at the tool point, or None.
+            column: Blocks riding on the payload (task 5), or None.
+            robot: The arm, needed when these limits carry no dynamics yet (default: the packaged RX-200).
+
+        Raises:
+            InputError: A bad payload or column.
+        """
+        if payload is None:
+            dyn = None
+        elif self.dynamics is not None:
+            dyn = self.dynamics.with_payload(payload, column)
+        else:
+            dyn = DynamicLimits.of(robot if robot is not None else _packaged(), payload, column)
+        return Limits(self.velocity, self.acceleration, self.jerk, self.lower, self.upper, self.joint_names, dyn)
 
     def with_limits(
         self,
@@ -165,6 +210,7 @@ class Limits:
             self.lower,
             self.upper,
             self.joint_names,
+            self.dynamics,
         )
 
     def _override(self, base: np.ndarray, new: Any, name: str) -> np.ndarray:
@@ -194,13 +240,22 @@ class Limits:
         def fmt(x: np.ndarray | None) -> str:
             return "None" if x is None else "[" + ", ".join(f"{v:.4g}" for v in x) + "]"
 
+        dyn = "None" if self.dynamics is None else f"torques with a {self.dynamics.payload.mass:.4g} kg payload"
+        if self.dynamics is not None and self.dynamics.column is not None:
+            dyn += " and a column"
         return (
             f"Limits(velocity={fmt(self.velocity)}, acceleration={fmt(self.acceleration)}, "
-            f"jerk={fmt(self.jerk)}, lower={fmt(self.lower)}, upper={fmt(self.upper)})"
+            f"jerk={fmt(self.jerk)}, lower={fmt(self.lower)}, upper={fmt(self.upper)}, dynamics={dyn})"
         )
 
 
 def _with_bounds(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits:
     if limits.lower is not None:
         return limits
-    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)
+    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names, limits.dynamics)
+
+
+def _packaged() -> Robot:
+    from rx200_opt.timing.validation import _packaged_robot  # the one packaged model of the timing stage
+
+    return _packaged_robot()

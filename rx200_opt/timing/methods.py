@@ -14,6 +14,10 @@ representation:
   margin); the waypoint nearer to each violation is slowed down round by round (first across the
   failing segment), waypoint by waypoint, down to a stop, where the segment is the checked straight
   line again.
+Every method keeps the servos' torques (and a carried column's acceleration) within
+``limits.dynamics`` when the limits carry it (:mod:`rx200_opt.timing.torques`): a rest-to-rest
+segment that breaks them is slowed by a time scaling, a blend is reduced first.
+
 * ``"fixed"``: the hand-set baseline of the Interbotix SDK: every waypoint is a rest-to-rest move of
   ``moving_time`` with velocity ramps of about ``accel_time``; a segment the limits cannot fit into
   ``moving_time`` takes the shortest time they allow instead.
@@ -30,6 +34,7 @@ from rx200_opt.robot import Robot, as_configurations, as_scalar
 from rx200_opt.timing.blend import _time_blended
 from rx200_opt.timing.limits import Limits, _with_bounds
 from rx200_opt.timing.ruckig_segments import _assemble, _rest_segment, _Ruckig, _standstill
+from rx200_opt.timing.torques import _feasible
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import LIMIT_TOLERANCE, _position_bounds, _robot_of, validate
 
@@ -69,6 +74,7 @@ def time_path(
     moving_time: float = SDK_MOVING_TIME,
     accel_time: float = SDK_ACCEL_TIME,
     validate_result: bool = True,
+    payload: Any = None,
 ) -> Trajectory:
     """Time a joint-space path: the fastest jerk-limited motion through its waypoints.
 
@@ -86,7 +92,10 @@ def time_path(
         moving_time: ``fixed`` only: time per waypoint [s] (SDK default 2.0 s).
         accel_time: ``fixed`` only: velocity ramp time per waypoint [s] (SDK default 0.3 s).
         validate_result: Validate before returning (default). Turn off only to time the timing
-            itself; the result is then unchecked.
+            itself; the result is then unchecked (its torques are still kept within ``limits.dynamics``).
+        payload: The body in the gripper (a :class:`~rx200_opt.dynamics.Payload` or a mass [kg]),
+            replacing the payload of ``limits`` (:meth:`~rx200_opt.timing.limits.Limits.with_payload`);
+            None keeps ``limits`` as they are (the defaults check torques with no payload).
 
     Returns:
         The trajectory; it has passed :func:`~rx200_opt.timing.validation.validate` with ``checker`` and ``limits``.
@@ -96,6 +105,8 @@ def time_path(
             SDK times.
         TrajectoryError: Ruckig finds no trajectory, or even the rest-to-rest motion along the
             waypoints breaks a limit or collides (the path itself is invalid).
+        DynamicsError: A point of the path cannot be held against gravity with the payload (no
+            slowing helps); it names the joint, the torque and the servos' limit.
     """
     if method not in _METHODS:
         raise InputError(f"method must be one of {', '.join(_METHODS)}, got {method!r}")
@@ -104,6 +115,8 @@ def time_path(
         limits = Limits.default(rob)
     if not isinstance(limits, Limits):
         raise InputError(f"limits must be a Limits (e.g. Limits.default(robot)), got {type(limits).__name__}")
+    if payload is not None:
+        limits = limits.with_payload(payload, robot=rob)
     n = len(limits.joint_names)
     W = _as_waypoints(path_or_waypoints, n)
     lower, upper = _position_bounds(limits, checker)
@@ -126,6 +139,8 @@ def time_path(
     names = limits.joint_names
     if len(W) == 1:
         traj = _standstill(W, method, names)
+        if limits.dynamics is not None:
+            limits.dynamics.check_static(W[0])
     else:
         solver = _Ruckig.for_limits(limits)
         if method == "fixed":
@@ -141,8 +156,15 @@ def time_path(
 
 
 def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:
-    segs = [_rest_segment(solver, W[i], W[i + 1]) for i in range(len(W) - 1)]
-    return _assemble(segs, W, np.zeros_like(W), "rest", solver.limits.joint_names)
+    lim = solver.limits
+    segs = []
+    for i in range(len(W) - 1):
+        seg = _rest_segment(solver, W[i], W[i + 1])
+        if lim.dynamics is not None:
+            seg, _ = _feasible(seg, lim.dynamics, lim.joint_names,
+                               lambda s, i=i: _rest_segment(_Ruckig(lim.scaled(s)), W[i], W[i + 1]))  # fmt: skip
+        segs.append(seg)
+    return _assemble(segs, W, np.zeros_like(W), "rest", lim.joint_names)
 
 
 def _time_fixed(solver: _Ruckig, W: np.ndarray, limits: Limits, moving_time: float, accel_time: float) -> Trajectory:
@@ -152,5 +174,12 @@ def _time_fixed(solver: _Ruckig, W: np.ndarray, limits: Limits, moving_time: flo
     # joint limits) and moving_time as its minimum duration, produces that move with jerk-limited
     # corners, on the straight line; a segment the limits cannot fit in moving_time takes longer.
     a_s = 1.0 / (accel_time * (moving_time - accel_time))
-    segs = [_rest_segment(solver, W[i], W[i + 1], moving_time, a_s) for i in range(len(W) - 1)]
+    segs = []
+    for i in range(len(W) - 1):
+        seg = _rest_segment(solver, W[i], W[i + 1], moving_time, a_s)
+        if limits.dynamics is not None:  # slowed as a whole: the same hand-set profile, played slower
+            seg, _ = _feasible(seg, limits.dynamics, limits.joint_names,
+                               lambda s, i=i: _rest_segment(_Ruckig(limits.scaled(s)), W[i], W[i + 1],
+                                                            moving_time / s, a_s * s * s))  # fmt: skip
+        segs.append(seg)
     return _assemble(segs, W, np.zeros_like(W), "fixed", limits.joint_names)

@@ -58,7 +58,9 @@ class Violation:
     """One run of consecutive samples that break the same bound on the same joint.
 
     Attributes:
-        kind: "position", "velocity", "acceleration", "jerk", "continuity" or "collision".
+        kind: "position", "velocity", "acceleration", "jerk", "continuity", "collision", "torque"
+            (a joint's servo torque, [N m]) or "column" (a carried column's horizontal acceleration
+            [m/s^2], whose bound is what friction and the riders' footprint hold).
         time: When the run starts [s].
         end_time: When it ends [s].
         joint: The joint's name ("" for a collision).
@@ -85,6 +87,12 @@ class Violation:
             return f"collision at {where} ({int(self.value)} samples) {self.detail}".rstrip()
         if self.kind == "continuity":
             return f"{self.detail} of {self.joint} jumps by {self.value:.3g} at {where}"
+        if self.kind == "column":
+            return (f"the carried column's riders accelerate sideways at {self.value:.4g} m/s^2, beyond the "
+                    f"{self.bound:.4g} m/s^2 that holds them, at {where}")  # fmt: skip
+        if self.kind == "torque":
+            return (f"torque of {self.joint} = {self.value:.6g} N m beyond its servos' limit {self.bound:.6g} N m "
+                    f"at {where}")  # fmt: skip
         return f"{self.kind} of {self.joint} = {self.value:.6g} beyond its limit {self.bound:.6g} at {where}"
 
 
@@ -446,8 +454,9 @@ def validate(
     *,
     raise_on_violation: bool = False,
     sampled: bool = False,
+    payload: Any = None,
 ) -> ValidationReport:
-    """Check a trajectory against joint limits, kinematic limits, continuity and collisions.
+    """Check a trajectory against joint limits, kinematic limits, torques, continuity and collisions.
 
     * Limits: position within the joint range, |velocity|, |acceleration| and |jerk| within
       ``limits``, with a relative tolerance of :data:`LIMIT_TOLERANCE` (1e-9), checked exactly at
@@ -458,6 +467,11 @@ def validate(
     * Continuity: position, velocity and acceleration agree on both sides of every knot (so also at
       every segment join) to :data:`CONTINUITY_TOLERANCE`: 1e-7 rad, and 1e-7 of the velocity and
       acceleration limits.
+    * Torques (when ``limits.dynamics`` is set, as :meth:`~rx200_opt.timing.limits.Limits.default`
+      sets it): each joint's servo torque with the payload, and a carried column's acceleration,
+      within their limits at every knot of each segment and every
+      :data:`~rx200_opt.timing.torques.DYNAMICS_SAMPLE_PERIOD` (10 ms) of it
+      (:mod:`rx200_opt.timing.torques`).
     * Collisions (with a checker): one batched ``checker.are_free`` call on samples at
       most :data:`COLLISION_STEP` (0.005 rad, max over joints) of joint motion apart, with the
       checker's own margin. The samples are spaced segment by segment (waypoint to waypoint, both
@@ -476,6 +490,9 @@ def validate(
             the closed-form extrema of every constant-jerk interval, which the samples include)
             finds nothing. Same verdict, more work; violations are always reported as runs of the
             1 ms samples.
+        payload: The body in the gripper (a :class:`~rx200_opt.dynamics.Payload` or a mass [kg]),
+            replacing the payload of ``limits`` (:meth:`~rx200_opt.timing.limits.Limits.with_payload`);
+            None keeps ``limits`` as they are.
 
     Returns:
         A :class:`ValidationReport` listing every violation (runs of samples merged).
@@ -493,7 +510,10 @@ def validate(
         raise InputError(f"limits must be a Limits, got {type(limits).__name__}")
     if len(limits.joint_names) != traj.position.shape[1]:
         raise InputError(f"limits have {len(limits.joint_names)} joints, the trajectory {traj.position.shape[1]}")
+    if payload is not None:
+        limits = limits.with_payload(payload, robot=_robot_of(checker))
     lower, upper = _position_bounds(limits, checker)
+    starts = np.flatnonzero(np.diff(traj.segment, prepend=traj.segment[0] - 1)).tolist()
     violations, n_lim, n_col = _check(
         traj.knots,
         traj.position,
@@ -505,8 +525,17 @@ def validate(
         upper,
         checker,
         sampled=sampled,
-        starts=np.flatnonzero(np.diff(traj.segment, prepend=traj.segment[0] - 1)).tolist(),
+        starts=starts,
     )
+    if limits.dynamics is not None:
+        from rx200_opt.timing.torques import _dynamic_violations  # it builds on this module
+
+        knots = traj.knots
+        for a, b in itertools.pairwise((*starts, len(traj.position))):
+            k0 = knots[a]
+            pieces = (knots[a : b + 1] - k0, *(X[a:b] for X in (traj.position, traj.velocity, traj.acceleration,
+                                                              traj.jerk)))  # fmt: skip
+            violations += _dynamic_violations(*pieces, limits.dynamics, limits.joint_names, offset=float(k0))
     violations += _continuity_violations(traj, limits)
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
     report = ValidationReport(tuple(violations), n_lim, n_col)

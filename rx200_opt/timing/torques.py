@@ -1,0 +1,172 @@
+"""The timing stage's dynamic checks: the servos' torques and a carried column's acceleration.
+
+A :class:`~rx200_opt.timing.limits.Limits` that carries
+:class:`~rx200_opt.dynamics.DynamicLimits` (as :meth:`~rx200_opt.timing.limits.Limits.default`
+does, with the payload it is given) bounds more than the joints' kinematics: the torque each joint's
+servos must give (rigid-body dynamics with the payload, rotor inertia, back-EMF, friction) stays
+within their stall torque, and the riders of a carried column feel no more horizontal acceleration
+than friction and their footprint hold (:class:`~rx200_opt.dynamics.Column`).
+
+Unlike the kinematic limits these are not polynomial in time, so they are checked at samples:
+every knot of each waypoint-to-waypoint segment (where the acceleration, linear in between, peaks)
+and every :data:`DYNAMICS_SAMPLE_PERIOD` of it, segment by segment, so that
+:func:`~rx200_opt.timing.validation.validate` sees exactly the samples
+:func:`~rx200_opt.timing.methods.time_path` checked.
+
+A segment that breaks them is slowed by a pure time scaling, ``q(s t)`` with ``s < 1``: the
+torque at each point of the path is then ``static + s linear + s^2 quadratic``
+(:meth:`~rx200_opt.dynamics.DynamicLimits.parts`) and the riders' acceleration ``s^2`` times
+theirs, so :func:`_time_scale` finds the largest ``s`` that holds at every sample, and the segment
+is re-timed with the limits scaled by ``s`` (velocity ``s``, acceleration ``s^2``, jerk ``s^3``:
+the jerk limits stay kept). Only the segments that need it are slowed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from rx200_opt.dynamics import GRAVITY, DynamicLimits, _check_torques
+from rx200_opt.errors import TrajectoryError
+from rx200_opt.timing.validation import LIMIT_TOLERANCE, Violation, _eval_intervals, _runs
+
+__all__ = ["DYNAMICS_SAMPLE_PERIOD", "DYNAMIC_KINDS", "TORQUE_MARGIN", "TORQUE_SAMPLING_ALLOWANCE"]
+
+#: Largest time between two samples of the torque and column checks, within a segment [s]
+#: (every knot is a sample too). A ruckig segment's acceleration is linear between knots and its
+#: extremes lie on them; between samples the torque changes with the pose and speed only, smoothly.
+DYNAMICS_SAMPLE_PERIOD = 0.01
+
+#: The sampled torque check holds each joint to this fraction below its limit, for what happens
+#: between samples: over 40 random blended paths with a 150 g payload, the peak torque sampled every
+#: 0.2 ms exceeded the 10 ms samples' by at most 0.19 % of the limit (0.38 % at 20 ms).
+TORQUE_SAMPLING_ALLOWANCE = 0.005
+
+#: The violation kinds of the dynamic checks.
+DYNAMIC_KINDS = ("torque", "column")
+
+#: A slowed segment is timed to this fraction of the torque and column limits at its samples, so
+#: that the samples of the re-timed segment (at other points of the path) pass too.
+TORQUE_MARGIN = 0.99
+
+#: Scale factors tried per round before the bisection of :func:`_time_scale` (descending).
+_SCAN = tuple(0.85**k for k in range(1, 40))
+
+
+def _samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sample times of one segment (its knots and every :data:`DYNAMICS_SAMPLE_PERIOD`) and q, qd, qdd there."""
+    t = np.unique(np.concatenate((knots, np.arange(0.0, knots[-1], DYNAMICS_SAMPLE_PERIOD))))
+    return (t, *_eval_intervals(knots, P, V, A, J, t))
+
+
+def _dynamic_violations(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    dyn: DynamicLimits,
+    names: tuple[str, ...],
+    offset: float = 0.0,
+) -> list[Violation]:
+    """Torque and column violations of one segment's constant-jerk intervals (times + ``offset``)."""
+    t, Q, QD, QDD = _samples(knots, P, V, A, J)
+    tau = dyn.torques(Q, QD, QDD)
+    out: list[Violation] = []
+    limit = _sampled_limit(dyn)
+    over = np.abs(tau) > limit * (1.0 + LIMIT_TOLERANCE)
+    for jn in np.flatnonzero(over.any(axis=0)).tolist():
+        for i0, i1 in _runs(over[:, jn]):
+            seg = tau[i0 : i1 + 1, jn]
+            w = int(np.argmax(np.abs(seg)))
+            out.append(Violation("torque", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
+                                 float(math.copysign(limit[jn], seg[w]))))  # fmt: skip
+    if dyn.column is not None:
+        a_h, bound = dyn.column_excess(dyn.rider_acceleration(Q, QD, QDD))
+        bad = a_h > bound * (1.0 + LIMIT_TOLERANCE)
+        for i0, i1 in _runs(bad):
+            w = i0 + int(np.argmax((a_h - bound)[i0 : i1 + 1]))
+            out.append(Violation("column", float(t[i0] + offset), float(t[i1] + offset), "", float(a_h[w]),
+                                 float(bound[w])))  # fmt: skip
+    return out
+
+
+def _sampled_limit(dyn: DynamicLimits) -> np.ndarray:
+    """The torque limits (5,) [N m] the sampled check holds the joints to (:data:`TORQUE_SAMPLING_ALLOWANCE`)."""
+    return dyn.torque_limit * (1.0 - TORQUE_SAMPLING_ALLOWANCE)
+
+
+def _time_scale(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, dyn: DynamicLimits
+) -> float:
+    """The largest time scale ``s`` in (0, 1] at which this segment keeps :data:`TORQUE_MARGIN` of its limits.
+
+    Raises:
+        DynamicsError: The path itself cannot be held at some sample (the static torque, gravity
+            and friction with the payload, is above a servo's limit): no slowing helps.
+    """
+    _, Q, QD, QDD = _samples(knots, P, V, A, J)
+    S0, S1, S2 = dyn.parts(Q, QD, QDD)
+    limit = _sampled_limit(dyn)
+    static = np.abs(S0).max(axis=0)
+    if np.any(static > limit):
+        _check_torques(dyn.robot, S0[int(np.argmax((np.abs(S0) / limit).max(axis=1)))], dyn.payload, limit)
+    # the margin, except on a joint whose static torque alone already uses it
+    L = np.where(static < limit * TORQUE_MARGIN, limit * TORQUE_MARGIN, limit)
+    column = dyn.column
+    if column is not None:
+        R = dyn.rider_acceleration(Q, QD, QDD)
+        a_h, a_z = np.hypot(R[:, 0], R[:, 1]), R[:, 2]
+        ratio = column.ratio * TORQUE_MARGIN
+    g = GRAVITY
+
+    def ok(s: float) -> bool:
+        if np.any(np.abs(S0 + s * S1 + (s * s) * S2) > L):
+            return False
+        if column is not None and np.any(s * s * a_h > ratio * np.maximum(g + s * s * a_z, 0.0)):
+            return False
+        return True
+
+    if ok(1.0):
+        return 1.0
+    hi = 1.0
+    for s in _SCAN:
+        if ok(s):
+            lo = s
+            break
+        hi = s
+    else:
+        raise TrajectoryError(f"no time scale down to {_SCAN[-1]:.2g} keeps this segment within the servos' limits")
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _feasible(
+    pieces: tuple[np.ndarray, ...],
+    dyn: DynamicLimits,
+    names: tuple[str, ...],
+    retime: Callable[[float], tuple[np.ndarray, ...]],
+) -> tuple[tuple[np.ndarray, ...], float]:
+    """A rest-to-rest segment within the dynamic limits, and the time scale that got it there.
+
+    ``retime(s)`` must give the segment played at time scale ``s`` (the limits scaled by ``s``).
+
+    Raises:
+        DynamicsError: The path cannot be held at rest (see :func:`_time_scale`).
+        TrajectoryError: No scale found (does not happen for a path that can be held).
+    """
+    if not _dynamic_violations(*pieces, dyn, names):
+        return pieces, 1.0
+    s = _time_scale(*pieces, dyn)
+    for _ in range(40):
+        new = retime(s)
+        if not _dynamic_violations(*new, dyn, names):
+            return new, s
+        s *= 0.97
+    raise TrajectoryError(f"slowing a segment to a time scale of {s:.3g} still breaks the servos' limits")
