@@ -53,20 +53,40 @@ def _run_task(args: argparse.Namespace) -> int:
             blocks = lift.blocks if lift is not None else tallest_tower().blocks
         else:
             blocks = 6
-    result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget)
+    if args.rate is not None and not (args.rate > 0 and math.isfinite(args.rate)):
+        raise RX200Error(f"--rate must be a control rate > 0 [Hz], got {args.rate}")
+    params = None
+    if args.world == "mujoco" and args.rate is not None:
+        from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
+
+        params = DEFAULT_PARAMETERS.with_(control_rate=args.rate)
+    result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget,
+                      world=args.world, level=args.level, params=params)  # fmt: skip
     if args.json:
         print(json.dumps(result.to_dict()))
     else:
         status = "succeeded" if result.success else "FAILED"
-        print(f"task {result.task} (seed {result.seed}, {result.n_blocks} blocks): {status}")
+        print(f"task {result.task} (seed {result.seed}, {result.n_blocks} blocks, level {result.level}, "
+              f"{result.world} world): {status}")  # fmt: skip
         print(f"  blocks handled  {result.blocks_handled}")
         print(f"  motion time     {result.motion_time:.2f} s (budget {result.budget:.0f} s)")
         print(f"  planning time   {result.planning_time:.3f} s")
         if result.task in (2, 4, 5):
             goal = f" of {result.goal_height}" if result.task == 5 else ""
             print(f"  stack height    {result.height}{goal} blocks")
-        if result.tipped:
-            print(f"  tipped          {', '.join(result.tipped)}")
+        if math.isfinite(result.placement_error_mean):
+            print(f"  placement error {result.placement_error_mean * 1e3:.1f} mm mean, "
+                  f"{result.placement_error_max * 1e3:.1f} mm max")  # fmt: skip
+        if result.world == "mujoco":
+            print(f"  physics         {result.sim_time:.1f} s simulated in {result.physics_wall_time:.1f} s, "
+                  f"max tracking error {result.max_tracking_error:.3f} rad")  # fmt: skip
+        for what, names in (
+            ("tipped", result.tipped),
+            ("dropped", result.dropped),
+            ("knocked over", result.knocked_over),
+        ):
+            if names:
+                print(f"  {what:<15} {', '.join(names)}")
         for f in result.failures:
             print(f"  failure at {f.time:7.2f} s: {f.reason}")
     return 0 if result.success else 1
@@ -153,6 +173,15 @@ def build_parser() -> argparse.ArgumentParser:
     task.add_argument(
         "--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)"
     )
+    task.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco",
+                      help="mujoco: servo-driven arm, force-limited gripper and free blocks in physics, the judge; "
+                      "kinematic: the arm follows trajectories exactly, blocks move by rule "
+                      "(default: %(default)s)")  # fmt: skip
+    task.add_argument("--level", type=int, default=1,
+                      help="scene difficulty: 1 upright, 75 mm apart; 2 down to 50 mm apart, any yaw, sizes mixed; "
+                      "3 as 2 with some blocks stacked two high (default: %(default)s)")  # fmt: skip
+    task.add_argument("--rate", type=float, default=None, metavar="HZ",
+                      help="control rate the trajectories are streamed at in MuJoCo [Hz] (default: 100)")  # fmt: skip
     task.add_argument("--json", action="store_true", help="print one JSON object (success, blocks_handled, "
                       "motion_time, planning_time, failures, ...) instead of the summary")  # fmt: skip
     task.set_defaults(func=_run_task)

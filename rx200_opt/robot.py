@@ -221,7 +221,7 @@ class Robot:
     Args:
         urdf_path: A URDF file; the packaged ``rx200.urdf`` when omitted.
         opening: The finger opening the arm model holds [m] (inner faces apart, within the
-            URDF's 0.030-0.074 m); the fingers are locked there (``pin.buildReducedModel``), so
+            URDF's 0.020-0.074 m); the fingers are locked there (``pin.buildReducedModel``), so
             the model, FK, collision geometry and planning see a 5-DOF arm.
 
     Attributes:

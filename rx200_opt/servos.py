@@ -206,8 +206,10 @@ def joint_servo(joint: str, *, stiffness_scale: float = 1.0) -> JointServo:
     """
     if not isinstance(joint, str) or joint not in JOINT_SERVOS:
         raise InputError(f"joint must be one of {', '.join(JOINT_SERVOS)}, got {joint!r}")
-    if isinstance(stiffness_scale, bool) or not isinstance(stiffness_scale, int | float) or not (
-        0.0 < float(stiffness_scale) < math.inf
+    if (
+        isinstance(stiffness_scale, bool)
+        or not isinstance(stiffness_scale, int | float)
+        or not (0.0 < float(stiffness_scale) < math.inf)
     ):
         raise InputError(f"stiffness_scale must be a finite number > 0, got {stiffness_scale!r}")
     name, count = JOINT_SERVOS[joint]

@@ -10,7 +10,7 @@ from rx200_opt.timing import Trajectory
 
 def test_task_json_is_one_object_with_the_results(capsys):
     """`task N --json` prints one JSON object with success, blocks handled, times and failures."""
-    code = main(["task", "1", "--seed", "1", "--blocks", "2", "--json"])
+    code = main(["task", "1", "--seed", "1", "--blocks", "2", "--json", "--world", "kinematic"])
     out = capsys.readouterr().out
     data = json.loads(out)
     assert set(data) >= {"success", "blocks_handled", "motion_time", "planning_time", "failures"}
@@ -20,9 +20,11 @@ def test_task_json_is_one_object_with_the_results(capsys):
 
 def test_task_summary_and_noise(capsys):
     """The summary names the task, the outcome and the times; --noise is accepted."""
-    code = main(["task", "3", "--seed", "0", "--blocks", "2", "--noise", "0.002"])
+    code = main(["task", "3", "--seed", "0", "--blocks", "2", "--noise", "0.002", "--world", "kinematic"])
     out = capsys.readouterr().out
-    assert code == 0 and "task 3 (seed 0, 2 blocks): succeeded" in out and "motion time" in out
+    assert (
+        code == 0 and "task 3 (seed 0, 2 blocks, level 1, kinematic world): succeeded" in out and "motion time" in out
+    )
 
 
 def test_bad_arguments_give_a_clear_error(capsys):

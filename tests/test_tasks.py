@@ -137,7 +137,7 @@ def test_random_scene_is_seeded_and_spaced():
 def test_tasks_reach_their_goal(robot, task):
     """Tasks 1-4 on a small random scene succeed, with every block's final place checked here."""
     scene = random_scene(2, 3, task=task)
-    r = run_task(task, seed=2, blocks=3, robot=robot, scene=scene)
+    r = run_task(task, seed=2, blocks=3, robot=robot, scene=scene, world="kinematic")
     assert r.success, r.failures
     assert r.blocks_handled >= 3 and r.motion_time > 0 and r.planning_time > 0 and not r.tipped
     blocks = list(scene.blocks.values())
@@ -159,13 +159,13 @@ def test_tasks_reach_their_goal(robot, task):
 
 def test_task_with_detector_noise(robot):
     """Task 1 with the benchmark's detector noise still succeeds (with the align step)."""
-    r = run_task(1, seed=5, blocks=3, noise=(0.003, math.radians(3.0)), robot=robot)
+    r = run_task(1, seed=5, blocks=3, noise=(0.003, math.radians(3.0)), robot=robot, world="kinematic")
     assert r.success, r.failures
 
 
 def test_task5_builds_the_tower(robot):
     """Task 5 stacks the large blocks it has at the reach place (all of them, fewer than the limit)."""
-    r = run_task(5, seed=0, blocks=3, robot=robot)
+    r = run_task(5, seed=0, blocks=3, robot=robot, world="kinematic")
     assert r.success and r.height == r.goal_height == 3
 
 

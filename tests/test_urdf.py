@@ -50,7 +50,7 @@ def test_total_mass_is_published():
     assert total == pytest.approx(sum(m for m, _ in PUBLISHED.values()), abs=1e-9)
 
 
-@pytest.mark.parametrize("opening", [0.030, 0.045, 0.074])
+@pytest.mark.parametrize("opening", [0.020, 0.045, 0.074])
 def test_fingers_locked_at_the_opening(opening):
     """The arm model holds the fingers at the opening asked for, mirrored about the tool frame."""
     robot = Robot(opening=opening)
@@ -71,8 +71,8 @@ def test_default_opening_keeps_the_kinematics():
         np.testing.assert_allclose(a.fk(q), b.fk(q), atol=1e-12)
 
 
-@pytest.mark.parametrize("opening", [0.02, 0.08, -0.01, float("nan"), "wide"])
+@pytest.mark.parametrize("opening", [0.015, 0.08, -0.01, float("nan"), "wide"])
 def test_opening_out_of_range_is_refused(opening):
-    """An opening outside the gripper's 0.030-0.074 m (or not a number) is an InputError."""
+    """An opening outside the gripper's 0.020-0.074 m (or not a number) is an InputError."""
     with pytest.raises(InputError, match="opening"):
         Robot(opening=opening)

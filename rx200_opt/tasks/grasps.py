@@ -23,7 +23,7 @@ import numpy.typing as npt
 from rx200_opt import ik
 from rx200_opt.errors import IKError
 from rx200_opt.robot import Robot
-from rx200_opt.world import GripperGeometry
+from rx200_opt.sim.base import GripperGeometry
 
 #: Height of the pre-grasp and pre-place poses above the grasp or place pose [m]: the first of these
 #: that the arm reaches (near the top of its workspace the wrist_angle limit allows less).

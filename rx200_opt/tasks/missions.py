@@ -28,9 +28,10 @@ import numpy.typing as npt
 from rx200_opt.errors import InputError, RX200Error
 from rx200_opt.robot import Robot
 from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
+from rx200_opt.sim.base import World
+from rx200_opt.sim.detector import Detection, Detector
 from rx200_opt.tasks.motion import Motion, Mover
 from rx200_opt.tasks.primitives import Held, pick, place, recover
-from rx200_opt.world import Detection, Detector, World
 
 #: Colours in rainbow order (tasks 3 and 4).
 RAINBOW: tuple[str, ...] = ("red", "orange", "yellow", "green", "blue", "violet")
@@ -101,6 +102,20 @@ class TaskResult:
         goal_height: Task 5: the height asked for (the kinematic reach, or the blocks available).
         budget: The time budget [s].
         wall_time: Wall-clock time of the run [s].
+        world: The world it ran in (``"mujoco"`` or ``"kinematic"``).
+        level: The scene's difficulty (1-3, :func:`random_scene`).
+        placement_error_mean: Mean distance in x and y of each placed block's centre from where the
+            state machine last put it, at the end [m] (NaN when none was placed).
+        placement_error_max: The largest such distance [m].
+        dropped: Blocks that slipped out of the fingers before release.
+        knocked_over: Blocks lying tilted more than 5 degrees at the end.
+        max_tracking_error: Largest joint error of the servos against the wanted trajectory at a
+            control sample [rad] (0 in the kinematic world).
+        sim_time: Simulated time in all, motions, gripper and settling [s] (the motion time in the
+            kinematic world).
+        physics_wall_time: Wall-clock time spent stepping the physics [s].
+        final_blocks: Every block at the end, from the world's state after it settled:
+            ``{name, color, size, position: [x, y, z], rpy: [r, p, y]}``.
         motions: Every motion played, in order (not in :meth:`to_dict`).
     """
 
@@ -117,6 +132,16 @@ class TaskResult:
     goal_height: int
     budget: float
     wall_time: float
+    world: str = "kinematic"
+    level: int = 1
+    placement_error_mean: float = float("nan")
+    placement_error_max: float = float("nan")
+    dropped: tuple[str, ...] = ()
+    knocked_over: tuple[str, ...] = ()
+    max_tracking_error: float = 0.0
+    sim_time: float = 0.0
+    physics_wall_time: float = 0.0
+    final_blocks: tuple[dict, ...] = ()
     motions: tuple[Motion, ...] = field(default=(), repr=False, compare=False)
 
     def to_dict(self) -> dict:
@@ -124,22 +149,46 @@ class TaskResult:
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "motions"}
         d["failures"] = [asdict(f) for f in self.failures]
         d["tipped"] = list(self.tipped)
+        d["dropped"] = list(self.dropped)
+        d["knocked_over"] = list(self.knocked_over)
+        d["final_blocks"] = [dict(b) for b in self.final_blocks]
+        for k in ("placement_error_mean", "placement_error_max"):
+            if not math.isfinite(d[k]):
+                d[k] = None
         return d
 
 
 # --------------------------------------------------------------------------- scenes
-def random_scene(seed: int, n_blocks: int, task: int = 1) -> Scene:
+#: Scene difficulty levels of :func:`random_scene` (the lab's competitions).
+LEVELS: dict[int, str] = {
+    1: "upright, centres at least 75 mm apart",
+    2: "spacing down to 50 mm, any yaw, large and small mixed",
+    3: "level 2, and some blocks start stacked two high",
+}
+
+#: Smallest distance between block centres at level 2 and 3 [m].
+TIGHT_SPACING = 0.050
+
+
+def random_scene(seed: int, n_blocks: int, task: int = 1, level: int = 1) -> Scene:
     """A random initial scene: ``n_blocks`` upright cubes in the positive half plane, seeded.
 
     Task 1 and 2 draw sizes and colours at random; tasks 3 and 4 use distinct (colour, size) pairs
     in rainbow order, alternating sizes; task 5 uses large blocks only. Centres keep
-    :data:`MIN_SPACING` apart in the annulus :data:`START_RADIUS` x :data:`START_HEADING`.
+    :data:`MIN_SPACING` apart (level 1) or :data:`TIGHT_SPACING` (levels 2 and 3) in the annulus
+    :data:`START_RADIUS` x :data:`START_HEADING`; at level 3 a third of the blocks (rounded down, at
+    least one when there are two or more) start on top of another one, the smaller one above.
 
     Raises:
-        InputError: ``n_blocks`` out of range for the task, or the blocks do not fit.
+        InputError: ``task``, ``level`` or ``n_blocks`` out of range, or the blocks do not fit.
     """
     if task not in BUDGETS:
         raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
+    if isinstance(level, bool) or level not in LEVELS:
+        raise InputError(
+            f"level must be one of {sorted(LEVELS)} ({'; '.join(f'{k}: {v}' for k, v in LEVELS.items())}), "
+            f"got {level!r}"
+        )
     top = 12 if task in (3, 4) else 16
     if not isinstance(n_blocks, int | np.integer) or not 1 <= n_blocks <= top:
         raise InputError(f"task {task} takes 1 to {top} blocks, got {n_blocks!r}")
@@ -154,19 +203,35 @@ def random_scene(seed: int, n_blocks: int, task: int = 1) -> Scene:
         specs = [
             (RAINBOW[int(rng.integers(6))], LARGE_BLOCK if rng.random() < 0.5 else SMALL_BLOCK) for _ in range(n_blocks)
         ]
-    centres = _spaced_points(rng, n_blocks)
+    n_stacked = max(1, n_blocks // 3) if level == 3 and n_blocks >= 2 else 0
+    spacing = MIN_SPACING if level == 1 else TIGHT_SPACING
+    centres = _spaced_points(rng, n_blocks - n_stacked, spacing)
     scene = Scene()
     counts: dict[str, int] = {}
-    for (color, size), c in zip(specs, centres, strict=True):
+    names: list[tuple[str, float, float]] = []
+    order = sorted(range(n_blocks), key=lambda i: -specs[i][1]) if n_stacked else range(n_blocks)
+    for k, i in enumerate(order):
+        color, size = specs[i]
         counts[color] = counts.get(color, 0) + 1
         label = "L" if size == LARGE_BLOCK else "S"
         yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
-        scene.add_block(Block(f"{color}_{label}{counts[color]}", (c[0], c[1], size / 2), yaw, size, color))
+        name = f"{color}_{label}{counts[color]}"
+        if k < len(centres):
+            c = centres[k]
+            scene.add_block(Block(name, (c[0], c[1], size / 2), yaw, size, color))
+            names.append((name, size, yaw))
+        else:
+            # on top of a base block (the largest first), nearly centred
+            base_name, base_size, _ = names[k - len(centres)]
+            base = scene.block(base_name)
+            off = rng.uniform(-0.003, 0.003, 2)
+            scene.add_block(Block(name, (base.position[0] + off[0], base.position[1] + off[1], base_size + size / 2),
+                                  yaw, size, color))  # fmt: skip
     return scene
 
 
-def _spaced_points(rng: np.random.Generator, n: int) -> list[np.ndarray]:
-    """``n`` points of the start annulus at least :data:`MIN_SPACING` apart.
+def _spaced_points(rng: np.random.Generator, n: int, spacing: float = MIN_SPACING) -> list[np.ndarray]:
+    """``n`` points of the start annulus at least ``spacing`` [m] apart.
 
     Random sequential placement, restarted when it jams.
 
@@ -179,11 +244,11 @@ def _spaced_points(rng: np.random.Generator, n: int) -> list[np.ndarray]:
             r = math.sqrt(rng.uniform(START_RADIUS[0] ** 2, START_RADIUS[1] ** 2))
             h = rng.uniform(*START_HEADING)
             p = np.array([r * math.cos(h), r * math.sin(h)])
-            if all(np.linalg.norm(p - c) >= MIN_SPACING for c in pts):
+            if all(np.linalg.norm(p - c) >= spacing for c in pts):
                 pts.append(p)
                 if len(pts) == n:
                     return pts
-    raise InputError(f"{n} blocks do not fit {MIN_SPACING} m apart in the start area; use fewer")
+    raise InputError(f"{n} blocks do not fit {spacing} m apart in the start area; use fewer")
 
 
 def drop_slots(side: int, n: int) -> list[np.ndarray]:
@@ -211,6 +276,11 @@ class _Run:
     failures: list[Failure] = field(default_factory=list)
     attempts: dict[str, int] = field(default_factory=dict)
     handled: int = 0
+    # the state machine's belief: the last detection of each block, or where it put it (its own
+    # model); a block the camera stops seeing (covered by another) is believed where it was
+    memory: dict[str, Detection] = field(default_factory=dict)
+    # where the state machine last put each block: centre (3,) [m]
+    targets: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def elapsed(self) -> float:
@@ -220,7 +290,10 @@ class _Run:
         return self.elapsed >= self.budget
 
     def detect(self) -> dict[str, Detection]:
-        return {d.name: d for d in self.detector.detect(self.world)}
+        seen = {d.name: d for d in self.detector.detect(self.world)}
+        self.memory.update(seen)
+        held = {self.world.held, *self.world.riders}
+        return {n: d for n, d in sorted(self.memory.items()) if n not in held}
 
     def fail(self, block: str | None, exc: Exception) -> None:
         text = str(exc)
@@ -243,13 +316,18 @@ class _Run:
         try:
             pr = pick(self.mover, d, do_align=self.align)
             held: Held = pr.held
-            pl = place(self.mover, held, (xy[0], xy[1], z + held.size / 2), yaw=yaw, support=support)
+            c = np.array([xy[0], xy[1], z + held.size / 2])
+            pl = place(self.mover, held, c, yaw=yaw, support=support)
         except RX200Error as exc:
             self.fail(d.name, exc)
             return False
-        if pl.settle.tipped:
+        self.targets[d.name] = c
+        if not self.world.physical and pl.settle.tipped:
+            # the kinematic world's rule says it fell; a physical world's camera shows it next round
             self.fail(d.name, RX200Error(f"release {d.name}: tipped over off {support or 'its support'}"))
             return False
+        # believed where it was put (a camera above sees it again unless something covers it)
+        self.memory[d.name] = Detection(d.name, d.color, d.size, c, 0.0 if yaw is None else float(yaw))
         self.handled += 1
         return True
 
@@ -403,7 +481,7 @@ def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> 
         except RX200Error as exc:
             run.fail(bottom.name, exc)
             continue
-        if pl.settle.tipped:
+        if not run.world.physical and pl.settle.tipped:
             run.fail(bottom.name, RX200Error(f"release {bottom.name}: the column tipped over off {top.name}"))
             continue
         run.handled += 1
@@ -456,6 +534,9 @@ def run_task(
     robot: Robot | None = None,
     scene: Scene | None = None,
     align: bool | None = None,
+    world: str = "mujoco",
+    level: int = 1,
+    params=None,
 ) -> TaskResult:
     """Run task ``task`` on a random scene and report the outcome.
 
@@ -468,22 +549,41 @@ def run_task(
         robot: The robot model (the packaged RX-200 when None).
         scene: A scene to use instead of a random one (it is modified).
         align: Use the align step on every pick; by default only with detector noise.
+        world: ``"mujoco"`` (the physical world, the judge) or ``"kinematic"`` (the fast one).
+        level: Scene difficulty, 1-3 (:data:`LEVELS`).
+        params: The MuJoCo world's :class:`~rx200_opt.sim.parameters.SimParameters` (defaults when None).
 
     Returns:
-        The result; failures are recorded in it, never raised.
+        The result; failures are recorded in it, never raised. Success is judged on the world's state
+        after the blocks came to rest (never on the detector): each block within the task's tolerance
+        of its place, tilted under 5 degrees; a tower counts only the blocks standing in its column;
+        task 1 by the report's rule (small blocks at x < 0, large at x > 0, all at y < 0, upright).
 
     Raises:
-        InputError: A bad task number, block count or noise.
+        InputError: A bad task number, block count, level, world, noise, or a scene with overlapping blocks.
     """
     from rx200_opt.collision import CollisionChecker
 
     t_wall = time.perf_counter()
     if task not in BUDGETS:
         raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
+    from rx200_opt.sim import WORLDS
+
+    if world not in WORLDS:
+        raise InputError(f"world must be one of {', '.join(WORLDS)}, got {world!r}")
+    kind = world
     robot = Robot() if robot is None else robot
-    scene = random_scene(seed, blocks, task) if scene is None else scene
+    scene = random_scene(seed, blocks, task, level) if scene is None else scene
     checker = CollisionChecker(robot, scene)
-    world = World(checker)
+    if kind == "mujoco":
+        from rx200_opt.sim.mujoco_world import MujocoWorld
+        from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
+
+        world = MujocoWorld(checker, params=DEFAULT_PARAMETERS if params is None else params)
+    else:
+        from rx200_opt.sim.kinematic import KinematicWorld
+
+        world = KinematicWorld(checker)
     detector = Detector(noise[0], noise[1], seed=seed + 7919)
     if align is None:
         align = noise[0] > 0 or noise[1] > 0
@@ -493,8 +593,9 @@ def run_task(
     height = 0
 
     def truth() -> dict[str, Detection]:
-        # the outcome is judged on the simulation's truth, not on the noisy detector the loop uses
-        return {d.name: d for d in Detector().detect(world)}
+        # the outcome is judged on the world's state once at rest, not on the noisy detector the loop uses
+        _finish(world)
+        return _truth(world)
 
     if task == 1:
         _aside(run, lambda d: 1 if d.size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1)
@@ -561,7 +662,11 @@ def run_task(
             _lift_column(run, high, small, lift.pitch)
         height = _stack_height(truth(), base)
         ok = height >= goal_height
-    success = bool(ok and not world.tipped and run.elapsed <= run.budget)
+    final = _truth(world)
+    knocked = tuple(n for n, d in final.items() if not d.upright)
+    ok = ok and not knocked
+    errors = [float(np.linalg.norm(final[n].position[:2] - c[:2])) for n, c in run.targets.items() if n in final]
+    success = bool(ok and (world.physical or not world.tipped) and run.elapsed <= run.budget)
     return TaskResult(
         task=task,
         seed=seed,
@@ -576,5 +681,43 @@ def run_task(
         goal_height=goal_height,
         budget=run.budget,
         wall_time=time.perf_counter() - t_wall,
+        world=kind,
+        level=level,
+        placement_error_mean=float(np.mean(errors)) if errors else float("nan"),
+        placement_error_max=float(np.max(errors)) if errors else float("nan"),
+        dropped=tuple(getattr(world, "dropped", ())),
+        knocked_over=knocked,
+        max_tracking_error=float(getattr(world, "max_tracking_error", 0.0)),
+        sim_time=float(getattr(world, "sim_time", world.clock)),
+        physics_wall_time=float(getattr(world, "wall_time", 0.0)),
+        final_blocks=tuple(_block_record(b) for b in sorted(world.block_states(), key=lambda b: b.name)),
         motions=tuple(run.mover.motions),
     )
+
+
+def _finish(world: World) -> None:
+    """Open the gripper if it still holds a block, and let everything come to rest."""
+    if world.held is not None:
+        world.release()
+    world.settle()
+
+
+def _truth(world: World) -> dict[str, Detection]:
+    """Every block as the world holds it (exact, tilted ones as they lie), as detections."""
+    from rx200_opt.sim.base import wrap_quarter
+    from rx200_opt.sim.detector import yaw_and_tilt
+
+    out = {}
+    for b in world.block_states():
+        yaw, tilt = yaw_and_tilt(b.T[:3, :3])
+        out[b.name] = Detection(b.name, b.color, b.size, b.T[:3, 3].copy(), wrap_quarter(yaw), tilt)
+    return out
+
+
+def _block_record(b) -> dict:
+    """A block at the end, for the JSON: name, colour, size, position [m] and roll-pitch-yaw [rad]."""
+    import pinocchio as pin
+
+    rpy = pin.rpy.matrixToRpy(np.ascontiguousarray(b.T[:3, :3]))
+    return {"name": b.name, "color": b.color, "size": float(b.size), "position": [float(v) for v in b.T[:3, 3]],
+            "rpy": [float(v) for v in rpy]}  # fmt: skip

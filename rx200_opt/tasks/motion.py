@@ -17,8 +17,8 @@ import numpy as np
 from rx200_opt import ik
 from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, TrajectoryError, task_error
 from rx200_opt.planning import plan
+from rx200_opt.sim.base import World
 from rx200_opt.timing import Limits, Trajectory, time_path
-from rx200_opt.world import World
 
 #: Largest distance of the tool from the straight line, between line waypoints [m].
 LINE_TOLERANCE = 0.0005
@@ -50,7 +50,7 @@ class Motion:
 
 @dataclass
 class Mover:
-    """Plans, times and plays motions in a :class:`~rx200_opt.world.World`.
+    """Plans, times and plays motions in a world (:class:`~rx200_opt.sim.World`: kinematic or MuJoCo).
 
     Args:
         world: The simulated world (its checker is the planning checker).
@@ -216,6 +216,7 @@ class Mover:
         exclude_world: Iterable[str] | None = None,
         guard: Callable[[np.ndarray], bool] | None = None,
         slow: bool = False,
+        check: bool = True,
     ) -> Motion:
         """Move the tool on a straight line to ``T_goal``'s position (orientation kept), and play it.
 
@@ -226,6 +227,8 @@ class Mover:
             exclude_world: Blocks left out of the playback checks (``exclude`` when None).
             guard: Stop condition of a guarded move, checked at every playback sample.
             slow: Run at :data:`GUARDED_SPEED` of the limits (the guarded part of a descent).
+            check: Validate the trajectory against the planning checker; False only for a physical
+                world's guarded descent, whose goal goes on below the support it stops on.
 
         Raises:
             TaskError: The line leaves the workspace or cannot be timed collision-free.
@@ -235,8 +238,11 @@ class Mover:
         try:
             waypoints = self.line_waypoints(T_goal)
             limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
-            with self.checker.excluding(*exclude, *self.world.riders):
-                traj = self._time(waypoints, limits)
+            if check:
+                with self.checker.excluding(*exclude, *self.world.riders):
+                    traj = self._time(waypoints, limits)
+            else:
+                traj = time_path(waypoints, limits, method="rest")
         except TaskError as exc:
             raise task_error(label, exc) from exc
         except TrajectoryError as exc:

@@ -6,8 +6,9 @@
 * :func:`align`: the report's align step: release the block where it stands, rise, turn the gripper
   90 degrees, grasp again; the two closings centre the block along both horizontal axes.
 * :func:`place`: a planned move to above the target, a guarded descent that stops at contact with
-  what is below (the world's contact query, the simulated counterpart of the report's torque rise on
-  the third servo), release, a straight retreat.
+  what is below (the world's guard: in MuJoCo the report's rule, the elbow servo's effort rising by
+  200 units of current above its value at the descent's start; in the kinematic world a geometric
+  contact query), release, a straight retreat.
 
 The controller knows only what the detector says: where it believes the held block sits in the
 gripper (:attr:`Held.T_tool_block`) follows from the detection and the gripper's centring, not from
@@ -25,6 +26,8 @@ import numpy.typing as npt
 
 from rx200_opt import ik
 from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError, task_error
+from rx200_opt.sim.base import Grasp, Settle, closed_block_pose
+from rx200_opt.sim.detector import Detection
 from rx200_opt.tasks.grasps import (
     APPROACH_CLEARANCE,
     ToolTarget,
@@ -34,10 +37,19 @@ from rx200_opt.tasks.grasps import (
     place_targets,
 )
 from rx200_opt.tasks.motion import Motion, Mover
-from rx200_opt.world import Detection, Grasp, Settle, closed_block_pose
 
 #: How far below the expected contact the guarded descent may go before it gives up [m].
 GUARD_OVERTRAVEL = 0.02
+
+#: How far below the expected contact the guarded descent's goal goes in a physical world [m]: the
+#: arm stops on the support while its goal goes on down, and the servos' compliance turns that gap into
+#: the effort the guard waits for (about 18 mm for the report's 0.96 N m on the elbow, estimated
+#: stiffness); the fingers never get there, the block holds them up.
+PRESS_OVERTRAVEL = 0.035
+
+#: A grasp whose fingers stall at an opening this far from the detected block's size is refused [m]:
+#: they closed on something else (another block, a block's corner).
+WIDTH_TOLERANCE = 0.006
 
 #: Height above the expected contact where the descent slows down to the guarded speed [m].
 GUARD_START = 0.01
@@ -162,6 +174,23 @@ def _overtravel(T: np.ndarray, floor: float, gripper, margin: float) -> float:
     return float(max(0.0, min(GUARD_OVERTRAVEL, lowest_pad_point(T, gripper) - floor - margin - 0.001)))
 
 
+def _check_width(grasp: Grasp, size: float, world, step: str = "grasp", name: str | None = None) -> None:
+    """Refuse a grasp whose fingers stalled far from the block's size (what the gripper servo can tell).
+
+    In the kinematic world the width is the block's width across the fingers before they closed; in
+    MuJoCo the opening where the fingers stalled. Either way the controller compares it with the
+    detected size, not with the simulator's identity of the block.
+    """
+    if world.physical and abs(grasp.width - size) > WIDTH_TOLERANCE:
+        world.release()
+        raise TaskError(
+            f"{step}: the fingers stalled at {grasp.width * 1e3:.1f} mm, not at the block's {size * 1e3:.0f} mm: "
+            "they closed on something else"
+        )
+    if not world.physical and name is not None and grasp.block != name:
+        raise TaskError(f"{step}: the fingers closed on {grasp.block!r}, not on {name!r}")
+
+
 def pick(
     mover: Mover, block: Detection, *, do_align: bool = False, carry_column: bool = False, pitch: float | None = None
 ) -> PickResult:
@@ -220,8 +249,7 @@ def pick(
         mover.line(chosen.T, f"{step}: descend" if not carry_column else f"{step}: advance",
                    exclude=(block.name,), exclude_world=())  # fmt: skip
         grasp = world.grasp(carry_column=carry_column)
-        if grasp.block != block.name:
-            raise TaskError(f"the fingers closed on {grasp.block!r}, not on {block.name!r}")
+        _check_width(grasp, block.size, world, name=block.name)
         T_block, yaw = closed_block_pose(chosen.T, block.position, block.yaw)
         T_tb = np.linalg.inv(chosen.T) @ _pose(T_block, yaw)
         held = Held(block.name, block.size, block.color, T_tb, chosen.manner, column=world.riders)
@@ -275,8 +303,7 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     T_down[2, 3] -= rise
     mover.line(T_down, f"{step}: descend", exclude=(held.name,), exclude_world=())
     grasp = world.grasp()
-    if grasp.block != held.name:
-        raise TaskError(f"{step}: the fingers closed on {grasp.block!r}, not on {held.name!r}")
+    _check_width(grasp, held.size, world, step, name=held.name)
     p, yaw = closed_block_pose(T_down, T_block[:3, 3], math.atan2(T_block[1, 0], T_block[0, 0]))
     T_tb = np.linalg.inv(T_down) @ _pose(p, yaw)
     return Held(held.name, held.size, held.color, T_tb, held.manner, aligned=True)
@@ -324,7 +351,7 @@ def place(
     chosen = None
     for t in targets:
         T_low = t.T.copy()
-        T_low[2, 3] -= _overtravel(t.T, floor, world.gripper, checker.margin)
+        T_low[2, 3] -= PRESS_OVERTRAVEL if world.physical else _overtravel(t.T, floor, world.gripper, checker.margin)
         try:
             ik.analytic(robot, T_low, q0=t.q)
         except IKError:
@@ -352,14 +379,17 @@ def place(
             mover.joint_move(chosen.q_above, f"{step}: turn (column upright)")
         else:
             mover.move_to(chosen.q_above, f"{step}: approach")
-        over = _overtravel(chosen.T, floor, world.gripper, checker.margin)
+        over = PRESS_OVERTRAVEL if world.physical else _overtravel(chosen.T, floor, world.gripper, checker.margin)
         # down at full speed to GUARD_START above the expected contact, then slowly to the overtravel,
         # both guarded: whichever touches first stops the arm
         T_start = chosen.T.copy()
         T_start[2, 3] += GUARD_START
+        # (in a physical world the fast part is not guarded: the servos' lag while it accelerates moves
+        # the elbow's effort as much as a light touch does; it ends GUARD_START above the expected contact)
         m = mover.line(
-            T_start, f"{step}: descent", exclude=(held.name, *support), exclude_world=(), guard=world.in_contact
-        )
+            T_start, f"{step}: descent", exclude=(held.name, *support), exclude_world=(),
+            guard=None if world.physical else world.contact_guard(),
+        )  # fmt: skip
         if not m.stopped:
             T_low = chosen.T.copy()
             T_low[2, 3] -= over
@@ -368,8 +398,9 @@ def place(
                 f"{step}: guarded descent",
                 exclude=(held.name, *support),
                 exclude_world=(),
-                guard=world.in_contact,
+                guard=world.contact_guard(),
                 slow=True,
+                check=not world.physical,
             )
         if not m.stopped:
             raise TaskError(
@@ -384,7 +415,10 @@ def place(
             mover.line(T_up, f"{step}: retreat", exclude=(held.name, *riders), exclude_world=(held.name,))
         else:
             T_up[2, 3] = chosen.T_above[2, 3]
-            mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,))
+            # in a physical world the stop pose may have the fingers pressed past the model's clearance
+            # (the block slides in the fingers under the press): the straight retreat is not refused for it
+            mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,),
+                       check=not world.physical)  # fmt: skip
     except (RX200Error, CollisionError) as exc:
         raise _step(step, exc) from exc
     return PlaceResult(settle, chosen, contact, tuple(mover.motions[start:]))

@@ -19,8 +19,9 @@ import numpy.typing as npt
 from rx200_opt.errors import IKError, TaskError
 from rx200_opt.robot import Robot, as_scalar
 from rx200_opt.scene import LARGE_BLOCK, Block, Scene
+from rx200_opt.sim.base import GripperGeometry
+from rx200_opt.sim.parameters import BLOCK_DENSITY as _BLOCK_DENSITY
 from rx200_opt.tasks.grasps import backed_off, grasp_targets, place_targets
-from rx200_opt.world import GripperGeometry
 
 #: Radii of the tower places searched [m], straight ahead of the robot (+y).
 SEARCH_RADII = tuple(np.round(np.arange(0.10, 0.40 + 1e-9, 0.01), 3))
@@ -180,9 +181,9 @@ def _search(robot: Robot, size: float) -> Reach:
 #: The RX-200's working payload [kg] (Trossen's specification).
 PAYLOAD = 0.150
 
-#: Density assumed for the blocks [kg/m^3] (wood; the report gives no mass): a 38 mm block weighs
-#: about 33 g, so the arm lifts at most 4 of them at once.
-BLOCK_DENSITY = 600.0
+#: Density assumed for the blocks [kg/m^3]: the physics world's (:mod:`rx200_opt.sim.parameters`);
+#: a 38 mm block weighs about 33 g, so the arm lifts at most 4 of them at once.
+BLOCK_DENSITY = _BLOCK_DENSITY
 
 #: Candidate places of the small tower [m], at radius and heading from the waist axis: ahead of
 #: the arm, where the bottom block can be grasped from the side with the column standing on it.

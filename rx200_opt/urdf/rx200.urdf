@@ -12,7 +12,7 @@
               gripper (the report's calibrated d6); x along the approach, y along the finger travel.
 
   Joint names, axes and signs follow the Interbotix description (and so the servos and ROS).
-  The fingers are two mirrored prismatic joints (opening 0.030 to 0.074 m); the arm model locks them
+  The fingers are two mirrored prismatic joints (opening 0.020 to 0.074 m); the arm model locks them
   at the opening in use. Masses, centres of mass and inertias are Interbotix's published ones (their
   rx200 description: each inertial origin turned rpy = (0, 0, pi/2) as there), with the gripper
   prop and bar. Collision geometry is made of primitives only.
@@ -197,8 +197,9 @@
 
   <!-- The fingers: two prismatic joints, mirrored (left along +y, right along -y of fingers_link),
        each joint value the distance of its finger's inner face from the centre line, so the opening
-       is twice it: 0.015-0.037 m each, an opening of 0.030-0.074 m (Interbotix: finger travel
-       0.015-0.037 m). One gripper servo drives both; a model that moves them must keep them equal
+       is twice it. Interbotix publishes a travel of 0.015-0.037 m each (opening 0.030-0.074 m);
+       the lower limit here is 0.010 m (opening 0.020 m) so that the fingers can close on the lab's
+       25 mm blocks, which the report's arm grasped (a 30 mm stop could not pinch them). One gripper servo drives both; a model that moves them must keep them equal
        (the physics world ties them by an equality constraint). The arm model of rx200_opt.Robot locks
        them at the opening in use (0.060 m by default). Each finger link's origin is on its inner
        face; the pad (a box) lies outward of it. -->
@@ -207,7 +208,7 @@
     <child link="left_finger_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0.015" upper="0.037" effort="5" velocity="1"/>
+    <limit lower="0.010" upper="0.037" effort="5" velocity="1"/>
   </joint>
   <link name="left_finger_link">
     <inertial>
@@ -226,7 +227,7 @@
     <child link="right_finger_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="0.015" upper="0.037" effort="5" velocity="1"/>
+    <limit lower="0.010" upper="0.037" effort="5" velocity="1"/>
   </joint>
   <link name="right_finger_link">
     <inertial>

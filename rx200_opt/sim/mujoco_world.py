@@ -1,0 +1,598 @@
+"""The physical block world: the RX-200 in MuJoCo, servo-driven, with a force-limited gripper and free blocks.
+
+The judge of the tasks. The model is generated from the URDF (:mod:`rx200_opt.sim.model`); each arm
+joint is a position servo (stiffness, damping, armature, friction loss and torque limit from
+:mod:`rx200_opt.servos`), and a trajectory is streamed as a lab script streams it: its samples at the
+control rate (``Trajectory.at_rate``, 100 Hz by default) become the servos' goals, held for the physics
+steps in between (2 ms or finer). With the servos' compliance the arm sags under gravity, so by default
+each goal is the pose the compliance bends onto the wanted one (:func:`rx200_opt.dynamics.compensate`,
+the project's model with the block believed in the gripper as payload; never the simulator's state).
+
+- **Gripper**: :meth:`MujocoWorld.grasp` drives the finger actuator closed, force-limited, until the
+  fingers stall; the block is held by friction alone. :meth:`MujocoWorld.release` opens them again.
+  Nothing is attached kinematically.
+- **Guard**: :meth:`MujocoWorld.contact_guard` is the report's place rule: it fires when the elbow
+  actuator's effort exceeds its value at the start of the descent by the threshold (200 units of present
+  current, converted with the servo table's current-to-torque figure).
+- **Camera**: :meth:`MujocoWorld.visible_blocks` returns the blocks seen from above: the top of each stack
+  and every uncovered block, as it lies.
+- **Planning scene**: the planner's collision scene follows the physics after each motion (the blocks
+  where they came to rest; the grasped one attached where it sits in the fingers), as a lab's depth camera
+  would give it. The state machine's own beliefs (where a block is, where it sits in the gripper) come
+  from detections and its own model only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from rx200_opt import servos
+from rx200_opt.errors import DynamicsError, InputError, TaskError
+from rx200_opt.robot import FINGER_JOINTS, TOOL_FRAME, Robot, as_configurations
+from rx200_opt.scene import Scene
+from rx200_opt.sim.base import BlockState, Execution, Grasp, GripperGeometry, Settle, footprints_overlap
+from rx200_opt.sim.detector import UPRIGHT_TILT, yaw_and_tilt
+from rx200_opt.sim.model import BLOCK_PREFIX, GRIPPER_ACTUATOR, arm_indices, build_model
+from rx200_opt.sim.parameters import DEFAULT_PARAMETERS, SimParameters
+
+#: Longest time the gripper is given to close or open [s].
+GRIP_TIME = 1.0
+
+#: Finger speed under which a closing gripper counts as stalled [m/s].
+STALL_SPEED = 0.002
+
+#: After a motion the servos hold the last goal until the arm is this slow, or for :data:`HOLD_LIMIT` [rad/s].
+HOLD_SPEED = 0.02
+
+#: Longest hold after a motion [s].
+HOLD_LIMIT = 0.5
+
+#: A block within this distance of a finger pad touches it [m] (contact distance in MuJoCo).
+TOUCH = 1e-3
+
+
+class MujocoWorld:
+    """The arm, its gripper and the blocks in MuJoCo.
+
+    Args:
+        checker: The planning :class:`~rx200_opt.collision.CollisionChecker` on the robot and the scene;
+            the scene's blocks become free bodies, and the scene follows the physics from then on.
+        q: Initial arm configuration (5,) [rad]; the zero configuration by default.
+        params: The physics figures (:data:`~rx200_opt.sim.parameters.DEFAULT_PARAMETERS`).
+
+    Attributes:
+        robot, checker, scene: As given.
+        model, data: MuJoCo's model and state.
+        q: The arm's measured configuration (5,) [rad] when the last motion ended.
+        clock: Played motion time [s].
+        sim_time: Simulated time in all (motions, grasps, releases, settling) [s].
+        wall_time: Wall-clock time spent stepping the physics [s].
+        max_tracking_error: Largest |measured - wanted| joint error at a control sample over every
+            motion [rad].
+        tipped: Blocks seen knocked over after a release (tilted more than 5 degrees), in order.
+        dropped: Blocks that left the fingers before they were released, in order.
+        log: One line per event.
+        recorder: Optional run recorder (see :mod:`rx200_opt.record`), None for none.
+
+    Raises:
+        InputError: Bad parameters, or a scene whose blocks overlap (they would explode apart).
+    """
+
+    physical = True
+
+    def __init__(self, checker, q: npt.ArrayLike | None = None, params: SimParameters = DEFAULT_PARAMETERS) -> None:
+        if not isinstance(params, SimParameters):
+            raise InputError(f"params must be a SimParameters, got {type(params).__name__}")
+        self.checker = checker
+        self.robot: Robot = checker.robot
+        self.scene: Scene = checker.scene
+        self.params = params
+        self.rate = float(params.control_rate)
+        self.recorder = None
+        self.clock = 0.0
+        self.sim_time = 0.0
+        self.wall_time = 0.0
+        self.max_tracking_error = 0.0
+        self.tipped: list[str] = []
+        self.dropped: list[str] = []
+        self.log: list[str] = []
+        _check_no_overlap(self.scene)
+        if self.scene.carried is not None:
+            raise InputError("the scene has a carried block; start the physics world with every block resting")
+        self.gripper = GripperGeometry.from_robot(self.robot)
+        self._open = self.robot.opening / 2
+        self.model = build_model(self.robot, self.scene, params)
+        self.data = mujoco.MjData(self.model)
+        self._qadr, self._vadr, self._act = arm_indices(self.model)
+        m = self.model
+        self._grip_act = m.actuator(GRIPPER_ACTUATOR).id
+        self._finger_q = np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
+        self._finger_v = np.array([m.jnt_dofadr[m.joint(n).id] for n in FINGER_JOINTS])
+        self._finger_bodies = {m.body(n + "_link").id for n in FINGER_JOINTS}
+        self._tool_body = m.body(TOOL_FRAME).id
+        self._blocks: dict[str, tuple[int, int, int, int]] = {}  # name: body, geom, qpos adr, dof adr
+        self._info: dict[str, tuple[str, float]] = {}
+        for name, b in self.scene.blocks.items():
+            bid = m.body(BLOCK_PREFIX + name).id
+            jid = m.body_jntadr[bid]
+            self._blocks[name] = (bid, m.geom(BLOCK_PREFIX + name).id, m.jnt_qposadr[jid], m.jnt_dofadr[jid])
+            self._info[name] = (b.color, float(b.size))
+        self._geom_block = {g: n for n, (_, g, _, _) in self._blocks.items()}
+        self._held: str | None = None
+        self._riders: tuple[str, ...] = ()
+        self._payload = 0.0
+        self._elbow_per_unit = servos.joint_servo("elbow").torque_per_current_unit
+        q0 = np.zeros(self.robot.nq) if q is None else as_configurations(q)[0][0].copy()
+        self.data.qpos[self._qadr] = q0
+        self.data.qpos[self._finger_q] = self._open
+        self.data.ctrl[self._act] = self._command(q0)
+        self.data.ctrl[self._grip_act] = self._open
+        mujoco.mj_forward(self.model, self.data)
+        self.q = q0.copy()
+        self.settle()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def held(self) -> str | None:
+        """Name of the block the fingers hold, or None."""
+        return self._held
+
+    @property
+    def riders(self) -> tuple[str, ...]:
+        """Blocks standing on the held one, lifted with it (task 5's column), bottom first."""
+        return self._riders
+
+    @property
+    def guard_threshold(self) -> float:
+        """The guarded place's threshold on the elbow's effort [N m]: the report's 200 current units."""
+        return self.params.guard_units * self._elbow_per_unit
+
+    def block_pose(self, name: str) -> np.ndarray:
+        """Pose (4, 4) of block ``name`` in the physics state."""
+        bid = self._blocks[name][0]
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[bid].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[bid]
+        return T
+
+    def tool_pose(self, q: npt.ArrayLike | None = None) -> np.ndarray:
+        """Pose of the tool frame (4, 4): of the robot model at ``q``, or the physical tool when None."""
+        if q is not None:
+            return self.robot.fk(q)
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[self._tool_body].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[self._tool_body]
+        return T
+
+    def measured_q(self) -> np.ndarray:
+        """The arm's joint positions in the physics state (5,) [rad]."""
+        return self.data.qpos[self._qadr].copy()
+
+    def finger_opening(self) -> float:
+        """Distance between the fingers' inner faces [m], as the gripper servo measures it."""
+        return float(self.data.qpos[self._finger_q].sum())
+
+    def block_states(self) -> list[BlockState]:
+        """Every block's pose in the physics state."""
+        carried = {self._held, *self._riders} - {None}
+        return [BlockState(n, *self._info[n], self.block_pose(n), n in carried) for n in sorted(self._blocks)]
+
+    def visible_blocks(self) -> list[BlockState]:
+        """The blocks a camera above the board sees: those with nothing on top, not in the gripper.
+
+        A block is hidden when another block's footprint overlaps its own and that block's centre is
+        higher (it lies on it, or leans on it).
+        """
+        states = [s for s in self.block_states() if not s.held]
+        out = []
+        for s in states:
+            fs = _footprint(s)
+            covered = any(
+                o.name != s.name
+                and o.T[2, 3] > s.T[2, 3] + 0.5 * min(o.size, s.size)
+                and footprints_overlap(fs, _footprint(o))
+                for o in states
+            )
+            if not covered:
+                out.append(s)
+        return out
+
+    # ------------------------------------------------------------------ physics
+    def _command(self, q: np.ndarray) -> np.ndarray:
+        """The servo goal for the wanted pose ``q``: compensated for the sag, or ``q`` itself."""
+        if not self.params.compensation:
+            return q
+        from rx200_opt import dynamics
+
+        try:
+            return dynamics.compensate(self.robot, q, self._payload)
+        except DynamicsError:
+            return q  # a pose near a joint limit or beyond the servos' torque: the plain goal
+
+    def _step(self, n: int) -> None:
+        t0 = time.perf_counter()
+        mujoco.mj_step(self.model, self.data, nstep=n)
+        self.wall_time += time.perf_counter() - t0
+        self.sim_time += n * self.model.opt.timestep
+
+    @property
+    def _substeps(self) -> int:
+        return max(1, round(1.0 / (self.rate * self.model.opt.timestep)))
+
+    def _blocks_at_rest(self) -> bool:
+        p = self.params
+        for _, _, _, v in self._blocks.values():
+            qv = self.data.qvel[v : v + 6]
+            if np.linalg.norm(qv[:3]) > p.rest_speed or np.linalg.norm(qv[3:]) > p.rest_spin:
+                return False
+        return True
+
+    def settle(self) -> float:
+        """Run the physics, the servos holding their goals, until every block is at rest.
+
+        Returns:
+            The simulated time it took [s] (at most the parameters' ``settle_limit``).
+        """
+        t = 0.0
+        n = self._substeps
+        dt = n * self.model.opt.timestep
+        while t < self.params.settle_limit:
+            self._step(n)
+            t += dt
+            if t >= 0.05 and self._blocks_at_rest():
+                break
+        self._sync_scene()
+        return t
+
+    def _scene_xyz(self, name: str, p: np.ndarray) -> tuple[float, float, float]:
+        """A block centre as the planning scene may hold it: on the board's area, not into the board."""
+        b = self.scene.board
+        size = self._info[name][1]
+        return (float(np.clip(p[0], b.x[0], b.x[1])), float(np.clip(p[1], b.y[0], b.y[1])), float(max(p[2], size / 2)))
+
+    def _sync_scene(self) -> None:
+        """Move the planning scene's resting blocks to where the physics has them."""
+        for name in self._blocks:
+            if name == self._held or name not in self.scene.blocks:
+                continue
+            T = self.block_pose(name)
+            b = self.scene.block(name)
+            yaw, _ = yaw_and_tilt(T[:3, :3])
+            if (
+                np.linalg.norm(T[:3, 3] - np.asarray(b.position)) > 2e-4
+                or abs(math.remainder(yaw - b.yaw, math.pi / 2)) > 2e-3
+            ):
+                self.scene.move_block(name, self._scene_xyz(name, T[:3, 3]), yaw)
+
+    # ------------------------------------------------------------------ playback
+    def execute(
+        self,
+        trajectory,
+        exclude: Iterable[str] = (),
+        guard: Callable[[np.ndarray], bool] | None = None,
+        label: str = "motion",
+    ) -> Execution:
+        """Stream a timed trajectory to the servos at the control rate and run the physics.
+
+        Each control sample (``trajectory.at_rate(rate)``) becomes the servos' goal for the physics
+        steps until the next one; after the last sample the goal is held until the arm is still (at
+        most :data:`HOLD_LIMIT`). A ``guard`` is evaluated after every control period with the wanted
+        configuration; the first time it holds, the servos are told to hold where the arm is and the
+        motion ends. Contacts are physics here: nothing is refused (``exclude`` is not used).
+
+        Returns:
+            What was played. ``q_end`` (and :attr:`q`) is the last goal streamed, or at a guard stop
+            the configuration with the goal's tool orientation at the measured tool position (the
+            arm's goal went on below the support it stopped on).
+
+        Raises:
+            TaskError: The held block left the fingers during the motion (it is recorded in
+                :attr:`dropped`).
+        """
+        times, Q, _, _ = trajectory.at_rate(self.rate)
+        n = self._substeps
+        t_before = self.clock
+        stopped, k_end = False, len(times) - 1
+        samples_q, samples_t = [], []
+        rec = self.recorder
+        for k, q_want in enumerate(Q):
+            self.data.ctrl[self._act] = self._command(q_want)
+            self._step(n)
+            meas = self.measured_q()
+            if k > 0:
+                self.max_tracking_error = max(self.max_tracking_error, float(np.abs(meas - Q[k - 1]).max()))
+            if rec is not None:
+                samples_q.append(meas)
+                samples_t.append(k / self.rate)
+            if guard is not None and guard(q_want):
+                stopped, k_end = True, k
+                q_stop = self._stopped_at(q_want, meas)
+                self.data.ctrl[self._act] = self._command(q_stop)  # hold where the arm stopped
+                self._step(n)
+                break
+        played = float(times[k_end]) if len(times) else 0.0
+        if not stopped:
+            hold = 0.0
+            while hold < HOLD_LIMIT:
+                self._step(n)
+                hold += n * self.model.opt.timestep
+                if np.abs(self.data.qvel[self._vadr]).max() < HOLD_SPEED:
+                    break
+            self.max_tracking_error = max(self.max_tracking_error, float(np.abs(self.measured_q() - Q[-1]).max()))
+        # the controller's configuration: the goal it streamed last (at a guard stop, where the arm stopped)
+        self.q = q_stop if stopped else np.asarray(Q[-1], dtype=float).copy()
+        self.clock += played
+        if rec is not None and samples_q:
+            rec.motion(label, t0=t_before, times=np.asarray(samples_t), q=np.asarray(samples_q),
+                       blocks={b.name: np.repeat(b.T[None], len(samples_q), axis=0) for b in self.block_states()},
+                       stopped=stopped)  # fmt: skip
+        self.log.append(f"{label}: {played:.3f} s{' (guard stopped)' if stopped else ''}")
+        self._check_held(label)
+        self._sync_scene()
+        return Execution(duration=played, stopped=stopped, q_end=self.q.copy())
+
+    def _stopped_at(self, q_want: np.ndarray, meas: np.ndarray) -> np.ndarray:
+        """The configuration with ``q_want``'s tool orientation at the tool position of ``meas``."""
+        from rx200_opt import ik
+        from rx200_opt.errors import IKError
+
+        T = self.robot.fk(q_want)
+        T[:3, 3] = self.robot.fk(meas)[:3, 3]
+        try:
+            sols = ik.analytic(self.robot, T, q0=q_want)
+        except IKError:
+            return meas
+        return min((s.q for s in sols), key=lambda q: float(np.sum((q - q_want) ** 2)))
+
+    def contact_guard(self) -> Callable[[np.ndarray], bool]:
+        """The report's guarded-place rule on the elbow, as a guard for :meth:`execute`.
+
+        The returned guard remembers the elbow actuator's effort at its first call (the start of the
+        descent) and fires once the effort differs from it by more than :attr:`guard_threshold`.
+        """
+        elbow = self._act[2]
+        start: list[float] = []
+        threshold = self.guard_threshold
+
+        def guard(_q: np.ndarray) -> bool:
+            effort = float(self.data.actuator_force[elbow])
+            if not start:
+                start.append(effort)
+                return False
+            return abs(effort - start[0]) > threshold
+
+        return guard
+
+    def rider_contacts(self, Q: npt.ArrayLike, exclude: Iterable[str] = ()) -> None:
+        """No kinematic check of a carried column here: the physics decides (always None)."""
+        return None
+
+    # ------------------------------------------------------------------ gripper
+    def _touching(self) -> dict[str, set[int]]:
+        """For each block, the finger bodies it touches."""
+        out: dict[str, set[int]] = {}
+        d, m = self.data, self.model
+        for c in d.contact[: d.ncon]:
+            if c.dist > TOUCH:
+                continue
+            for g_block, g_other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                name = self._geom_block.get(int(g_block))
+                body = int(m.geom_bodyid[g_other])
+                if name is not None and body in self._finger_bodies:
+                    out.setdefault(name, set()).add(body)
+        return out
+
+    def _drive_fingers(self, target: float, until_stall: bool) -> None:
+        self.data.ctrl[self._grip_act] = target
+        n = self._substeps
+        dt = n * self.model.opt.timestep
+        t = 0.0
+        while t < GRIP_TIME:
+            self._step(n)
+            t += dt
+            speed = float(np.abs(self.data.qvel[self._finger_v]).max())
+            if (
+                t > 0.05
+                and speed < STALL_SPEED
+                and (until_stall or abs(self.data.qpos[self._finger_q[0]] - target) < 5e-4)
+            ):
+                break
+
+    def grasp(self, carry_column: bool = False) -> Grasp:
+        """Close the gripper, force-limited, until the fingers stall; the block between them is held by friction.
+
+        Args:
+            carry_column: The blocks standing on the grasped one ride along (task 5's column).
+
+        Returns:
+            The grasp: which block the fingers hold, and the opening they stalled at (``width``).
+
+        Raises:
+            TaskError: The gripper holds a block already, or the fingers closed on nothing (they
+                closed fully); the gripper is opened again then.
+        """
+        if self._held is not None:
+            raise TaskError(f"grasp: the gripper already holds {self._held!r}; release it first")
+        T_tool = self.tool_pose()
+        lower = float(self.model.jnt_range[self.model.joint(FINGER_JOINTS[0]).id][0])
+        self._drive_fingers(lower, until_stall=True)
+        width = self.finger_opening()
+        pinched = [n for n, bodies in self._touching().items() if len(bodies) == 2]
+        if not pinched or width < 2 * lower + 1e-3:
+            self._drive_fingers(self._open, until_stall=False)
+            x, y, z = T_tool[:3, 3]
+            raise TaskError(
+                f"grasp: the fingers closed on nothing at tool position ({x:.4f}, {y:.4f}, {z:.4f}) m "
+                f"(opening {width * 1e3:.1f} mm)"
+            )
+        name = min(pinched, key=lambda n: float(np.linalg.norm(self.block_pose(n)[:3, 3] - T_tool[:3, 3])))
+        before = self.scene.block(name)
+        T_tb = np.linalg.inv(self.tool_pose()) @ self.block_pose(name)
+        self._riders = tuple(self._column_on(name)) if carry_column else ()
+        self._held = name
+        self._payload = self._payload_of(name)
+        self.scene.attach(name, T_tb)
+        shift = float(np.linalg.norm(self.block_pose(name)[:2, 3] - np.asarray(before.position)[:2]))
+        yaw, _ = yaw_and_tilt(self.block_pose(name)[:3, :3])
+        turn = float(math.remainder(yaw - before.yaw, math.pi / 2))
+        self.log.append(f"grasp {name}: fingers stalled at {width * 1e3:.1f} mm")
+        if self.recorder is not None:
+            self.recorder.event("grasp", self.clock, block=name)
+        return Grasp(block=name, shift=shift, turn=turn, width=width)
+
+    def _payload_of(self, name: str) -> float:
+        """The mass the controller's model puts in the gripper: the block (and its column) [kg]."""
+        density = self.params.block_density
+        return sum(density * self._info[n][1] ** 3 for n in (name, *self._riders))
+
+    def _column_on(self, name: str) -> list[str]:
+        """The blocks standing on block ``name``, one on another, bottom first (from the physics)."""
+        out: list[str] = []
+        below = name
+        while True:
+            Tb = self.block_pose(below)
+            sb = self._info[below][1]
+            on = [
+                n
+                for n in self._blocks
+                if n not in out
+                and n != below
+                and n != name
+                and abs(self.block_pose(n)[2, 3] - self._info[n][1] / 2 - (Tb[2, 3] + sb / 2)) < 0.004
+                and np.linalg.norm(self.block_pose(n)[:2, 3] - Tb[:2, 3]) < sb / 2
+            ]
+            if not on:
+                return out
+            below = on[0]
+            out.append(below)
+
+    def _check_held(self, label: str) -> None:
+        name = self._held
+        if name is None:
+            return
+        if len(self._touching().get(name, ())) == 2:
+            return
+        self.dropped.append(name)
+        self._held, self._riders, self._payload = None, (), 0.0
+        T = self.block_pose(name)
+        yaw, _ = yaw_and_tilt(T[:3, :3])
+        self.scene.detach(self._scene_xyz(name, T[:3, 3]), yaw)
+        self._drive_fingers(self._open, until_stall=False)
+        self.settle()
+        raise TaskError(f"{label}: the block {name!r} slipped out of the fingers and fell")
+
+    def release(self) -> Settle:
+        """Open the gripper to the arm model's opening and let the blocks come to rest.
+
+        Returns:
+            Where the released block came to rest (from the physics, for the record).
+
+        Raises:
+            TaskError: The gripper holds nothing.
+        """
+        name = self._held
+        if name is None:
+            raise TaskError("release: the gripper holds no block")
+        z0 = float(self.block_pose(name)[2, 3])
+        self._drive_fingers(self._open, until_stall=False)
+        self._held, self._riders, self._payload = None, (), 0.0
+        self.data.ctrl[self._act] = self._command(self.measured_q())
+        T = self.block_pose(name)
+        yaw, _ = yaw_and_tilt(T[:3, :3])
+        self.scene.detach(self._scene_xyz(name, T[:3, 3]), yaw)
+        self.settle()
+        T = self.block_pose(name)
+        yaw, tilt = yaw_and_tilt(T[:3, :3])
+        tipped = tilt > UPRIGHT_TILT
+        if tipped:
+            self.tipped.append(name)
+        support = self._support_of(name)
+        self.log.append(f"release {name}: on {support}" + (" - TIPPED" if tipped else ""))
+        if self.recorder is not None:
+            self.recorder.event("release", self.clock, block=name)
+        return Settle(block=name, position=T[:3, 3].copy(), yaw=yaw, support=support, tipped=tipped,
+                      drop=z0 - float(T[2, 3]))  # fmt: skip
+
+    def _support_of(self, name: str) -> str:
+        T = self.block_pose(name)
+        size = self._info[name][1]
+        if T[2, 3] < size / 2 + 0.003:
+            return "board"
+        below = [
+            n for n in self._blocks
+            if n != name and np.linalg.norm(self.block_pose(n)[:2, 3] - T[:2, 3]) < size
+            and self.block_pose(n)[2, 3] < T[2, 3]
+        ]  # fmt: skip
+        return max(below, key=lambda n: self.block_pose(n)[2, 3]) if below else "board"
+
+    def knocked_over(self) -> list[str]:
+        """Blocks lying tilted more than 5 degrees now (from the physics)."""
+        return [s.name for s in self.block_states() if not s.held and yaw_and_tilt(s.T[:3, :3])[1] > UPRIGHT_TILT]
+
+
+def _footprint(s: BlockState) -> np.ndarray:
+    """The convex hull's corners (K, 2) of a block's shadow on the board (its 8 corners projected)."""
+    h = s.size / 2
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
+    pts = (signs * h) @ s.T[:3, :3].T + s.T[:3, 3]
+    return _hull(pts[:, :2])
+
+
+def _hull(p: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise) of 2-D points (monotone chain; 8 points, written here)."""
+    pts = sorted(map(tuple, np.round(p, 12)))
+
+    def half(points):
+        out: list[tuple[float, float]] = []
+        for q in points:
+            while (
+                len(out) >= 2
+                and (out[-1][0] - out[-2][0]) * (q[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0])
+                <= 0
+            ):
+                out.pop()
+            out.append(q)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _check_no_overlap(scene: Scene) -> None:
+    """Refuse a scene whose resting blocks overlap (MuJoCo would push them apart violently)."""
+    from rx200_opt.sim.base import _square_xy
+
+    blocks = list(scene.blocks.values())
+    for i, a in enumerate(blocks):
+        for b in blocks[i + 1 :]:
+            za, zb = a.position[2], b.position[2]
+            if abs(za - zb) >= (a.size + b.size) / 2 - 1e-4:
+                continue
+            if footprints_overlap(
+                _square_xy(a.position, a.yaw, a.size), _square_xy(b.position, b.yaw, b.size), eps=1e-4
+            ):
+                raise InputError(
+                    f"blocks {a.name!r} at {np.round(a.position, 4).tolist()} m and {b.name!r} at "
+                    f"{np.round(b.position, 4).tolist()} m overlap; move them apart before starting the physics"
+                )
+
+
+def make_world(kind: str, checker, q: npt.ArrayLike | None = None, params: SimParameters | None = None):
+    """A world by name: ``"mujoco"`` (:class:`MujocoWorld`) or ``"kinematic"`` (:class:`KinematicWorld`).
+
+    Raises:
+        InputError: Another name.
+    """
+    from rx200_opt.sim.kinematic import KinematicWorld
+
+    if kind == "mujoco":
+        return MujocoWorld(checker, q, params if params is not None else DEFAULT_PARAMETERS)
+    if kind == "kinematic":
+        return KinematicWorld(checker, q)
+    raise InputError(f"world must be 'mujoco' or 'kinematic', got {kind!r}")
