@@ -28,10 +28,36 @@ def _benchmarks_dir() -> Path:
 
 
 def _run_benchmark(args: argparse.Namespace) -> int:
+    if args.name == "sweep":
+        return _run_sweep(args.rest)
     script = _benchmarks_dir() / f"{args.name}.py"
     sys.argv = [str(script), *args.rest]
     runpy.run_path(str(script), run_name="__main__")
     return 0
+
+
+def sweep_parser() -> argparse.ArgumentParser:
+    """The parser of ``rx200-opt bench sweep``."""
+    p = argparse.ArgumentParser(
+        prog="rx200-opt bench sweep",
+        description="Run a parameter sweep of planners from a TOML file (see docs/planning.md): every planner "
+        "x parameter values x problem x run, each with its own seed from the sweep's; write OMPL's benchmark "
+        "log and database, a markdown table and plots per parameter to --out.",
+    )
+    p.add_argument("sweep", type=Path, help="the sweep file (TOML)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local", help="where cells run (default: local)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (local pool or Dask LocalCluster)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler, tcp://HOST:PORT (with --executor dask)")  # fmt: skip
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: sweep_NAME)")
+    p.add_argument("--resume", action="store_true", help="skip the cells already in --out")
+    return p
+
+
+def _run_sweep(argv: list[str]) -> int:
+    from rx200_opt.bench.run import main as sweep_main
+
+    return sweep_main(sweep_parser().parse_args(argv))
 
 
 def _run_task(args: argparse.Namespace) -> int:
@@ -205,7 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run benchmarks/NAME.py from the source checkout; it prints its tables and writes them "
         "under benchmarks/results/. Options after NAME go to the program (try NAME --help).",
     )
-    bench.add_argument("name", choices=BENCHMARKS)
+    bench.add_argument("name", choices=(*BENCHMARKS, "sweep"), help="a benchmark program, or 'sweep SWEEP.toml'")
     bench.add_argument("rest", nargs=argparse.REMAINDER, help="options for the benchmark program")
     bench.set_defaults(func=_run_benchmark)
     return parser

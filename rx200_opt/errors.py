@@ -164,3 +164,11 @@ class NoPathError(PlanningError):
     def __init__(self, message: str, stats: object) -> None:
         self.stats = stats
         super().__init__(message)
+
+
+class BenchmarkError(RX200Error):
+    """A benchmark or sweep that cannot run as given.
+
+    An unknown planner, parameter or problem set, a malformed sweep file, an unreachable scheduler:
+    the message names the key, the file or the address.
+    """

@@ -1,0 +1,94 @@
+"""One sweep cell, run: a ``plan()`` call on the cell's problem, turned into a flat record.
+
+:func:`run_cell` is what every executor runs (in-process, in a process pool or on a Dask worker);
+it needs only the cell (problems carry their world), so a remote worker needs nothing but an
+install of rx200-opt. Collision checkers are built once per world and process.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from rx200_opt.bench.problems import checker_for
+from rx200_opt.bench.sweep import Cell
+from rx200_opt.errors import NoPathError, PlanningError
+
+#: Record fields that depend only on the cell (not on the machine's speed) when the planner ends
+#: before its time limit: the executors' results are compared on these.
+DETERMINISTIC = ("solved", "raw_length", "length", "raw_waypoints", "waypoints", "plan_checks", "checks", "nodes")
+
+
+def run_cell(cell: Cell) -> dict:
+    """Run one cell and return its record (cell fields, parameters, results; lengths in [rad], times in [s])."""
+    checker = checker_for(cell.problem.world)
+    rec = {
+        "cell_id": cell.cell_id,
+        "config": cell.config,
+        "label": cell.label,
+        "planner": cell.planner,
+        "params": {k: v for k, v in cell.params},
+        "problem": cell.problem.name,
+        "set": cell.problem.set,
+        "split": cell.problem.split,
+        "run": cell.run,
+        "seed": cell.seed,
+        "time_limit": cell.time_limit,
+    }
+    t0 = time.perf_counter()
+    try:
+        path = plan(checker, cell.problem.start_array, cell.problem.goals_array, cell.planner, cell.time_limit,
+                    cell.seed, **cell.plan_kwargs())  # fmt: skip
+    except NoPathError as exc:
+        s = exc.stats
+        rec |= _failed(s.plan_time, s.time, s.plan_checks, s.collision_checks, s.nodes, s.plan_check_time)
+        return rec
+    except PlanningError:  # a path that failed plan()'s final dense re-check: a failure
+        elapsed = time.perf_counter() - t0
+        rec |= _failed(elapsed, elapsed, 0, 0, 0, 0.0) | {"rejected": True}
+        return rec
+    s = path.stats
+    rec |= {
+        "solved": True,
+        "plan_time": s.plan_time,
+        "smooth_time": s.smooth_time,
+        "time": s.time,
+        "plan_checks": s.plan_checks,
+        "checks": s.collision_checks,
+        "plan_check_time": s.plan_check_time,
+        "nodes": s.nodes,
+        "raw_length": s.raw_length,
+        "length": s.smoothed_length,
+        "raw_waypoints": s.raw_waypoints,
+        "waypoints": s.waypoints,
+    }
+    return rec
+
+
+def plan(*args, **kwargs):
+    """``rx200_opt.planning.plan``, imported on first use (workers import it once)."""
+    from rx200_opt.planning import plan as _plan
+
+    return _plan(*args, **kwargs)
+
+
+def _failed(plan_time, total, plan_checks, checks, nodes, check_time) -> dict:
+    return {
+        "solved": False,
+        "plan_time": plan_time,
+        "smooth_time": 0.0,
+        "time": total,
+        "plan_checks": plan_checks,
+        "checks": checks,
+        "plan_check_time": check_time,
+        "nodes": nodes,
+        "raw_length": math.nan,
+        "length": math.nan,
+        "raw_waypoints": 0,
+        "waypoints": 0,
+    }
+
+
+def run_cells(cells: list[Cell]) -> list[dict]:
+    """Run several cells in order in this process (a batch for an executor)."""
+    return [run_cell(c) for c in cells]
