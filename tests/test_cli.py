@@ -69,3 +69,15 @@ def test_demo_writes_its_outputs(tmp_path, capsys):
     traj = Trajectory.from_csv(csvs[0])
     assert traj.duration > 0
     assert json.loads((tmp_path / "task1.json").read_text())["success"] is True
+
+
+def test_bench_sweep_command_errors_name_the_key(tmp_path, capsys):
+    """`rx200-opt bench sweep` with an unknown problem set exits 2 naming it, writing nothing."""
+    from rx200_opt.cli import main
+
+    bad = tmp_path / "s.toml"
+    bad.write_text('[sweep]\nproblems = ["nowhere"]\n[[planner]]\nname = "rrt"\n')
+    assert main(["bench", "sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "BenchmarkError" in err and "'nowhere'" in err
+    assert not (tmp_path / "o").exists()

@@ -69,7 +69,7 @@ def log_planner_name(config: str, planner: str) -> str:
     base = f"geometric_{planner[5:]}" if planner.startswith("ompl:") else f"rx200_{planner}"
     label = config.split("[")[0]
     if label != planner:
-        base += f"_{label}"
+        base += f"_{label.split(':')[-1]}"
     return base + rest
 
 

@@ -201,10 +201,11 @@ def resolve(spec: str, key: str = "problems") -> list[BenchProblem]:
             level, seed = int(parts[1]), int(parts[2])
             if len(parts) != 3 or seed < 0:
                 raise ValueError(spec)
-            return list(_generated(level, seed))
         except (ValueError, IndexError):
             raise BenchmarkError(f"{key}: generator spec {spec!r} must be 'clutter:LEVEL:SEED' "
                                  "(LEVEL 1-4, SEED >= 0)") from None  # fmt: skip
+        try:
+            return list(_generated(level, seed))
         except RX200Error as exc:
             raise BenchmarkError(f"{key}: {spec!r}: {exc}") from exc
     if spec in sets:

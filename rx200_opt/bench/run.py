@@ -76,7 +76,7 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
 ) -> dict:
-    """Run the sweep file ``path`` and write its results to ``out``.
+    """Run the sweep file ``path`` (or a loaded :class:`~rx200_opt.bench.sweep.Sweep`) and write its results to ``out``.
 
     Returns:
         ``{"sweep": Sweep, "records": [...], "out": Path, "elapsed": s, "ran": n, "skipped": n}``.
@@ -85,7 +85,7 @@ def run_sweep(
         BenchmarkError: A bad sweep file or option, an unreachable scheduler, or an existing output
             folder with results and no ``resume`` (nothing is written in either case).
     """
-    sw = sweep_mod.load(path)
+    sw = path if isinstance(path, sweep_mod.Sweep) else sweep_mod.load(path)
     cells = sw.cells()
     out = Path(out) if out is not None else Path(f"sweep_{sw.name}")
     cells_dir = out / "cells"

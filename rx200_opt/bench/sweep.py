@@ -164,12 +164,16 @@ class Sweep:
     description: str = ""
 
     def cells(self) -> list[Cell]:
-        """Every cell, in a fixed order (block, configuration, problem, run)."""
+        """Every cell, interleaved: for each problem and run, every configuration in turn.
+
+        Executors start cells in this order, so a burst of machine load falls on every planner
+        configuration alike (the results themselves do not depend on the order).
+        """
         out = []
-        for block in self.blocks:
-            for params in block.configs():
-                for prob in self.problems:
-                    for run in range(self.runs):
+        for prob in self.problems:
+            for run in range(self.runs):
+                for block in self.blocks:
+                    for params in block.configs():
                         key = json.dumps(
                             [block.label, block.name, [list(p) for p in params], prob.name, prob.world, run,
                              self.time_limit],
