@@ -8,6 +8,7 @@ report's board frame.
 from rx200_opt import dynamics, ik, servos
 from rx200_opt.collision import CollisionChecker
 from rx200_opt.errors import (
+    BenchmarkError,
     CollisionError,
     ConvergenceError,
     DynamicsError,
@@ -36,6 +37,7 @@ from rx200_opt.timing import Limits, Trajectory, ValidationReport, Violation, ti
 from rx200_opt.world import Detector, World
 
 __all__ = [
+    "BenchmarkError",
     "Block",
     "CollisionChecker",
     "CollisionError",
