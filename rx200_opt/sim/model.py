@@ -8,8 +8,8 @@ a URDF cannot say:
   impratio, no-slip iterations);
 - each arm joint's servo from :mod:`rx200_opt.servos`: a position actuator with ``kp`` = the servo's
   stiffness and ``forcerange`` = +-its torque limit, and the joint's damping, armature and friction loss;
-- the gripper: one force-limited position actuator on ``left_finger``, ``right_finger`` tied to it by a
-  joint equality (the two are mirrored in the URDF, so equal joint values);
+- the gripper: one force-limited position actuator on the opening (a fixed tendon, the sum of the two
+  finger joints), the fingers tied by a stiff joint equality (mirrored in the URDF, so equal joint values);
 - contacts: the arm's geoms collide with the blocks and the board, not with each other (self-collision
   is the planner's concern, and the URDF's primitives overlap at the joints); the finger pads and the
   blocks get the condim and friction of the parameter table;
@@ -86,12 +86,16 @@ def build_spec(robot: Robot, scene: Scene, params: SimParameters) -> mujoco.MjSp
         for g in spec.body(link).geoms:
             g.condim = params.finger_condim
             g.friction = list(params.block_friction)
+            g.solref = [params.contact_timeconst, 1.0]
 
     for s in servos.arm_servos(stiffness_scale=params.stiffness_scale):
         j = spec.joint(s.joint)
         j.damping = [s.damping, 0.0, 0.0]  # linear term (MuJoCo 4: polynomial damping coefficients)
         j.armature = s.armature
         j.frictionloss = s.frictionloss
+        # MuJoCo's URDF import caps a joint's actuator force at the URDF effort; the servo's limit rules
+        j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.actfrcrange = [-s.torque_limit, s.torque_limit]
         a = spec.add_actuator(name=s.joint, target=s.joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.set_to_position(kp=s.stiffness)
         a.ctrllimited = False  # the compensated command may lie a little past the wanted pose
@@ -100,14 +104,23 @@ def build_spec(robot: Robot, scene: Scene, params: SimParameters) -> mujoco.MjSp
 
     left, right = FINGER_JOINTS
     for name in FINGER_JOINTS:
-        spec.joint(name).damping = [params.finger_damping, 0.0, 0.0]
-    a = spec.add_actuator(name=GRIPPER_ACTUATOR, target=left, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        j = spec.joint(name)
+        j.damping = [params.finger_damping, 0.0, 0.0]
+        j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.actfrcrange = [-params.grip_force, params.grip_force]
+    # the servo drives the opening (a tendon: the sum of the two finger joints), so each finger gets the
+    # same force; the equality keeps them mirrored, stiff, as the gripper's linkage does
+    t = spec.add_tendon(name=GRIPPER_ACTUATOR)
+    t.wrap_joint(left, 1.0)
+    t.wrap_joint(right, 1.0)
+    a = spec.add_actuator(name=GRIPPER_ACTUATOR, target=GRIPPER_ACTUATOR, trntype=mujoco.mjtTrn.mjTRN_TENDON)
     a.set_to_position(kp=params.finger_stiffness)
     a.forcelimited = True
     a.forcerange = [-params.grip_force, params.grip_force]
     eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=right, name2=left)
     eq.objtype = mujoco.mjtObj.mjOBJ_JOINT
     eq.data[:5] = [0.0, 1.0, 0.0, 0.0, 0.0]  # right = left
+    eq.solref = [2.5 * params.timestep, 1.0]  # as stiff as the step allows (MuJoCo: time constant >= 2 steps)
 
     b = scene.board
     board = spec.worldbody.add_geom(
@@ -141,6 +154,7 @@ def add_block(spec: mujoco.MjSpec, name: str, color: str, size: float, T: np.nda
     g.contype, g.conaffinity = ENV, ENV | ARM
     g.condim = params.block_condim
     g.friction = list(params.block_friction)
+    g.solref = [params.contact_timeconst, 1.0]
 
 
 def build_model(robot: Robot, scene: Scene, params: SimParameters) -> mujoco.MjModel:

@@ -132,7 +132,7 @@ class MujocoWorld:
         self.data.qpos[self._qadr] = q0
         self.data.qpos[self._finger_q] = self._open
         self.data.ctrl[self._act] = self._command(q0)
-        self.data.ctrl[self._grip_act] = self._open
+        self.data.ctrl[self._grip_act] = 2 * self._open
         mujoco.mj_forward(self.model, self.data)
         self.q = q0.copy()
         self.settle()
@@ -389,7 +389,8 @@ class MujocoWorld:
         return out
 
     def _drive_fingers(self, target: float, until_stall: bool) -> None:
-        self.data.ctrl[self._grip_act] = target
+        """Drive each finger to ``target`` [m] (half the opening): until it stalls, or until it is there."""
+        self.data.ctrl[self._grip_act] = 2 * target
         n = self._substeps
         dt = n * self.model.opt.timestep
         t = 0.0

@@ -23,13 +23,16 @@ block density          600 kg/m^3            wooden blocks [estimate], :data:`BL
 block friction         1.0 (slide)           wood on rubber-faced fingers and wood on wood [estimate]
 board friction         0.6                   wood on a laminated board [estimate]
 torsional / rolling    0.005 / 0.0001 m      MuJoCo's defaults scaled to a 25-38 mm block [estimate]
-finger grip force      10 N per finger       the gripper servo's force limit, XL430-W250 at the SDK's
-                                             partial pressure through the finger linkage [estimate]; 10 N
-                                             holds a 15-block column's weight 15x over with friction 1
+finger grip force      5 N per finger        the gripper servo's force limit at the fingers (XL430-W250 at
+                                             the SDK's partial pressure through the linkage) [estimate]; it
+                                             holds a 4-block column (130 g) 7x over with friction 1
 finger stiffness       2000 N/m              the gripper servo's position loop at the fingers [estimate]:
                                              saturates at 5 mm of error, so it stalls on a block at the
                                              force limit
 finger damping         20 N s/m              closes the 30 mm stroke in about 0.3 s [estimate]
+contact time constant  0.004 s               block and finger contacts (MuJoCo solref): the default 0.02 s
+                                             lets a 5 N pinch sink 1 mm into a 33 g block and creep; 2 steps
+                                             is the stiffest MuJoCo allows
 guard threshold        200 current units     the report's place rule: the elbow's present current 200 units
                                              above its value at the descent's start; 200 x 2.69 mA x
                                              (4.1 N m / 2.3 A) = 0.96 N m on the elbow
@@ -65,6 +68,7 @@ class SimParameters:
         board_friction: Sliding, torsional, rolling friction of the board.
         grip_force: Force limit of the gripper at each finger [N].
         finger_stiffness: Gain of the gripper's position loop at the fingers [N/m].
+        contact_timeconst: Time constant of the blocks' and fingers' contacts (MuJoCo ``solref[0]``) [s].
         finger_damping: Damping of each finger joint [N s/m].
         guard_units: The guarded place's threshold in present-current units of the elbow servo.
         rest_speed: Largest speed of a block at rest [m/s].
@@ -85,10 +89,11 @@ class SimParameters:
     block_density: float = BLOCK_DENSITY
     block_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     board_friction: tuple[float, float, float] = (0.6, 0.005, 0.0001)
-    grip_force: float = 20.0
+    grip_force: float = 5.0
     finger_stiffness: float = 2000.0
+    contact_timeconst: float = 0.004
     finger_damping: float = 20.0
-    guard_units: float = 50.0
+    guard_units: float = 200.0
     rest_speed: float = 0.001
     rest_spin: float = 0.02
     settle_limit: float = 3.0

@@ -43,9 +43,10 @@ GUARD_OVERTRAVEL = 0.02
 
 #: How far below the expected contact the guarded descent's goal goes in a physical world [m]: the
 #: arm stops on the support while its goal goes on down, and the servos' compliance turns that gap into
-#: the effort the guard waits for (about 18 mm for the report's 0.96 N m on the elbow, estimated
-#: stiffness); the fingers never get there, the block holds them up.
-PRESS_OVERTRAVEL = 0.035
+#: the effort the guard waits for. With the servo table's stiffness the elbow's effort rises by the
+#: report's 200 units (0.96 N m) about 25 mm below a top-down contact (the shoulder takes most of the
+#: press): measured in MuJoCo; the fingers never get there, the block holds them up.
+PRESS_OVERTRAVEL = 0.06
 
 #: A grasp whose fingers stall at an opening this far from the detected block's size is refused [m]:
 #: they closed on something else (another block, a block's corner).
