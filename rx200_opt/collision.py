@@ -618,6 +618,72 @@ class CollisionChecker:
                 best, pair = d, (self._display(self._pairs[k, 0]), self._display(self._pairs[k, 1]))
         return float(best), pair
 
+    def clearances(
+        self, q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The checked pairs closer than ``within`` at ``q``: signed distances and their joint gradients.
+
+        For trajectory optimisation: the distance of a pair, linearised in the joints, is
+        ``d(q + dq) ~ d + g . dq`` with ``g = n^T (J_b(p_b) - J_a(p_a))``, coal's closest points
+        ``p_a``, ``p_b`` and normal ``n`` (from ``a`` to ``b``) and Pinocchio's world-aligned point
+        Jacobians of the joints carrying them (the board and resting blocks do not move). Joint
+        limits and the margin are not part of it.
+
+        Args:
+            q: Configuration (5,) [rad].
+            within: Report the pairs whose signed distance is below this [m].
+            pairs: Indices of the pairs to compute (into :meth:`checked_pairs`'s model order, as
+                returned here; inactive ones are skipped), about 0.6 us each; None for every active
+                pair (about 150 us at 20 blocks: screen with a broadphase check first).
+
+        Returns:
+            ``(d, G, idx)``: distances (k,) [m], gradients (k, 5) [m/rad] and the pairs' indices
+            (k,); :meth:`pair_names` names them.
+        """
+        q = self._one(q)
+        within = float(within)
+        self._sync()
+        model, data, gm, gd = self._model, self._data, self._gm, self._gd_narrow
+        if pairs is None:
+            pin.computeDistances(model, data, gm, gd, q)
+            results = gd.distanceResults
+            idx = np.flatnonzero(self._active)
+            res = [results[int(k)] for k in idx]
+        else:
+            idx = np.asarray(pairs, dtype=np.intp).reshape(-1)
+            idx = idx[self._active[idx]]
+            pin.updateGeometryPlacements(model, data, gm, gd, q)
+            res = [pin.computeDistance(gm, gd, int(k)) for k in idx]
+        d = np.fromiter((r.min_distance for r in res), dtype=np.float64, count=len(res))
+        near = np.flatnonzero(d < within)
+        G = np.zeros((near.size, self._nq))
+        if near.size:
+            pin.computeJointJacobians(model, data, q)
+        jacobians: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+        def point_jacobian(joint: int, p: np.ndarray) -> np.ndarray:
+            if joint == 0:
+                return np.zeros((3, self._nq))
+            if joint not in jacobians:
+                J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                jacobians[joint] = (J, data.oMi[joint].translation.copy())
+            J, o = jacobians[joint]
+            r = p - o  # v_p = v_o + w x r = v_o - [r]x w
+            return J[:3] - np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]) @ J[3:]
+
+        for i, m in enumerate(near.tolist()):
+            r = res[m]
+            a, b = (int(x) for x in self._pairs[idx[m]])
+            ja, jb = gm.geometryObjects[a].parentJoint, gm.geometryObjects[b].parentJoint
+            n = np.asarray(r.normal, dtype=np.float64)
+            G[i] = n @ (point_jacobian(jb, r.getNearestPoint2()) - point_jacobian(ja, r.getNearestPoint1()))
+        return d[near], G, idx[near]
+
+    def pair_names(self, idx: npt.ArrayLike) -> list[tuple[str, str]]:
+        """The names of pairs by index (as :meth:`clearances` returns them)."""
+        self._sync()
+        return [(self._display(int(self._pairs[k, 0])), self._display(int(self._pairs[k, 1]))) for k in np.ravel(idx)]
+
     def contacts(self, q: npt.ArrayLike) -> list[tuple[str, str]]:
         """The named pairs in collision at ``q`` (closer than the margin), for error messages.
 

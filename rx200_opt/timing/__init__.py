@@ -10,8 +10,11 @@ proves the result: every :class:`Trajectory` that :func:`time_path` returns has 
 Modules: :mod:`~rx200_opt.timing.limits` (:class:`Limits`), :mod:`~rx200_opt.timing.trajectory`
 (:class:`Trajectory`), :mod:`~rx200_opt.timing.validation` (:func:`validate`),
 :mod:`~rx200_opt.timing.torques` (the servos' torques and a carried column's acceleration, sampled),
-:mod:`~rx200_opt.timing.methods` (:func:`time_path` and its three methods: ``"rest"``,
-``"blended"``, ``"fixed"``), :mod:`~rx200_opt.timing.blend` (the blend search),
+:mod:`~rx200_opt.timing.methods` (:func:`time_path` and its four methods: ``"optimal"``,
+``"rest"``, ``"blended"``, ``"fixed"``), :mod:`~rx200_opt.timing.optimal` (the trajectory
+optimiser: B-spline control points and duration by SQP, collision-aware),
+:mod:`~rx200_opt.timing.bspline` (uniform cubic B-splines as constant-jerk intervals),
+:mod:`~rx200_opt.timing.blend` (the blend search),
 :mod:`~rx200_opt.timing.ruckig_segments` (ruckig's solver, its trajectories as constant-jerk
 segments) and :mod:`~rx200_opt.timing.pieces` (their compiled kernels).
 """
@@ -26,6 +29,10 @@ from rx200_opt.timing.methods import SDK_ACCEL_TIME as SDK_ACCEL_TIME
 from rx200_opt.timing.methods import SDK_MOVING_TIME as SDK_MOVING_TIME
 from rx200_opt.timing.methods import Method as Method
 from rx200_opt.timing.methods import time_path
+from rx200_opt.timing.optimal import KeepToolTilt as KeepToolTilt
+from rx200_opt.timing.optimal import LinearisedConstraint as LinearisedConstraint
+from rx200_opt.timing.optimal import OptimiserError as OptimiserError
+from rx200_opt.timing.optimal import StraightToolLine as StraightToolLine
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import (
     COLLISION_STEP,

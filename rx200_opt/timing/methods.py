@@ -25,6 +25,8 @@ segment that breaks them is slowed by a time scaling, a blend is reduced first.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import fields
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -33,6 +35,7 @@ from rx200_opt.errors import InputError
 from rx200_opt.robot import Robot, as_configurations, as_scalar
 from rx200_opt.timing.blend import _time_blended
 from rx200_opt.timing.limits import Limits, _with_bounds
+from rx200_opt.timing.optimal import OptimiserError, optimise
 from rx200_opt.timing.ruckig_segments import _assemble, _rest_segment, _Ruckig, _standstill
 from rx200_opt.timing.torques import _feasible
 from rx200_opt.timing.trajectory import Trajectory
@@ -47,8 +50,8 @@ __all__ = ["SDK_ACCEL_TIME", "SDK_MOVING_TIME", "Method", "time_path"]
 SDK_MOVING_TIME = 2.0
 SDK_ACCEL_TIME = 0.3
 
-Method = Literal["blended", "rest", "fixed"]
-_METHODS = ("blended", "rest", "fixed")
+Method = Literal["optimal", "blended", "rest", "fixed"]
+_METHODS = ("optimal", "blended", "rest", "fixed")
 
 
 def _as_waypoints(path_or_waypoints: Any, n: int) -> np.ndarray:
@@ -75,6 +78,7 @@ def time_path(
     accel_time: float = SDK_ACCEL_TIME,
     validate_result: bool = True,
     payload: Any = None,
+    constraints: Sequence[Any] = (),
 ) -> Trajectory:
     """Time a joint-space path: the fastest jerk-limited motion through its waypoints.
 
@@ -83,8 +87,10 @@ def time_path(
             of waypoints [rad], K >= 2; the straight segments between them must be the checked ones.
             Consecutive duplicates are dropped.
         limits: Kinematic limits; None for :meth:`~rx200_opt.timing.limits.Limits.default` of the robot.
-        method: "blended" (pass through the waypoints), "rest" (stop at each) or "fixed" (the SDK's
-            hand-set moving_time / accel_time per waypoint). See :mod:`rx200_opt.timing.methods`.
+        method: "optimal" (the optimiser shapes and times the path together, seeded from it; see
+            :mod:`rx200_opt.timing.optimal`), "blended" (pass through the waypoints), "rest" (stop
+            at each) or "fixed" (the SDK's hand-set moving_time / accel_time per waypoint). See
+            :mod:`rx200_opt.timing.methods`.
         checker: Collision checker for the blended corridor and the validation (with the checker's
             margin); None to check limits only.
         robot: The robot (for default limits and joint range) when there is no checker; default
@@ -93,12 +99,21 @@ def time_path(
         accel_time: ``fixed`` only: velocity ramp time per waypoint [s] (SDK default 0.3 s).
         validate_result: Validate before returning (default). Turn off only to time the timing
             itself; the result is then unchecked (its torques are still kept within ``limits.dynamics``).
+            ``optimal`` always validates (it chooses among its iterates by it).
         payload: The body in the gripper (a :class:`~rx200_opt.dynamics.Payload` or a mass [kg]),
             replacing the payload of ``limits`` (:meth:`~rx200_opt.timing.limits.Limits.with_payload`);
             None keeps ``limits`` as they are (the defaults check torques with no payload).
+        constraints: ``optimal`` only: task constraints
+            (:class:`~rx200_opt.timing.optimal.KeepToolTilt`,
+            :class:`~rx200_opt.timing.optimal.StraightToolLine`, any
+            :class:`~rx200_opt.timing.optimal.LinearisedConstraint`). Where the optimiser finds no
+            valid trajectory it falls back to ``blended`` through the waypoints (which does not
+            enforce them: check ``traj.stats["fallback"]``).
 
     Returns:
         The trajectory; it has passed :func:`~rx200_opt.timing.validation.validate` with ``checker`` and ``limits``.
+        For ``optimal``, ``traj.stats`` tells the optimiser's iterations, or ``"fallback"`` (the
+        reason) when it returned the blended timing instead.
 
     Raises:
         InputError: Bad waypoints (shape, non-finite, outside the joint range), method, limits or
@@ -143,6 +158,8 @@ def time_path(
             limits.dynamics.check_static(W[0])
     else:
         solver = _Ruckig.for_limits(limits)
+        if method == "optimal":
+            return _time_optimal(solver, W, checker, limits, lower, upper, tuple(constraints), rob)
         if method == "fixed":
             traj = _time_fixed(solver, W, limits, float(moving_time), float(accel_time))
         elif method == "rest":
@@ -153,6 +170,43 @@ def time_path(
     if validate_result:
         validate(traj, checker, _with_bounds(limits, lower, upper), raise_on_violation=True)
     return traj
+
+
+def _time_optimal(
+    solver: _Ruckig,
+    W: np.ndarray,
+    checker: CollisionChecker | None,
+    limits: Limits,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    constraints: tuple[Any, ...],
+    robot: Robot,
+) -> Trajectory:
+    """The optimiser seeded from the blended timing of the path; the faster of the two, validated.
+
+    The blended timing is the seed and the fallback: the optimiser's trajectory is returned where
+    it is valid and faster, the blended one otherwise, with ``stats`` saying which and why.
+    """
+    blended = _time_blended(solver, W, checker, limits, lower, upper, True)
+    stats: dict[str, Any] = {"blended_duration": blended.duration}
+    try:
+        traj = optimise(blended, limits, checker, lower, upper, constraints, robot)
+    except OptimiserError as exc:
+        stats["fallback"] = str(exc)
+    else:
+        stats.update(traj.stats)
+        if traj.duration <= blended.duration or constraints:
+            return _with_stats(traj, stats)
+        stats["fallback"] = (
+            f"the optimiser's trajectory ({traj.duration:.4f} s) is slower than the blended one "
+            f"({blended.duration:.4f} s)"
+        )
+    stats["requested"] = "optimal"
+    return _with_stats(blended, stats)
+
+
+def _with_stats(traj: Trajectory, stats: dict[str, Any]) -> Trajectory:
+    return Trajectory._trusted(*(getattr(traj, f.name) for f in fields(Trajectory) if f.name != "stats"), stats)
 
 
 def _time_rest(solver: _Ruckig, W: np.ndarray) -> Trajectory:

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -43,8 +45,14 @@ class Trajectory:
         waypoint_times: When each waypoint is passed (K,) [s].
         waypoint_velocities: The velocity at each waypoint (K, n) [rad/s] (zero at the ends, and
             everywhere for ``rest`` and ``fixed``).
-        method: How the trajectory was timed: "blended", "rest", "fixed" (or what a file said).
+        method: How the trajectory was timed: "optimal", "blended", "rest", "fixed" (or what a file
+            said). An ``optimal`` trajectory's waypoints are its B-spline's knots (one segment per
+            span), not the planner's.
         joint_names: The joints, in order.
+        stats: What the timing method reports (read-only; not written to CSV files): for
+            ``method="optimal"`` the optimiser's iterations and durations, and, when it fell back
+            to the blended timing, ``"fallback"`` with the reason (the trajectory's ``method`` is
+            then ``"blended"``).
 
     Raises:
         InputError: Inconsistent shapes or non-finite values.
@@ -61,6 +69,7 @@ class Trajectory:
     waypoint_velocities: np.ndarray
     method: str = "blended"
     joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+    stats: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("knots", "position", "velocity", "acceleration", "jerk", "waypoints", "waypoint_times",
@@ -71,6 +80,7 @@ class Trajectory:
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "segment", _readonly(self.segment, np.int64))
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
+        object.__setattr__(self, "stats", MappingProxyType(dict(self.stats)))
         n = len(self.joint_names)
         M = self.knots.shape[0] - 1
         if self.knots.ndim != 1 or M < 1:
@@ -97,10 +107,13 @@ class Trajectory:
         short path). Each array must be new (it is frozen in place, not copied).
         """
         traj = object.__new__(cls)
+        if len(values) < len(_TRAJECTORY_FIELDS):  # the stats are optional
+            values = (*values, {})
         for f, value in zip(_TRAJECTORY_FIELDS, values, strict=True):
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             object.__setattr__(traj, f, value)
+        object.__setattr__(traj, "stats", MappingProxyType(dict(traj.stats)))
         return traj
 
     # -- queries ---------------------------------------------------------------------------------

@@ -1,0 +1,726 @@
+"""The trajectory optimiser: collision-aware, time-optimal, jerk-limited B-spline trajectories by SQP.
+
+:func:`optimise` shapes and times a path together. The decision variables are the control points
+of a uniform cubic B-spline (:mod:`rx200_opt.timing.bspline`) with ``N`` spans and its span
+duration ``h`` (the duration is ``N h``); three equal control points at each end make the start and
+the goal rests. Each iteration solves one quadratic programme (sequential convex programming):
+
+- objective: the duration ``N h``, a small smoothness term (the squared second differences of the
+  control points, relative to the seed's) and a proximal term that keeps the step small;
+- joint range: bounds on the control points (the curve lies in their convex hull);
+- velocity ``|P_{k+1} - P_k| <= v h`` (linear in ``(P, h)``, the hull of the velocity curve);
+  acceleration ``|Delta^2 P| <= a h^2`` and jerk ``|Delta^3 P| <= j h^3`` (exact at the knots), with
+  ``h^2`` and ``h^3`` replaced by their tangents at the current ``h``. Both are convex, so the
+  tangents lie below them: every solution of the programme is within the true limits (an inner
+  convex approximation), and the limits hold without a line search;
+- collisions: the signed distances of the pairs within :data:`ACTIVATION` of each other at the
+  current iterate (coal, through :meth:`~rx200_opt.collision.CollisionChecker.clearances`), with
+  their gradients from Pinocchio's Jacobians, linearised at samples along the spline
+  (``d + g . (q(P) - q_k) >= margin + BUFFER``), softened by one shared slack with a large weight
+  so that the programme is always feasible;
+- task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`) and any other
+  :class:`LinearisedConstraint` (the hook for torque limits with a payload): rows linear in the
+  variables, re-linearised every iteration;
+- a trust region on the control points.
+
+The seed is the planner's path timed rest to rest (its straight, checked segments), fitted by
+least squares. An iterate counts as collision-free when every sample along it clears the margin;
+the fastest such iterate is rescaled in time so that the limits hold exactly (the programme's
+solver tolerance aside), converted exactly to a :class:`~rx200_opt.timing.trajectory.Trajectory`
+(piecewise constant jerk) and validated. Whatever fails raises :class:`OptimiserError`; the caller
+(:func:`~rx200_opt.timing.methods.time_path`) then falls back to the blended timing and says so in
+the trajectory's ``stats``.
+
+The quadratic programmes are solved with PIQP's sparse proximal interior-point solver
+(``docs/timing.md`` says why).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+import piqp
+from scipy import sparse
+
+from rx200_opt.errors import InputError, TrajectoryError
+from rx200_opt.robot import Robot
+from rx200_opt.timing import bspline
+from rx200_opt.timing.limits import Limits
+from rx200_opt.timing.trajectory import Trajectory
+from rx200_opt.timing.validation import validate
+
+if TYPE_CHECKING:
+    from rx200_opt.collision import CollisionChecker
+
+__all__ = [
+    "ACTIVATION",
+    "BUFFER",
+    "MAX_ITERATIONS",
+    "SPAN_TIME",
+    "KeepToolTilt",
+    "LinearisedConstraint",
+    "OptimiserError",
+    "SplineIterate",
+    "StraightToolLine",
+    "optimise",
+]
+
+#: Span duration of the seed spline [s]: the seed's duration over this gives the number of spans.
+SPAN_TIME = 0.06
+#: Fewest and most spans.
+MIN_SPANS, MAX_SPANS = 6, 32
+#: Pairs closer than this [m] at a sample enter the programme as linearised distance constraints.
+ACTIVATION = 0.03
+#: Clearance asked for beyond the checker's margin at the samples [m] (samples are coarser than
+#: the validation's, and the distances are linearised).
+BUFFER = 0.0015
+#: Largest joint motion between two collision samples along the spline [rad] (the validation
+#: samples at 0.005 rad).
+SAMPLE_STEP = 0.012
+#: Near samples per span at which the pairs' distances are computed (one row per pair and span).
+ROWS_PER_SPAN = 2
+#: Limit rows used to at least this fraction of their bound at the iterate enter the programme
+#: at first (the others join when the solution breaks them).
+LIMIT_SCREEN = 0.3
+#: Trust region on the control points per iteration [rad], and its bounds.
+TRUST_REGION, MIN_TRUST_REGION = 0.25, 0.01
+#: Iterations at most.
+MAX_ITERATIONS = 14
+#: Stop when an iteration shortens the duration by less than this fraction.
+TOLERANCE = 2e-3
+#: Weight of the smoothness term, relative to the seed's duration.
+SMOOTHNESS = 0.01
+#: Weight of the proximal term [s / rad^2].
+PROXIMAL = 0.02
+#: Tolerance of the quadratic programmes (PIQP's absolute tolerance; the limits are made exact
+#: afterwards by a time scaling, the collisions are checked).
+QP_TOLERANCE = 1e-7
+#: Weight of the collision slack [s / m].
+SLACK_WEIGHT = 1e3
+
+
+class OptimiserError(TrajectoryError):
+    """The optimiser found no valid trajectory (:func:`~rx200_opt.timing.methods.time_path` then falls back)."""
+
+
+@dataclass
+class SplineIterate:
+    """The current iterate of the optimiser, for constraints to linearise at.
+
+    The variables ``x`` of the programme are the free control points ``P[3:N]`` (row by row, the
+    joints of one control point together) and then ``h``: ``x = (P_3, .., P_{N-1}, h)``.
+
+    Attributes:
+        P: All control points (N+3, n) [rad] (the first and last three fixed: the rests).
+        h: Span duration [s].
+        robot: The robot.
+    """
+
+    P: np.ndarray
+    h: float
+    robot: Robot
+
+    @property
+    def N(self) -> int:
+        """Number of spans."""
+        return self.P.shape[0] - 3
+
+    @property
+    def n_variables(self) -> int:
+        """Number of variables of the programme: the free control points and ``h``."""
+        return (self.N - 3) * self.P.shape[1] + 1
+
+    def sample_times(self, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """Samples along the spline at most about ``step`` of joint motion apart: spans (S,) and local u (S,)."""
+        P, N = self.P, self.N
+        # the motion of a span is at most its control points' spread (convex hull)
+        spread = np.stack([np.ptp(P[i : i + 4], axis=0).max() for i in range(N)])
+        counts = np.maximum(1, np.ceil(spread / step).astype(int))
+        spans = np.repeat(np.arange(N), counts)
+        u = np.concatenate([np.arange(c) / c for c in counts])
+        spans = np.append(spans, N - 1)
+        u = np.append(u, 1.0)
+        return spans, u
+
+    def positions(self, spans: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Configurations (S, n) [rad] at the samples."""
+        B = bspline.basis(u)
+        idx = spans[:, None] + np.arange(4)[None, :]
+        return np.einsum("sr,srj->sj", B, self.P[idx])
+
+    def position_map(self, spans: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q = M x + c`` at the samples: M (S, n, n_variables) and c (S, n) (no dependence on h)."""
+        N, n = self.N, self.P.shape[1]
+        S = len(spans)
+        B = bspline.basis(u)  # (S, 4)
+        k = spans[:, None] + np.arange(4)[None, :]  # control point of each basis function
+        free = (k >= 3) & (k <= N - 1)
+        c = np.einsum("sr,srj->sj", np.where(free, 0.0, B), self.P[k])
+        M = np.zeros((S, n, self.n_variables))
+        s_idx, r_idx = np.nonzero(free)
+        cols = (k[s_idx, r_idx] - 3) * n
+        for j in range(n):
+            M[s_idx, j, cols + j] = B[s_idx, r_idx]
+        return M, c
+
+
+class LinearisedConstraint(Protocol):
+    """A constraint the optimiser re-linearises at each iterate: rows ``lo <= A x <= hi``.
+
+    ``x`` is the programme's variable vector (:class:`SplineIterate`); the rows must hold at the
+    solution, and the optimiser checks :meth:`satisfied` on the final trajectory (a constraint that
+    fails there makes the optimiser fail, hence fall back). Torque limits with a payload fit here:
+    linearise ``tau(q, qd, qdd)`` at samples, with ``qd = D1 P / h`` and ``qdd = D2 P / h^2``.
+    """
+
+    def rows(self, it: SplineIterate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A (r, n_variables), lo (r,), hi (r,))`` at the iterate."""
+        ...
+
+    def satisfied(self, traj: Trajectory) -> str | None:
+        """None if the trajectory satisfies the constraint, else what is wrong."""
+        ...
+
+
+def _tilt_axes(robot: Robot) -> tuple[np.ndarray, int]:
+    """The joint weights whose sum is the tool's pitch (the parallel pitch axes), and the roll joint."""
+    # shoulder, elbow and wrist_angle turn about one horizontal axis (the waist turns it): the
+    # tool's pitch is their signed sum; wrist_rotate turns about the tool's own axis
+    q = np.zeros(robot.nq)
+    J = robot.jacobian(q)[3:]  # angular rows, world frame
+    y = J[:, 1] / np.linalg.norm(J[:, 1])
+    weights = np.array([0.0] + [float(np.sign(J[:, k] @ y)) for k in range(1, robot.nq - 1)] + [0.0])
+    return weights, robot.nq - 1
+
+
+@dataclass(frozen=True)
+class KeepToolTilt:
+    """Keep the tool's pitch and roll (its tilt in the world) while carrying: only the yaw may change.
+
+    On the RX-200 the tool's orientation is ``Rz(waist) Ry(pitch) Rx(wrist_rotate)`` with the pitch
+    the signed sum of shoulder, elbow and wrist_angle: the pitch is linear in the joints, and so is
+    the roll away from a vertical tool axis. So the constraint is linear in the control points and,
+    by the convex hull, holds exactly along the whole spline: the pitch sum of every control point
+    equals the start's, and (unless the tool points straight up or down, where wrist_rotate only
+    yaws the tool) wrist_rotate stays put.
+
+    Attributes:
+        tolerance: Largest change of pitch (and roll) allowed [rad].
+    """
+
+    tolerance: float = 1e-9
+
+    def _parts(self, it: SplineIterate) -> tuple[np.ndarray, float, bool]:
+        w, _ = _tilt_axes(it.robot)
+        pitch0 = float(w @ it.P[0])
+        vertical = abs(math.cos(pitch0)) < 1e-6
+        return w, pitch0, vertical
+
+    def rows(self, it: SplineIterate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Equalities on every free control point: its pitch sum (and roll) is the start's."""
+        w, pitch0, vertical = self._parts(it)
+        n, F = it.P.shape[1], it.N - 3
+        rows = []
+        for m in range(F):
+            a = np.zeros(it.n_variables)
+            a[m * n : (m + 1) * n] = w
+            rows.append((a, pitch0))
+            if not vertical:
+                a = np.zeros(it.n_variables)
+                a[m * n + n - 1] = 1.0
+                rows.append((a, float(it.P[0, -1])))
+        A = np.array([r[0] for r in rows]).reshape(-1, it.n_variables)
+        b = np.array([r[1] for r in rows])
+        return A, b - self.tolerance / 2, b + self.tolerance / 2
+
+    def check_ends(self, robot: Robot, q0: np.ndarray, q1: np.ndarray) -> None:
+        """Raise InputError when the goal's tilt differs from the start's (no such motion exists)."""
+        w, _ = _tilt_axes(robot)
+        p0, p1 = float(w @ q0), float(w @ q1)
+        if abs(p0 - p1) > 1e-6 or (abs(math.cos(p0)) >= 1e-6 and abs(q0[-1] - q1[-1]) > 1e-6):
+            raise InputError(
+                f"KeepToolTilt: the goal's tool pitch {p1:.6f} rad (roll {q1[-1]:.6f}) differs from the start's "
+                f"{p0:.6f} rad (roll {q0[-1]:.6f}); carry to a goal of the same tilt or drop the constraint"
+            )
+
+    def satisfied(self, traj: Trajectory) -> str | None:
+        """Always None: linear in the control points, the constraint holds along the whole curve."""
+        return None
+
+
+@dataclass(frozen=True)
+class StraightToolLine:
+    """Keep the tool point (``ee_grasp``) within ``tolerance`` of the segment from its start to its goal.
+
+    Linearised at samples along the spline with the tool's position Jacobian: the two components of
+    the tool's offset from the line across it stay within 0.7 ``tolerance`` at the samples; the
+    final trajectory is checked at 1 ms (:meth:`satisfied`).
+
+    Attributes:
+        tolerance: Largest distance of the tool from the line [m].
+    """
+
+    tolerance: float = 0.0005
+
+    def rows(self, it: SplineIterate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tool's offset across the line, linearised at samples, within 0.7 ``tolerance``."""
+        robot = it.robot
+        p0 = robot.fk(it.P[0])[:3, 3]
+        p1 = robot.fk(it.P[-1])[:3, 3]
+        d = p1 - p0
+        d = d / max(np.linalg.norm(d), 1e-12)
+        e1 = np.cross(d, [0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.cross(d, [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(d, e1)
+        E = np.stack((e1, e2))
+        spans, u = it.sample_times(4 * SAMPLE_STEP)
+        Q = it.positions(spans, u)
+        M, c = it.position_map(spans, u)
+        A, lo, hi = [], [], []
+        tol = 0.7 * self.tolerance
+        for s in range(len(spans)):
+            T = robot.fk(Q[s])
+            Jp = robot.jacobian(Q[s])[:3]
+            # e . (p + Jp (q(x) - q_s) - p0) within +-tol
+            off = E @ (T[:3, 3] - p0) - E @ Jp @ Q[s]
+            G = E @ Jp  # (2, n)
+            row = G @ M[s]
+            const = off + G @ c[s]
+            A.append(row)
+            lo.append(-tol - const)
+            hi.append(tol - const)
+        return np.vstack(A), np.concatenate(lo), np.concatenate(hi)
+
+    def deviation(self, robot: Robot, traj: Trajectory) -> float:
+        """Largest distance of the tool from the line over 1 ms samples [m]."""
+        t = np.linspace(0.0, traj.duration, max(2, math.ceil(traj.duration / 1e-3) + 1))
+        Q = traj.sample(t)[0]
+        p = robot.fk(Q).reshape(-1, 4, 4)[:, :3, 3]
+        p0, p1 = p[0], p[-1]
+        d = p1 - p0
+        s = np.clip((p - p0) @ d / max(d @ d, 1e-18), 0.0, 1.0)
+        return float(np.linalg.norm(p - (p0 + s[:, None] * d), axis=1).max())
+
+    def satisfied(self, traj: Trajectory) -> str | None:
+        """Always None here: :func:`optimise` checks :meth:`deviation` with the robot."""
+        return None
+
+
+# ------------------------------------------------------------------------------------------------
+# the programme
+# ------------------------------------------------------------------------------------------------
+
+
+def _fit(seed: Trajectory, N: int) -> np.ndarray:
+    """Control points (N+3, n) of the spline closest (least squares) to the seed, rests at both ends."""
+    T = seed.duration
+    h = T / N
+    t = np.linspace(0.0, T, 6 * N + 1)
+    Q = seed.sample(t)[0]
+    spans = np.minimum((t / h).astype(int), N - 1)
+    u = t / h - spans
+    B = np.zeros((len(t), N + 3))
+    b = bspline.basis(u)
+    for r in range(4):
+        np.add.at(B, (np.arange(len(t)), spans + r), b[:, r])
+    q0, q1 = seed.waypoints[0], seed.waypoints[-1]
+    rhs = Q - B[:, :3].sum(axis=1)[:, None] * q0 - B[:, N:].sum(axis=1)[:, None] * q1
+    X, *_ = np.linalg.lstsq(B[:, 3:N], rhs, rcond=None)
+    return np.vstack((np.tile(q0, (3, 1)), X, np.tile(q1, (3, 1))))
+
+
+class _Programme:
+    """The fixed parts of the quadratic programme for ``N`` spans and ``n`` joints."""
+
+    def __init__(self, N: int, n: int, q0: np.ndarray, q1: np.ndarray, limits: Limits, smooth_scale: float,
+                 T_seed: float) -> None:  # fmt: skip
+        self.N, self.n = N, n
+        F = N - 3
+        self.F = F
+        self.nx = F * n + 1
+        # selection of the free points in the full sequence, and the fixed part
+        S = np.zeros((N + 3, F))
+        S[3:N] = np.eye(F)
+        self.S = S
+        self.fixed = np.zeros((N + 3, n))
+        self.fixed[:3] = q0
+        self.fixed[N:] = q1
+        self.limits = limits
+        # difference operators on the free part: rows that involve a free point
+        self.D = {}
+        for order in (1, 2, 3):
+            D = bspline.difference(order, N + 3)
+            DS = D @ S
+            keep = np.abs(DS).sum(axis=1) > 0
+            self.D[order] = (DS[keep], D[keep] @ self.fixed)  # (r, F), (r, n)
+        # smoothness: sum over joints of |D2 P_j|^2, scaled
+        D2S, _ = self.D[2]
+        w = SMOOTHNESS * T_seed / max(smooth_scale, 1e-9)
+        Hs = 2.0 * w * (D2S.T @ D2S)
+        self.w_smooth = w
+        H = np.zeros((self.nx, self.nx))
+        H[: F * n, : F * n] = np.kron(Hs, np.eye(n))
+        self.H_smooth = H
+        D2full = bspline.difference(2, N + 3) @ self.fixed
+        # linear term of the smoothness from the fixed points: 2 w (D2 S)^T (D2 fixed)
+        g = 2.0 * w * (D2S.T @ (D2full[np.abs(bspline.difference(2, N + 3) @ S).sum(axis=1) > 0]))
+        self.g_smooth = np.concatenate((g.reshape(-1), [0.0]))
+
+    def limit_rows(self, h_k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows ``C x <= d`` of the velocity, acceleration and jerk limits, tangents at ``h_k``.
+
+        Returns:
+            ``(C, d, bound)``: the rows, their right-hand sides and each row's bound at ``h_k``.
+        """
+        n, nx = self.n, self.nx
+        lim = self.limits
+        blocks_C, blocks_d, blocks_s = [], [], []
+        for order, L in ((1, lim.velocity), (2, lim.acceleration), (3, lim.jerk)):
+            DS, Dc = self.D[order]
+            r = DS.shape[0]
+            if order == 1:
+                alpha, beta = L, np.zeros(n)
+            elif order == 2:
+                alpha, beta = 2.0 * L * h_k, -L * h_k**2
+            else:
+                alpha, beta = 3.0 * L * h_k**2, -2.0 * L * h_k**3
+            # row (k, j): +-(DS[k] . x_j + Dc[k, j]) - alpha_j h <= beta_j
+            C = np.zeros((2 * r * n, nx))
+            d = np.empty(2 * r * n)
+            for j in range(n):
+                rows_p = slice(j * r, (j + 1) * r)
+                rows_m = slice((n + j) * r, (n + j + 1) * r)
+                C[rows_p, j : self.F * n : n] = DS
+                C[rows_m, j : self.F * n : n] = -DS
+                C[rows_p, -1] = -alpha[j]
+                C[rows_m, -1] = -alpha[j]
+                d[rows_p] = beta[j] - Dc[:, j]
+                d[rows_m] = beta[j] + Dc[:, j]
+            blocks_C.append(C)
+            blocks_d.append(d)
+            blocks_s.append(np.tile(np.repeat(alpha * h_k + beta, r), 2))
+        return np.vstack(blocks_C), np.concatenate(blocks_d), np.concatenate(blocks_s)
+
+
+def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
+    """The smallest span duration >= 0 at which the control points meet every limit exactly."""
+    r = 0.0
+    for order, L, p in ((1, limits.velocity, 1.0), (2, limits.acceleration, 2.0), (3, limits.jerk, 3.0)):
+        Dk = np.abs(np.diff(P, n=order, axis=0)).max(axis=0)
+        r = max(r, float(np.max(Dk / L)) ** (1.0 / p))
+    return max(r, 1e-6)
+
+
+class _WideCheckers:
+    """Per checker, a twin with the activation distance as its margin (broadphase screening)."""
+
+    def __init__(self) -> None:
+        self._twins: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    def get(self, checker: CollisionChecker, margin: float) -> CollisionChecker:
+        from rx200_opt.collision import CollisionChecker
+
+        twin = self._twins.get(checker)
+        if twin is None or twin.scene is not checker.scene or twin.margin != margin:
+            allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
+            twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
+            self._twins[checker] = twin
+        twin._excluded = checker.excluded  # the same blocks left out (names already validated)
+        return twin
+
+
+_WIDE = _WideCheckers()
+
+
+@dataclass
+class _Collisions:
+    """The collision samples of one iterate: rows of the programme and the smallest clearance."""
+
+    rows: np.ndarray
+    rhs: np.ndarray
+    min_clearance: float
+    n_near: int
+
+
+def _collision_rows(
+    it: SplineIterate, checker: Any, wide: Any, candidates: set[int], margin: float, step: float
+) -> _Collisions:
+    """Linearised distance rows at the samples of an iterate, and whether the samples are free.
+
+    The samples are screened twice with broadphase checks: with the activation distance as margin
+    (a twin checker: which samples have a pair within :data:`ACTIVATION`) and with the checker
+    itself (which samples collide). At a screened sample only the candidate pairs are computed (the
+    pairs found near so far, about 0.6 us each); every pair (narrowphase, about 0.15 ms) only where
+    the candidates do not account for what the screens saw, and those pairs join the candidates.
+    """
+    if checker is None:
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
+    spans, u = it.sample_times(step)
+    Q = it.positions(spans, u)
+    near = np.flatnonzero(~wide.are_free(Q))
+    if near.size == 0:
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
+    colliding = ~checker.are_free(Q[near])
+    # distances at most ROWS_PER_SPAN near samples per span (evenly among them), colliding ones first
+    order = np.lexsort((~colliding, spans[near]))
+    near, colliding = near[order], colliding[order]
+    first = np.r_[True, spans[near][1:] != spans[near][:-1]]
+    rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
+    pick = rank < ROWS_PER_SPAN
+    near, colliding = near[pick], colliding[pick]
+    M, c = it.position_map(spans[near], u[near])
+    rows: dict[tuple[int, int], tuple[float, np.ndarray, float]] = {}
+    worst = math.inf
+    for s, k in enumerate(near.tolist()):
+        q = Q[k]
+        cand = np.fromiter(candidates, dtype=np.intp, count=len(candidates))
+        d, G, idx = checker.clearances(q, ACTIVATION, cand)
+        if d.size == 0 or (colliding[s] and d.min() >= margin):
+            d, G, idx = checker.clearances(q, ACTIVATION)  # what the candidates miss: every pair, once
+            candidates.update(idx.tolist())
+        if colliding[s]:
+            worst = min(worst, float(d.min()) if d.size else -math.inf, margin - 1e-12)
+        elif d.size:
+            worst = min(worst, max(float(d.min()), margin))
+        if d.size == 0:
+            continue
+        # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
+        # it is inside that buffer already); a pair inside the margin is pushed out to margin + BUFFER
+        target = np.where(d >= margin, np.minimum(margin + BUFFER, d), margin + BUFFER)
+        # d + g . (q(x) - q) >= target  <=>  -g M x <= d - target - g . q + g . c
+        A = -(G @ M[s])
+        b = d - target - G @ q + G @ c[s]
+        span = int(spans[k])
+        for r in np.flatnonzero(np.abs(A).sum(axis=1) > 1e-9).tolist():
+            key = (span, int(idx[r]))  # one row per pair and span: its closest sample
+            if key not in rows or d[r] < rows[key][0]:
+                rows[key] = (float(d[r]), A[r], float(b[r]))
+    if not rows:
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, int(near.size))
+    return _Collisions(
+        np.array([v[1] for v in rows.values()]), np.array([v[2] for v in rows.values()]), worst, int(near.size)
+    )
+
+
+def _solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:  # fmt: skip
+    """Minimise ``x^T H x / 2 + g^T x`` subject to ``lo <= C x <= hi`` and ``lb <= x <= ub`` (PIQP, sparse).
+
+    Rows with ``lo == hi`` are equalities. Returns None when PIQP reports no solution.
+    """
+    solver = piqp.SparseSolver()
+    solver.settings.verbose = False
+    solver.settings.eps_abs = QP_TOLERANCE
+    solver.settings.eps_rel = 0.1 * QP_TOLERANCE
+    eq = lo == hi
+    A = sparse.csc_matrix(C[eq]) if eq.any() else None
+    b = hi[eq] if eq.any() else None
+    solver.setup(sparse.csc_matrix(H), g, A, b, sparse.csc_matrix(C[~eq]), lo[~eq], hi[~eq], lb, ub)
+    if solver.solve() != piqp.PIQP_SOLVED:
+        return None
+    return np.array(solver.result.x)
+
+
+def _step(
+    prog: _Programme,
+    it: SplineIterate,
+    col: _Collisions,
+    cuts: list[tuple[np.ndarray, np.ndarray]],
+    constraints: Sequence[Any],
+    limits: Limits,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    trust: float,
+    stats: dict[str, Any],
+) -> np.ndarray | None:
+    """One programme at the iterate: the solution ``x`` (free control points, h, slack), or None."""
+    P, h, N = it.P, it.h, it.N
+    x_k = np.concatenate((P[3:N].reshape(-1), [h]))
+    C_lim, d_lim, scale = prog.limit_rows(h)
+    # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
+    # rows the solution breaks join and the programme is solved again
+    use = (C_lim @ x_k - d_lim) / scale >= LIMIT_SCREEN - 1.0
+    col_rows = [col.rows, *(c[0] for c in cuts)]
+    col_rhs = [col.rhs, *(c[1] for c in cuts)]
+    nc = sum(r.shape[0] for r in col_rows)
+    extra_C, extra_lo, extra_hi = [], [], []
+    if nc:
+        R = np.vstack(col_rows)
+        extra_C.append(np.hstack((R, -np.ones((nc, 1)))))  # one shared slack relaxes every row
+        extra_lo.append(np.full(nc, -np.inf))
+        extra_hi.append(np.concatenate(col_rhs))
+
+    def pad(A: np.ndarray) -> np.ndarray:
+        return np.hstack((A, np.zeros((A.shape[0], 1)))) if nc else A
+
+    for con in constraints:
+        A, lo_c, hi_c = con.rows(it)
+        extra_C.append(pad(A))
+        extra_lo.append(lo_c)
+        extra_hi.append(hi_c)
+    nx = prog.nx + (1 if nc else 0)
+    H = np.zeros((nx, nx))
+    H[: prog.nx, : prog.nx] = prog.H_smooth
+    H[np.arange(prog.nx - 1), np.arange(prog.nx - 1)] += 2.0 * PROXIMAL
+    g = np.zeros(nx)
+    g[: prog.nx] = prog.g_smooth
+    g[prog.nx - 1] += N  # the duration N h
+    g[: prog.nx - 1] -= 2.0 * PROXIMAL * x_k[:-1]
+    lb = np.concatenate((np.maximum(lower, P[3:N] - trust).reshape(-1), [0.5 * h]))
+    ub = np.concatenate((np.minimum(upper, P[3:N] + trust).reshape(-1), [4.0 * h]))
+    if nc:
+        g[-1] = SLACK_WEIGHT
+        lb = np.append(lb, 0.0)
+        ub = np.append(ub, np.inf)
+    x = None
+    for _ in range(4):
+        C = np.vstack([pad(C_lim[use]), *extra_C])
+        lo_all = np.concatenate([np.full(int(use.sum()), -np.inf), *extra_lo])
+        hi_all = np.concatenate([d_lim[use], *extra_hi])
+        x = _solve(H, g, C, lo_all, hi_all, lb, ub)
+        stats["qp_solves"] = stats.get("qp_solves", 0) + 1
+        if x is None:
+            return None
+        broken = (C_lim @ x[: prog.nx] - d_lim) > 1e-9 * scale
+        if not (broken & ~use).any():
+            break
+        use |= broken
+    return x
+
+
+def optimise(
+    seed: Trajectory,
+    limits: Limits,
+    checker: CollisionChecker,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    constraints: Sequence[Any] = (),
+    robot: Robot | None = None,
+) -> Trajectory:
+    """The fastest collision-free jerk-limited B-spline trajectory near the seed's path.
+
+    Args:
+        seed: The seed: the planner's path timed rest to rest (it starts and ends at rest at the
+            path's ends); its waypoints are the path's.
+        limits: The kinematic limits.
+        checker: The collision checker, with :meth:`~rx200_opt.collision.CollisionChecker.clearances`.
+        lower: Lower joint limits (n,) [rad].
+        upper: Upper joint limits (n,) [rad].
+        constraints: Task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`, any
+            :class:`LinearisedConstraint`).
+        robot: The robot (default: the checker's).
+
+    Returns:
+        A trajectory that :func:`~rx200_opt.timing.validation.validate` accepted with ``checker``
+        and ``limits``; its ``stats`` tell the iterations, the seed's duration and more.
+
+    Raises:
+        OptimiserError: No valid trajectory was found (the reason in the message).
+    """
+    if checker is not None and not hasattr(checker, "clearances"):
+        raise OptimiserError("the checker has no distance queries (clearances)")
+    if robot is None:
+        robot = checker.robot if checker is not None else Robot()
+    W = seed.waypoints
+    q0, q1 = W[0], W[-1]
+    n = W.shape[1]
+    for con in constraints:
+        if isinstance(con, KeepToolTilt):
+            con.check_ends(robot, q0, q1)
+    T_seed = seed.duration
+    N = int(np.clip(math.ceil(T_seed / SPAN_TIME), MIN_SPANS, MAX_SPANS))
+    P = _fit(seed, N)
+    P = np.clip(P, lower, upper)
+    h = max(T_seed / N, _exact_time_scale(P, 0.0, limits))
+    smooth0 = float(np.sum(np.diff(P, n=2, axis=0) ** 2))
+    prog = _Programme(N, n, q0, q1, limits, smooth0, T_seed)
+    wide = _WIDE.get(checker, ACTIVATION) if checker is not None else None
+    margin = float(checker.margin) if checker is not None else 0.0
+    candidates: set[int] = set()
+    trust = TRUST_REGION
+    best: tuple[float, np.ndarray, float] | None = None  # (duration, P, h) of the fastest free iterate
+    stats: dict[str, Any] = {"spans": N, "seed_duration": T_seed, "iterations": 0, "qp_failures": 0}
+    step = SAMPLE_STEP
+    col = _collision_rows(SplineIterate(P, h, robot), checker, wide, candidates, margin, step)
+    free = col.min_clearance >= margin
+    if free:
+        best = (N * h, P.copy(), h)
+    cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
+    for _ in range(MAX_ITERATIONS):
+        stats["iterations"] += 1
+        it = SplineIterate(P, h, robot)
+        x = _step(prog, it, col, cuts, constraints, limits, lower, upper, trust, stats)
+        if x is None:
+            stats["qp_failures"] += 1
+            trust *= 0.5
+            if trust < MIN_TRUST_REGION:
+                break
+            continue
+        P_new = P.copy()
+        P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
+        h_new = max(float(x[prog.F * n]), _exact_time_scale(P_new, 0.0, limits))
+        col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, wide, candidates, margin, step)
+        free_new = col_new.min_clearance >= margin
+        T, T_new = N * h, N * h_new
+        stats.setdefault("trace", []).append((round(T_new, 4), free_new, round(trust, 3)))
+        if free_new or not free:
+            # accepted: a free iterate, or any while none has been free yet
+            P, h, col, free = P_new, h_new, col_new, free_new
+            cuts = []
+            if free and (best is None or T_new < best[0]):
+                best = (T_new, P.copy(), h)
+            if free and T - T_new < TOLERANCE * T:
+                break
+            trust = min(TRUST_REGION, 1.5 * trust)
+        else:
+            # rejected: it collides where the linearisation at this iterate did not see; its own
+            # linearisation joins the programme as cuts and the step shrinks
+            if col_new.rows.shape[0]:
+                cuts.append((col_new.rows, col_new.rhs))
+            trust *= 0.5
+            if trust < MIN_TRUST_REGION:
+                break
+    if best is None:
+        raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations")
+    _, P, h = best
+    h = _exact_time_scale(P, h, limits) * (1.0 + 1e-12)
+    h = max(h, best[2])
+    traj = _to_trajectory(P, h, seed, stats)
+    report = validate(traj, checker, _bounded(limits, lower, upper))
+    if not report.ok:
+        raise OptimiserError(f"the best iterate fails validation: {report.violations[0]}")
+    for con in constraints:
+        if isinstance(con, StraightToolLine):
+            dev = con.deviation(robot, traj)
+            if dev > con.tolerance:
+                raise OptimiserError(f"the tool leaves its straight line by {dev * 1e3:.3f} mm")
+        else:
+            msg = con.satisfied(traj)
+            if msg:
+                raise OptimiserError(msg)
+    return traj
+
+
+def _bounded(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits:
+    if limits.lower is not None:
+        return limits
+    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)
+
+
+def _to_trajectory(P: np.ndarray, h: float, seed: Trajectory, stats: dict[str, Any]) -> Trajectory:
+    knots, Q, V, A, J = bspline.intervals(P, h)
+    N = len(Q)
+    Q[0] = P[0]  # the rests exactly (the basis sums to one up to rounding)
+    V[0] = 0.0
+    A[0] = 0.0
+    K = np.vstack((Q, P[-1]))
+    VW = np.vstack((V, np.zeros((1, P.shape[1]))))
+    stats = {**stats, "duration": float(knots[-1]), "path_waypoints": seed.waypoints}
+    return Trajectory._trusted(
+        knots, Q, V, A, J, np.arange(N, dtype=np.int64), K, knots.copy(), VW, "optimal", seed.joint_names, stats
+    )
