@@ -544,3 +544,34 @@ def test_no_self_pairs_still_flags_margin_only_pairs(robot):
     tight = CollisionChecker(robot, probe_scene, margin=0.005, allowed=every)
     assert not tight.is_free(q) and not tight.are_free(np.repeat(q[None], 40, axis=0)).any()
     assert CollisionChecker(robot, probe_scene, margin=0.002, allowed=every).is_free(q)
+
+
+def test_clearances_gradients_match_finite_differences(robot):
+    """clearances(): the smallest distance is distance()'s; gradients match central differences.
+
+    Where two faces are parallel (boxes on boxes) the closest points are not unique and the distance
+    has no gradient there, so a few pairs may disagree; nine in ten must agree.
+    """
+    scene = Scene([Block("a", (0.05, 0.25, 0.019), yaw=0.4), Block("b", (0.05, 0.25, 0.057), yaw=0.9)])
+    checker = CollisionChecker(robot, scene)
+    rng = np.random.default_rng(3)
+    agree = checked = 0
+    for _ in range(60):
+        q = rng.uniform(0.6 * robot.lower, 0.6 * robot.upper)
+        d, G, idx = checker.clearances(q, 0.04)
+        assert len(d) == len(G) == len(idx)
+        if len(d):
+            assert d.min() == pytest.approx(checker.distance(q), abs=1e-9)
+        for k in range(len(d)):
+            if d[k] < 0:  # penetration: the closest features can switch within a step
+                continue
+            e = 1e-4
+
+            def dist(x, pair=int(idx[k])):
+                return checker.clearances(x, 1.0, [pair])[0][0]
+
+            fd = np.array([(dist(q + e * dq) - dist(q - e * dq)) / (2 * e) for dq in np.eye(5)])
+            agree += bool(np.allclose(G[k], fd, atol=2e-3))
+            checked += 1
+    assert checked >= 20
+    assert agree >= 0.9 * checked

@@ -192,6 +192,7 @@ def _time_optimal(
     try:
         traj = optimise(blended, limits, checker, lower, upper, constraints, robot)
     except OptimiserError as exc:
+        stats.update(exc.stats)
         stats["fallback"] = str(exc)
     else:
         stats.update(traj.stats)

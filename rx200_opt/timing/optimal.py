@@ -105,7 +105,15 @@ SLACK_WEIGHT = 1e3
 
 
 class OptimiserError(TrajectoryError):
-    """The optimiser found no valid trajectory (:func:`~rx200_opt.timing.methods.time_path` then falls back)."""
+    """The optimiser found no valid trajectory (:func:`~rx200_opt.timing.methods.time_path` then falls back).
+
+    Attributes:
+        stats: The optimiser's statistics up to the failure (iterations, programmes solved).
+    """
+
+    def __init__(self, message: str, stats: dict[str, Any] | None = None) -> None:
+        super().__init__(message)
+        self.stats = dict(stats or {})
 
 
 @dataclass
@@ -182,6 +190,10 @@ class LinearisedConstraint(Protocol):
         """``(A (r, n_variables), lo (r,), hi (r,))`` at the iterate."""
         ...
 
+    def holds(self, it: SplineIterate) -> bool:
+        """Whether the iterate itself satisfies the constraint (only such iterates can be returned)."""
+        ...
+
     def satisfied(self, traj: Trajectory) -> str | None:
         """None if the trajectory satisfies the constraint, else what is wrong."""
         ...
@@ -237,6 +249,23 @@ class KeepToolTilt:
         A = np.array([r[0] for r in rows]).reshape(-1, it.n_variables)
         b = np.array([r[1] for r in rows])
         return A, b - self.tolerance / 2, b + self.tolerance / 2
+
+    def holds(self, it: SplineIterate) -> bool:
+        """Whether every control point has the start's pitch (and roll)."""
+        A, lo, hi = self.rows(it)
+        x = np.concatenate((it.P[3 : it.N].reshape(-1), [it.h]))
+        v = A @ x
+        return bool(np.all((v >= lo - 1e-7) & (v <= hi + 1e-7)))
+
+    def project(self, P: np.ndarray, robot: Robot) -> np.ndarray:
+        """The control points moved the shortest way onto the constraint (the ends stay)."""
+        w, _ = _tilt_axes(robot)
+        pitch0 = float(w @ P[0])
+        out = P.copy()
+        out[3:-3] += np.outer(pitch0 - out[3:-3] @ w, w / (w @ w))
+        if abs(math.cos(pitch0)) >= 1e-6:
+            out[3:-3, -1] = P[0, -1]
+        return out
 
     def check_ends(self, robot: Robot, q0: np.ndarray, q1: np.ndarray) -> None:
         """Raise InputError when the goal's tilt differs from the start's (no such motion exists)."""
@@ -295,6 +324,15 @@ class StraightToolLine:
             lo.append(-tol - const)
             hi.append(tol - const)
         return np.vstack(A), np.concatenate(lo), np.concatenate(hi)
+
+    def holds(self, it: SplineIterate) -> bool:
+        """Whether the tool stays within the tolerance of the line at the iterate's samples."""
+        spans, u = it.sample_times(SAMPLE_STEP)
+        p = it.robot.fk(it.positions(spans, u)).reshape(-1, 4, 4)[:, :3, 3]
+        p0, p1 = it.robot.fk(it.P[0])[:3, 3], it.robot.fk(it.P[-1])[:3, 3]
+        d = p1 - p0
+        s = np.clip((p - p0) @ d / max(d @ d, 1e-18), 0.0, 1.0)
+        return bool(np.linalg.norm(p - (p0 + s[:, None] * d), axis=1).max() <= self.tolerance)
 
     def deviation(self, robot: Robot, traj: Trajectory) -> float:
         """Largest distance of the tool from the line over 1 ms samples [m]."""
@@ -635,6 +673,9 @@ def optimise(
     T_seed = seed.duration
     N = int(np.clip(math.ceil(T_seed / SPAN_TIME), MIN_SPANS, MAX_SPANS))
     P = _fit(seed, N)
+    for con in constraints:
+        if isinstance(con, KeepToolTilt):
+            P = con.project(P, robot)
     P = np.clip(P, lower, upper)
     h = max(T_seed / N, _exact_time_scale(P, 0.0, limits))
     smooth0 = float(np.sum(np.diff(P, n=2, axis=0) ** 2))
@@ -647,7 +688,7 @@ def optimise(
     stats: dict[str, Any] = {"spans": N, "seed_duration": T_seed, "iterations": 0, "qp_failures": 0}
     step = SAMPLE_STEP
     col = _collision_rows(SplineIterate(P, h, robot), checker, wide, candidates, margin, step)
-    free = col.min_clearance >= margin
+    free = col.min_clearance >= margin and all(con.holds(SplineIterate(P, h, robot)) for con in constraints)
     if free:
         best = (N * h, P.copy(), h)
     cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
@@ -665,7 +706,9 @@ def optimise(
         P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
         h_new = max(float(x[prog.F * n]), _exact_time_scale(P_new, 0.0, limits))
         col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, wide, candidates, margin, step)
-        free_new = col_new.min_clearance >= margin
+        free_new = col_new.min_clearance >= margin and all(
+            con.holds(SplineIterate(P_new, h_new, robot)) for con in constraints
+        )
         T, T_new = N * h, N * h_new
         stats.setdefault("trace", []).append((round(T_new, 4), free_new, round(trust, 3)))
         if free_new or not free:
@@ -686,23 +729,23 @@ def optimise(
             if trust < MIN_TRUST_REGION:
                 break
     if best is None:
-        raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations")
+        raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations", stats)
     _, P, h = best
     h = _exact_time_scale(P, h, limits) * (1.0 + 1e-12)
     h = max(h, best[2])
     traj = _to_trajectory(P, h, seed, stats)
     report = validate(traj, checker, _bounded(limits, lower, upper))
     if not report.ok:
-        raise OptimiserError(f"the best iterate fails validation: {report.violations[0]}")
+        raise OptimiserError(f"the best iterate fails validation: {report.violations[0]}", stats)
     for con in constraints:
         if isinstance(con, StraightToolLine):
             dev = con.deviation(robot, traj)
             if dev > con.tolerance:
-                raise OptimiserError(f"the tool leaves its straight line by {dev * 1e3:.3f} mm")
+                raise OptimiserError(f"the tool leaves its straight line by {dev * 1e3:.3f} mm", stats)
         else:
             msg = con.satisfied(traj)
             if msg:
-                raise OptimiserError(msg)
+                raise OptimiserError(msg, stats)
     return traj
 
 
