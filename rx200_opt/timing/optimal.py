@@ -44,13 +44,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-import piqp
-from scipy import sparse
 
 from rx200_opt.errors import InputError, TrajectoryError
 from rx200_opt.robot import Robot
 from rx200_opt.timing import bspline
-from rx200_opt.timing.limits import Limits
+from rx200_opt.timing.limits import Limits, _with_bounds
+from rx200_opt.timing.torques import DYNAMIC_KINDS, _time_scale
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import validate
 
@@ -551,6 +550,8 @@ def _solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.n
 
     Rows with ``lo == hi`` are equalities. Returns None when PIQP reports no solution.
     """
+    import piqp  # on first use: ``import rx200_opt`` loads no scipy
+    from scipy import sparse
     solver = piqp.SparseSolver()
     solver.settings.verbose = False
     solver.settings.eps_abs = QP_TOLERANCE
@@ -731,10 +732,24 @@ def optimise(
     if best is None:
         raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations", stats)
     _, P, h = best
-    h = _exact_time_scale(P, h, limits) * (1.0 + 1e-12)
-    h = max(h, best[2])
+    h = max(h, _exact_time_scale(P, h, limits) * (1.0 + 1e-12))
     traj = _to_trajectory(P, h, seed, stats)
+    dyn = getattr(limits, "dynamics", None)
+    if dyn is not None:
+        # the servos' torques (and a carried column's acceleration): the spline played slower by a
+        # pure time scaling s (its span h / s) scales the dynamic torque by s^2 and the back-EMF by s
+        s = _time_scale(traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk, dyn)
+        if s < 1.0:
+            h /= s
+            stats["torque_time_scale"] = s
+            traj = _to_trajectory(P, h, seed, stats)
     report = validate(traj, checker, _bounded(limits, lower, upper))
+    for _ in range(20):
+        if report.ok or any(v.kind not in DYNAMIC_KINDS for v in report.violations):
+            break
+        h /= 0.97  # the samples of the slowed spline fall elsewhere: a little slower again
+        traj = _to_trajectory(P, h, seed, stats)
+        report = validate(traj, checker, _bounded(limits, lower, upper))
     if not report.ok:
         raise OptimiserError(f"the best iterate fails validation: {report.violations[0]}", stats)
     for con in constraints:
@@ -750,9 +765,7 @@ def optimise(
 
 
 def _bounded(limits: Limits, lower: np.ndarray, upper: np.ndarray) -> Limits:
-    if limits.lower is not None:
-        return limits
-    return Limits(limits.velocity, limits.acceleration, limits.jerk, lower, upper, limits.joint_names)
+    return _with_bounds(limits, lower, upper)
 
 
 def _to_trajectory(P: np.ndarray, h: float, seed: Trajectory, stats: dict[str, Any]) -> Trajectory:
