@@ -82,10 +82,14 @@ def _run_task(args: argparse.Namespace) -> int:
     if args.rate is not None and not (args.rate > 0 and math.isfinite(args.rate)):
         raise RX200Error(f"--rate must be a control rate > 0 [Hz], got {args.rate}")
     params = None
-    if args.world == "mujoco" and args.rate is not None:
+    if args.world == "mujoco" and (args.rate is not None or args.no_compensation):
         from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
 
-        params = DEFAULT_PARAMETERS.with_(control_rate=args.rate)
+        params = DEFAULT_PARAMETERS
+        if args.rate is not None:
+            params = params.with_(control_rate=args.rate)
+        if args.no_compensation:
+            params = params.with_(compensation=False)
     result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget,
                       world=args.world, level=args.level, params=params)  # fmt: skip
     if args.json:
@@ -105,7 +109,10 @@ def _run_task(args: argparse.Namespace) -> int:
                   f"{result.placement_error_max * 1e3:.1f} mm max")  # fmt: skip
         if result.world == "mujoco":
             print(f"  physics         {result.sim_time:.1f} s simulated in {result.physics_wall_time:.1f} s, "
-                  f"max tracking error {result.max_tracking_error:.3f} rad")  # fmt: skip
+                  f"max tracking error {result.max_tracking_error:.3f} rad, "
+                  f"sag compensation {'on' if result.compensation else 'off'}")  # fmt: skip
+        if math.isfinite(result.max_torque_fraction):
+            print(f"  peak torque     {result.max_torque_fraction * 100:.0f} % of a servo's limit")
         for what, names in (
             ("tipped", result.tipped),
             ("dropped", result.dropped),
@@ -208,6 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
                       "3 as 2 with some blocks stacked two high (default: %(default)s)")  # fmt: skip
     task.add_argument("--rate", type=float, default=None, metavar="HZ",
                       help="control rate the trajectories are streamed at in MuJoCo [Hz] (default: 100)")  # fmt: skip
+    task.add_argument("--no-compensation", action="store_true",
+                      help="in MuJoCo, stream the wanted poses as they are, without compensating the servos' sag "
+                      "(rx200_opt.dynamics.compensate), to compare")  # fmt: skip
     task.add_argument("--json", action="store_true", help="print one JSON object (success, blocks_handled, "
                       "motion_time, planning_time, failures, ...) instead of the summary")  # fmt: skip
     task.set_defaults(func=_run_task)

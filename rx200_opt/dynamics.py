@@ -82,6 +82,33 @@ class Payload:
         return cls(mass, tuple(np.asarray(com, dtype=float)), ((i, 0.0, 0.0), (0.0, i, 0.0), (0.0, 0.0, i)))
 
     @classmethod
+    def blocks(cls, blocks: list[tuple[float, float, npt.ArrayLike]]) -> Payload:
+        """Solid cubes held rigidly together in the gripper (a grasped block and the column on it).
+
+        Args:
+            blocks: ``(size [m], density [kg/m^3], T_tool_block (4, 4))`` per cube: its side, density
+                and pose in the tool frame.
+
+        Returns:
+            One rigid payload: their total mass, common centre of mass and inertia about it.
+
+        Raises:
+            InputError: No block, or a bad size, density or pose.
+        """
+        if len(blocks) == 0:
+            raise InputError("Payload.blocks needs at least one (size, density, T_tool_block)")
+        total = pin.Inertia.Zero()
+        for size, density, T in blocks:
+            cube = cls.box(size, density)
+            T = np.asarray(T, dtype=float)
+            if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+                raise InputError(f"a block's pose in the tool frame must be a finite 4x4 transform, got {T!r}")
+            Y = pin.Inertia(cube.mass, np.zeros(3), np.asarray(cube.inertia))
+            total += pin.SE3(T[:3, :3], T[:3, 3]).act(Y)
+        inertia = 0.5 * (total.inertia + total.inertia.T)
+        return cls(float(total.mass), tuple(total.lever), tuple(map(tuple, inertia)))
+
+    @classmethod
     def of(cls, payload: Payload | float) -> Payload:
         """``payload`` itself, or a point mass of ``payload`` [kg] at the tool point."""
         if isinstance(payload, Payload):
@@ -216,20 +243,39 @@ def compensate(
     payload: Payload | float = 0.0,
     *,
     stiffness: npt.ArrayLike | None = None,
+    qd: npt.ArrayLike | None = None,
+    qdd: npt.ArrayLike | None = None,
 ) -> np.ndarray:
     """The command (5,) [rad] whose resting pose, under gravity and ``payload``, is ``q``.
 
     ``q + g(q, payload) / k``: the servos' springs, commanded there, bend back onto ``q``.
 
+    Given the motion's velocity ``qd`` and acceleration ``qdd`` at ``q`` as well, the command also
+    carries the torque the motion needs, ``q + tau / k`` with ``tau`` the rigid-body torque of the
+    arm and payload (:func:`inverse_dynamics`) plus the drives' rotor inertia and back-EMF
+    (:meth:`DynamicLimits.drive_torques`, without the friction, whose sign at rest is undefined): a
+    stream of such commands makes the springs give the torque that follows the trajectory (a
+    feed-forward on the project's model), where the static compensation alone lags behind it.
+
     Raises:
-        InputError: A malformed configuration, payload or stiffness.
-        DynamicsError: The pose needs more torque than a joint's servos give, or the command falls
-            outside a joint's position limits.
+        InputError: A malformed configuration, payload, stiffness, or only one of ``qd``, ``qdd``.
+        DynamicsError: The pose (or motion) needs more torque than a joint's servos give, or the
+            command falls outside a joint's position limits.
     """
     q = _one(robot, q, "q")
     p = Payload.of(payload)
     k = _stiffness(stiffness, robot.nq)
-    tau = gravity_torques(robot, q, p)
+    if (qd is None) != (qdd is None):
+        raise InputError("give both qd and qdd (the motion at q), or neither (a pose at rest)")
+    if qd is None:
+        tau = gravity_torques(robot, q, p)
+    else:
+        v, a = _one(robot, qd, "qd"), _one(robot, qdd, "qdd")
+        drives = servos.arm_servos()
+        armature = np.array([s.armature for s in drives])
+        damping = np.array([s.damping for s in drives])
+        model = payload_model(robot, p)
+        tau = pin.rnea(model, model.createData(), q, v, a) + armature * a + damping * v
     _check_torques(robot, tau, p, servos.torque_limits())
     q_cmd = q + tau / k
     outside = (q_cmd < robot.lower) | (q_cmd > robot.upper)

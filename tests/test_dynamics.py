@@ -81,3 +81,39 @@ def test_a_payload_the_servos_cannot_hold_names_the_joint_and_limit():
 def test_bad_stiffness_is_rejected():
     with pytest.raises(InputError, match="stiffness"):
         dynamics.sag(ROBOT, np.zeros(5), 0.0, stiffness=np.zeros(5))
+
+
+def test_payload_of_blocks_weighs_as_its_cubes_together():
+    """Gravity with a payload of two cubes adds each cube's own gravity torque (one rigid body, same weight)."""
+    q = _config(4)
+    T1, T2 = np.eye(4), np.eye(4)
+    T1[:3, 3] = (0.0, 0.0, 0.004)
+    T2[:3, 3] = (0.01, -0.02, 0.04)
+    both = dynamics.Payload.blocks([(0.038, 600.0, T1), (0.025, 600.0, T2)])
+    g0 = dynamics.gravity_torques(ROBOT, q)
+    each = [dynamics.gravity_torques(ROBOT, q, dynamics.Payload.box(s, 600.0, T[:3, 3])) - g0
+            for s, T in ((0.038, T1), (0.025, T2))]  # fmt: skip
+    assert both.mass == pytest.approx(600.0 * (0.038**3 + 0.025**3))
+    assert np.allclose(dynamics.gravity_torques(ROBOT, q, both) - g0, each[0] + each[1], atol=1e-12)
+
+
+def test_compensating_a_motion_makes_the_springs_give_its_torque():
+    """With the motion's qd, qdd the command's spring torque k (q_cmd - q) is the torque the servos must give."""
+    q, qd, qdd = _config(5), np.array([0.5, -0.3, 0.8, 1.0, -0.2]), np.array([2.0, 1.0, -3.0, 4.0, 1.0])
+    k = servos.stiffnesses()
+    q_cmd = dynamics.compensate(ROBOT, q, 0.05, qd=qd, qdd=qdd)
+    need = dynamics.DynamicLimits.of(ROBOT, 0.05).torques(q[None], qd[None], qdd[None])[0]
+    friction = np.array([s.frictionloss for s in servos.arm_servos()]) * np.sign(qd)
+    assert np.allclose(k * (q_cmd - q), need - friction, atol=1e-9)
+    # at rest it is the static compensation
+    z = np.zeros(5)
+    assert np.allclose(dynamics.compensate(ROBOT, q, 0.05, qd=z, qdd=z), dynamics.compensate(ROBOT, q, 0.05))
+    with pytest.raises(InputError, match="qd and qdd"):
+        dynamics.compensate(ROBOT, q, 0.05, qd=qd)
+
+
+def test_column_rejects_bad_geometry():
+    with pytest.raises(InputError, match="height"):
+        dynamics.Column(width=0.038, height=-0.1, friction=1.0)
+    with pytest.raises(InputError, match="offset"):
+        dynamics.Column(width=0.038, height=0.1, friction=1.0, offset=0.02)

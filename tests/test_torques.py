@@ -147,3 +147,26 @@ def test_limits_keep_their_payload_through_scaling_and_overrides():
     assert limits.with_payload(0.05).dynamics.payload.mass == 0.05
     assert limits.with_payload(None).dynamics is None
     assert "0.1 kg payload" in repr(limits)
+
+
+def test_the_mover_times_the_carrying_motions_with_the_block_as_payload():
+    """Motions with a block in the gripper are timed with its mass (the density table) and stay within the servos."""
+    from rx200_opt.collision import CollisionChecker
+    from rx200_opt.scene import Block, Scene
+    from rx200_opt.sim import Detector, KinematicWorld
+    from rx200_opt.sim.parameters import BLOCK_DENSITY
+    from rx200_opt.tasks import Mover, pick, place
+
+    scene = Scene([Block("b", (-0.1, 0.225, 0.019), 0.4, size=0.038)])
+    world = KinematicWorld(CollisionChecker(ROBOT, scene))
+    mover = Mover(world)
+    d = next(x for x in Detector(0.0, 0.0, seed=0).detect(world) if x.name == "b")
+    held = pick(mover, d).held
+    place(mover, held, (0.25, 0.075, 0.019))
+    mass = BLOCK_DENSITY * 0.038**3
+    for m in mover.motions:
+        assert 0.0 < m.torque_fraction <= 1.0
+        loaded = m.label.endswith("lift") or (m.label.startswith("place") and "retreat" not in m.label)
+        assert m.payload == pytest.approx(mass if loaded else 0.0), m.label
+        lim = Limits.default(ROBOT, payload=m.payload)
+        assert _dense_torque_fraction(m.trajectory, lim.dynamics).max() <= 1.0

@@ -309,3 +309,53 @@ def _upright_yaw(R: np.ndarray) -> float:
     up = int(np.argmax(np.abs(axes[:, 2])))
     v = axes[(up + 1) % 3]
     return wrap_quarter(float(np.arctan2(v[1], v[0])))
+
+
+def carried_load(
+    robot: Robot,
+    scene,
+    riders: tuple[str, ...],
+    q: npt.ArrayLike,
+    density: float,
+    friction: float,
+):
+    """The load the controller's model puts in the gripper: a :class:`~rx200_opt.dynamics.Payload` and the column on it.
+
+    The held block sits where the planning scene holds it in the gripper (``scene.T_grasp_carried``);
+    each rider stands upright on the one below it, centred, with the side the scene gives it (a
+    column as it was built). Masses from ``density``; nothing is read from a simulator's state.
+
+    Args:
+        robot: The arm.
+        scene: The planning scene (its carried block, and the riders among its blocks).
+        riders: The blocks standing on the held one, bottom first.
+        q: The arm's configuration (5,) [rad] (where "up" is in the tool frame during the carry).
+        density: Density of the blocks [kg/m^3].
+        friction: Friction coefficient between blocks (for the column's acceleration limit).
+
+    Returns:
+        ``(payload, column)``: no payload (mass 0) and None when nothing is held; ``column`` is None
+        without riders.
+    """
+    from rx200_opt.dynamics import Column, Payload
+
+    carried = scene.carried
+    if carried is None:
+        return Payload(0.0), None
+    T_tb = np.asarray(scene.T_grasp_carried, dtype=float)
+    blocks = [(float(carried.size), density, T_tb)]
+    if not riders:
+        return Payload.blocks(blocks), None
+    up = robot.fk(q)[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # the world's vertical in the tool frame
+    z = float(carried.size) / 2
+    ride, sizes = [], []
+    for name in riders:
+        s = float(scene.block(name).size)
+        T = np.eye(4)
+        T[:3, 3] = T_tb[:3, 3] + up * (z + s / 2)
+        z += s
+        ride.append((s, density, T))
+        sizes.append(s)
+    on_top = Payload.blocks(ride)
+    column = Column(width=min(sizes), height=float(sum(sizes)), friction=friction, com=on_top.com)
+    return Payload.blocks(blocks + ride), column

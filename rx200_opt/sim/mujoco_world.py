@@ -36,7 +36,15 @@ from rx200_opt import servos
 from rx200_opt.errors import DynamicsError, InputError, TaskError
 from rx200_opt.robot import FINGER_JOINTS, TOOL_FRAME, Robot, as_configurations
 from rx200_opt.scene import Scene
-from rx200_opt.sim.base import BlockState, Execution, Grasp, GripperGeometry, Settle, footprints_overlap
+from rx200_opt.sim.base import (
+    BlockState,
+    Execution,
+    Grasp,
+    GripperGeometry,
+    Settle,
+    carried_load,
+    footprints_overlap,
+)
 from rx200_opt.sim.detector import UPRIGHT_TILT, yaw_and_tilt
 from rx200_opt.sim.model import BLOCK_PREFIX, GRIPPER_ACTUATOR, arm_indices, build_model
 from rx200_opt.sim.parameters import DEFAULT_PARAMETERS, SimParameters
@@ -204,14 +212,14 @@ class MujocoWorld:
         return out
 
     # ------------------------------------------------------------------ physics
-    def _command(self, q: np.ndarray) -> np.ndarray:
-        """The servo goal for the wanted pose ``q``: compensated for the sag, or ``q`` itself."""
+    def _command(self, q: np.ndarray, qd: np.ndarray | None = None, qdd: np.ndarray | None = None) -> np.ndarray:
+        """The servo goal for the wanted pose ``q`` (moving at ``qd``, ``qdd``): compensated, or ``q`` itself."""
         if not self.params.compensation:
             return q
         from rx200_opt import dynamics
 
         try:
-            return dynamics.compensate(self.robot, q, self._payload)
+            return dynamics.compensate(self.robot, q, self._payload, qd=qd, qdd=qdd)
         except DynamicsError:
             return q  # a pose near a joint limit or beyond the servos' torque: the plain goal
 
@@ -295,14 +303,14 @@ class MujocoWorld:
             TaskError: The held block left the fingers during the motion (it is recorded in
                 :attr:`dropped`).
         """
-        times, Q, _, _ = trajectory.at_rate(self.rate)
+        times, Q, QD, QDD = trajectory.at_rate(self.rate)
         n = self._substeps
         t_before = self.clock
         stopped, k_end = False, len(times) - 1
         samples_q, samples_t = [], []
         rec = self.recorder
         for k, q_want in enumerate(Q):
-            self.data.ctrl[self._act] = self._command(q_want)
+            self.data.ctrl[self._act] = self._command(q_want, QD[k], QDD[k])
             self._step(n)
             meas = self.measured_q()
             if k > 0:
@@ -437,8 +445,8 @@ class MujocoWorld:
         T_tb = np.linalg.inv(self.tool_pose()) @ self.block_pose(name)
         self._riders = tuple(self._column_on(name)) if carry_column else ()
         self._held = name
-        self._payload = self._payload_of(name)
         self.scene.attach(name, T_tb)
+        self._payload = self._carried_payload()
         shift = float(np.linalg.norm(self.block_pose(name)[:2, 3] - np.asarray(before.position)[:2]))
         yaw, _ = yaw_and_tilt(self.block_pose(name)[:3, :3])
         turn = float(math.remainder(yaw - before.yaw, math.pi / 2))
@@ -447,10 +455,10 @@ class MujocoWorld:
             self.recorder.event("grasp", self.clock, block=name)
         return Grasp(block=name, shift=shift, turn=turn, width=width)
 
-    def _payload_of(self, name: str) -> float:
-        """The mass the controller's model puts in the gripper: the block (and its column) [kg]."""
-        density = self.params.block_density
-        return sum(density * self._info[n][1] ** 3 for n in (name, *self._riders))
+    def _carried_payload(self):
+        """The payload the controller's model puts in the gripper (:func:`~rx200_opt.sim.base.carried_load`)."""
+        p = self.params
+        return carried_load(self.robot, self.scene, self._riders, self.q, p.block_density, p.block_friction[0])[0]
 
     def _column_on(self, name: str) -> list[str]:
         """The blocks standing on block ``name``, one on another, bottom first (from the physics)."""

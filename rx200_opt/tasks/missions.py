@@ -116,6 +116,11 @@ class TaskResult:
         physics_wall_time: Wall-clock time spent stepping the physics [s].
         final_blocks: Every block at the end, from the world's state after it settled:
             ``{name, color, size, position: [x, y, z], rpy: [r, p, y]}``.
+        max_torque_fraction: The peak of |servo torque| / limit over every joint and every motion
+            played, from the project's model with the payload each motion carried (NaN when the
+            motions were timed without torque limits, or none was played).
+        compensation: Whether the MuJoCo world compensated the servos' sag (always False in the
+            kinematic world, which has none).
         motions: Every motion played, in order (not in :meth:`to_dict`).
     """
 
@@ -142,6 +147,8 @@ class TaskResult:
     sim_time: float = 0.0
     physics_wall_time: float = 0.0
     final_blocks: tuple[dict, ...] = ()
+    max_torque_fraction: float = float("nan")
+    compensation: bool = False
     motions: tuple[Motion, ...] = field(default=(), repr=False, compare=False)
 
     def to_dict(self) -> dict:
@@ -152,7 +159,7 @@ class TaskResult:
         d["dropped"] = list(self.dropped)
         d["knocked_over"] = list(self.knocked_over)
         d["final_blocks"] = [dict(b) for b in self.final_blocks]
-        for k in ("placement_error_mean", "placement_error_max"):
+        for k in ("placement_error_mean", "placement_error_max", "max_torque_fraction"):
             if not math.isfinite(d[k]):
                 d[k] = None
         return d
@@ -691,8 +698,16 @@ def run_task(
         sim_time=float(getattr(world, "sim_time", world.clock)),
         physics_wall_time=float(getattr(world, "wall_time", 0.0)),
         final_blocks=tuple(_block_record(b) for b in sorted(world.block_states(), key=lambda b: b.name)),
+        max_torque_fraction=_max_fraction(run.mover.motions),
+        compensation=bool(getattr(getattr(world, "params", None), "compensation", False)),
         motions=tuple(run.mover.motions),
     )
+
+
+def _max_fraction(motions: list[Motion]) -> float:
+    """The largest torque fraction of the motions (NaN when none has one)."""
+    values = [m.torque_fraction for m in motions if math.isfinite(m.torque_fraction)]
+    return float(max(values)) if values else float("nan")
 
 
 def _finish(world: World) -> None:

@@ -19,6 +19,7 @@ from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, 
 from rx200_opt.planning import plan
 from rx200_opt.sim.base import World
 from rx200_opt.timing import Limits, Trajectory, time_path
+from rx200_opt.timing.torques import torque_fractions
 
 #: Largest distance of the tool from the straight line, between line waypoints [m].
 LINE_TOLERANCE = 0.0005
@@ -38,6 +39,10 @@ class Motion:
         planning_time: Computing time: IK, planning and timing [s].
         motion_time: Time the world played it [s] (shorter than the trajectory when a guard stopped it).
         stopped: Whether a guard stopped it.
+        payload: Mass the motion was timed to carry: the held block and its column [kg].
+        torque_fraction: The peak over the joints of |servo torque| / limit along it, from the
+            project's model with that payload (:func:`rx200_opt.timing.torques.torque_fractions`); NaN
+            when the limits carry no dynamics.
     """
 
     label: str
@@ -46,6 +51,8 @@ class Motion:
     planning_time: float
     motion_time: float
     stopped: bool
+    payload: float = 0.0
+    torque_fraction: float = float("nan")
 
 
 @dataclass
@@ -62,6 +69,11 @@ class Mover:
 
     Attributes:
         motions: Every motion played, in order.
+
+    When the limits carry the servos' torque limits (:meth:`Limits.default` does), every motion is
+    timed with the load the controller believes it carries (:meth:`load`): the held block where the
+    planning scene holds it in the gripper, and a column's riders, whose acceleration limit then
+    applies too (:class:`~rx200_opt.dynamics.Column`).
 
     While the world carries a column (:attr:`World.riders`), its riders are left out of the planning
     checker (the planning scene has one carried block); every timed motion is then checked with
@@ -96,12 +108,28 @@ class Mover:
         """Total played time of the motions so far [s]."""
         return float(sum(m.motion_time for m in self.motions))
 
+    def load(self):
+        """The payload and column (:func:`~rx200_opt.sim.base.carried_load`) the controller believes it carries."""
+        from rx200_opt.sim.base import carried_load
+        from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
+
+        p = getattr(self.world, "params", DEFAULT_PARAMETERS)
+        return carried_load(self.robot, self.world.scene, tuple(self.world.riders), self.world.q, p.block_density,
+                            p.block_friction[0])  # fmt: skip
+
+    def _loaded(self, limits: Limits) -> Limits:
+        """``limits`` with the load carried now, if they check torques."""
+        if limits.dynamics is None:
+            return limits
+        return limits.with_payload(*self.load())
+
     def _time(self, waypoints: np.ndarray, limits: Limits) -> Trajectory:
         """Time ``waypoints`` with :attr:`method`; if that fails validation, rest-to-rest on the same path.
 
         Rest-to-rest stays on the checked straight segments, so it is the fallback when a blended
-        corridor does not validate.
+        corridor does not validate. The limits get the load carried now (:meth:`load`).
         """
+        limits = self._loaded(limits)
         try:
             return time_path(waypoints, limits, method=self.method, checker=self.checker)
         except TrajectoryError:
@@ -133,8 +161,12 @@ class Mover:
                     f"{label}: the planned motion carries the column into a collision: {a!r} touches {b!r} "
                     f"at t = {ts[i]:.3f} s of {traj.duration:.3f} s (nothing moved); plan the column around it"
                 )
+        loaded = self._loaded(self.limits)
+        dyn = loaded.dynamics
+        fraction = float("nan") if dyn is None else float(torque_fractions(traj, dyn).max())
+        mass = 0.0 if dyn is None else dyn.payload.mass
         ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label)
-        m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped)
+        m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped, mass, fraction)
         self.motions.append(m)
         return m
 
@@ -261,8 +293,9 @@ class Mover:
         try:
             with self.checker.excluding(*exclude, *self.world.riders):
                 traj = time_path(
-                    np.array([self.world.q, q_goal]), self.limits, method=self.method, checker=self.checker
-                )
+                    np.array([self.world.q, q_goal]), self._loaded(self.limits), method=self.method,
+                    checker=self.checker,
+                )  # fmt: skip
         except TrajectoryError as exc:
             raise task_error(label, exc) from exc
         return self._play(label, "line", traj, time.perf_counter() - t0, exclude, None)

@@ -32,7 +32,7 @@ from rx200_opt.dynamics import GRAVITY, DynamicLimits, _check_torques
 from rx200_opt.errors import TrajectoryError
 from rx200_opt.timing.validation import LIMIT_TOLERANCE, Violation, _eval_intervals, _runs
 
-__all__ = ["DYNAMICS_SAMPLE_PERIOD", "DYNAMIC_KINDS", "TORQUE_MARGIN", "TORQUE_SAMPLING_ALLOWANCE"]
+__all__ = ["DYNAMICS_SAMPLE_PERIOD", "DYNAMIC_KINDS", "TORQUE_MARGIN", "TORQUE_SAMPLING_ALLOWANCE", "torque_fractions"]
 
 #: Largest time between two samples of the torque and column checks, within a segment [s]
 #: (every knot is a sample too). A ruckig segment's acceleration is linear between knots and its
@@ -170,3 +170,21 @@ def _feasible(
             return new, s
         s *= 0.97
     raise TrajectoryError(f"slowing a segment to a time scale of {s:.3g} still breaks the servos' limits")
+
+
+def torque_fractions(traj, dyn: DynamicLimits) -> np.ndarray:
+    """The peak |torque| / limit of each joint (5,) over a trajectory, at the samples the checks use.
+
+    Args:
+        traj: A :class:`~rx200_opt.timing.trajectory.Trajectory`.
+        dyn: The servos and payload (e.g. ``limits.dynamics``).
+    """
+    starts = np.flatnonzero(np.diff(traj.segment, prepend=traj.segment[0] - 1)).tolist()
+    peak = np.zeros(len(dyn.torque_limit))
+    for a, b in zip(starts, (*starts[1:], len(traj.position)), strict=True):
+        k0 = traj.knots[a]
+        pieces = (traj.knots[a : b + 1] - k0, traj.position[a:b], traj.velocity[a:b], traj.acceleration[a:b],
+                  traj.jerk[a:b])  # fmt: skip
+        _, Q, QD, QDD = _samples(*pieces)
+        peak = np.maximum(peak, np.abs(dyn.torques(Q, QD, QDD)).max(axis=0))
+    return peak / dyn.torque_limit

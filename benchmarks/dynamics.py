@@ -1,0 +1,307 @@
+"""Dynamics benchmark: the servos' gravity sag and its compensation at rest, in MuJoCo; torques of the task motions.
+
+Part 1, at rest. Over a grid of reachable top-down grasp and place poses (block centres on the board
+and on stacks of up to three blocks, 38 mm blocks) and payloads 0, 50, 100 and 150 g, the MuJoCo arm
+(the physics world's model builder, :func:`rx200_opt.sim.model.build_spec`, with the payload as a
+rigid 38 mm box welded in the gripper at the tool point) is commanded and left to settle at rest;
+the tool's position error is measured from the physics state against the wanted pose's forward
+kinematics. Commands, side by side on the same poses:
+
+- (a) the wanted pose itself (no compensation);
+- (b) the report's fix: one constant offset on the third servo (the elbow) while a block is
+  carried, tuned in MuJoCo on the swap mission's place poses with its block;
+- (c) the project's model, :func:`rx200_opt.dynamics.compensate` (the URDF's inertials and the servo
+  table's stiffness, never the simulator's state);
+
+each also in simulators whose servos and masses differ by 20 % from the model: (stiffness x 0.8,
+masses x 1.2) and (stiffness x 1.2, masses x 0.8), the payload's mass included. The arm starts at
+its command, at rest, and sags onto its resting pose through the joints' friction, as after a motion.
+A plot of the error over the workspace, before (a) and after (c), goes to
+``benchmarks/results/dynamics_rest.png``.
+
+Writes ``benchmarks/results/dynamics.md`` and prints the tables.
+
+    python benchmarks/dynamics.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from rx200_opt import Robot, Scene, dynamics, ik, servos
+from rx200_opt.errors import RX200Error
+from rx200_opt.robot import FINGER_JOINTS, TOOL_FRAME
+from rx200_opt.sim.model import GRIPPER_ACTUATOR, arm_indices, build_spec
+from rx200_opt.sim.parameters import BLOCK_DENSITY, SimParameters
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+#: The payloads of the grid [kg].
+PAYLOADS = (0.0, 0.05, 0.10, 0.15)
+
+#: Side of the blocks of the grid's poses and of the payload box [m].
+SIZE = 0.038
+
+#: The simulators that differ from the model: (name, stiffness scale, mass scale).
+WORLDS = (("matched", 1.0, 1.0), ("softer, heavier", 0.8, 1.2), ("stiffer, lighter", 1.2, 0.8))
+
+#: The arm counts as at rest when every joint is slower than this [rad/s] ...
+REST_SPEED = 1e-4
+#: ... after at least this long [s]; it is given at most REST_LIMIT [s].
+REST_MIN, REST_LIMIT = 0.3, 6.0
+
+
+@dataclass
+class ArmAtRest:
+    """The MuJoCo arm of the physics world with a rigid payload in the gripper, settled at rest."""
+
+    robot: Robot
+    payload: float
+    stiffness_scale: float = 1.0
+    mass_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        params = SimParameters(stiffness_scale=self.stiffness_scale)
+        spec = build_spec(self.robot, Scene([]), params)
+        if self.payload > 0.0:
+            body = spec.body(TOOL_FRAME).add_body(name="payload")
+            g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[SIZE / 2] * 3, mass=self.payload)
+            g.contype = g.conaffinity = 0
+        self.model = m = spec.compile()
+        # the sag itself, not where the fingers would touch the board: no contacts
+        m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        # the simulator's masses off from the model's: every body's mass and inertia (arm and payload)
+        m.body_mass[1:] *= self.mass_scale
+        m.body_inertia[1:] *= self.mass_scale
+        self.data = mujoco.MjData(m)
+        self.qadr, self.vadr, self.act = arm_indices(m)
+        self.grip = m.actuator(GRIPPER_ACTUATOR).id
+        self.fingers = np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
+        self.tool = m.body(TOOL_FRAME).id
+        self.steps = 0
+
+    def rest(self, q_cmd: np.ndarray, reset: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Command ``q_cmd`` and run until still: the tool position (3,) [m] and the joints (5,) [rad] at rest.
+
+        With ``reset`` the arm starts at ``q_cmd`` at rest; else from where it is.
+        """
+        m, d = self.model, self.data
+        if reset:
+            mujoco.mj_resetData(m, d)
+            d.qpos[self.qadr] = q_cmd
+            d.qpos[self.fingers] = self.robot.opening / 2
+            d.ctrl[self.grip] = self.robot.opening / 2
+        d.ctrl[self.act] = q_cmd
+        t, still, dt = 0.0, 0.0, m.opt.timestep
+        while t < REST_LIMIT:
+            mujoco.mj_step(m, d, nstep=10)
+            t += 10 * dt
+            self.steps += 10
+            still = still + 10 * dt if np.abs(d.qvel[self.vadr]).max() < REST_SPEED else 0.0
+            if t >= REST_MIN and still >= 0.1:
+                break
+        return d.xpos[self.tool].copy(), d.qpos[self.qadr].copy()
+
+
+def grid_poses(robot: Robot, quick: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Top-down tool poses over the board (block centres on the board and on 1-3 blocks): (position, q)."""
+    step = 0.1 if quick else 0.05
+    out = []
+    for level in range(1 if quick else 4):
+        z = SIZE / 2 + level * SIZE
+        for x in np.arange(-0.30, 0.30 + 1e-9, step):
+            for y in np.arange(-0.15, 0.40 + 1e-9, step):
+                r = math.hypot(x, y)
+                if not 0.10 <= r <= 0.40 or y < -0.15:
+                    continue
+                try:
+                    q = ik.top_down(robot, (x, y, z), yaw=0.0)[0].q
+                except RX200Error:
+                    continue
+                out.append((np.array([x, y, z]), q))
+    return out
+
+
+def swap_place_poses(robot: Robot) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The swap mission's grasp and place poses (each block's centre, top-down, its yaw)."""
+    scene = Scene.packaged("swap")
+    out = []
+    for b in scene.blocks.values():
+        p = np.asarray(b.position, dtype=float)
+        q = ik.top_down(robot, tuple(p), yaw=float(b.yaw))[0].q
+        out.append((p, q))
+    return out
+
+
+def tune_elbow_offset(robot: Robot, mass: float) -> float:
+    """The report's constant: the elbow offset [rad] that minimises the mean tool error at rest in MuJoCo
+    over the swap mission's poses, carrying its block (``mass``)."""
+    arm = ArmAtRest(robot, mass)
+    poses = swap_place_poses(robot)
+
+    def err(c: float) -> float:
+        e = []
+        for p, q in poses:
+            cmd = q.copy()
+            cmd[2] += c
+            e.append(np.linalg.norm(arm.rest(cmd)[0] - p))
+        return float(np.mean(e))
+
+    return float(minimize_scalar(err, bounds=(-0.4, 0.4), method="bounded", options={"xatol": 1e-5}).x)
+
+
+def rest_benchmark(robot: Robot, quick: bool) -> dict:
+    poses = grid_poses(robot, quick)
+    swap_mass = BLOCK_DENSITY * SIZE**3
+    t0 = time.perf_counter()
+    c_elbow = tune_elbow_offset(robot, swap_mass)
+    rows = {}  # (world, payload) -> {method: errors (n,)}, plus beyond (poses the servos cannot hold)
+    xy = np.array([p for p, _ in poses])
+    for wname, ks, ms in WORLDS:
+        for mass in PAYLOADS:
+            arm = ArmAtRest(robot, mass * 1.0, ks, ms)
+            payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
+            errs = {"a": [], "b": [], "c": []}
+            held = []
+            for i, (p, q) in enumerate(poses):
+                try:
+                    q_c = dynamics.compensate(robot, q, payload)
+                except RX200Error:
+                    continue  # beyond the servos or the joint range with this payload
+                held.append(i)
+                q_b = q.copy()
+                if mass > 0:
+                    q_b[2] += c_elbow
+                for key, cmd in (("a", q), ("b", q_b), ("c", q_c)):
+                    errs[key].append(float(np.linalg.norm(arm.rest(cmd)[0] - p)))
+            rows[(wname, mass)] = {k: np.array(v) for k, v in errs.items()} | {"held": np.array(held)}
+    return {"poses": xy, "rows": rows, "c_elbow": c_elbow, "swap_mass": swap_mass,
+            "seconds": time.perf_counter() - t0}  # fmt: skip
+
+
+def check_geometry(robot: Robot) -> float:
+    """Largest tool-position difference [m] between MuJoCo and Pinocchio with gravity off (the same arm)."""
+    arm = ArmAtRest(robot, 0.0)
+    arm.model.opt.gravity[:] = 0.0
+    worst = 0.0
+    for q in robot.random_configurations(50, 7) * 0.8:
+        p, _ = arm.rest(q)
+        worst = max(worst, float(np.linalg.norm(p - robot.fk(q)[:3, 3])))
+    return worst
+
+
+def dead_band_at_tool(robot: Robot, poses) -> float:
+    """The largest tool displacement [m] the friction dead bands (friction / stiffness) allow, over the poses."""
+    band = np.array([s.frictionloss / s.stiffness for s in servos.arm_servos()])
+    worst = 0.0
+    for _, q in poses:
+        J = robot.jacobian(q)[:3]
+        worst = max(worst, float(np.abs(J).dot(band).max()), float(np.linalg.norm(np.abs(J) @ band)))
+    return worst
+
+
+def plot_rest(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xy = res["poses"]
+    row = res["rows"][("matched", PAYLOADS[-1])]
+    held = row["held"]
+    level0 = np.abs(xy[held, 2] - SIZE / 2) < 1e-9
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    vmax = float(row["a"].max() * 1e3)
+    for ax, key, title in ((axes[0], "a", "no compensation"), (axes[1], "c", "the model's compensation")):
+        e = row[key][level0] * 1e3
+        sc = ax.scatter(xy[held][level0, 0], xy[held][level0, 1], c=e, s=90, cmap="viridis", vmin=0.0,
+                        vmax=vmax if key == "a" else max(float(e.max()), 1e-3), marker="s")  # fmt: skip
+        fig.colorbar(sc, ax=ax, label="tool error at rest [mm]")
+        ax.set_title(f"{title}: 150 g, blocks on the board (max {e.max():.2f} mm)")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal")
+        ax.plot(0, 0, "k+", ms=12)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def rest_tables(res: dict) -> list[str]:
+    lines = [
+        "| simulator | payload [g] | poses held | (a) none: median / max [mm] | (b) elbow offset: median / max | "
+        "(c) model: median / max | (a) / (c) at (a)'s worst pose |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (wname, mass), row in res["rows"].items():
+        cells = []
+        for k in ("a", "b", "c"):
+            e = row[k] * 1e3
+            cells.append(f"{np.median(e):.2f} / {e.max():.2f}")
+        w = int(np.argmax(row["a"]))
+        ratio = row["a"][w] / max(row["c"][w], 1e-12)
+        lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + f" | {ratio:.0f}x |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a coarse grid on the board only (a smoke run)")
+    args = ap.parse_args()
+    robot = Robot()
+    RESULTS.mkdir(exist_ok=True)
+    geo = check_geometry(robot)
+    res = rest_benchmark(robot, args.quick)
+    poses = grid_poses(robot, args.quick)
+    band = dead_band_at_tool(robot, poses)
+    plot_rest(res, RESULTS / "dynamics_rest.png")
+    load = os.getloadavg()
+    out = [
+        "# Dynamics: gravity sag and its compensation, torques of the task motions",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
+        f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} at the end; MuJoCo {mujoco.__version__}. "
+        f"Produced by `benchmarks/dynamics.py{' --quick' if args.quick else ''}`.",
+        "",
+        "## At rest, in MuJoCo",
+        "",
+        f"{len(poses)} top-down poses (block centres at x, y every {0.1 if args.quick else 0.05:.2f} m, 0.10-0.40 m "
+        f"from the waist axis, on the board{'' if args.quick else ' and on 1-3 blocks'}); payloads "
+        f"{', '.join(f'{m * 1e3:.0f}' for m in PAYLOADS)} g as a rigid {SIZE * 1e3:.0f} mm box at the tool point. "
+        "A pose counts where the project's model can hold it with the payload (else `compensate` raises, "
+        "and the pose is left out for every method). The arm starts at its command at rest and sags "
+        f"onto its resting pose; at rest: every joint under {REST_SPEED:g} rad/s for 0.1 s. "
+        f"The tool position is read from MuJoCo's `ee_grasp` body (with gravity off, MuJoCo and Pinocchio "
+        f"agree on it to {geo * 1e3:.1e} mm).",
+        "",
+        f"(b) is the report's fixed offset on the third servo while a block is carried: "
+        f"{res['c_elbow']:+.4f} rad on the elbow, tuned in MuJoCo (bounded scalar search) to the least "
+        f"mean error over the swap mission's two block poses with its {res['swap_mass'] * 1e3:.0f} g block; "
+        "with no payload it adds nothing, so (b) = (a) there.",
+        "",
+        *rest_tables(res),
+        "",
+        f"The joints' friction (servo table: 0.01-0.04 N m) leaves a dead band of friction / stiffness "
+        f"(1-2 mrad per joint) in which the arm rests anywhere: at these poses up to {band * 1e3:.2f} mm at "
+        "the tool. That bounds every method's accuracy at rest, the model's included.",
+        "",
+        "![tool error at rest over the workspace, before and after](dynamics_rest.png)",
+        "",
+        f"Run time: {res['seconds']:.0f} s.",
+    ]
+    text = "\n".join(out) + "\n"
+    (RESULTS / "dynamics.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
