@@ -41,7 +41,9 @@ by the whole of it.
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -84,6 +86,9 @@ BOARD_LINK = "base_link"
 #: past the board's bounds, which only say where blocks may be).
 _TABLE = (4.0, 4.0, 1.0)
 
+#: The calling thread's id (bound once: it is read on every query).
+_thread_id = threading.get_ident
+
 #: Where unused block objects wait [m]: far from everything, so the broadphase drops them at once.
 _PARKED = np.array([0.0, 0.0, -100.0])
 
@@ -116,7 +121,9 @@ def _bisection_order(n: int) -> np.ndarray:
             k += step
         step = half
     order.extend(i for i in range(n) if i not in seen)
-    return np.asarray(order, dtype=np.intp)
+    out = np.asarray(order, dtype=np.intp)
+    out.flags.writeable = False  # cached: shared by every caller
+    return out
 
 
 def _box(size: float) -> coal.Box:
@@ -135,12 +142,31 @@ _NAIVE_UP_TO = 48
 _NUMPY_LIMITS_FROM = 32
 
 
+def _per_thread(method: Callable) -> Callable:
+    """Run ``method`` on the calling thread's checker: the checker itself in the thread that made it."""
+
+    @functools.wraps(method)
+    def wrapper(self: CollisionChecker, *args, **kwargs):
+        return method(self if _thread_id() == self._owner else self._for_thread(), *args, **kwargs)
+
+    return wrapper
+
+
 class CollisionChecker:
     """Collision checks of RX-200 configurations in a :class:`~rx200_opt.scene.Scene`.
 
     The checker follows the scene: before each query it compares :attr:`Scene.version` with the one
     it last saw and moves, parks or activates its block objects. Only a block of a size never seen
     before extends the geometry model (and remakes the cheap per-query data).
+
+    A checker may be shared by threads. Its geometry data, broadphase managers and coal requests
+    are scratch memory every query writes, so each other thread queries its own copy of them: on its
+    first query a thread builds a checker of the same robot, scene, margin and allowed pairs (a few
+    milliseconds), which then follows the shared scene like this one. The thread that made the
+    checker uses it directly (one thread-id test per query). Exclusions (:meth:`excluding`,
+    :meth:`set_excluded`) belong to the thread that sets them: another thread starts with none.
+    :attr:`n_checks` counts the checks made in the checker's own
+    thread (another thread's are counted on its copy).
 
     Args:
         robot: The robot model (its URDF's collision primitives are used).
@@ -184,6 +210,8 @@ class CollisionChecker:
         self.margin = margin
         self.n_threads = n_threads
         self.n_checks = 0
+        self._owner = threading.get_ident()
+        self._local = threading.local()
         self._model = robot.model
         self._data = robot.model.createData()
         self._nq = robot.nq
@@ -197,6 +225,15 @@ class CollisionChecker:
         self._stamp: tuple[int, int, frozenset[str]] | None = None
         self._rebuild_data()
         self._sync()
+
+    def _for_thread(self) -> CollisionChecker:
+        """The calling thread's own checker (built on its first query; see the class docstring)."""
+        local = self._local
+        checker = getattr(local, "checker", None)
+        if checker is None:
+            checker = CollisionChecker(self.robot, self.scene, self.margin, self.n_threads, self._allowed_entries)
+            local.checker = checker
+        return checker
 
     # ------------------------------------------------------------------ construction
     def _build_robot_geometry(self, allowed: Iterable[tuple[str, ...]]) -> None:
@@ -225,6 +262,7 @@ class CollisionChecker:
             if name not in links:
                 raise InputError(f"the URDF has no link {name!r} with collision geometry, which the checker needs")
         self.allowed_pairs = frozenset(allowed_set)
+        self._allowed_entries = tuple(tuple(e) for e in allowed)  # for the other threads' checkers
         self._names: list[str] = list(link_of)
         self._link_of = link_of
         # self-collision: different links, not allowed
@@ -447,6 +485,7 @@ class CollisionChecker:
                 pool_gm.geometryObjects[self._carried.gid].disableCollision = not active_geom[self._carried.gid]
         self._stamp = stamp
 
+    @_per_thread
     @contextmanager
     def excluding(self, *names: str) -> Iterator[CollisionChecker]:
         """Leave the named blocks out of every check inside a ``with`` block.
@@ -464,6 +503,7 @@ class CollisionChecker:
         finally:
             self._excluded = previous
 
+    @_per_thread
     def set_excluded(self, names: Iterable[str]) -> None:
         """Exclude the named blocks from every check until changed (an empty list includes all again).
 
@@ -488,6 +528,7 @@ class CollisionChecker:
         self._excluded = names
 
     @property
+    @_per_thread
     def excluded(self) -> frozenset[str]:
         """Names of the blocks currently left out of the checks."""
         return self._excluded
@@ -523,6 +564,8 @@ class CollisionChecker:
 
         Checks self-collision, the board, the blocks and the carried block, each pair with the margin.
         """
+        if _thread_id() != self._owner:
+            return self._for_thread().is_free(q)
         if not (type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous):
             q = self._one(q)
         self.n_checks += 1
@@ -531,6 +574,7 @@ class CollisionChecker:
             return False
         return not self._collides(q)
 
+    @_per_thread
     def are_free(self, Q: npt.ArrayLike) -> np.ndarray:
         """:meth:`is_free` for every row of ``Q`` (N, 5) [rad], batched; returns (N,) bool."""
         if not (type(Q) is np.ndarray and Q.dtype == np.float64 and Q.ndim == 2 and Q.shape[1] == self._nq):
@@ -569,6 +613,7 @@ class CollisionChecker:
         if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
             self._sync()
 
+    @_per_thread
     def edge_is_free(self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01) -> bool:
         """Whether the straight joint-space motion from ``q0`` to ``q1`` is free.
 
@@ -604,6 +649,7 @@ class CollisionChecker:
         """
         return self.closest(q)[0]
 
+    @_per_thread
     def closest(self, q: npt.ArrayLike) -> tuple[float, tuple[str, str]]:
         """The signed minimum distance [m] at ``q`` and the pair of names it belongs to."""
         q = self._one(q)
@@ -618,6 +664,7 @@ class CollisionChecker:
                 best, pair = d, (self._display(self._pairs[k, 0]), self._display(self._pairs[k, 1]))
         return float(best), pair
 
+    @_per_thread
     def clearances(
         self, q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -679,11 +726,13 @@ class CollisionChecker:
             G[i] = n @ (point_jacobian(jb, r.getNearestPoint2()) - point_jacobian(ja, r.getNearestPoint1()))
         return d[near], G, idx[near]
 
+    @_per_thread
     def pair_names(self, idx: npt.ArrayLike) -> list[tuple[str, str]]:
         """The names of pairs by index (as :meth:`clearances` returns them)."""
         self._sync()
         return [(self._display(int(self._pairs[k, 0])), self._display(int(self._pairs[k, 1]))) for k in np.ravel(idx)]
 
+    @_per_thread
     def contacts(self, q: npt.ArrayLike) -> list[tuple[str, str]]:
         """The named pairs in collision at ``q`` (closer than the margin), for error messages.
 
@@ -707,6 +756,7 @@ class CollisionChecker:
                     out.append(pair)
         return out
 
+    @_per_thread
     def checked_pairs(self) -> list[tuple[str, str]]:
         """Every pair of names checked now (robot links, ``"board"``, blocks), in model order."""
         self._sync()
@@ -721,6 +771,7 @@ class CollisionChecker:
         return np.linalg.solve(T_world_grasp, block.pose)
 
     @property
+    @_per_thread
     def geometry_model(self) -> pin.GeometryModel:
         """The Pinocchio geometry model (for visualisation; do not modify)."""
         self._sync()

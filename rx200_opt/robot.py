@@ -7,6 +7,7 @@ URDF with the same joints) and answers kinematic queries in the world (board) fr
 from __future__ import annotations
 
 import math
+import threading
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
@@ -215,8 +216,22 @@ def as_pose(T: npt.ArrayLike, name: str = "T") -> np.ndarray:
     return arr
 
 
+#: The calling thread's id (bound once: it is read on every query).
+_thread_id = threading.get_ident
+
+
+def _read_only(values: npt.ArrayLike) -> np.ndarray:
+    """A read-only float64 copy: a limit array handed out to every caller cannot be changed by one."""
+    out = np.array(values, dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
 class Robot:
     """The RX-200 kinematic and dynamic model.
+
+    A Robot may be shared by threads: each thread queries its own Pinocchio data (:attr:`data`),
+    and the limit arrays are read-only.
 
     Args:
         urdf_path: A URDF file; the packaged ``rx200.urdf`` when omitted.
@@ -270,8 +285,35 @@ class Robot:
             )
         if not self.model.existFrame(TOOL_FRAME):
             raise URDFError(f"URDF {path} has no frame {TOOL_FRAME!r} (the grasp point)")
-        self.data = self.model.createData()
+        # Pinocchio's Data is scratch memory every query writes: one per thread (see data)
+        self._owner = threading.get_ident()
+        self._data = self.model.createData()
+        self._local = threading.local()
         self._tool_id = self.model.getFrameId(TOOL_FRAME)
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's Pinocchio data (each thread gets its own: a Robot may be shared by threads).
+
+        FK, Jacobians, gravity and the numeric IK write their results into it; read them before the
+        next query from the same thread.
+        """
+        if _thread_id() == self._owner:
+            return self._data
+        local = self._local
+        data = getattr(local, "data", None)
+        if data is None:
+            data = local.data = self.model.createData()
+        return data
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_local"], state["_owner"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._owner, self._local = threading.get_ident(), threading.local()
 
     @staticmethod
     def _check_opening(full: pin.Model, path: Path, opening: object) -> float:
@@ -305,27 +347,27 @@ class Robot:
     @cached_property
     def lower(self) -> np.ndarray:
         """Lower position limits (5,) [rad]."""
-        return self.model.lowerPositionLimit.copy()
+        return _read_only(self.model.lowerPositionLimit)
 
     @cached_property
     def upper(self) -> np.ndarray:
         """Upper position limits (5,) [rad]."""
-        return self.model.upperPositionLimit.copy()
+        return _read_only(self.model.upperPositionLimit)
 
     @cached_property
     def velocity_limit(self) -> np.ndarray:
         """Velocity limits (5,) [rad/s]."""
-        return self.model.velocityLimit.copy()
+        return _read_only(self.model.velocityLimit)
 
     @cached_property
     def effort_limit(self) -> np.ndarray:
         """Effort limits (5,) [N m]."""
-        return self.model.effortLimit.copy()
+        return _read_only(self.model.effortLimit)
 
     @cached_property
-    def frame_names(self) -> list[str]:
+    def frame_names(self) -> tuple[str, ...]:
         """Every frame name the model has."""
-        return [f.name for f in self.model.frames]
+        return tuple(f.name for f in self.model.frames)
 
     def frame_id(self, frame: str) -> int:
         """Pinocchio frame index of ``frame``.
@@ -382,10 +424,11 @@ class Robot:
         fid = self.frame_id(frame)
         Q, batch = as_configurations(q, self.nq)
         out = np.empty((Q.shape[0], 4, 4))
+        model, data = self.model, (self._data if _thread_id() == self._owner else self.data)
         # Pinocchio has no batched FK; a loop over it is as fast as hand-vectorised numpy.
         for i, qi in enumerate(Q):
-            pin.forwardKinematics(self.model, self.data, qi)
-            out[i] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+            pin.forwardKinematics(model, data, qi)
+            out[i] = pin.updateFramePlacement(model, data, fid).homogeneous
         return out if batch else out[0]
 
     def jacobian(self, q: npt.ArrayLike, frame: str = TOOL_FRAME) -> np.ndarray:
