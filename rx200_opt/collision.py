@@ -138,6 +138,9 @@ def _box(size: float) -> coal.Box:
 #: 3.3 / 5.1 us per free configuration naive against 2.0 / 2.3 / 2.7 / 3.2 / 3.7 us sweep-and-prune).
 _NAIVE_UP_TO = 48
 
+#: Most samples :meth:`CollisionChecker.edge_is_free` checks on one edge (a finer resolution is refused).
+MAX_EDGE_SAMPLES = 10_000_000
+
 #: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row.
 _NUMPY_LIMITS_FROM = 32
 
@@ -204,7 +207,7 @@ class CollisionChecker:
         if not isinstance(scene, Scene):
             raise InputError(f"scene must be a rx200_opt.Scene, got {type(scene).__name__}")
         margin = as_scalar(margin, "margin", nonnegative=True, maximum=0.1, unit="m")
-        n_threads = 1 if n_threads is None else as_count(n_threads, "n_threads", minimum=1)
+        n_threads = 1 if n_threads is None else as_count(n_threads, "n_threads", minimum=1, maximum=1024)
         self.robot = robot
         self.scene = scene
         self.margin = margin
@@ -542,13 +545,13 @@ class CollisionChecker:
             raise InputError(f"{name} must be one configuration of shape ({self._nq},), got shape {Q.shape}")
         return Q[0]
 
-    def _in_limits(self, q: np.ndarray) -> bool:
+    def _in_limits(self, q: np.ndarray, name: str = "q") -> bool:
         # A Python loop over 5 floats beats numpy's per-call overhead (0.4 us against 3 us); the
         # (lower, upper) pairs are zipped once (0.6 us when zipping three lists per call).
         for (lo, hi), x in zip(self._bounds, q.tolist(), strict=True):
             if not lo <= x <= hi:
                 if not math.isfinite(x):
-                    as_configurations(q)  # raises the InputError naming the bad entry
+                    as_configurations(q, self._nq, name)  # raises the InputError naming the bad entry
                 return False
         return True
 
@@ -624,10 +627,16 @@ class CollisionChecker:
         resolution = as_scalar(resolution, "resolution", positive=True, unit="rad")
         self._sync()
         # joint limits form a box, so both ends inside means the whole segment is inside
-        if not (self._in_limits(q0) and self._in_limits(q1)):
+        if not (self._in_limits(q0, "q0") and self._in_limits(q1, "q1")):
             self.n_checks += 1
             return False
-        n = max(2, math.ceil(float(np.max(np.abs(q1 - q0))) / resolution) + 1)
+        steps = float(np.max(np.abs(q1 - q0))) / resolution  # both ends in limits: finite, maybe inf
+        if not steps < MAX_EDGE_SAMPLES:
+            raise InputError(
+                f"resolution = {resolution!r} rad would check {steps:.3g} samples on this edge (at most "
+                f"{MAX_EDGE_SAMPLES}); give a coarser resolution (0.01 rad is the planners' default)"
+            )
+        n = max(2, math.ceil(steps) + 1)
         t = np.linspace(0.0, 1.0, n)[_bisection_order(n)]
         Q = q0[:, None] + (q1 - q0)[:, None] * t[None, :]
         if self.n_threads > 1:

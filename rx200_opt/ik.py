@@ -65,6 +65,9 @@ LIMIT_SLACK = 1e-9
 #: onto it (about 1e-11 m of wrist-centre distance for the RX-200).
 COS_SLACK = 1e-10
 
+#: Largest seed joint value accepted [rad]: a seed is a configuration to start near, not a number.
+SEED_BOUND = 1e3
+
 #: Default tolerance on the orientation a 5-DOF arm cannot reach [rad].
 ORIENTATION_TOL = 1e-6
 
@@ -473,6 +476,13 @@ def _seed(q0: npt.ArrayLike | None, name: str = "q0") -> tuple[float, ...] | Non
     Q, batch = as_configurations(q0, 5, name)
     if batch:
         raise InputError(f"{name} must be one configuration of shape (5,), got shape {Q.shape}")
+    big = np.abs(Q[0]) > SEED_BOUND
+    if big.any():
+        j = int(np.argmax(big))
+        raise InputError(
+            f"{name}[{j}] = {Q[0, j]!r} rad is not a configuration to start near (|{name}| <= {SEED_BOUND:g} rad); "
+            "give joint values inside or near the joint limits"
+        )
     return tuple(Q[0].tolist())
 
 

@@ -136,8 +136,12 @@ def _scalar_message(
     return f"{name} must be {want}, got {value!r}" + (f"; {hint}" if hint else "")
 
 
-def as_count(value: object, name: str, *, minimum: int = 0) -> int:
-    """Validate a whole number (an iteration count, a number of samples) ``>= minimum``.
+#: The largest count :func:`as_count` accepts by default: no loop of the library could finish more.
+MAX_COUNT = 2**31 - 1
+
+
+def as_count(value: object, name: str, *, minimum: int = 0, maximum: int = MAX_COUNT) -> int:
+    """Validate a whole number (an iteration count, a number of samples) in ``[minimum, maximum]``.
 
     Accepts Python and numpy integers, and floats with no fractional part; rejects booleans,
     strings, fractions, NaN and inf.
@@ -153,6 +157,8 @@ def as_count(value: object, name: str, *, minimum: int = 0) -> int:
     out = int(value)
     if out < minimum:
         raise InputError(f"{name} must be {want}, got {out}")
+    if out > maximum:
+        raise InputError(f"{name} must be an integer <= {maximum}, got {out}")
     return out
 
 
@@ -257,8 +263,8 @@ class Robot:
             raise InputError(f"urdf_path must be a file path (str or pathlib.Path), got {type(urdf_path).__name__}")
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
         try:
-            self.urdf_text = path.read_text()
-        except OSError as exc:
+            self.urdf_text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
             raise URDFError(f"cannot read URDF {path}: {exc}") from exc
         try:
             full = pin.buildModelFromXML(self.urdf_text)
@@ -407,8 +413,12 @@ class Robot:
         Raises:
             InputError: ``n`` is not a count >= 0, or ``rng`` is neither a seed nor a Generator.
         """
-        n = as_count(n, "n")
-        return as_rng(rng, "rng").uniform(self.lower, self.upper, size=(n, self.nq))
+        n = as_count(n, "n", maximum=10**8)  # 4 GB of configurations
+        gen = as_rng(rng, "rng")
+        try:
+            return gen.uniform(self.lower, self.upper, size=(n, self.nq))
+        except MemoryError as exc:
+            raise InputError(f"n = {n} configurations do not fit in memory; draw them in batches") from exc
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: npt.ArrayLike, frame: str = TOOL_FRAME) -> np.ndarray:
@@ -440,14 +450,14 @@ class Robot:
         fid = self.frame_id(frame)
         Q, batch = as_configurations(q, self.nq)
         if batch:
-            raise InputError(f"jacobian takes one configuration of shape ({self.nq},), got {Q.shape}")
+            raise InputError(f"jacobian: q must be one configuration of shape ({self.nq},), got shape {Q.shape}")
         return pin.computeFrameJacobian(self.model, self.data, Q[0], fid, pin.LOCAL_WORLD_ALIGNED).copy()
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:
         """Joint torques (5,) [N m] that hold configuration ``q`` against gravity."""
         Q, batch = as_configurations(q, self.nq)
         if batch:
-            raise InputError(f"gravity takes one configuration of shape ({self.nq},), got {Q.shape}")
+            raise InputError(f"gravity: q must be one configuration of shape ({self.nq},), got shape {Q.shape}")
         return pin.computeGeneralizedGravity(self.model, self.data, Q[0]).copy()
 
     def __repr__(self) -> str:

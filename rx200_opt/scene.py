@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import reprlib
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -268,9 +269,13 @@ class Scene:
         """
         old = self.block(name)
         try:
-            new = old.moved(position, yaw)
+            position = np.asarray(position, dtype=float)
         except (TypeError, ValueError) as exc:
             raise InputError(f"move_block({name!r}): position must be (x, y, z) [m], got {position!r}") from exc
+        try:
+            new = old.moved(position, yaw)
+        except InputError as exc:  # Block names the bad field (position or yaw)
+            raise InputError(f"move_block({name!r}): {exc}") from exc
         self._check_placement(new)
         self._blocks[name] = new
         self.version += 1
@@ -400,7 +405,9 @@ class Scene:
             SceneError: Naming the source, the block index and the field at fault. No scene is made.
         """
         if not isinstance(data, Mapping) or not isinstance(data.get("blocks"), list):
-            raise SceneError(f"{source}: expected an object with a list 'blocks', got {type(data).__name__}")
+            raise SceneError(
+                f"{source}: expected an object with a list 'blocks', got {type(data).__name__} {reprlib.repr(data)}"
+            )
         units = data.get("units", "m")
         if units not in ("m", "mm"):
             raise SceneError(f"{source}: 'units' must be 'm' or 'mm', got {units!r}")
@@ -436,13 +443,13 @@ class Scene:
         """
         path = _as_path(path)
         try:
-            text = path.read_text()
-        except OSError as exc:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
             raise SceneError(f"cannot read scene file {path}: {exc}") from exc
         try:
             data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"{path}: not valid JSON: {exc}") from exc
+        except (json.JSONDecodeError, RecursionError) as exc:  # RecursionError: nesting too deep
+            raise SceneError(f"{path}: not valid JSON: {type(exc).__name__}: {exc}") from exc
         return cls.from_dict(data, source=str(path))
 
     @classmethod

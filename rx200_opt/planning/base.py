@@ -21,7 +21,13 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import IKError, InputError, NoPathError, PlanningCollisionError, PlanningError
-from rx200_opt.planning.checking import CHECK_RESOLUTION, DEFAULT_RESOLUTION, MotionChecker, path_length
+from rx200_opt.planning.checking import (
+    CHECK_RESOLUTION,
+    DEFAULT_RESOLUTION,
+    MotionChecker,
+    as_resolution,
+    path_length,
+)
 from rx200_opt.robot import as_configurations, as_count, as_pose, as_scalar
 
 #: Slack on the joint limits for start and goal [rad]: float noise from IK or a CSV round trip.
@@ -171,7 +177,11 @@ class Problem:
         _collision_free(checker, q_start, "start")
 
         goal_pose = None
-        if np.shape(goal) == (4, 4):
+        try:
+            shape = np.shape(goal)
+        except ValueError:  # a ragged nest of lists: as_configurations says what is wrong
+            shape = None
+        if shape == (4, 4):
             goal_pose, goals = _pose_goals(checker, robot, as_pose(goal, "goal"))
         else:
             G, _ = as_configurations(goal, len(lower), "goal")
@@ -378,9 +388,9 @@ def plan(
         NoPathError: No path within ``time_limit``; its ``stats`` has the planner's statistics.
     """
     t0 = time.perf_counter()
-    resolution = Planner._positive("resolution", options.pop("resolution", DEFAULT_RESOLUTION))
-    check_resolution = Planner._positive(
-        "check_resolution", options.pop("check_resolution", min(resolution, CHECK_RESOLUTION))
+    resolution = as_resolution(options.pop("resolution", DEFAULT_RESOLUTION))
+    check_resolution = as_resolution(
+        options.pop("check_resolution", min(resolution, CHECK_RESOLUTION)), "check_resolution"
     )
     do_smooth = bool(options.pop("smooth", True))
     maxiter = as_count(options.pop("maxiter", 50), "maxiter")

@@ -29,6 +29,20 @@ DEFAULT_RESOLUTION = 0.005
 #: The resolution of the final re-check of every returned path [rad]: the planners' own.
 CHECK_RESOLUTION = DEFAULT_RESOLUTION
 
+#: Finest resolution a motion check takes [rad]: a full turn of a joint is then 6 million samples.
+MIN_RESOLUTION = 1e-6
+
+
+def as_resolution(value: object, name: str = "resolution") -> float:
+    """A motion-check resolution [rad]: a finite number >= MIN_RESOLUTION (an InputError otherwise)."""
+    out = as_scalar(value, name, positive=True, unit="rad")
+    if out < MIN_RESOLUTION:
+        raise InputError(
+            f"{name} must be at least {MIN_RESOLUTION:g} rad (finer checks would take millions of samples per "
+            f"motion), got {out!r}"
+        )
+    return out
+
 
 def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start: bool = False) -> np.ndarray:
     """Configurations along the straight segment ``q0 -> q1`` at most ``resolution`` apart.
@@ -111,7 +125,7 @@ class MotionChecker:
         if not callable(getattr(checker, "are_free", None)):
             raise InputError(f"checker must have are_free(Q) (a CollisionChecker), got {type(checker).__name__}")
         self.checker = checker
-        self.resolution = as_scalar(resolution, "resolution", positive=True, unit="rad")
+        self.resolution = as_resolution(resolution)
         self.checks = 0
         self.calls = 0
         self.seconds = 0.0

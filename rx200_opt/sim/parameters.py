@@ -107,6 +107,9 @@ class SimParameters:
             as_scalar(getattr(self, name), name, positive=True)
         if self.timestep > 0.002:
             raise InputError(f"timestep must be at most 0.002 s (physics at 2 ms or finer), got {self.timestep!r}")
+        if self.control_rate < 1.0:
+            raise InputError(f"control_rate must be at least 1 Hz (a rate the servos are streamed at), got "
+                             f"{self.control_rate!r}")  # fmt: skip
         if self.timestep * self.control_rate > 1.0 + 1e-9:
             raise InputError(
                 f"control_rate {self.control_rate!r} Hz is faster than the physics step {self.timestep!r} s; "

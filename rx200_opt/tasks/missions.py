@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import InputError, RX200Error
-from rx200_opt.robot import Robot
+from rx200_opt.robot import Robot, as_count, as_scalar
 from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
 from rx200_opt.sim.base import World
 from rx200_opt.sim.detector import Detection, Detector
@@ -189,9 +189,9 @@ def random_scene(seed: int, n_blocks: int, task: int = 1, level: int = 1) -> Sce
     Raises:
         InputError: ``task``, ``level`` or ``n_blocks`` out of range, or the blocks do not fit.
     """
-    if task not in BUDGETS:
+    if not isinstance(task, int | np.integer) or isinstance(task, bool | np.bool_) or task not in BUDGETS:
         raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
-    if isinstance(level, bool) or level not in LEVELS:
+    if not isinstance(level, int | np.integer) or isinstance(level, bool | np.bool_) or level not in LEVELS:
         raise InputError(
             f"level must be one of {sorted(LEVELS)} ({'; '.join(f'{k}: {v}' for k, v in LEVELS.items())}), "
             f"got {level!r}"
@@ -532,6 +532,30 @@ def _stack_height(dets: dict[str, Detection], xy: npt.ArrayLike) -> int:
         ref, z, n = d.position[:2], z + d.size, n + 1
 
 
+def _check_run_arguments(seed, noise, budget, align, robot, scene) -> tuple[int, tuple[float, float], float | None]:
+    """run_task's arguments checked before anything runs (InputError naming the one at fault)."""
+    seed = as_count(seed, "seed")
+    try:
+        sigmas = tuple(noise)
+    except TypeError:
+        raise InputError(f"noise must be (position sigma [m], yaw sigma [rad]), got {noise!r}") from None
+    if len(sigmas) != 2:
+        raise InputError(f"noise must be (position sigma [m], yaw sigma [rad]), got {noise!r}")
+    noise = (
+        as_scalar(sigmas[0], "noise: position sigma", nonnegative=True, unit="m"),
+        as_scalar(sigmas[1], "noise: yaw sigma", nonnegative=True, unit="rad"),
+    )
+    if budget is not None:
+        budget = as_scalar(budget, "budget", positive=True, unit="s")
+    if align is not None and not isinstance(align, bool | np.bool_):
+        raise InputError(f"align must be True, False or None, got {align!r}")
+    if robot is not None and not isinstance(robot, Robot):
+        raise InputError(f"robot must be a rx200_opt.Robot or None, got {type(robot).__name__}")
+    if scene is not None and not isinstance(scene, Scene):
+        raise InputError(f"scene must be a rx200_opt.Scene or None, got {type(scene).__name__}")
+    return seed, noise, budget
+
+
 def run_task(
     task: int,
     seed: int = 0,
@@ -572,8 +596,9 @@ def run_task(
     from rx200_opt.collision import CollisionChecker
 
     t_wall = time.perf_counter()
-    if task not in BUDGETS:
+    if not isinstance(task, int | np.integer) or isinstance(task, bool | np.bool_) or task not in BUDGETS:
         raise InputError(f"task must be one of {sorted(BUDGETS)}, got {task!r}")
+    seed, noise, budget = _check_run_arguments(seed, noise, budget, align, robot, scene)
     from rx200_opt.sim import WORLDS
 
     if world not in WORLDS:

@@ -29,6 +29,9 @@ ACCELERATION_TIME = 0.3
 #: changing at a 20 Hz rate, well inside the servos' position-loop bandwidth.
 JERK_TIME = 0.05
 
+#: Smallest speed fraction :meth:`Limits.scaled` takes (jerk then scales by 1e-12).
+MIN_SPEED = 1e-4
+
 
 def _limit_vector(value: npt.ArrayLike, name: str, n: int, allow_inf: bool = False) -> np.ndarray:
     try:
@@ -158,6 +161,8 @@ class Limits:
             InputError: ``speed`` not in (0, 1].
         """
         f = as_scalar(speed, "speed", positive=True, maximum=1.0, hint="a fraction of the limits")
+        if f < MIN_SPEED:
+            raise InputError(f"speed must be at least {MIN_SPEED:g} (a fraction of the limits), got {speed!r}")
         if f == 1.0:
             return self
         return Limits(

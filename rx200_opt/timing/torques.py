@@ -30,7 +30,7 @@ import numpy as np
 
 from rx200_opt.dynamics import GRAVITY, DynamicLimits, _check_torques
 from rx200_opt.errors import TrajectoryError
-from rx200_opt.timing.validation import LIMIT_TOLERANCE, Violation, _eval_intervals, _runs
+from rx200_opt.timing.validation import LIMIT_TOLERANCE, Violation, _eval_intervals, _runs, sample_grid
 
 __all__ = ["DYNAMICS_SAMPLE_PERIOD", "DYNAMIC_KINDS", "TORQUE_MARGIN", "TORQUE_SAMPLING_ALLOWANCE", "torque_fractions"]
 
@@ -59,7 +59,7 @@ def _samples(
     knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Sample times of one segment (its knots and every :data:`DYNAMICS_SAMPLE_PERIOD`) and q, qd, qdd there."""
-    t = np.unique(np.concatenate((knots, np.arange(0.0, knots[-1], DYNAMICS_SAMPLE_PERIOD))))
+    t = np.unique(np.concatenate((knots, sample_grid(knots[-1], DYNAMICS_SAMPLE_PERIOD))))
     return (t, *_eval_intervals(knots, P, V, A, J, t))
 
 

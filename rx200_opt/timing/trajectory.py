@@ -21,6 +21,9 @@ import numpy.typing as npt
 from rx200_opt.errors import InputError
 from rx200_opt.robot import JOINT_NAMES, as_scalar
 
+#: Most samples :meth:`Trajectory.at_rate` returns (8 GB of samples; a finer rate is refused).
+MAX_SAMPLES = 50_000_000
+
 __all__ = ["Trajectory"]
 
 
@@ -196,6 +199,11 @@ class Trajectory:
         """
         f = as_scalar(hz, "hz (the control rate)", positive=True, unit="Hz")
         n = math.ceil(self.duration * f - 1e-9)
+        if n > MAX_SAMPLES:
+            raise InputError(
+                f"hz (the control rate) = {hz!r} Hz gives {n:.3g} samples over {self.duration:.3f} s (at most "
+                f"{MAX_SAMPLES}); give a control rate the arm can follow (e.g. 100 Hz)"
+            )
         times = np.arange(n + 1, dtype=np.float64) / f
         q, qd, qdd = self.sample(times)
         return times, q, qd, qdd
@@ -248,10 +256,12 @@ class Trajectory:
         Raises:
             InputError: The file is missing or not a trajectory file of this format.
         """
+        if not isinstance(path, str | Path):
+            raise InputError(f"path must be a file path (str or pathlib.Path), got {type(path).__name__}")
         try:
-            with open(path, newline="") as fh:
+            with open(path, newline="", encoding="utf-8") as fh:
                 rows = list(csv.reader(fh))
-        except OSError as exc:
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
             raise InputError(f"cannot read trajectory file {str(path)!r}: {exc}") from exc
         try:
             method = next(r[1] for r in rows if r and r[0] == "# method")

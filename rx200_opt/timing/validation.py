@@ -41,6 +41,20 @@ __all__ = [
 #: Sampling period of the limit checks in :func:`validate` [s].
 LIMIT_SAMPLE_PERIOD = 1e-3
 
+#: Longest segment the validation samples in time [s]: a longer one (limits slowed down a million
+#: times) is refused with a TrajectoryError rather than sampled into gigabytes.
+MAX_SAMPLED_DURATION = 1e4
+
+
+def sample_grid(duration: float, period: float) -> np.ndarray:
+    """Times ``0, period, 2 period, ...`` below ``duration`` [s]; TrajectoryError past MAX_SAMPLED_DURATION."""
+    if not duration <= MAX_SAMPLED_DURATION:
+        raise TrajectoryError(
+            f"a segment lasting {duration:.4g} s is longer than {MAX_SAMPLED_DURATION:g} s, too long to sample every "
+            f"{period:g} s; the limits are far too low (check Limits, e.g. Limits.default(robot).scaled(speed))"
+        )
+    return np.arange(0.0, duration, period)
+
 #: Relative tolerance of the limit checks.
 LIMIT_TOLERANCE = 1e-9
 
@@ -258,7 +272,7 @@ def _check(
     found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
     if not found and not sampled:
         return out, len(te), n_col
-    t = np.unique(np.concatenate((np.arange(0.0, T, LIMIT_SAMPLE_PERIOD), te)))
+    t = np.unique(np.concatenate((sample_grid(T, LIMIT_SAMPLE_PERIOD), te)))
     return out + _limit_violations(knots, P, V, A, J, t, limits, lower, upper, offset), len(t), n_col
 
 
@@ -504,6 +518,11 @@ def validate(
     """
     if not isinstance(traj, Trajectory):
         raise InputError(f"traj must be a Trajectory, got {type(traj).__name__}")
+    for flag, value in (("sampled", sampled), ("raise_on_violation", raise_on_violation)):
+        if not isinstance(value, bool | np.bool_):
+            raise InputError(f"{flag} must be True or False, got {value!r}")
+    if checker is not None and not callable(getattr(checker, "are_free", None)):
+        raise InputError(f"checker must be a CollisionChecker (with are_free) or None, got {type(checker).__name__}")
     if limits is None:
         limits = Limits.default(_robot_of(checker))
     if not isinstance(limits, Limits):
