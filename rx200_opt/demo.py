@@ -140,24 +140,29 @@ def _print_motions(rows: list[dict]) -> None:
     )
 
 
-def swap_mission(robot: Robot, seed: int = 0):
-    """The report's swap mission in the simulated world, with the report's pick and place.
+def swap_mission(robot: Robot, seed: int = 0, world: str = "mujoco"):
+    """The report's swap mission in a simulated world, with the report's pick and place.
+
+    Args:
+        robot: The robot model.
+        seed: Seed of the planners and the detector.
+        world: ``"mujoco"`` (the physical world) or ``"kinematic"``.
 
     Returns:
-        (scene at the start, world, mover, list of (block, from, to, settled position)).
+        (scene at the start, world, mover, list of (block, from, to, position where it came to rest)).
 
     Raises:
         RX200Error: A step fails (the message names it).
     """
     from rx200_opt.collision import CollisionChecker
     from rx200_opt.scene import Scene
+    from rx200_opt.sim import Detector, make_world
     from rx200_opt.tasks.motion import Mover
     from rx200_opt.tasks.primitives import pick, place
-    from rx200_opt.world import Detector, World
 
     scene = Scene.packaged("swap")
     start = scene.copy()
-    world = World(CollisionChecker(robot, scene))
+    world = make_world(world, CollisionChecker(robot, scene))
     mover = Mover(world, seed=seed)
     detector = Detector(seed=seed)
     moves = []
@@ -205,21 +210,33 @@ def run(args: argparse.Namespace) -> int:
                 ]
             )
 
-    print("\n2. The report's swap mission: (-100, 225) <-> (100, 225) mm through (250, 75) mm")
+    print("\n2. The report's swap mission: (-100, 225) <-> (100, 225) mm through (250, 75) mm, in MuJoCo")
+    print("   (servo-driven joints, force-limited gripper, free blocks) beside the kinematic world")
     ok = True
     try:
-        start, world, mover, moves = swap_mission(robot, seed)
+        _, _, _, kin_moves = swap_mission(robot, seed, world="kinematic")
+        start, world, mover, moves = swap_mission(robot, seed, world="mujoco")
     except RX200Error as exc:
         print(f"   FAILED: {exc}")
         ok = False
     else:
-        for name, src, dst, at in moves:
+        print(
+            f"   {'block':<7} {'from -> to [m]':<32} {'MuJoCo rests at [m]':>20} {'error [mm]':>10} "
+            f"{'kinematic [mm]':>14}"
+        )
+        for (name, src, dst, at), (_, _, _, kin) in zip(moves, kin_moves, strict=True):
             err = np.linalg.norm(at[:2] - dst) * 1e3
-            print(f"   {name:<7} {src} -> {dst} m: rests at ({at[0]:.4f}, {at[1]:.4f}) m, {err:.1f} mm from the target")
+            kerr = np.linalg.norm(kin[:2] - dst) * 1e3
+            print(
+                f"   {name:<7} {str(src) + ' -> ' + str(dst):<32} ({at[0]:.4f}, {at[1]:.4f}) {err:10.1f} {kerr:14.1f}"
+            )
+        print(f"   MuJoCo: {world.sim_time:.1f} s simulated in {world.wall_time:.2f} s of physics "
+              f"({world.sim_time / max(world.wall_time, 1e-9):.0f}x real time), largest servo tracking error "
+              f"{world.max_tracking_error:.3f} rad")  # fmt: skip
         mrows = _motion_rows(mover.motions, world.checker, limits)
         _print_motions(mrows)
-        print("   (valid: limits re-checked here; collisions were checked by time_path with the 5 mm margin and")
-        print("    by the world's playback at 1 kHz without margin; hand-set: 2 s per waypoint, 0.3 s ramps)")
+        print("   (valid: limits re-checked here; collisions were checked by time_path with the 5 mm margin;")
+        print("    streamed to the servos at 100 Hz, physics at 2 ms; hand-set: 2 s per waypoint, 0.3 s ramps)")
         swap_dir = out / "swap"
         swap_dir.mkdir(exist_ok=True)
         for k, m in enumerate(mover.motions):
@@ -233,18 +250,24 @@ def run(args: argparse.Namespace) -> int:
         longest = max((m for m in mover.motions if m.kind == "plan"), key=lambda m: m.trajectory.duration)
         plot_joints(longest.trajectory, limits, out / "swap_joints.png", title=f"Swap mission: {longest.label}")
 
-    print(f"\n3. Task 1 (Algorithm 3) on a random scene: seed {seed}, {DEMO_TASK_BLOCKS} blocks")
+    print(
+        f"\n3. Task 1 (Algorithm 3) on a random scene: seed {seed}, {DEMO_TASK_BLOCKS} blocks, in MuJoCo and kinematic"
+    )
     scene = random_scene(seed, DEMO_TASK_BLOCKS, task=1)
     start1 = scene.copy()
-    result = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene)
-    base = sum(r["baseline"] for r in _motion_rows(result.motions, None, limits))
-    print(
-        f"   success {result.success}, {result.blocks_handled} blocks handled, motion {result.motion_time:.1f} s "
-        f"(hand-set baseline {base:.1f} s, ratio {result.motion_time / base:.2f}), "
-        f"planning {result.planning_time:.2f} s, {len(result.failures)} failures"
-    )
-    for f in result.failures:
-        print(f"   failure at {f.time:.1f} s: {f.reason}")
+    kin = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene.copy(), world="kinematic")
+    result = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene, world="mujoco")
+    for r in (result, kin):
+        base = sum(row["baseline"] for row in _motion_rows(r.motions, None, limits))
+        err = (f"placement error {r.placement_error_mean * 1e3:.1f} mm mean, {r.placement_error_max * 1e3:.1f} mm max"
+               if r.placement_error_max == r.placement_error_max else "nothing placed")  # fmt: skip
+        print(
+            f"   {r.world:<9} success {r.success}, {r.blocks_handled} blocks handled, {err}, motion "
+            f"{r.motion_time:.1f} s (hand-set baseline {base:.1f} s, ratio {r.motion_time / base:.2f}), "
+            f"planning {r.planning_time:.2f} s, {len(r.failures)} failures"
+        )
+        for f in r.failures:
+            print(f"   {r.world} failure at {f.time:.1f} s: {f.reason}")
     ok = ok and result.success
     (out / "task1.json").write_text(json.dumps(result.to_dict(), indent=2) + "\n")
     task_dir = out / "task1"

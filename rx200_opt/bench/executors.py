@@ -98,15 +98,18 @@ class DaskExecutor:
         try:
             if self.scheduler:
                 if "://" not in self.scheduler:
-                    raise BenchmarkError(
-                        f"--scheduler must be an address like tcp://HOST:PORT, got {self.scheduler!r}"
-                    )
+                    raise BenchmarkError(f"--scheduler must be an address like tcp://HOST:PORT, got {self.scheduler!r}")
                 self.client = self._stack.enter_context(Client(self.scheduler, timeout=CONNECT_TIMEOUT))
             else:
                 _single_thread_env()
                 cluster = self._stack.enter_context(
-                    LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                 dashboard_address=None, silence_logs=40)
+                    LocalCluster(
+                        n_workers=self.workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=40,
+                    )
                 )
                 self.client = self._stack.enter_context(Client(cluster))
         except BenchmarkError:

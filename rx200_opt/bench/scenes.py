@@ -257,4 +257,3 @@ def problems(scene_name: str, scene: Scene, robot: Robot, checker: CollisionChec
         a, b = cands[i], cands[j]
         out.append(Problem(scene_name, f"{scene_name}:{a[0].name}->{b[0].name}", a[1][0], b[1]))
     return out
-

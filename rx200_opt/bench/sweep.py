@@ -181,8 +181,16 @@ class Sweep:
                             default=str,
                         )  # fmt: skip
                         out.append(
-                            Cell(key, block.name, block.label, params, prob, run, derive_seed(self.seed, key),
-                                 self.time_limit)
+                            Cell(
+                                key,
+                                block.name,
+                                block.label,
+                                params,
+                                prob,
+                                run,
+                                derive_seed(self.seed, key),
+                                self.time_limit,
+                            )
                         )
         return out
 

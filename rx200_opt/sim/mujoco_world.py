@@ -59,7 +59,10 @@ STALL_SPEED = 0.002
 HOLD_SPEED = 0.02
 
 #: Longest hold after a motion [s].
-HOLD_LIMIT = 0.5
+HOLD_LIMIT = 1.0
+
+#: How long the arm must stay under :data:`HOLD_SPEED` to count as still [s].
+HOLD_QUIET = 0.06
 
 #: A block within this distance of a finger pad touches it [m] (contact distance in MuJoCo).
 TOUCH = 1e-3
@@ -326,12 +329,13 @@ class MujocoWorld:
                 break
         played = float(times[k_end]) if len(times) else 0.0
         if not stopped:
-            hold = 0.0
-            while hold < HOLD_LIMIT:
+            # hold until the arm has stayed slow for HOLD_QUIET (a passing zero of an oscillation is not rest)
+            hold, quiet = 0.0, 0.0
+            while hold < HOLD_LIMIT and quiet < HOLD_QUIET:
                 self._step(n)
                 hold += n * self.model.opt.timestep
-                if np.abs(self.data.qvel[self._vadr]).max() < HOLD_SPEED:
-                    break
+                slow = np.abs(self.data.qvel[self._vadr]).max() < HOLD_SPEED
+                quiet = quiet + n * self.model.opt.timestep if slow else 0.0
             self.max_tracking_error = max(self.max_tracking_error, float(np.abs(self.measured_q() - Q[-1]).max()))
         # the controller's configuration: the goal it streamed last (at a guard stop, where the arm stopped)
         self.q = q_stop if stopped else np.asarray(Q[-1], dtype=float).copy()
