@@ -1,19 +1,30 @@
-"""Task benchmark: the report's tasks 1-5 over many seeds, without and with detector noise.
+"""Task benchmark: the report's tasks 1-5 in both worlds side by side, over seeds, levels and noise.
 
-For each task and each noise setting (none; 3 mm position and 3 degrees yaw, standard deviations),
-runs ``run_task`` on ``--seeds`` random scenes and reports the success rate, the motion time and the
-planning time (mean and worst), the failures per run and, for task 5, the tower height against the
-kinematic limit ``tallest_tower`` computes. Tasks 1-4 use ``--blocks`` blocks; task 5 as many large
-blocks as that limit. Goals: tasks 1-4 succeed on 100 % of seeds without noise and >= 95 % with
-noise; task 5 reaches the computed height. Writes ``benchmarks/results/tasks.md`` and prints it.
+Each case (task, level, noise, seed) runs in the MuJoCo world (servo-driven joints streamed at 100 Hz,
+2 ms physics, force-limited gripper, free blocks: the judge) and in the kinematic world, one after the
+other in the same worker, so the two see the same scene and the same load. Reported per task, level,
+noise and world: success, motion and planning time, placement error, drops and knock-overs, the servos'
+tracking error and the simulation's speed against real time (simulated time / wall time spent stepping
+the physics, one process per core). Every case that succeeds in the kinematic world and fails in MuJoCo
+is listed with its reason.
 
-    python benchmarks/tasks.py [--seeds 20] [--blocks 6] [--jobs 2] [--tasks 1 2 3 4 5]
+Goals (issue 10): in MuJoCo with 3 mm / 3 deg noise, tasks 1-4 succeed on >= 95 % of seeds at levels 1-2
+and >= 80 % at level 3; task 5 leaves a standing tower of 15 large blocks on >= 90 %; the simulation runs
+>= 10x faster than real time.
+
+Every finished case is appended to ``benchmarks/results/tasks_runs.jsonl`` (``--resume`` skips those
+there), and the tables are written to ``benchmarks/results/tasks.md`` from all the cases in that file.
+
+    python benchmarks/tasks.py [--seeds 20] [--blocks 6] [--jobs 2] [--tasks 1 2 3 4 5] [--levels 1 2 3]
+                               [--noises 3mm none] [--worlds mujoco kinematic] [--resume]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import platform
 import time
 from collections import Counter
@@ -25,30 +36,136 @@ import numpy as np
 from rx200_opt.tasks.missions import run_task
 from rx200_opt.tasks.reach import lift_strategy, tallest_tower
 
-NOISES = {"none": (0.0, 0.0), "3 mm, 3 deg": (0.003, math.radians(3.0))}
+NOISES = {"3mm": (0.003, math.radians(3.0)), "none": (0.0, 0.0)}
+NOISE_LABEL = {"3mm": "3 mm, 3 deg", "none": "none"}
+RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def one(job: tuple[int, int, int, str]) -> dict:
-    task, seed, blocks, noise = job
+def _goal5() -> int:
+    lift = lift_strategy()
+    return lift.blocks if lift is not None else tallest_tower().blocks
+
+
+def one(job: tuple[int, int, str, int, int, str]) -> dict:
+    """One case in one world; a crash is recorded as a failed run, not raised."""
+    task, level, noise, seed, blocks, world = job
+    base = {"task": task, "level": level, "noise": noise, "seed": seed, "world": world, "blocks": blocks}
+    t0 = time.perf_counter()
     try:
-        r = run_task(task, seed=seed, blocks=blocks, noise=NOISES[noise])
-    except Exception as exc:  # a crash is a result too: recorded, not fatal to the whole run
-        reason = f"CRASH {type(exc).__name__}: {exc}"
-        return {"task": task, "seed": seed, "noise": noise, "success": False, "handled": 0, "motion": 0.0,
-                "planning": 0.0, "wall": 0.0, "failures": [reason], "height": 0, "goal": 0}  # fmt: skip
-    return {
-        "task": task,
-        "seed": seed,
-        "noise": noise,
+        r = run_task(task, seed=seed, blocks=blocks, noise=NOISES[noise], world=world, level=level)
+    except Exception as exc:
+        return base | {"success": False, "crash": f"{type(exc).__name__}: {exc}", "wall": time.perf_counter() - t0,
+                       "failures": [f"CRASH {type(exc).__name__}: {exc}"]}  # fmt: skip
+    d = r.to_dict()
+    return base | {
         "success": r.success,
         "handled": r.blocks_handled,
         "motion": r.motion_time,
         "planning": r.planning_time,
         "wall": r.wall_time,
-        "failures": [f.reason for f in r.failures],
+        "sim_time": r.sim_time,
+        "physics_wall": r.physics_wall_time,
+        "err_mean": d["placement_error_mean"],
+        "err_max": d["placement_error_max"],
+        "dropped": list(r.dropped),
+        "knocked": list(r.knocked_over),
+        "tracking": r.max_tracking_error,
         "height": r.height,
         "goal": r.goal_height,
+        "failures": [f.reason for f in r.failures],
+        "final": d["final_blocks"],
     }
+
+
+def _key(r: dict) -> tuple:
+    return (r["task"], r["level"], r["noise"], r["seed"], r["world"])
+
+
+def _pct(n: int, m: int) -> str:
+    return f"{n}/{m} ({100 * n / m:.0f} %)" if m else "-"
+
+
+def _med(xs) -> float:
+    xs = [x for x in xs if x is not None and x == x]
+    return float(np.median(xs)) if xs else float("nan")
+
+
+def _why(r: dict) -> str:
+    """Why a run failed: crash, dropped or knocked-over blocks, the last failure, or the judged state."""
+    if r.get("crash"):
+        return r["crash"][:200]
+    parts = []
+    if r.get("knocked"):
+        parts.append("knocked over: " + ", ".join(r["knocked"]))
+    if r.get("dropped"):
+        parts.append("dropped: " + ", ".join(r["dropped"]))
+    if r.get("task") in (2, 4, 5) and r.get("height") is not None:
+        parts.append(f"stack height {r['height']}" + (f" of {r['goal']}" if r["task"] == 5 else ""))
+    if r.get("failures"):
+        parts.append("last failure: " + r["failures"][-1][:160])
+    return "; ".join(parts) or "a block not at its place at the end"
+
+
+def table(runs: list[dict], goal5: int, header: str) -> str:
+    """The markdown tables of every case in ``runs``."""
+    lines = [header, ""]
+    lines += [
+        "| task | level | noise | world | success | motion [s] median | planning [s] median | placement error "
+        "[mm] median of means / max | drops | knock-overs | tracking error [rad] median / max | real-time factor "
+        "median / min |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    groups = sorted({(r["task"], r["level"], r["noise"]) for r in runs}, key=lambda g: (g[0], g[1], g[2] != "3mm"))
+    for task, level, noise in groups:
+        for world in ("mujoco", "kinematic"):
+            rs = [r for r in runs if (r["task"], r["level"], r["noise"], r["world"]) == (task, level, noise, world)]
+            if not rs:
+                continue
+            ok = sum(r["success"] for r in rs)
+            em = [r.get("err_mean") for r in rs]
+            ex = [r.get("err_max") for r in rs if r.get("err_max") is not None]
+            rt = [r["sim_time"] / r["physics_wall"] for r in rs if r.get("physics_wall")]
+            tr = [r.get("tracking", 0.0) for r in rs if "tracking" in r]
+            lines.append(
+                f"| {task} | {level} | {NOISE_LABEL[noise]} | {world} | {_pct(ok, len(rs))} "
+                f"| {_med([r.get('motion') for r in rs]):.1f} | {_med([r.get('planning') for r in rs]):.2f} "
+                f"| {_med(em) * 1e3:.1f} / {max(ex, default=float('nan')) * 1e3:.1f} "
+                f"| {sum(len(r.get('dropped', [])) for r in rs)} | {sum(len(r.get('knocked', [])) for r in rs)} "
+                + (f"| {_med(tr):.3f} / {max(tr):.3f} " if world == "mujoco" and tr else "| - ")
+                + (f"| {_med(rt):.0f}x / {min(rt):.0f}x |" if rt else "| - |")
+            )
+    t5 = [r for r in runs if r["task"] == 5 and r["world"] == "mujoco"]
+    if t5:
+        lines += [
+            "",
+            f"Task 5 in MuJoCo, standing tower heights (goal {goal5} large blocks; the report stacked 15):",
+            "",
+        ]
+        for level, noise in sorted({(r["level"], r["noise"]) for r in t5}):
+            hs = [r.get("height", 0) for r in t5 if (r["level"], r["noise"]) == (level, noise)]
+            lines.append(f"- level {level}, noise {NOISE_LABEL[noise]}: min {min(hs)}, median {np.median(hs):.0f}, "
+                         f"max {max(hs)}; {sum(h >= 15 for h in hs)}/{len(hs)} runs stand 15 or more")  # fmt: skip
+    by = {_key(r): r for r in runs}
+    split = [
+        r for r in runs if r["world"] == "mujoco" and not r["success"]
+        and by.get((r["task"], r["level"], r["noise"], r["seed"], "kinematic"), {}).get("success")
+    ]  # fmt: skip
+    lines += ["", f"Cases that succeed in the kinematic world and fail in MuJoCo ({len(split)}):", ""]
+    lines += [f"- task {r['task']}, level {r['level']}, noise {NOISE_LABEL[r['noise']]}, seed {r['seed']}: {_why(r)}"
+              for r in sorted(split, key=_key)] or ["- none"]  # fmt: skip
+    other = [r for r in runs if not r["success"] and r not in split]
+    if other:
+        lines += ["", f"Other failed runs ({len(other)}):", ""]
+        lines += [f"- {r['world']}: task {r['task']}, level {r['level']}, noise {NOISE_LABEL[r['noise']]}, "
+                  f"seed {r['seed']}: {_why(r)}" for r in sorted(other, key=_key)]  # fmt: skip
+    reasons = Counter()
+    for r in runs:
+        for f in r.get("failures", []):
+            reasons[(r["world"], f.split(" at ")[0].split(" (")[0][:100])] += 1
+    if reasons:
+        lines += ["", "Failures recovered from or not, by world and step (most common 20):", ""]
+        lines += [f"- {w}: {h} ({c}x)" for (w, h), c in reasons.most_common(20)]
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:
@@ -57,94 +174,64 @@ def main() -> None:
     ap.add_argument("--blocks", type=int, default=6)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tasks", type=int, nargs="+", default=[1, 2, 3, 4, 5])
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "tasks.md")
+    ap.add_argument("--levels", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--noises", nargs="+", default=["3mm", "none"], choices=list(NOISES))
+    ap.add_argument("--worlds", nargs="+", default=["mujoco", "kinematic"], choices=["mujoco", "kinematic"])
+    ap.add_argument("--resume", action="store_true", help="skip the cases already in the runs file")
+    ap.add_argument("--runs", type=Path, default=RESULTS / "tasks_runs.jsonl")
+    ap.add_argument("--out", type=Path, default=RESULTS / "tasks.md")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    reach = tallest_tower()
-    lift = lift_strategy()
-    goal5 = lift.blocks if lift is not None else reach.blocks
+    goal5 = _goal5()
+    done: dict[tuple, dict] = {}
+    if args.resume and args.runs.exists():
+        for line in args.runs.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                done[_key(r)] = r
+    elif args.runs.exists():
+        args.runs.unlink()
+    # the goal cases first (noise, then level 1-3, tasks 1-4, then task 5), each case in both worlds
     jobs = [
-        (task, seed, goal5 if task == 5 else args.blocks, noise)
+        (task, level, noise, seed, goal5 if task == 5 else args.blocks, world)
+        for noise in args.noises
         for task in args.tasks
-        for noise in NOISES
+        for level in args.levels
         for seed in range(args.seeds)
+        for world in args.worlds
+        if (task, level, noise, seed, world) not in done
     ]
-    results = []
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+    jobs.sort(key=lambda j: (args.noises.index(j[2]), j[0] == 5, j[1], j[0], j[3], j[5]))
+    args.runs.parent.mkdir(parents=True, exist_ok=True)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool, open(args.runs, "a") as fh:
         for k, r in enumerate(pool.map(one, jobs), 1):
-            results.append(r)
-            print(f"[{k}/{len(jobs)}] task {r['task']} seed {r['seed']} noise {r['noise']}: "
-                  f"{'ok' if r['success'] else 'FAILED'} ({r['wall']:.1f} s)", flush=True)  # fmt: skip
+            done[_key(r)] = r
+            fh.write(json.dumps(r) + "\n")
+            fh.flush()
+            print(f"[{k}/{len(jobs)}] {r['world']:<9} task {r['task']} level {r['level']} noise {r['noise']} seed "
+                  f"{r['seed']}: {'ok' if r['success'] else 'FAILED'} ({r['wall']:.1f} s)", flush=True)  # fmt: skip
     wall = time.perf_counter() - t0
-
-    lines = [
-        "# Tasks 1-5 in the simulated block world",
-        "",
-        f"`python benchmarks/tasks.py --seeds {args.seeds} --blocks {args.blocks}`; {platform.python_version()}, "
-        f"{platform.machine()}, {args.jobs} worker processes, {wall:.0f} s in all.",
-        "",
-        f"Tasks 1-4: {args.blocks} blocks per random scene (seeds 0-{args.seeds - 1}). Task 5: {goal5} large "
-        f"blocks, the height `rx200-opt reach` computes: {reach.blocks} by single placements at "
-        f"({reach.position[0]:.3f}, {reach.position[1]:.3f}) m"
-        + (
-            f", {lift.blocks} with the report's strategy ({lift.high} + a lifted tower of {lift.small}). "
-            if lift is not None
-            else ". "
-        )
-        + "Noise: the detector's standard deviations on x, y and yaw; with noise every pick uses the align step. "
-        "Motion time: the played trajectories; planning time: IK, planning and timing of every motion.",
-        "",
-        "| task | noise | success | motion time [s] mean / max | planning time [s] mean / max "
-        "| failures per run | blocks handled per run | wall per run [s] |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for task in args.tasks:
-        for noise in NOISES:
-            rs = [r for r in results if r["task"] == task and r["noise"] == noise]
-            if not rs:
-                continue
-            succ = sum(r["success"] for r in rs)
-            mt = np.array([r["motion"] for r in rs])
-            pt = np.array([r["planning"] for r in rs])
-            fails = np.mean([len(r["failures"]) for r in rs])
-            handled = np.mean([r["handled"] for r in rs])
-            wall_run = np.mean([r["wall"] for r in rs])
-            rate = f"{succ}/{len(rs)} ({100 * succ / len(rs):.0f} %)"
-            lines.append(
-                f"| {task} | {noise} | {rate} | {mt.mean():.1f} / {mt.max():.1f} "
-                f"| {pt.mean():.2f} / {pt.max():.2f} | {fails:.2f} | {handled:.1f} | {wall_run:.1f} |"
-            )
-    t5 = [r for r in results if r["task"] == 5]
-    if t5:
-        lines += [
+    load = os.getloadavg()
+    header = "\n".join(
+        [
+            "# Tasks 1-5 in the MuJoCo world and the kinematic world, side by side",
             "",
-            f"Task 5 tower heights (goal {goal5} blocks; the report stacked 15):",
+            f"`python benchmarks/tasks.py --seeds {args.seeds} --blocks {args.blocks} --jobs {args.jobs}` (this "
+            f"invocation: {len(jobs)} runs in {wall:.0f} s; {len(done)} cases in the runs file); Python "
+            f"{platform.python_version()}, {platform.machine()}, load average at the end {load[0]:.1f} / {load[1]:.1f} "
+            f"/ {load[2]:.1f} on 2 cores shared with other work.",
             "",
+            f"Tasks 1-4: {args.blocks} blocks per random scene; task 5: {goal5} large blocks (the height `rx200-opt "
+            "reach` computes). Level 1: upright, centres >= 75 mm apart; 2: >= 50 mm, any yaw, sizes mixed; 3: as 2, "
+            "a third of the blocks start stacked two high. Noise: the detector's standard deviations on x, y and yaw; "
+            "with noise every pick uses the align step. Success is judged on the world's state after every block "
+            "came to rest. Placement error: distance in x, y of each placed block's centre from where the state "
+            "machine put it. Tracking error: the largest joint error of the servos against the wanted trajectory at "
+            "a control sample. Real-time factor: simulated time / processor time of the physics steps (one process, one core).",
         ]
-        for noise in NOISES:
-            hs = [r["height"] for r in t5 if r["noise"] == noise]
-            if hs:
-                lines.append(
-                    f"- {noise}: min {min(hs)}, mean {np.mean(hs):.2f}, max {max(hs)}; "
-                    f"{sum(h >= goal5 for h in hs)}/{len(hs)} runs reach {goal5}"
-                )
-    reasons = Counter()
-    for r in results:
-        for f in r["failures"]:
-            # the step and the kind of error, without the numbers
-            head = f.split(" at ")[0].split(" (")[0][:110]
-            reasons[(r["task"], r["noise"], head)] += 1
-    if reasons:
-        lines += ["", "Failures (recovered from or not), by task, noise and step:", ""]
-        lines += [f"- task {t}, {n}: {h} ({c}x)" for (t, n, h), c in reasons.most_common(25)]
-    failed = [r for r in results if not r["success"]]
-    if failed:
-        lines += ["", "Runs that failed:", ""]
-        for r in failed:
-            last = r["failures"][-1][:200] if r["failures"] else "not done"
-            lines.append(f"- task {r['task']}, seed {r['seed']}, noise {r['noise']}: {last}")
-    text = "\n".join(lines) + "\n"
+    )
+    text = table(list(done.values()), goal5, header)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

@@ -83,7 +83,8 @@ class MujocoWorld:
         q: The arm's measured configuration (5,) [rad] when the last motion ended.
         clock: Played motion time [s].
         sim_time: Simulated time in all (motions, grasps, releases, settling) [s].
-        wall_time: Wall-clock time spent stepping the physics [s].
+        wall_time: Processor time spent stepping the physics [s] (this process's CPU time: the speed on
+            one core, unaffected by other work on the machine).
         max_tracking_error: Largest |measured - wanted| joint error at a control sample over every
             motion [rad].
         tipped: Blocks seen knocked over after a release (tilted more than 5 degrees), in order.
@@ -227,9 +228,9 @@ class MujocoWorld:
             return q  # a pose near a joint limit or beyond the servos' torque: the plain goal
 
     def _step(self, n: int) -> None:
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time of this process: the speed on one core, whatever else runs
         mujoco.mj_step(self.model, self.data, nstep=n)
-        self.wall_time += time.perf_counter() - t0
+        self.wall_time += time.process_time() - t0
         self.sim_time += n * self.model.opt.timestep
 
     @property

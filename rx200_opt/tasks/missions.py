@@ -113,7 +113,7 @@ class TaskResult:
             control sample [rad] (0 in the kinematic world).
         sim_time: Simulated time in all, motions, gripper and settling [s] (the motion time in the
             kinematic world).
-        physics_wall_time: Wall-clock time spent stepping the physics [s].
+        physics_wall_time: Processor time spent stepping the physics [s] (CPU time of the process).
         final_blocks: Every block at the end, from the world's state after it settled:
             ``{name, color, size, position: [x, y, z], rpy: [r, p, y]}``.
         max_torque_fraction: The peak of |servo torque| / limit over every joint and every motion
