@@ -15,6 +15,7 @@ from rx200_opt.sim import KinematicWorld, MujocoWorld, World
 from rx200_opt.sim.detector import Detector, yaw_and_tilt
 from rx200_opt.sim.model import build_model
 from rx200_opt.sim.parameters import DEFAULT_PARAMETERS, SimParameters
+from rx200_opt.tasks.grasps import lowest_pad_point
 from rx200_opt.tasks.missions import random_scene, run_task
 from rx200_opt.tasks.motion import Mover
 from rx200_opt.tasks.primitives import pick, place
@@ -122,8 +123,13 @@ def test_guarded_place_stops_on_the_support(carry):
     assert res.motions[2].stopped  # the guarded descent (approach, descent, guarded descent, retreat)
     T = w.block_pose("held")
     assert abs(T[2, 3] - size / 2) < 1e-3 and yaw_and_tilt(T[:3, :3])[1] < math.radians(2.0)
+    # the tool stops within a few mm of the height where the block meets the board (the block may slide
+    # a little in the fingers under the press), the finger pads still above the board
     expected = res.target.T[2, 3]
-    assert abs(res.contact_height - expected) < 0.004
+    assert abs(res.contact_height - expected) < 0.006
+    T_stop = res.target.T.copy()
+    T_stop[2, 3] = res.contact_height
+    assert lowest_pad_point(T_stop, w.gripper) > 0.0
     assert np.linalg.norm(T[:2, 3] - (0.25, 0.075)) < 0.008
 
 
