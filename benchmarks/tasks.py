@@ -192,7 +192,8 @@ def main() -> None:
                 done[_key(r)] = r
     elif args.runs.exists():
         args.runs.unlink()
-    # the goal cases first (noise, then level 1-3, tasks 1-4, then task 5), each case in both worlds
+    # seed by seed over every (task, level), so that a run cut short has as many seeds in each; the
+    # noise asked for first first; each case in both worlds
     jobs = [
         (task, level, noise, seed, goal5 if task == 5 else args.blocks, world)
         for noise in args.noises
@@ -202,7 +203,7 @@ def main() -> None:
         for world in args.worlds
         if (task, level, noise, seed, world) not in done
     ]
-    jobs.sort(key=lambda j: (args.noises.index(j[2]), j[0] == 5, j[1], j[0], j[3], j[5]))
+    jobs.sort(key=lambda j: (args.noises.index(j[2]), j[3], j[0] == 5, j[1], j[0], j[5]))
     args.runs.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool, open(args.runs, "a") as fh:
         for k, r in enumerate(pool.map(one, jobs), 1):
