@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -171,7 +170,7 @@ def rest_benchmark(robot: Robot, quick: bool) -> dict:
         for mass in PAYLOADS:
             arm = ArmAtRest(robot, mass * 1.0, ks, ms)
             payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
-            errs = {"a": [], "b": [], "c": []}
+            errs = {"a": [], "b": [], "c": [], "d": []}
             held = []
             for i, (p, q) in enumerate(poses):
                 try:
@@ -183,7 +182,13 @@ def rest_benchmark(robot: Robot, quick: bool) -> dict:
                 if mass > 0:
                     q_b[2] += c_elbow
                 for key, cmd in (("a", q), ("b", q_b), ("c", q_c)):
-                    errs[key].append(float(np.linalg.norm(arm.rest(cmd)[0] - p)))
+                    tool, q_rest = arm.rest(cmd)
+                    errs[key].append(float(np.linalg.norm(tool - p)))
+                # (d): (c), then one correction by the joint error the servos report (Present Position, in
+                # register units of 2 pi / 4096 rad), from where the arm rests
+                q_meas = np.round(q_rest / servos.POSITION_UNIT) * servos.POSITION_UNIT
+                tool, _ = arm.rest(q_c + (q - q_meas), reset=False)
+                errs["d"].append(float(np.linalg.norm(tool - p)))
             rows[(wname, mass)] = {k: np.array(v) for k, v in errs.items()} | {"held": np.array(held)}
     return {"poses": xy, "rows": rows, "c_elbow": c_elbow, "swap_mass": swap_mass,
             "seconds": time.perf_counter() - t0}  # fmt: skip
@@ -239,8 +244,8 @@ def plot_rest(res: dict, path: Path) -> None:
 def rest_tables(res: dict) -> list[str]:
     lines = [
         "| simulator | payload [g] | poses held | (a) none: median / max [mm] | (b) elbow offset: median / max | "
-        "(c) model: median / max | (a) / (c) at (a)'s worst pose |",
-        "|---|---|---|---|---|---|---|",
+        "(c) model: median / max | (a) / (c) at (a)'s worst pose | (d) model + one measured correction: median / max |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for (wname, mass), row in res["rows"].items():
         cells = []
@@ -249,44 +254,285 @@ def rest_tables(res: dict) -> list[str]:
             cells.append(f"{np.median(e):.2f} / {e.max():.2f}")
         w = int(np.argmax(row["a"]))
         ratio = row["a"][w] / max(row["c"][w], 1e-12)
-        lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + f" | {ratio:.0f}x |")
+        e = row["d"] * 1e3
+        lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + f" | {ratio:.0f}x "
+                     f"| {np.median(e):.2f} / {e.max():.2f} |")  # fmt: skip
+    return lines
+
+
+def dense_check(robot: Robot, motion, period: float = 1e-3) -> tuple[np.ndarray, float]:
+    """Peak |torque| / limit per joint (5,) and the column's peak a_h / bound over a motion, every ``period``.
+
+    Independent of the timing stage's own samples (knots and every 10 ms per segment): a 1 ms grid over the
+    whole trajectory, with the payload and column the controller believed it carried.
+    """
+    payload, column = motion.load
+    dyn = dynamics.DynamicLimits.of(robot, payload, column)
+    traj = motion.trajectory
+    t = np.append(np.arange(0.0, traj.duration, period), traj.duration)
+    Q, QD, QDD = traj.sample(t)[:3]
+    frac = np.abs(dyn.torques(Q, QD, QDD)).max(axis=0) / dyn.torque_limit
+    col = 0.0
+    if column is not None:
+        a_h, bound = dyn.column_excess(dyn.rider_acceleration(Q, QD, QDD))
+        col = float(np.max(a_h / np.maximum(bound, 1e-12)))
+    return frac, col
+
+
+def torque_benchmark(robot: Robot, tasks: tuple[int, ...], seeds: tuple[int, ...]) -> dict:
+    """Tasks run twice in the kinematic world, timed without and with the servos' torque limits (same seeds)."""
+    from rx200_opt.tasks.missions import run_task
+    from rx200_opt.timing import Limits
+
+    out: dict = {}
+    for task in tasks:
+        for seed in seeds:
+            for aware in (False, True):
+                limits = Limits.default(robot) if aware else Limits.default(robot, payload=None)
+                r = run_task(task, seed=seed, robot=robot, world="kinematic", limits=limits,
+                             blocks=task5_blocks() if task == 5 else 4)  # fmt: skip
+                fr = np.zeros(5)
+                col, over, n_col, carrying = 0.0, 0, 0, 0
+                for m in r.motions:
+                    f, c = dense_check(robot, m)
+                    fr = np.maximum(fr, f)
+                    over += bool(f.max() > 1.0 or c > 1.0)
+                    carrying += m.payload > 0
+                    if m.load[1] is not None:
+                        n_col += 1
+                        col = max(col, c)
+                if aware:
+                    out[(task, seed, "heavy")] = heavy_retiming(robot, r.motions)
+                out[(task, seed, aware)] = {
+                    "success": r.success, "motion_time": r.motion_time, "fractions": fr, "column": col,
+                    "over": over, "motions": len(r.motions), "carrying": carrying, "column_motions": n_col,
+                    "max_torque_fraction": r.max_torque_fraction,
+                }  # fmt: skip
+    return out
+
+
+def task5_blocks() -> int:
+    """Task 5's block count as the command line picks it: the report's strategy (a lifted column) where it applies."""
+    from rx200_opt.tasks.reach import lift_strategy, tallest_tower
+
+    lift = lift_strategy()
+    return lift.blocks if lift is not None else tallest_tower().blocks
+
+
+#: The working payload the carrying motions are re-timed with [kg] (the RX-200's specification).
+HEAVY = 0.15
+
+
+def heavy_retiming(robot: Robot, motions) -> dict:
+    """The run's carrying motions re-timed (limits only, no collision checks) with the 150 g working payload.
+
+    Each motion's own path (its waypoints, blended as the tasks time them) is timed twice, with the kinematic
+    limits only and with the torque limits for a 150 g box at the tool point; both are then checked on a
+    1 ms grid with that payload.
+    """
+    from rx200_opt import time_path
+    from rx200_opt.timing import Limits
+
+    free, held = Limits.default(robot, payload=None), Limits.default(robot, payload=HEAVY)
+    payload = dynamics.Payload.box(SIZE, HEAVY / SIZE**3)
+    held = held.with_payload(payload)
+    dyn = held.dynamics
+    t_free = t_held = 0.0
+    fr = {False: np.zeros(5), True: np.zeros(5)}
+    over = {False: 0, True: 0}
+    n = 0
+    for m in motions:
+        if m.payload <= 0.0 or len(m.trajectory.waypoints) < 2:
+            continue
+        W = m.trajectory.stats.get("path_waypoints", m.trajectory.waypoints)
+        a = time_path(W, free, method="blended")
+        b = time_path(W, held, method="blended")
+        n += 1
+        t_free += a.duration
+        t_held += b.duration
+        for key, tr in ((False, a), (True, b)):
+            t = np.append(np.arange(0.0, tr.duration, 1e-3), tr.duration)
+            Q, QD, QDD = tr.sample(t)[:3]
+            f = np.abs(dyn.torques(Q, QD, QDD)).max(axis=0) / dyn.torque_limit
+            fr[key] = np.maximum(fr[key], f)
+            over[key] += bool(f.max() > 1.0)
+    return {"n": n, "t_free": t_free, "t_held": t_held, "fractions": fr, "over": over}
+
+
+def torque_tables(res: dict, tasks, seeds) -> list[str]:
+    names = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
+    lines = [
+        "| task | timing | runs ok | motions (carrying) | motions over a limit | peak |torque| / limit: "
+        + ", ".join(names) + " | column riders: peak a_h / limit | motion time [s], median |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for task in tasks:
+        for aware in (False, True):
+            rows = [res[(task, s, aware)] for s in seeds]
+            fr = np.max([r["fractions"] for r in rows], axis=0)
+            cols = [r["column"] for r in rows if r["column_motions"]]
+            label = "torque limits" if aware else "kinematic only"
+            lines.append(
+                f"| {task} | {label} | {sum(r['success'] for r in rows)}/{len(rows)} | "
+                f"{sum(r['motions'] for r in rows)} ({sum(r['carrying'] for r in rows)}) | "
+                f"{sum(r['over'] for r in rows)} | " + ", ".join(f"{x:.2f}" for x in fr) + " | "
+                + (f"{max(cols):.2f}" if cols else "-")
+                + f" | {np.median([r['motion_time'] for r in rows]):.2f} |"
+            )
+        ratios = [res[(task, s, True)]["motion_time"] / res[(task, s, False)]["motion_time"] for s in seeds]
+        lines.append(f"| {task} | cost | | | | | | {np.median(ratios):.3f}x median ({min(ratios):.3f}-"
+                     f"{max(ratios):.3f}x) |")  # fmt: skip
+    lines += [
+        "",
+        f"The same runs' carrying motions re-timed with the working payload, {HEAVY * 1e3:.0f} g "
+        f"(a {SIZE * 1e3:.0f} mm "
+        "box at the tool point), each on its own path with the blended method, limits only (no collision "
+        "checks), checked on a 1 ms grid with that payload:",
+        "",
+        "| task | carrying motions | timing | motions over a limit | peak |torque| / limit: "
+        + ", ".join(names) + " | their motion time [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for task in tasks:
+        hs = [res[(task, s, "heavy")] for s in seeds]
+        n = sum(h["n"] for h in hs)
+        for aware in (False, True):
+            fr = np.max([h["fractions"][aware] for h in hs], axis=0)
+            t = sum(h["t_held" if aware else "t_free"] for h in hs)
+            lines.append(f"| {task} | {n} | {'torque limits' if aware else 'kinematic only'} | "
+                         f"{sum(h['over'][aware] for h in hs)} | " + ", ".join(f"{x:.2f}" for x in fr)
+                         + f" | {t:.2f} |")  # fmt: skip
+        t0, t1 = sum(h["t_free"] for h in hs), sum(h["t_held"] for h in hs)
+        lines.append(f"| {task} | | cost | | | {t1 / max(t0, 1e-12):.3f}x |")
+    return lines
+
+
+#: The MuJoCo task runs side by side: (name, compensation, servo stiffness scale of the simulated arm).
+TASK_WORLDS = (("compensation on", True, 1.0), ("compensation off", False, 1.0),
+               ("on, servos 20 % softer than the model", True, 0.8))  # fmt: skip
+
+
+def task_benchmark(tasks: tuple[int, ...], seeds: tuple[int, ...]) -> dict:
+    """Tasks in MuJoCo (level 1, no detector noise), with the compensation on and off, same seeds."""
+    from rx200_opt.tasks.missions import run_task
+
+    out = {}
+    for name, comp, ks in TASK_WORLDS:
+        params = SimParameters(compensation=comp, stiffness_scale=ks)
+        for task in tasks:
+            for seed in seeds:
+                r = run_task(task, seed=seed, world="mujoco", params=params)
+                out[(name, task, seed)] = r
+    return out
+
+
+def task_tables(res: dict, tasks, seeds) -> list[str]:
+    lines = [
+        "| world | task | success | placement error mean / max [mm] (mean over runs of the run's mean; max of maxes) "
+        "| dropped | knocked over | max tracking error [rad] | peak torque / limit |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, _, _ in TASK_WORLDS:
+        means, maxes = [], []
+        for task in tasks:
+            rs = [res[(name, task, s)] for s in seeds]
+            m = [r.placement_error_mean for r in rs if math.isfinite(r.placement_error_mean)]
+            x = [r.placement_error_max for r in rs if math.isfinite(r.placement_error_max)]
+            means += m
+            maxes += x
+            lines.append(
+                f"| {name} | {task} | {sum(r.success for r in rs)}/{len(rs)} | "
+                f"{np.mean(m) * 1e3:.2f} / {np.max(x) * 1e3:.2f} | {sum(len(r.dropped) for r in rs)} | "
+                f"{sum(len(r.knocked_over) for r in rs)} | {max(r.max_tracking_error for r in rs):.3f} | "
+                f"{np.nanmax([r.max_torque_fraction for r in rs]):.2f} |"
+            )
+        lines.append(f"| {name} | all | | **{np.mean(means) * 1e3:.2f}** / {np.max(maxes) * 1e3:.2f} | | | | |")
     return lines
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="a coarse grid on the board only (a smoke run)")
+    ap.add_argument("--quick", action="store_true", help="a coarse grid, fewer seeds (a smoke run)")
+    ap.add_argument("--parts", default="rest,torques,tasks", help="comma-separated: rest, torques, tasks")
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
     robot = Robot()
     RESULTS.mkdir(exist_ok=True)
-    geo = check_geometry(robot)
-    res = rest_benchmark(robot, args.quick)
-    poses = grid_poses(robot, args.quick)
-    band = dead_band_at_tool(robot, poses)
-    plot_rest(res, RESULTS / "dynamics_rest.png")
-    load = os.getloadavg()
+    t_start = time.perf_counter()
     out = [
         "# Dynamics: gravity sag and its compensation, torques of the task motions",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
-        f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} at the end; MuJoCo {mujoco.__version__}. "
-        f"Produced by `benchmarks/dynamics.py{' --quick' if args.quick else ''}`.",
+        f"Produced by `benchmarks/dynamics.py{' --quick' if args.quick else ''}` (`rx200-opt bench dynamics`); "
+        f"MuJoCo {mujoco.__version__}, {os.cpu_count()} cores.",
+    ]
+    if "rest" in parts:
+        out += rest_section(robot, args.quick)
+    if "torques" in parts:
+        tasks, seeds = (1, 2, 3, 4, 5), tuple(range(2 if args.quick else 5))
+        res = torque_benchmark(robot, tasks, seeds)
+        out += [
+            "",
+            "## Torques of the task motions",
+            "",
+            f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, in the kinematic world (the "
+            "same motions as in MuJoCo, deterministic and fast), each run twice: timed with the kinematic limits "
+            "only, and with the servos' torque limits and the carried load (the default). Every motion is checked "
+            "here on its own 1 ms grid (not the timing stage's samples), with the payload and column the "
+            "controller believed it carried: a motion is over a limit where a joint's torque exceeds its servos' "
+            "stall torque, or a column's riders accelerate beyond what holds them (`dynamics.Column`). Torque: "
+            "rigid body with the payload, rotor inertia, back-EMF (torque-speed line) and friction, from the "
+            "servo table.",
+            "",
+            *torque_tables(res, tasks, seeds),
+        ]
+    if "tasks" in parts:
+        tasks, seeds = (1, 2, 3, 4), tuple(range(2 if args.quick else 5))
+        res = task_benchmark(tasks, seeds)
+        out += [
+            "",
+            "## Placement errors in MuJoCo, compensation on and off",
+            "",
+            f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, level 1, no detector noise, "
+            "in the MuJoCo world (`run_task(world='mujoco')`), side by side on the same seeds: the compensation "
+            "on (default), off (`--no-compensation`), and on against simulated servos 20 % softer than the "
+            "model it uses. Placement error: the distance in x, y of each placed block's centre from where the "
+            "state machine put it, at the end (the task's own figure).",
+            "",
+            *task_tables(res, tasks, seeds),
+        ]
+    load = os.getloadavg()
+    out += ["", f"Total run time {time.perf_counter() - t_start:.0f} s; load average {load[0]:.2f} / {load[1]:.2f} / "
+            f"{load[2]:.2f} at the end (the machine is shared).", ""]  # fmt: skip
+    text = "\n".join(out)
+    (RESULTS / "dynamics.md").write_text(text)
+    print(text)
+
+
+def rest_section(robot: Robot, quick: bool) -> list[str]:
+    geo = check_geometry(robot)
+    res = rest_benchmark(robot, quick)
+    poses = grid_poses(robot, quick)
+    band = dead_band_at_tool(robot, poses)
+    plot_rest(res, RESULTS / "dynamics_rest.png")
+    return [
         "",
         "## At rest, in MuJoCo",
         "",
-        f"{len(poses)} top-down poses (block centres at x, y every {0.1 if args.quick else 0.05:.2f} m, 0.10-0.40 m "
-        f"from the waist axis, on the board{'' if args.quick else ' and on 1-3 blocks'}); payloads "
+        f"{len(poses)} top-down poses (block centres at x, y every {0.1 if quick else 0.05:.2f} m, 0.10-0.40 m "
+        f"from the waist axis, on the board{'' if quick else ' and on 1-3 blocks'}); payloads "
         f"{', '.join(f'{m * 1e3:.0f}' for m in PAYLOADS)} g as a rigid {SIZE * 1e3:.0f} mm box at the tool point. "
         "A pose counts where the project's model can hold it with the payload (else `compensate` raises, "
         "and the pose is left out for every method). The arm starts at its command at rest and sags "
         f"onto its resting pose; at rest: every joint under {REST_SPEED:g} rad/s for 0.1 s. "
         f"The tool position is read from MuJoCo's `ee_grasp` body (with gravity off, MuJoCo and Pinocchio "
-        f"agree on it to {geo * 1e3:.1e} mm).",
+        f"agree on it to {geo * 1e3:.1e} mm). Contacts are off (the sag, not the fingertips on the board).",
         "",
         f"(b) is the report's fixed offset on the third servo while a block is carried: "
         f"{res['c_elbow']:+.4f} rad on the elbow, tuned in MuJoCo (bounded scalar search) to the least "
         f"mean error over the swap mission's two block poses with its {res['swap_mass'] * 1e3:.0f} g block; "
-        "with no payload it adds nothing, so (b) = (a) there.",
+        "with no payload it adds nothing, so (b) = (a) there. (d) is not the model alone: after (c) settles, "
+        "the joint error the servos report (their Present Position, in register units of 2 pi / 4096 rad) is "
+        "added to the command once.",
         "",
         *rest_tables(res),
         "",
@@ -296,11 +542,8 @@ def main() -> None:
         "",
         "![tool error at rest over the workspace, before and after](dynamics_rest.png)",
         "",
-        f"Run time: {res['seconds']:.0f} s.",
+        f"Run time of this part: {res['seconds']:.0f} s.",
     ]
-    text = "\n".join(out) + "\n"
-    (RESULTS / "dynamics.md").write_text(text)
-    print(text)
 
 
 if __name__ == "__main__":

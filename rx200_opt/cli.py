@@ -13,7 +13,18 @@ from pathlib import Path
 
 from rx200_opt.errors import RX200Error
 
-BENCHMARKS = ("ik", "collision", "planners", "timing", "blend_search", "tasks", "sweep_scaling", "problem_sets", "fuzz")
+BENCHMARKS = (
+    "ik",
+    "collision",
+    "planners",
+    "timing",
+    "blend_search",
+    "tasks",
+    "sweep_scaling",
+    "problem_sets",
+    "fuzz",
+    "dynamics",
+)
 
 
 def _benchmarks_dir() -> Path:

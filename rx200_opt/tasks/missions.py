@@ -568,6 +568,7 @@ def run_task(
     world: str = "mujoco",
     level: int = 1,
     params=None,
+    limits=None,
 ) -> TaskResult:
     """Run task ``task`` on a random scene and report the outcome.
 
@@ -583,6 +584,8 @@ def run_task(
         world: ``"mujoco"`` (the physical world, the judge) or ``"kinematic"`` (the fast one).
         level: Scene difficulty, 1-3 (:data:`LEVELS`).
         params: The MuJoCo world's :class:`~rx200_opt.sim.parameters.SimParameters` (defaults when None).
+        limits: The motions' :class:`~rx200_opt.timing.Limits` (:meth:`~rx200_opt.timing.Limits.default`,
+            which keeps the servos' torques with the carried load, when None).
 
     Returns:
         The result; failures are recorded in it, never raised. Success is judged on the world's state
@@ -619,7 +622,8 @@ def run_task(
     detector = Detector(noise[0], noise[1], seed=seed + 7919)
     if align is None:
         align = noise[0] > 0 or noise[1] > 0
-    run = _Run(task, seed, world, Mover(world, seed=seed), detector, BUDGETS[task] if budget is None else budget, align)
+    mover = Mover(world, limits=limits, seed=seed)
+    run = _Run(task, seed, world, mover, detector, BUDGETS[task] if budget is None else budget, align)
     names = sorted(scene.blocks)
     goal_height = 0
     height = 0

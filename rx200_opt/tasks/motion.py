@@ -39,10 +39,11 @@ class Motion:
         planning_time: Computing time: IK, planning and timing [s].
         motion_time: Time the world played it [s] (shorter than the trajectory when a guard stopped it).
         stopped: Whether a guard stopped it.
-        payload: Mass the motion was timed to carry: the held block and its column [kg].
+        payload: Mass the controller believed it carried: the held block and its column [kg].
         torque_fraction: The peak over the joints of |servo torque| / limit along it, from the
             project's model with that payload (:func:`rx200_opt.timing.torques.torque_fractions`); NaN
             when the limits carry no dynamics.
+        load: The believed payload and column (:meth:`Mover.load`), whether or not the timing used them.
     """
 
     label: str
@@ -53,6 +54,7 @@ class Motion:
     stopped: bool
     payload: float = 0.0
     torque_fraction: float = float("nan")
+    load: tuple = field(default=(None, None), repr=False, compare=False)
 
 
 @dataclass
@@ -161,12 +163,11 @@ class Mover:
                     f"{label}: the planned motion carries the column into a collision: {a!r} touches {b!r} "
                     f"at t = {ts[i]:.3f} s of {traj.duration:.3f} s (nothing moved); plan the column around it"
                 )
-        loaded = self._loaded(self.limits)
-        dyn = loaded.dynamics
+        load = self.load()
+        dyn = None if self.limits.dynamics is None else self.limits.with_payload(*load).dynamics
         fraction = float("nan") if dyn is None else float(torque_fractions(traj, dyn).max())
-        mass = 0.0 if dyn is None else dyn.payload.mass
         ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label)
-        m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped, mass, fraction)
+        m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped, load[0].mass, fraction, load)
         self.motions.append(m)
         return m
 
