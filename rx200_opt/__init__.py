@@ -32,9 +32,35 @@ from rx200_opt.ik import IKSolution
 from rx200_opt.planning import NoPathError, Path, PlanStats, plan
 from rx200_opt.robot import Robot
 from rx200_opt.scene import Block, Scene
-from rx200_opt.tasks import Mover, align, pick, place, run_task, tallest_tower
 from rx200_opt.timing import Limits, Trajectory, ValidationReport, Violation, time_path, validate
-from rx200_opt.world import Detector, World
+
+#: Names imported on first use (PEP 562): the task layer and the simulated worlds load their own
+#: dependencies, so ``import rx200_opt`` stays fast for scripts that only plan and time.
+_LAZY = {
+    "Mover": "rx200_opt.tasks",
+    "align": "rx200_opt.tasks",
+    "pick": "rx200_opt.tasks",
+    "place": "rx200_opt.tasks",
+    "run_task": "rx200_opt.tasks",
+    "tallest_tower": "rx200_opt.tasks",
+    "Detector": "rx200_opt.world",
+    "World": "rx200_opt.world",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'rx200_opt' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "BenchmarkError",

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import rx200_opt
 
@@ -93,3 +94,12 @@ def test_import_and_timing_work_with_no_writable_directory_at_all(tmp_path):
     count, message, where, duration = out.stdout.strip().split("\n")
     assert where.startswith(str(root)) and count == "1" and float(duration) == reference_duration()
     assert "without a cache" in message
+
+
+def test_the_tests_run_on_the_installed_copy_when_ci_says_so():
+    """With RX200_OPT_EXPECT_INSTALLED (CI's non-editable run), rx200_opt comes from site-packages, not the checkout."""
+    if not os.environ.get("RX200_OPT_EXPECT_INSTALLED"):
+        pytest.skip("only in CI's run against the non-editable install")
+    checkout = Path(__file__).resolve().parent.parent
+    assert checkout not in PACKAGE.parents and "site-packages" in PACKAGE.parts
+    assert (PACKAGE / "urdf" / "rx200.urdf").is_file() and not (PACKAGE / "urdf").is_symlink()
