@@ -27,6 +27,7 @@ from rx200_opt.errors import (
     TrajectoryCollisionError,
     TrajectoryError,
     URDFError,
+    ViewerError,
 )
 from rx200_opt.ik import IKSolution
 from rx200_opt.planning import NoPathError, Path, PlanStats, plan
@@ -95,6 +96,7 @@ __all__ = [
     "TrajectoryError",
     "URDFError",
     "ValidationReport",
+    "ViewerError",
     "Violation",
     "World",
     "align",

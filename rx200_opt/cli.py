@@ -1,4 +1,4 @@
-"""The ``rx200-opt`` command line: the demo (the main job), tasks, reach, benchmarks.
+"""The ``rx200-opt`` command line: the demo (the main job), tasks, reach, the viewer, benchmarks.
 
 Each sub-command lives with the module that owns it; this file only parses and dispatches, so
 ``rx200-opt --help`` stays fast (the heavy imports happen inside the commands).
@@ -71,11 +71,10 @@ def _run_sweep(argv: list[str]) -> int:
     return sweep_main(sweep_parser().parse_args(argv))
 
 
-def _run_task(args: argparse.Namespace) -> int:
-    import json
+def task_arguments(n: int, args: argparse.Namespace) -> dict:
+    """The keyword arguments of ``run_task`` for task ``n`` from the task options (of ``task`` and ``view``)."""
     import math
 
-    from rx200_opt.tasks.missions import run_task
     from rx200_opt.tasks.reach import tallest_tower
 
     if args.noise < 0 or not math.isfinite(args.noise):
@@ -83,7 +82,7 @@ def _run_task(args: argparse.Namespace) -> int:
     yaw_sigma = args.yaw_noise if args.yaw_noise is not None else args.noise * math.radians(3.0) / 0.003
     blocks = args.blocks
     if blocks is None:
-        if args.n == 5:
+        if n == 5:
             from rx200_opt.tasks.reach import lift_strategy
 
             lift = lift_strategy()
@@ -101,8 +100,17 @@ def _run_task(args: argparse.Namespace) -> int:
             params = params.with_(control_rate=args.rate)
         if args.no_compensation:
             params = params.with_(compensation=False)
-    result = run_task(args.n, seed=args.seed, blocks=blocks, noise=(args.noise, yaw_sigma), budget=args.budget,
-                      world=args.world, level=args.level, params=params)  # fmt: skip
+    return {"seed": args.seed, "blocks": blocks, "noise": (args.noise, yaw_sigma), "budget": args.budget,
+            "world": args.world, "level": args.level, "params": params}  # fmt: skip
+
+
+def _run_task(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from rx200_opt.tasks.missions import run_task
+
+    result = run_task(args.n, **task_arguments(args.n, args))
     if args.json:
         print(json.dumps(result.to_dict()))
     else:
@@ -175,6 +183,35 @@ def _run_reach(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_task_options(p: argparse.ArgumentParser) -> None:
+    """The options of a task run, shared by ``task`` and ``view --task``: seed, blocks, noise, world, ..."""
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the scene, the noise and the planners (default: %(default)s)"
+    )
+    p.add_argument("--blocks", type=int, default=None, metavar="K",
+                   help="blocks in the random scene (default: 6; task 5: the height `reach` computes)")  # fmt: skip
+    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+                   help="detector position noise, standard deviation [m] (e.g. 0.003); the yaw noise is "
+                   "SIGMA scaled by 3 deg / 3 mm (default: %(default)s)")  # fmt: skip
+    p.add_argument("--yaw-noise", type=float, default=None, metavar="RAD",
+                   help="detector yaw noise, standard deviation [rad] (overrides the scaled default)")  # fmt: skip
+    p.add_argument(
+        "--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)"
+    )
+    p.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco",
+                   help="mujoco: servo-driven arm, force-limited gripper and free blocks in physics, the judge; "
+                   "kinematic: the arm follows trajectories exactly, blocks move by rule "
+                   "(default: %(default)s)")  # fmt: skip
+    p.add_argument("--level", type=int, default=1,
+                   help="scene difficulty: 1 upright, 75 mm apart; 2 down to 50 mm apart, any yaw, sizes mixed; "
+                   "3 as 2 with some blocks stacked two high (default: %(default)s)")  # fmt: skip
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="control rate the trajectories are streamed at in MuJoCo [Hz] (default: 100)")  # fmt: skip
+    p.add_argument("--no-compensation", action="store_true",
+                   help="in MuJoCo, stream the wanted poses as they are, without compensating the servos' sag "
+                   "(rx200_opt.dynamics.compensate), to compare")  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(
@@ -204,31 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
         "one JSON object with --json. Exit code 0 when the task succeeded, 1 when not.",
     )
     task.add_argument("n", type=int, choices=range(1, 6), metavar="N", help="task number, 1 to 5")
-    task.add_argument(
-        "--seed", type=int, default=0, help="seed of the scene, the noise and the planners (default: %(default)s)"
-    )
-    task.add_argument("--blocks", type=int, default=None, metavar="K",
-                      help="blocks in the random scene (default: 6; task 5: the height `reach` computes)")  # fmt: skip
-    task.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
-                      help="detector position noise, standard deviation [m] (e.g. 0.003); the yaw noise is "
-                      "SIGMA scaled by 3 deg / 3 mm (default: %(default)s)")  # fmt: skip
-    task.add_argument("--yaw-noise", type=float, default=None, metavar="RAD",
-                      help="detector yaw noise, standard deviation [rad] (overrides the scaled default)")  # fmt: skip
-    task.add_argument(
-        "--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)"
-    )
-    task.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco",
-                      help="mujoco: servo-driven arm, force-limited gripper and free blocks in physics, the judge; "
-                      "kinematic: the arm follows trajectories exactly, blocks move by rule "
-                      "(default: %(default)s)")  # fmt: skip
-    task.add_argument("--level", type=int, default=1,
-                      help="scene difficulty: 1 upright, 75 mm apart; 2 down to 50 mm apart, any yaw, sizes mixed; "
-                      "3 as 2 with some blocks stacked two high (default: %(default)s)")  # fmt: skip
-    task.add_argument("--rate", type=float, default=None, metavar="HZ",
-                      help="control rate the trajectories are streamed at in MuJoCo [Hz] (default: 100)")  # fmt: skip
-    task.add_argument("--no-compensation", action="store_true",
-                      help="in MuJoCo, stream the wanted poses as they are, without compensating the servos' sag "
-                      "(rx200_opt.dynamics.compensate), to compare")  # fmt: skip
+    add_task_options(task)
     task.add_argument("--json", action="store_true", help="print one JSON object (success, blocks_handled, "
                       "motion_time, planning_time, failures, ...) instead of the summary")  # fmt: skip
     task.set_defaults(func=_run_task)
@@ -245,6 +258,30 @@ def build_parser() -> argparse.ArgumentParser:
     reach.add_argument("--size", type=float, default=None, help="block side [m] (default: the large block, 0.038)")
     reach.add_argument("--json", action="store_true", help="print one JSON object")
     reach.set_defaults(func=_run_reach)
+
+    view = sub.add_parser(
+        "view",
+        help="the 3-D viewer in the browser: a scene, a trajectory, a saved run, or a task run; or an offline page",
+        description="Serve a 3-D view of the arm, the board and the blocks on http://HOST:PORT, with a timeline "
+        "(play, pause, speed, slider; the motions and the events to jump to; a collision's pair highlighted). "
+        "SOURCE is an armlab scene (.json), a trajectory (.csv, shown over --scene), or a run record (.npz, "
+        "from --save); --task N runs a task first (with the options of `rx200-opt task`). With --export the "
+        "replay is written as one self-contained HTML page (no server, no network) instead of served.",
+    )
+    view.add_argument("source", nargs="?", default=None, metavar="SCENE_OR_RUN",
+                      help="scene .json, trajectory .csv or run record .npz (default: the swap scene)")  # fmt: skip
+    view.add_argument("--task", type=int, choices=range(1, 6), default=None, metavar="N",
+                      help="run task N (1-5) and show it, with the task options below")  # fmt: skip
+    add_task_options(view)
+    view.add_argument("--scene", type=Path, default=None, help="scene .json to show a trajectory .csv over")
+    view.add_argument("--port", type=int, default=8080, help="port to serve on, 0 for any free one (default: 8080)")
+    view.add_argument("--host", default="127.0.0.1", help="address to serve on (default: 127.0.0.1, this machine)")
+    view.add_argument("--export", type=Path, default=None, metavar="FILE.html",
+                      help="write an offline replay page and exit instead of serving")  # fmt: skip
+    view.add_argument("--save", type=Path, default=None, metavar="FILE.npz", help="save the task run's record")
+    view.add_argument("--margin", action="store_true", help="show the collision margin around the links")
+    view.add_argument("--no-browser", action="store_true", help="do not open a web browser")
+    view.set_defaults(func=lambda a: __import__("rx200_opt.viewer.command", fromlist=["run"]).run(a))
 
     bench = sub.add_parser(
         "bench",

@@ -10,8 +10,9 @@
    the report set by hand).
 3. Task 1 (Algorithm 3) on a random scene of the given seed.
 
-The trajectories go to CSV files and the plots to PNG files in the output folder, which the demo
-names at the end.
+The trajectories go to CSV files, the plots to PNG files and an offline 3-D replay of the swap
+mission and of task 1 to self-contained HTML pages (:mod:`rx200_opt.viewer`) in the output folder,
+which the demo names at the end.
 """
 
 from __future__ import annotations
@@ -149,12 +150,14 @@ def swap_mission(robot: Robot, seed: int = 0, world: str = "mujoco"):
         world: ``"mujoco"`` (the physical world) or ``"kinematic"``.
 
     Returns:
-        (scene at the start, world, mover, list of (block, from, to, position where it came to rest)).
+        (scene at the start, world, mover, list of (block, from, to, position where it came to rest));
+        the world's recorder holds the run for the viewer.
 
     Raises:
         RX200Error: A step fails (the message names it).
     """
     from rx200_opt.collision import CollisionChecker
+    from rx200_opt.record import RunRecorder
     from rx200_opt.scene import Scene
     from rx200_opt.sim import Detector, make_world
     from rx200_opt.tasks.motion import Mover
@@ -162,7 +165,9 @@ def swap_mission(robot: Robot, seed: int = 0, world: str = "mujoco"):
 
     scene = Scene.packaged("swap")
     start = scene.copy()
-    world = make_world(world, CollisionChecker(robot, scene))
+    backend = world
+    world = make_world(backend, CollisionChecker(robot, scene))
+    world.recorder = RunRecorder(scene, world.q, world=backend)
     mover = Mover(world, seed=seed)
     detector = Detector(seed=seed)
     moves = []
@@ -185,6 +190,7 @@ def run(args: argparse.Namespace) -> int:
     from rx200_opt.plot import plot_joints, plot_tool_path
     from rx200_opt.tasks.missions import random_scene, run_task
     from rx200_opt.timing import Limits
+    from rx200_opt.viewer import Replay, export_html
 
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -246,9 +252,12 @@ def run(args: argparse.Namespace) -> int:
             w.writeheader()
             w.writerows(mrows)
         trajs = [m.trajectory for m in mover.motions]
-        plot_tool_path(trajs, robot, start, out / "swap_tool_path.png", title="Swap mission: tool path")
+        plot_tool_path(trajs, robot, start, out / "swap_tool_path.png", title="Swap mission: tool path",
+                       kinds=[m.kind for m in mover.motions])  # fmt: skip
         longest = max((m for m in mover.motions if m.kind == "plan"), key=lambda m: m.trajectory.duration)
         plot_joints(longest.trajectory, limits, out / "swap_joints.png", title=f"Swap mission: {longest.label}")
+        world.recorder.record.info.update({"mission": "swap", "seed": seed})
+        export_html(Replay.from_record(world.recorder.record), out / "swap_replay.html", board=start.board)
 
     print(
         f"\n3. Task 1 (Algorithm 3) on a random scene: seed {seed}, {DEMO_TASK_BLOCKS} blocks, in MuJoCo and kinematic"
@@ -256,7 +265,7 @@ def run(args: argparse.Namespace) -> int:
     scene = random_scene(seed, DEMO_TASK_BLOCKS, task=1)
     start1 = scene.copy()
     kin = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene.copy(), world="kinematic")
-    result = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene, world="mujoco")
+    result = run_task(1, seed=seed, blocks=DEMO_TASK_BLOCKS, robot=robot, scene=scene, world="mujoco", record=True)
     for r in (result, kin):
         base = sum(row["baseline"] for row in _motion_rows(r.motions, None, limits))
         err = (f"placement error {r.placement_error_mean * 1e3:.1f} mm mean, {r.placement_error_max * 1e3:.1f} mm max"
@@ -276,6 +285,8 @@ def run(args: argparse.Namespace) -> int:
         m.trajectory.to_csv(task_dir / f"{k:02d}_{m.label.replace(' ', '_').replace(':', '')}.csv")
     if result.motions:
         plot_tool_path([m.trajectory for m in result.motions], robot, start1, out / "task1_tool_path.png",
-                       title=f"Task 1, seed {seed}: tool path")  # fmt: skip
-    print(f"\nwrote trajectories (CSV) and plots (PNG) to {out.resolve()}  [{time.perf_counter() - t_start:.1f} s]")
+                       title=f"Task 1, seed {seed}: tool path", kinds=[m.kind for m in result.motions])  # fmt: skip
+    export_html(Replay.from_record(result.record), out / "task1_replay.html", board=start1.board)
+    print(f"\nwrote trajectories (CSV), plots (PNG) and 3-D replays (HTML) to {out.resolve()}  "
+          f"[{time.perf_counter() - t_start:.1f} s]")  # fmt: skip
     return 0 if ok else 1

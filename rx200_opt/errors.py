@@ -172,3 +172,11 @@ class BenchmarkError(RX200Error):
     An unknown planner, parameter or problem set, a malformed sweep file, an unreachable scheduler:
     the message names the key, the file or the address.
     """
+
+
+class ViewerError(RX200Error):
+    """A file, port or page the viewer cannot use.
+
+    A scene, run or trajectory file that cannot be read, a port already in use, or a page or run
+    record that cannot be written; the message says which and what to change.
+    """

@@ -129,6 +129,10 @@ def plot_joints(
     return fig
 
 
+#: Legend text of the motion kinds the task primitives produce.
+_KIND_LABELS = {"plan": "planned moves", "line": "straight lines"}
+
+
 def _cube_faces(T: np.ndarray, size: float) -> list[np.ndarray]:
     h = size / 2
     c = np.array([[x, y, z] for x in (-h, h) for y in (-h, h) for z in (-h, h)])
@@ -146,29 +150,42 @@ def plot_tool_path(
     frame: str = TOOL_FRAME,
     title: str | None = None,
     dpi: int = 120,
+    kinds: list[str] | None = None,
 ) -> Figure:
     """The tool's path in 3-D over the board and the blocks (the report's Fig. 3, right).
 
+    The legend has one entry per kind of motion, not one per motion: a mission of forty motions
+    still has a legend of two or three lines.
+
     Args:
-        traj: A trajectory, or a list of them (a mission: each drawn in turn, in one colour each).
+        traj: A trajectory, or a list of them (a mission, drawn in turn).
         robot: The robot, for forward kinematics.
         scene: Blocks and board to draw; None draws the board's default bounds only.
         path: PNG file to write, or None.
         frame: The frame whose origin is drawn (default the tool frame ``ee_grasp``).
         title: Figure title.
         dpi: Resolution of the PNG.
+        kinds: The kind of each motion (e.g. ``Motion.kind``: ``"plan"``, ``"line"``): one colour
+            and one legend entry per kind. None: one entry for them all (a single trajectory is
+            labelled with its timing method).
 
     Returns:
         The figure (on an Agg canvas).
 
     Raises:
-        InputError: Not a trajectory (or list of them), an unknown frame, or a bad file name.
+        InputError: Not a trajectory (or list of them), kinds of another length, an unknown frame,
+            or a bad file name.
     """
     trajs = list(traj) if isinstance(traj, list | tuple) else [traj]
     if not trajs:
         raise InputError("plot_tool_path needs at least one trajectory")
     for tr in trajs:
         _check_traj(tr)
+    if kinds is not None and len(kinds) != len(trajs):
+        raise InputError(f"kinds must name one kind per trajectory ({len(trajs)}), got {len(kinds)}")
+    if kinds is None:
+        kinds = [trajs[0].method if len(trajs) == 1 else "motions"] * len(trajs)
+    order = list(dict.fromkeys(kinds))  # kinds in order of first appearance: one colour and one entry each
     robot.frame_id(frame)  # raises FrameNotFoundError for an unknown frame
     fig = Figure(figsize=(8.0, 7.0), layout="constrained")
     FigureCanvasAgg(fig)
@@ -185,13 +202,16 @@ def plot_tool_path(
             ax.add_collection3d(Poly3DCollection(_cube_faces(b.pose, b.size), facecolor=col, edgecolor="k",
                                                  alpha=0.8, lw=0.4))  # fmt: skip
     top = 0.1
-    for k, tr in enumerate(trajs):
+    labelled: set[str] = set()
+    for tr, kind in zip(trajs, kinds, strict=True):
         Q = tr.sample(_times(tr))[0]
         P = robot.fk(Q, frame)[:, :3, 3]
         Pw = robot.fk(tr.waypoints, frame).reshape(-1, 4, 4)[:, :3, 3]
-        label = tr.method if len(trajs) == 1 else f"motion {k + 1}"
-        ax.plot(P[:, 0], P[:, 1], P[:, 2], color=f"C{k % 10}", lw=1.5, label=label)
-        ax.scatter(Pw[:, 0], Pw[:, 1], Pw[:, 2], color=f"C{k % 10}", s=10)
+        color = f"C{order.index(kind) % 10}"
+        label = None if kind in labelled else _KIND_LABELS.get(kind, kind)
+        labelled.add(kind)
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], color=color, lw=1.5, label=label)
+        ax.scatter(Pw[:, 0], Pw[:, 1], Pw[:, 2], color=color, s=10)
         top = max(top, float(P[:, 2].max()))
     ax.scatter([0.0], [0.0], [0.0], color="k", marker="^", s=40, label="waist axis")
     ax.set_xlim(x0, x1)

@@ -213,6 +213,8 @@ class World(Protocol):
         log: One line per event.
         physical: Whether the world is a physics simulation (the guarded descent then presses on
             the support until the effort rises, and motions are not refused on contact).
+        recorder: A :class:`~rx200_opt.record.RunRecorder` the world reports every motion (its
+            samples and the blocks' poses), grasp, release and collision to, or None.
     """
 
     robot: Robot
@@ -224,6 +226,7 @@ class World(Protocol):
     tipped: list[str]
     log: list[str]
     physical: bool
+    recorder: object | None
 
     @property
     def held(self) -> str | None:
@@ -241,6 +244,7 @@ class World(Protocol):
         exclude: Iterable[str] = (),
         guard: Callable[[np.ndarray], bool] | None = None,
         label: str = "motion",
+        kind: str = "motion",
     ) -> Execution:
         """Play a timed trajectory; a ``guard`` stops it at the first control sample where it holds."""
         ...

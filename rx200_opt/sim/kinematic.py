@@ -88,6 +88,8 @@ class KinematicWorld:
         clock: Total motion time played so far [s].
         tipped: Names of blocks that tipped over on release, in order.
         log: One line per event (executions, grasps, releases), for reports.
+        recorder: A :class:`~rx200_opt.record.RunRecorder` that records every motion, grasp and
+            release for the viewer, or None (nothing recorded).
     """
 
     checker: object
@@ -247,6 +249,7 @@ class KinematicWorld:
         exclude: Iterable[str] = (),
         guard: Callable[[np.ndarray], bool] | None = None,
         label: str = "motion",
+        kind: str = "motion",
     ) -> Execution:
         """Play a timed trajectory back at :attr:`rate`, moving the carried block with the gripper.
 
@@ -262,6 +265,7 @@ class KinematicWorld:
             exclude: Names of blocks not checked for this motion (the block being grasped).
             guard: Optional stop condition, evaluated at every sample.
             label: What the motion is, for messages and the log.
+            kind: What kind of motion it is, for the :attr:`recorder` (``"plan"``, ``"line"``).
 
         Returns:
             What was played.
@@ -271,6 +275,7 @@ class KinematicWorld:
                 left at the last collision-free sample.
         """
         duration = float(trajectory.duration)
+        clock0 = self.clock
         n = max(2, int(np.ceil(duration * self.rate)) + 1)
         ts = np.linspace(0.0, duration, n)
         Q = np.asarray(trajectory.sample(ts)[0], dtype=float).reshape(n, -1)
@@ -312,17 +317,22 @@ class KinematicWorld:
                 else:
                     pairs = self.physics.contacts(Q[first_hit]) or [("?", "?")]
                 k = max(first_hit - 1, 0)
+                self._record_motion(label, kind, clock0, ts[: k + 1], Q[: k + 1], True)
                 self.q = Q[k].copy()
                 if self._riders:
                     self._move_riders(self.q)
                 self.clock += float(ts[k])
                 a, b = pairs[0]
-                raise CollisionError(
+                err = CollisionError(
                     f"{label}: collision at t = {ts[first_hit]:.3f} s of {duration:.3f} s between {a!r} and "
                     f"{b!r} (q = {np.round(Q[first_hit], 4).tolist()} rad); the arm stopped at t = {ts[k]:.3f} s"
                 )
+                if self.recorder is not None:
+                    self.recorder.event("collision", clock0 + float(ts[first_hit]), pair=(a, b), detail=str(err))
+                raise err
         stopped = stop < n
         k = stop if stopped else n - 1
+        self._record_motion(label, kind, clock0, ts[: k + 1], Q[: k + 1], stopped)
         self.q = Q[k].copy()
         if self._riders:
             self._move_riders(self.q)
@@ -330,6 +340,27 @@ class KinematicWorld:
         self.clock += t_end
         self.log.append(f"{label}: {t_end:.3f} s{' (guard stopped)' if stopped else ''}")
         return Execution(duration=t_end, stopped=stopped, q_end=self.q.copy())
+
+    def _record_motion(
+        self, label: str, kind: str, clock0: float, ts: np.ndarray, Q: np.ndarray, stopped: bool
+    ) -> None:
+        """Give the :attr:`recorder` the samples played and the carried blocks' poses at them."""
+        if self.recorder is None:
+            return
+        keep = self.recorder.keep_indices(ts)
+        ts, Q = ts[keep], Q[keep]
+        blocks = {}
+        if self.held is not None:
+            T = np.asarray(self.robot.fk(Q), dtype=float).reshape(-1, 4, 4)
+            blocks[self.held] = T @ self.scene.T_grasp_carried
+            for name, T_tr in self._riders:
+                blocks[name] = T @ T_tr
+        self.recorder.motion(label, clock0, ts, Q, blocks, stopped=stopped, kind=kind)
+
+    def _record_blocks(self, event: str, name: str, names: Iterable[str]) -> None:
+        if self.recorder is not None:
+            self.recorder.blocks_at(self.clock, {n: self.block_pose(n) for n in names})
+            self.recorder.event(event, self.clock, block=name)
 
     # ------------------------------------------------------------------ gripper
     def grasp(self, carry_column: bool = False) -> Grasp:
@@ -398,6 +429,7 @@ class KinematicWorld:
             self.scene.move_block(r, tuple(lifted), rb.yaw)
             self._riders.append((r, np.linalg.inv(T_tool) @ self.scene.block(r).pose))
         self.log.append(f"grasp {name}: slid {abs(p[1]) * 1e3:.1f} mm, turned {np.degrees(turn):.1f} deg")
+        self._record_blocks("grasp", name, (name, *self.riders))
         return Grasp(block=name, shift=float(abs(p[1])), turn=float(turn), width=float(width))
 
     def release(self) -> Settle:
@@ -429,6 +461,7 @@ class KinematicWorld:
             f"release {name}: on {settle.support}, dropped {settle.drop * 1e3:.1f} mm"
             + (" - TIPPED" if settle.tipped else "")
         )
+        self._record_blocks("tipped" if settle.tipped else "release", name, (name, *(r for r, _ in riders)))
         return settle
 
     def _settle(self, name: str, centre: np.ndarray, yaw: float, size: float) -> Settle:

@@ -289,6 +289,7 @@ class MujocoWorld:
         exclude: Iterable[str] = (),
         guard: Callable[[np.ndarray], bool] | None = None,
         label: str = "motion",
+        kind: str = "motion",
     ) -> Execution:
         """Stream a timed trajectory to the servos at the control rate and run the physics.
 
@@ -296,7 +297,9 @@ class MujocoWorld:
         steps until the next one; after the last sample the goal is held until the arm is still (at
         most :data:`HOLD_LIMIT`). A ``guard`` is evaluated after every control period with the wanted
         configuration; the first time it holds, the servos are told to hold where the arm is and the
-        motion ends. Contacts are physics here: nothing is refused (``exclude`` is not used).
+        motion ends. Contacts are physics here: nothing is refused (``exclude`` is not used). The
+        :attr:`recorder`, if set, gets the measured configuration and every block's pose at each
+        control sample (``kind`` says what kind of motion it was).
 
         Returns:
             What was played. ``q_end`` (and :attr:`q`) is the last goal streamed, or at a guard stop
@@ -311,8 +314,9 @@ class MujocoWorld:
         n = self._substeps
         t_before = self.clock
         stopped, k_end = False, len(times) - 1
-        samples_q, samples_t = [], []
+        samples_q, samples_t, samples_b = [], [], []
         rec = self.recorder
+        names = sorted(self._blocks)
         for k, q_want in enumerate(Q):
             self.data.ctrl[self._act] = self._command(q_want, QD[k], QDD[k])
             self._step(n)
@@ -322,6 +326,7 @@ class MujocoWorld:
             if rec is not None:
                 samples_q.append(meas)
                 samples_t.append(k / self.rate)
+                samples_b.append([self.block_pose(b) for b in names])
             if guard is not None and guard(q_want):
                 stopped, k_end = True, k
                 q_stop = self._stopped_at(q_want, meas)
@@ -342,9 +347,9 @@ class MujocoWorld:
         self.q = q_stop if stopped else np.asarray(Q[-1], dtype=float).copy()
         self.clock += played
         if rec is not None and samples_q:
+            P = np.asarray(samples_b).reshape(len(samples_q), len(names), 4, 4)
             rec.motion(label, t0=t_before, times=np.asarray(samples_t), q=np.asarray(samples_q),
-                       blocks={b.name: np.repeat(b.T[None], len(samples_q), axis=0) for b in self.block_states()},
-                       stopped=stopped)  # fmt: skip
+                       blocks={b: P[:, j] for j, b in enumerate(names)}, stopped=stopped, kind=kind)  # fmt: skip
         self.log.append(f"{label}: {played:.3f} s{' (guard stopped)' if stopped else ''}")
         self._check_held(label)
         self._sync_scene()
@@ -456,8 +461,7 @@ class MujocoWorld:
         yaw, _ = yaw_and_tilt(self.block_pose(name)[:3, :3])
         turn = float(math.remainder(yaw - before.yaw, math.pi / 2))
         self.log.append(f"grasp {name}: fingers stalled at {width * 1e3:.1f} mm")
-        if self.recorder is not None:
-            self.recorder.event("grasp", self.clock, block=name)
+        self._record_blocks("grasp", name)
         return Grasp(block=name, shift=shift, turn=turn, width=width)
 
     def _carried_payload(self):
@@ -499,7 +503,15 @@ class MujocoWorld:
         self.scene.detach(self._scene_xyz(name, T[:3, 3]), yaw)
         self._drive_fingers(self._open, until_stall=False)
         self.settle()
+        self._record_blocks(None, name)
         raise TaskError(f"{label}: the block {name!r} slipped out of the fingers and fell")
+
+    def _record_blocks(self, event: str | None, name: str) -> None:
+        """Tell the :attr:`recorder` where the blocks came to rest off the clock (gripper, settling), and why."""
+        if self.recorder is not None:
+            self.recorder.blocks_at(self.clock, {n: self.block_pose(n) for n in self._blocks})
+            if event is not None:
+                self.recorder.event(event, self.clock, block=name)
 
     def release(self) -> Settle:
         """Open the gripper to the arm model's opening and let the blocks come to rest.
@@ -528,8 +540,7 @@ class MujocoWorld:
             self.tipped.append(name)
         support = self._support_of(name)
         self.log.append(f"release {name}: on {support}" + (" - TIPPED" if tipped else ""))
-        if self.recorder is not None:
-            self.recorder.event("release", self.clock, block=name)
+        self._record_blocks("tipped" if tipped else "release", name)
         return Settle(block=name, position=T[:3, 3].copy(), yaw=yaw, support=support, tipped=tipped,
                       drop=z0 - float(T[2, 3]))  # fmt: skip
 

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import InputError, RX200Error
+from rx200_opt.record import RunRecord, RunRecorder
 from rx200_opt.robot import Robot, as_count, as_scalar
 from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK, Block, Scene
 from rx200_opt.sim.base import World
@@ -150,10 +151,11 @@ class TaskResult:
     max_torque_fraction: float = float("nan")
     compensation: bool = False
     motions: tuple[Motion, ...] = field(default=(), repr=False, compare=False)
+    record: RunRecord | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict (the CLI's ``--json``); the motions are left out."""
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "motions"}
+        """A JSON-ready dict (the CLI's ``--json``); the motions and the record are left out."""
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("motions", "record")}
         d["failures"] = [asdict(f) for f in self.failures]
         d["tipped"] = list(self.tipped)
         d["dropped"] = list(self.dropped)
@@ -306,6 +308,8 @@ class _Run:
         text = str(exc)
         step = text.split(":", 1)[0] if ":" in text else "task"
         self.failures.append(Failure(self.elapsed, block, step, text))
+        if self.world.recorder is not None:
+            self.world.recorder.event("failure", self.world.clock, block=block, detail=text)
         if block is not None:
             self.attempts[block] = self.attempts.get(block, 0) + 1
         # whatever happened, do not keep holding a block, and get the arm clear for the next plan
@@ -569,6 +573,7 @@ def run_task(
     level: int = 1,
     params=None,
     limits=None,
+    record: bool = False,
 ) -> TaskResult:
     """Run task ``task`` on a random scene and report the outcome.
 
@@ -586,6 +591,8 @@ def run_task(
         params: The MuJoCo world's :class:`~rx200_opt.sim.parameters.SimParameters` (defaults when None).
         limits: The motions' :class:`~rx200_opt.timing.Limits` (:meth:`~rx200_opt.timing.Limits.default`,
             which keeps the servos' torques with the carried load, when None).
+        record: Record the run for the viewer (:attr:`TaskResult.record`): every motion's samples,
+            the blocks' poses, grasps, releases, collisions and failures.
 
     Returns:
         The result; failures are recorded in it, never raised. Success is judged on the world's state
@@ -619,6 +626,8 @@ def run_task(
         from rx200_opt.sim.kinematic import KinematicWorld
 
         world = KinematicWorld(checker)
+    if record:
+        world.recorder = RunRecorder(scene, world.q, world=kind)
     detector = Detector(noise[0], noise[1], seed=seed + 7919)
     if align is None:
         align = noise[0] > 0 or noise[1] > 0
@@ -730,6 +739,7 @@ def run_task(
         max_torque_fraction=_max_fraction(run.mover.motions),
         compensation=bool(getattr(getattr(world, "params", None), "compensation", False)),
         motions=tuple(run.mover.motions),
+        record=_finish_record(world, task, seed, success, level),
     )
 
 
@@ -737,6 +747,16 @@ def _max_fraction(motions: list[Motion]) -> float:
     """The largest torque fraction of the motions (NaN when none has one)."""
     values = [m.torque_fraction for m in motions if math.isfinite(m.torque_fraction)]
     return float(max(values)) if values else float("nan")
+
+
+def _finish_record(world: World, task: int, seed: int, success: bool, level: int) -> RunRecord | None:
+    """The world's record with the blocks where they came to rest and what the run was."""
+    rec = world.recorder
+    if rec is None:
+        return None
+    rec.blocks_at(world.clock, {b.name: b.T for b in world.block_states()})
+    rec.record.info.update({"task": task, "seed": seed, "level": level, "success": success})
+    return rec.record
 
 
 def _finish(world: World) -> None:

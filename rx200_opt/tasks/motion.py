@@ -166,7 +166,7 @@ class Mover:
         load = self.load()
         dyn = None if self.limits.dynamics is None else self.limits.with_payload(*load).dynamics
         fraction = float("nan") if dyn is None else float(torque_fractions(traj, dyn).max())
-        ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label)
+        ex = self.world.execute(traj, exclude=exclude_world, guard=guard, label=label, kind=kind)
         m = Motion(label, kind, traj, planning_time, ex.duration, ex.stopped, load[0].mass, fraction, load)
         self.motions.append(m)
         return m
