@@ -1,37 +1,45 @@
-"""Trajectory timing: fixed (the SDK's hand-set times), rest, blended and TOPP-RA, side by side.
+"""Trajectory timing side by side: blended, TOPP-RA in the checked corridor and on the optimiser's path, the optimiser.
 
-On the planner benchmark's problems (the scenes and grasp-to-grasp problems of
-``benchmarks/planning_scenes.py``, planned with ``plan()``) and on the report's swap mission
-(blocks at (-0.100, 0.225) m and (0.100, 0.225) m swapped through (0.250, 0.075) m), every path is
-timed four ways on the same waypoints:
+Paths (every one reported, none dropped from a total or a worst case):
 
-- fixed: ``time_path(method="fixed")``, moving_time 2.0 s and accel_time 0.3 s per waypoint (the
-  Interbotix SDK's defaults, what the armlab starter code does);
-- rest: ``time_path(method="rest")``, ruckig rest-to-rest, phase-synchronised;
-- blended: ``time_path(method="blended")``, ruckig through the waypoints without stopping;
-- TOPP-RA (``toppra``): velocity and acceleration limits (no jerk) along a cubic spline through the
-  same waypoints, the time-optimal reference. It leaves the checked polyline: its largest
-  deviation from it and whether its trajectory collides (dense check, the checker's margin) and
-  breaks the velocity limit are reported.
+- the planner corpus: the scenes and grasp-to-grasp problems of ``benchmarks/planning_scenes.py``,
+  planned with ``plan(..., check_resolution=0.0025)``;
+- the report's swap mission (blocks at (-0.100, 0.225) m and (0.100, 0.225) m swapped through
+  (0.250, 0.075) m): seven motions, each lift, planned transfer, descent, the carried block attached;
+- the motions the tasks request: the free-space moves recorded from task runs
+  (``rx200_opt/bench/sets/task_*.json``, each in the world of its moment), planned here.
 
-Compute times: the timing alone (``validate_result=False``) and with the validation against the
-checker that ``time_path`` always runs; per path the best of ``--repeats`` runs (the one least
-disturbed on a shared machine), taken round robin over all paths and methods so that a burst of
-load costs a path one run, not all of them; then median and 95th percentile over the paths. Every
-returned trajectory is validated once more independently (``validate``): the violations column must
-be zero.
+Each path is timed four ways, in one run, with the same limits and checker:
 
-Goals (issue 5): blended <= 0.85x rest and <= 0.35x fixed on the swap mission; within 1.25x of
-TOPP-RA; <= 1 ms per path for the timing alone, <= 5 ms with validation; zero violations.
+- (a) blended: ``time_path(method="blended")``, ruckig through the waypoints;
+- (b) TOPP-RA in the corridor (``toppra``, velocity and acceleration limits, no jerk) along the
+  checked polyline with its corners rounded by quadratic blends as far as the collision checks
+  allow: from blends reaching the segments' midpoints, the corner nearest to a collision is rounded
+  half as far, until the trajectory is free; a corner that cannot be rounded is a stop;
+- (c) TOPP-RA (velocity and acceleration) on the optimiser's own path (its B-spline as a clamped
+  cubic spline through its knots, the same curve): the time-optimal parameterisation of that shape
+  without the jerk limit;
+- (d) the optimiser: ``time_path(method="optimal")`` (the blended trajectory where the optimiser
+  fails or is slower: counted as fallbacks).
+
+Every trajectory, the references' too, is re-checked by this file's own check, not by the producer's
+``validate()``: positions every 0.5 ms (and in between until no joint moves more than 0.0025 rad
+between two samples, half the validator's 0.005 rad), collisions there with a checker built here,
+the joint range there, velocities and accelerations by central finite differences of those
+positions against the limits (tolerances 1e-4 and 1 % of the limits: a finite difference of the
+acceleration across a jerk switch is off by up to a third of the jerk step times 0.5 ms, 0.7 % of
+the limit).
+
+Compute times: per path the median of ``--repeats`` runs (>= 10), taken round robin over paths and
+methods; then median and 95th percentile over paths; the load average is stated.
 
 Run: ``python benchmarks/timing.py`` (or ``rx200-opt bench timing``); writes
-``benchmarks/results/timing.md`` and the figures ``benchmarks/results/timing_swap_*.png``.
+``benchmarks/results/timing.md`` and ``benchmarks/results/timing_swap_*.png``.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import logging
 import math
 import os
@@ -45,29 +53,28 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # planning_scenes, beside this file
 
-import planning_scenes  # the planner benchmark's scenes and problems, reused as they are
+import planning_scenes
 
-from rx200_opt import CollisionChecker, Limits, Robot, Scene, ik, plan, time_path, validate
-from rx200_opt.errors import PlanningError, TrajectoryError
+from rx200_opt import CollisionChecker, Limits, Robot, Scene, ik, plan, time_path
+from rx200_opt.errors import PlanningError, RX200Error
 from rx200_opt.plot import plot_joints, plot_tool_path
-from rx200_opt.timing import COLLISION_STEP, JERK_TIME
+from rx200_opt.timing import ACCELERATION_TIME, JERK_TIME, Trajectory
 
 RESULTS = Path(__file__).resolve().parent / "results"
-#: The planner's final re-check every 0.0025 rad, finer than the validator's 0.005 rad samples: with
-#: plan()'s default (0.01 rad) about one path in eight grazes an obstacle between its samples, which
-#: the validation then finds and time_path refuses (as it must).
 PLAN_OPTIONS = {"check_resolution": 0.0025}
-METHODS = ("fixed", "rest", "blended")
-
-#: The report's swap mission [m]: the two block places and the intermediate place.
+#: The independent check: sample period [s], largest joint step between collision samples [rad]
+#: (half the validator's COLLISION_STEP), tolerances of the finite-difference limit checks.
+CHECK_PERIOD, CHECK_STEP = 5e-4, 0.0025
+VELOCITY_TOLERANCE, ACCELERATION_TOLERANCE = 1e-4, 0.01
+METHODS = ("blended", "corridor", "own_path", "optimal")
+LABELS = {
+    "blended": "(a) blended",
+    "corridor": "(b) TOPP-RA, corridor",
+    "own_path": "(c) TOPP-RA, optimiser's path",
+    "optimal": "(d) optimiser",
+}
 SWAP_A, SWAP_B, SWAP_C = (-0.100, 0.225), (0.100, 0.225), (0.250, 0.075)
-#: Pre-grasp height above the grasp (the tasks' approach clearance) and the lift-off height [m].
 HOVER, LIFT = 0.06, 0.006
-
-
-# ----------------------------------------------------------------------------------------------
-# TOPP-RA reference
-# ----------------------------------------------------------------------------------------------
 
 
 def _toppra():
@@ -80,151 +87,255 @@ def _toppra():
     return ta, algo, constraint
 
 
-def polyline_distance(Q: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """Euclidean joint-space distance of each configuration from the polyline W [rad]."""
-    best = np.full(len(Q), np.inf)
-    for a, b in itertools.pairwise(W):
-        d = b - a
-        u = np.clip((Q - a) @ d / (d @ d), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(Q - (a + u[:, None] * d), axis=1))
-    return best
+# ----------------------------------------------------------------------------------------------
+# the independent check
+# ----------------------------------------------------------------------------------------------
 
 
 @dataclass
-class ToppResult:
-    duration: float = math.nan
-    compute: float = math.nan
-    deviation: float = math.nan
-    collides: bool = False
-    over_velocity: float = math.nan
-    failed: bool = False
+class Check:
+    collisions: int = 0
+    out_of_range: int = 0
+    velocity: float = 0.0  # largest |qd| / limit, by finite differences
+    acceleration: float = 0.0  # largest |qdd| / limit
+    samples: int = 0
+
+    @property
+    def free(self) -> bool:
+        return self.collisions == 0 and self.out_of_range == 0
+
+    @property
+    def within_limits(self) -> bool:
+        return self.velocity <= 1 + VELOCITY_TOLERANCE and self.acceleration <= 1 + ACCELERATION_TOLERANCE
+
+    @property
+    def ok(self) -> bool:
+        return self.free and self.within_limits
 
 
-def time_toppra(W: np.ndarray, limits: Limits, checker: CollisionChecker) -> ToppResult:
-    """TOPP-RA on a cubic spline through W (velocity and acceleration limits), and its checks."""
-    ta, algo, constraint = _toppra()
-    t0 = time.perf_counter()
-    try:
-        ss = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))))
-        path = ta.SplineInterpolator(ss / ss[-1], W)
-        vel = constraint.JointVelocityConstraint(np.column_stack((-limits.velocity, limits.velocity)))
-        acc = constraint.JointAccelerationConstraint(np.column_stack((-limits.acceleration, limits.acceleration)))
-        traj = algo.TOPPRA([vel, acc], path, parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)
-    except Exception:  # toppra raises assorted errors on paths it cannot parametrise
-        return ToppResult(failed=True)
-    compute = time.perf_counter() - t0
-    if traj is None:
-        return ToppResult(failed=True, compute=compute)
-    T = float(traj.duration)
-    # dense samples, thinned to at most COLLISION_STEP of joint motion apart, as validate() does
-    t = np.linspace(0.0, T, max(2, int(T / 1e-4)))
-    Q, QD = traj(t), traj(t, 1)
-    s = np.concatenate(([0.0], np.cumsum(np.abs(np.diff(Q, axis=0)).max(axis=1))))
-    keep = np.unique(np.searchsorted(s, np.arange(0.0, s[-1], 0.99 * COLLISION_STEP)))
-    Qc = np.vstack((Q[keep], Q[-1]))
-    return ToppResult(
-        duration=T,
-        compute=compute,
-        deviation=float(polyline_distance(Q, W).max()),
-        collides=not bool(checker.are_free(Qc).all()),
-        over_velocity=float(np.max(np.abs(QD) / limits.velocity) - 1.0),
+def independent_check(positions, T: float, limits: Limits, checker: CollisionChecker) -> Check:
+    """Re-check a trajectory given as ``positions(t) -> (N, 5)`` over [0, T], without validate()."""
+    n = max(2, math.ceil(T / CHECK_PERIOD) + 1)
+    t = np.linspace(0.0, T, n)
+    dt = t[1] - t[0]
+    Q = positions(t)
+    V = (Q[2:] - Q[:-2]) / (2 * dt)
+    A = (Q[2:] - 2 * Q[1:-1] + Q[:-2]) / dt**2
+    # collision samples: the grid, refined where a joint moves more than CHECK_STEP between two
+    tc, Qc = t, Q
+    for _ in range(12):
+        gap = np.abs(np.diff(Qc, axis=0)).max(axis=1) > CHECK_STEP
+        if not gap.any():
+            break
+        k = np.flatnonzero(gap)
+        tm = 0.5 * (tc[k] + tc[k + 1])
+        tc = np.sort(np.concatenate((tc, tm)))
+        Qc = positions(tc)
+    lo, hi = checker.robot.lower, checker.robot.upper
+    return Check(
+        collisions=int((~checker.are_free(Qc)).sum()),
+        out_of_range=int(np.any((Qc < lo - 1e-9) | (Qc > hi + 1e-9), axis=1).sum()),
+        velocity=float(np.max(np.abs(V) / limits.velocity)) if len(V) else 0.0,
+        acceleration=float(np.max(np.abs(A) / limits.acceleration)) if len(A) else 0.0,
+        samples=len(tc),
     )
 
 
 # ----------------------------------------------------------------------------------------------
-# One path, four ways
+# TOPP-RA references
+# ----------------------------------------------------------------------------------------------
+
+
+def _topp(path, limits: Limits):
+    """TOPP-RA with velocity and acceleration limits along a toppra path, rest to rest (None if it fails)."""
+    _, algo, constraint = _toppra()
+    vel = constraint.JointVelocityConstraint(np.column_stack((-limits.velocity, limits.velocity)))
+    acc = constraint.JointAccelerationConstraint(np.column_stack((-limits.acceleration, limits.acceleration)))
+    try:
+        return algo.TOPPRA([vel, acc], path, parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)
+    except Exception:  # toppra raises assorted errors on paths it cannot parametrise
+        return None
+
+
+def _rounded_pieces(W: np.ndarray, f: np.ndarray) -> list[np.ndarray]:
+    """The polyline W with each interior corner k rounded by a quadratic blend over a fraction f[k] of
+    its two segments, as dense points; split into pieces at the corners with f = 0 (stops)."""
+    pieces, cur = [], [W[0]]
+    K = len(W)
+    for k in range(1, K):
+        a = W[k - 1] + (f[k - 1] if k - 1 > 0 else 0.0) * (W[k] - W[k - 1])
+        if k == K - 1 or f[k] == 0.0:
+            b = W[k]
+        else:
+            b = W[k] - f[k] * (W[k] - W[k - 1])
+        m = max(2, math.ceil(np.abs(b - a).max() / 0.01) + 1)
+        cur += list(a + np.linspace(0.0, 1.0, m)[1:, None] * (b - a))
+        if k == K - 1:
+            break
+        if f[k] == 0.0:
+            pieces.append(np.array(cur))
+            cur = [W[k]]
+            continue
+        c = W[k] + f[k] * (W[k + 1] - W[k])
+        m = max(3, math.ceil(np.abs(c - b).max() / 0.01) + 1)
+        u = np.linspace(0.0, 1.0, m)[1:, None]
+        cur += list((1 - u) ** 2 * b + 2 * u * (1 - u) * W[k] + u**2 * c)
+    pieces.append(np.array(cur))
+    return pieces
+
+
+@dataclass
+class Piecewise:
+    """TOPP-RA trajectories played one after another (stops between them)."""
+
+    trajs: list
+    durations: list[float]
+
+    @property
+    def duration(self) -> float:
+        return float(sum(self.durations))
+
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        out = np.empty((len(t), 5))
+        starts = np.concatenate(([0.0], np.cumsum(self.durations)))
+        for i, tr in enumerate(self.trajs):
+            sel = (t >= starts[i]) & ((t < starts[i + 1]) | (i == len(self.trajs) - 1))
+            out[sel] = tr(np.clip(t[sel] - starts[i], 0.0, self.durations[i]))
+        return out
+
+
+def corridor_toppra(W: np.ndarray, limits: Limits, checker: CollisionChecker) -> tuple[Piecewise | None, dict]:
+    """(b): TOPP-RA along the checked polyline, corners rounded as far as the collision checks allow."""
+    ta, _, _ = _toppra()
+    K = len(W)
+    f = np.full(K, 0.5)
+    f[0] = f[-1] = 0.0
+    rounds = 0
+
+    def build(f):
+        trajs, durs = [], []
+        for pts in _rounded_pieces(W, f):
+            s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
+            keep = np.concatenate(([True], np.diff(s) > 1e-12))
+            tr = _topp(ta.SplineInterpolator(s[keep] / s[keep][-1], pts[keep]), limits)
+            if tr is None:
+                return None
+            trajs.append(tr)
+            durs.append(float(tr.duration))
+        return Piecewise(trajs, durs)
+
+    while True:
+        rounds += 1
+        pw = build(f)
+        if pw is None:
+            return None, {"rounds": rounds}
+        T = pw.duration
+        t = np.linspace(0.0, T, max(2, math.ceil(T / 2e-3)))
+        Q = pw.positions(t)
+        bad = np.flatnonzero(~checker.are_free(Q))
+        if bad.size == 0 or rounds > 40:
+            return pw, {"rounds": rounds, "stops": int((f[1:-1] == 0).sum()), "collides": bool(bad.size)}
+        # the corner nearest (in joint space) to the first collision is rounded half as far
+        q = Q[bad[0]]
+        k = 1 + int(np.argmin(np.linalg.norm(W[1:-1] - q, axis=1))) if K > 2 else None
+        if k is None or f[k] == 0.0:
+            # a collision on a straight part (the spline's wiggle at a stop): stop at every corner
+            if np.all(f[1:-1] == 0.0):
+                return pw, {"rounds": rounds, "stops": K - 2, "collides": True}
+            f[1:-1] = np.where(f[1:-1] < 0.05, 0.0, f[1:-1] / 2)
+            continue
+        f[k] = 0.0 if f[k] < 0.05 else f[k] / 2
+
+
+def own_path_toppra(traj: Trajectory, limits: Limits):
+    """(c): TOPP-RA on the optimiser's B-spline: a clamped cubic spline through its knots is the same curve."""
+    ta, _, _ = _toppra()
+    knots = traj.knots
+    Q = traj.sample(knots)[0]
+    return _topp(ta.SplineInterpolator(knots / knots[-1], Q, bc_type="clamped"), limits)
+
+
+# ----------------------------------------------------------------------------------------------
+# one path
 # ----------------------------------------------------------------------------------------------
 
 
 @dataclass
 class PathResult:
     label: str
-    n_waypoints: int
+    group: str
+    W: np.ndarray
+    checker: CollisionChecker
     durations: dict[str, float] = field(default_factory=dict)
-    timing_ms: dict[str, float] = field(default_factory=dict)
-    validated_ms: dict[str, float] = field(default_factory=dict)
-    checker_ms: dict[str, float] = field(default_factory=dict)
-    samples: dict[str, int] = field(default_factory=dict)
-    violations: int = 0
-    failures: list[str] = field(default_factory=list)
-    topp: ToppResult | None = None
+    checks: dict[str, Check] = field(default_factory=dict)
+    compute_ms: dict[str, float] = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+    corridor: dict = field(default_factory=dict)
     trajectories: dict = field(default_factory=dict)
-    W: np.ndarray | None = None
-    limits: Limits | None = None
-    checker: CollisionChecker | None = None
+    failures: list[str] = field(default_factory=list)
 
 
-class CountingChecker:
-    """The checker, counting the configurations and the time spent in its batched calls."""
-
-    def __init__(self, checker: CollisionChecker) -> None:
-        self._checker = checker
-        self.n = 0
-        self.seconds = 0.0
-
-    def __getattr__(self, name: str):
-        return getattr(self._checker, name)
-
-    def are_free(self, Q):
-        t0 = time.perf_counter()
-        out = self._checker.are_free(Q)
-        self.seconds += time.perf_counter() - t0
-        self.n += len(Q)
-        return out
-
-
-def run_path(label: str, W: np.ndarray, limits: Limits, checker: CollisionChecker, repeats: int) -> PathResult:
-    """Time W with every method, validate, run TOPP-RA; the compute times come later (:func:`measure`)."""
-    res = PathResult(label, len(W))
-    res.W, res.limits = W, limits
-    # a checker of its own on a copy of the scene as it is now: the swap mission moves blocks on
-    res.checker = CollisionChecker(checker.robot, checker.scene.copy(), margin=checker.margin)
-    for m in METHODS:
+def run_path(label: str, group: str, W: np.ndarray, limits: Limits, checker: CollisionChecker) -> PathResult:
+    """Time W four ways and re-check every result independently."""
+    own = CollisionChecker(checker.robot, checker.scene.copy(), margin=checker.margin)  # the scene as it is now
+    for name in checker.excluded:
+        own.set_excluded((*own.excluded, name))
+    verify = CollisionChecker(checker.robot, checker.scene.copy(), margin=checker.margin)
+    verify.set_excluded(own.excluded)
+    r = PathResult(label, group, W, own)
+    for m in ("blended", "optimal"):
         try:
-            traj = time_path(W, limits, m, checker)
-        except TrajectoryError as exc:
-            res.failures.append(f"{m}: {exc}")
+            traj = time_path(W, limits, m, own)
+        except RX200Error as exc:
+            r.failures.append(f"{m}: {type(exc).__name__}: {exc}")
             continue
-        res.trajectories[m] = traj
-        res.durations[m] = traj.duration
-        res.violations += len(validate(traj, checker, limits).violations)
-    res.topp = time_toppra(W, limits, checker)
-    return res
+        r.trajectories[m] = traj
+        r.durations[m] = traj.duration
+        r.checks[m] = independent_check(lambda t, tr=traj: tr.sample(t)[0], traj.duration, limits, verify)
+    opt = r.trajectories.get("optimal")
+    if opt is not None:
+        r.stats = {k: v for k, v in opt.stats.items() if k not in ("path_waypoints", "trace", "optimised")}
+        shape = opt if opt.method == "optimal" else opt.stats.get("optimised")
+        if shape is not None:
+            tr = own_path_toppra(shape, limits)
+            if tr is not None:
+                r.durations["own_path"] = float(tr.duration)
+                r.checks["own_path"] = independent_check(tr, float(tr.duration), limits, verify)
+                r.stats["optimiser_duration"] = shape.duration
+    pw, info = corridor_toppra(W, limits, own)
+    r.corridor = info
+    if pw is not None:
+        r.durations["corridor"] = pw.duration
+        r.checks["corridor"] = independent_check(pw.positions, pw.duration, limits, verify)
+    return r
 
 
-def measure(results: list[PathResult], repeats: int) -> None:
-    """Compute times [ms] of every path and method, timing alone and with validation: the best of ``repeats``.
-
-    The runs go round robin over all paths and methods, ``repeats`` rounds, so a burst of load from
-    another process on the shared machine costs each path at most one of its runs, not all of them;
-    the best run per path is the one least disturbed.
-    """
-    jobs = [(r, m) for r in results for m in METHODS if m in r.durations]
-    best = {(id(r), m, v): math.inf for r, m in jobs for v in ("alone", "validated", "checks")}
+def measure(results: list[PathResult], limits: Limits, repeats: int) -> None:
+    """Compute times [ms]: per path the median of ``repeats`` runs, round robin over paths and methods."""
+    runs: dict[tuple[int, str], list[float]] = {}
     for _ in range(repeats):
-        for r, m in jobs:
-            for v in (False, True):
+        for i, r in enumerate(results):
+            for m in ("blended", "optimal"):
+                if m in r.trajectories:
+                    t0 = time.perf_counter()
+                    time_path(r.W, limits, m, r.checker)
+                    runs.setdefault((i, m), []).append(time.perf_counter() - t0)
+            opt = r.trajectories.get("optimal")
+            shape = None if opt is None else (opt if opt.method == "optimal" else opt.stats.get("optimised"))
+            if shape is not None:
                 t0 = time.perf_counter()
-                time_path(r.W, r.limits, m, r.checker, validate_result=v)
-                key = (id(r), m, "validated" if v else "alone")
-                best[key] = min(best[key], time.perf_counter() - t0)
-            # the share of the collision checks, in a run of its own (the counting adds a little)
-            counting = CountingChecker(r.checker)
-            time_path(r.W, r.limits, m, counting)
-            best[id(r), m, "checks"] = min(best[id(r), m, "checks"], counting.seconds)
-            r.samples[m] = counting.n
-    for r, m in jobs:
-        r.timing_ms[m] = best[id(r), m, "alone"] * 1e3
-        r.validated_ms[m] = best[id(r), m, "validated"] * 1e3
-        r.checker_ms[m] = best[id(r), m, "checks"] * 1e3
+                own_path_toppra(shape, limits)
+                runs.setdefault((i, "own_path"), []).append(time.perf_counter() - t0)
+    for (i, m), v in runs.items():
+        results[i].compute_ms[m] = 1e3 * float(np.median(v))
 
 
 # ----------------------------------------------------------------------------------------------
-# The corpus: the planner benchmark's problems
+# the paths
 # ----------------------------------------------------------------------------------------------
 
 
-def corpus(robot: Robot, limits: Limits, repeats: int, per_scene: int, seed: int) -> tuple[list[PathResult], list]:
+def corpus(robot: Robot, limits: Limits, per_scene: int, seed: int) -> tuple[list[PathResult], list[str]]:
     out, skipped = [], []
     for f in sorted(planning_scenes.SCENES_DIR.glob("*.json")):
         scene = Scene.load(f)
@@ -233,41 +344,40 @@ def corpus(robot: Robot, limits: Limits, repeats: int, per_scene: int, seed: int
             try:
                 path = plan(checker, prob.start, prob.goals, seed=seed + k, time_limit=1.0, **PLAN_OPTIONS)
             except PlanningError as exc:
-                print(f"  {prob.name}: no path ({type(exc).__name__}); skipped", flush=True)
-                skipped.append(prob.name)
+                skipped.append(f"{prob.name} ({type(exc).__name__})")
                 continue
-            r = run_path(prob.name, np.asarray(path.waypoints), limits, checker, repeats)
-            r.trajectories.clear()
-            out.append(r)
-            print(f"  {prob.name}: K={r.n_waypoints} " + " ".join(f"{m}={d:.3f}s" for m, d in r.durations.items())
-                  + f" topp={r.topp.duration:.3f}s", flush=True)  # fmt: skip
+            out.append(_report(run_path(prob.name, "corpus", np.asarray(path.waypoints), limits, checker)))
     return out, skipped
 
 
-# ----------------------------------------------------------------------------------------------
-# The report's swap mission
-# ----------------------------------------------------------------------------------------------
+def task_motions(limits: Limits, seed: int) -> tuple[list[PathResult], list[str]]:
+    from rx200_opt.bench.problems import checker_for, load_set, shipped_sets
+
+    out, skipped = [], []
+    sets = shipped_sets()
+    for name in sorted(n for n in sets if n.startswith("task_")):
+        for k, prob in enumerate(load_set(sets[name])):
+            checker = checker_for(prob.world)
+            try:
+                path = plan(checker, prob.start_array, prob.goals_array, seed=seed + k, time_limit=1.0, **PLAN_OPTIONS)
+            except PlanningError as exc:
+                skipped.append(f"{prob.name} ({type(exc).__name__})")
+                continue
+            out.append(_report(run_path(prob.name, "tasks", np.asarray(path.waypoints), limits, checker)))
+    return out, skipped
 
 
-def _grasp(robot: Robot, xy: tuple[float, float], z: float, q0: np.ndarray | None) -> np.ndarray:
+def _grasp(robot: Robot, xy, z: float, q0) -> np.ndarray:
     return np.asarray(ik.top_down(robot, (xy[0], xy[1], z), 0.0, q0)[0].q)
 
 
-def swap_mission(robot: Robot, limits: Limits, repeats: int, seed: int):
-    """The swap of the report's Fig. 3, as seven motions, each timed four ways.
-
-    red_1 at A and blue_1 at B: home -> pick red at A, carry red A -> C, -> pick blue at B, carry
-    blue B -> A, -> pick red at C, carry red C -> B, -> home. A motion is the vertical move from the
-    grasp (or lift-off) pose up to the pre-grasp pose HOVER above it, the planned free-space move to
-    the next pre-grasp pose and the vertical move down; an empty gripper goes down to the grasp, a
-    carried block to LIFT above its place (the last millimetres, the release and the grasp itself
-    are the tasks' guarded moves, not timed here). The carried block is attached to the gripper.
-    """
+def swap_mission(robot: Robot, limits: Limits, seed: int) -> list[PathResult]:
+    """The swap of the report's Fig. 3 as seven motions: lift, planned transfer, descent each."""
     scene = Scene.packaged("swap")
     checker = CollisionChecker(robot, scene)
     zc = scene.blocks["red_1"].position[2]
     home = np.zeros(robot.nq)
-    steps = [  # (label, block carried or None, from place, to place)
+    steps = [
         ("home -> pick red at A", None, None, SWAP_A),
         ("carry red A -> C", "red_1", SWAP_A, SWAP_C),
         ("C -> pick blue at B", None, SWAP_C, SWAP_B),
@@ -277,104 +387,129 @@ def swap_mission(robot: Robot, limits: Limits, repeats: int, seed: int):
         ("B -> home", None, SWAP_B, None),
     ]
     q = home
-    results = []
+    out = []
     for k, (label, carried, src, dst) in enumerate(steps):
         z0 = zc + LIFT if carried else zc
         if carried:
             scene.attach(carried)
         W = [q] if src is None else [_grasp(robot, src, z0, q), _grasp(robot, src, zc + HOVER, q)]
-        goal_hover = home if dst is None else _grasp(robot, dst, zc + HOVER, W[-1])
-        path = plan(checker, W[-1], goal_hover, seed=seed + k, time_limit=1.0, **PLAN_OPTIONS)
+        goal = home if dst is None else _grasp(robot, dst, zc + HOVER, W[-1])
+        path = plan(checker, W[-1], goal, seed=seed + k, time_limit=1.0, **PLAN_OPTIONS)
         W += list(path.waypoints[1:])
         if dst is not None:
             W.append(_grasp(robot, dst, z0, W[-1]))
-        W = np.array(W)
-        r = run_path(label, W, limits, checker, repeats)
-        results.append(r)
-        print(f"  {label}: K={r.n_waypoints} " + " ".join(f"{m}={d:.3f}s" for m, d in r.durations.items())
-              + f" topp={r.topp.duration:.3f}s", flush=True)  # fmt: skip
+        out.append(_report(run_path(label, "swap", np.array(W), limits, checker)))
         if carried:
             scene.detach(position=(dst[0], dst[1], zc), yaw=0.0)
         q = W[-1] if not carried else _grasp(robot, dst, zc, W[-1])
-    return results, scene
+    return out
+
+
+def _report(r: PathResult) -> PathResult:
+    d = r.durations
+    print(f"  {r.label}: K={len(r.W)} " + " ".join(f"{m}={d[m]:.3f}s" for m in METHODS if m in d)
+          + (f" fallback: {r.stats['fallback'][:60]}" if "fallback" in r.stats else ""), flush=True)  # fmt: skip
+    return r
 
 
 # ----------------------------------------------------------------------------------------------
-# Report
+# tables
 # ----------------------------------------------------------------------------------------------
 
 
-def _fmt(x: float, nd: int = 3) -> str:
+def _f(x, nd: int = 3) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
 
-def totals(results: list[PathResult]) -> dict[str, float]:
-    ok = [r for r in results if len(r.durations) == len(METHODS) and r.topp and not r.topp.failed]
-    t = {m: sum(r.durations[m] for r in ok) for m in METHODS}
-    t["toppra"] = sum(r.topp.duration for r in ok)
-    t["n"] = len(ok)
-    return t
+def _mark(r: PathResult, m: str) -> str:
+    c = r.checks.get(m)
+    if m not in r.durations or c is None:
+        return "—"
+    flags = []
+    if c.collisions:
+        flags.append("collides")
+    if c.out_of_range:
+        flags.append("range")
+    if not c.within_limits:
+        flags.append(f"v {c.velocity:.4f} a {c.acceleration:.3f}")
+    return _f(r.durations[m]) + (f" ({', '.join(flags)})" if flags else "")
 
 
 def path_table(results: list[PathResult]) -> list[str]:
     lines = [
-        "| path | K | fixed [s] | rest [s] | blended [s] | TOPP-RA [s] | blended/rest | blended/TOPP-RA "
-        "| TOPP-RA dev. [rad] | TOPP-RA collides | violations |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| path | K | " + " | ".join(f"{LABELS[m]} [s]" for m in METHODS) + " | (d)/(a) | (d)/(c) | fallback |",
+        "|---|---|" + "---|" * (len(METHODS) + 3),
     ]
     for r in results:
-        d, tp = r.durations, r.topp
-        br = d.get("blended", math.nan) / d.get("rest", math.nan)
-        bt = d.get("blended", math.nan) / tp.duration if tp and not tp.failed else math.nan
-        cells = [_fmt(d.get(m)) for m in METHODS] + [_fmt(tp.duration), _fmt(br), _fmt(bt), _fmt(tp.deviation)]
+        d = r.durations
+        da = d.get("optimal", math.nan) / d.get("blended", math.nan)
+        dc = r.stats.get("optimiser_duration", math.nan) / d.get("own_path", math.nan)
+        fb = r.stats.get("fallback", "")
+        fb = "slower" if "slower" in fb else "one segment" if "straight segment" in fb else fb[:50]
+        cells = " | ".join(_mark(r, m) for m in METHODS)
+        lines.append(f"| {r.label} | {len(r.W)} | {cells} | {_f(da)} | {_f(dc)} | {fb} |")
+    return lines
+
+
+def totals(results: list[PathResult]) -> dict[str, float]:
+    return {m: float(sum(r.durations.get(m, math.nan) for r in results)) for m in METHODS}
+
+
+def group_table(groups: dict[str, list[PathResult]]) -> list[str]:
+    lines = [
+        "| paths | n | " + " | ".join(f"{LABELS[m]} [s]" for m in METHODS) + " | (d)/(a) | (d)/(b) | optimiser/(c) "
+        "| (d) no slower than (a) | fallbacks |",
+        "|---|---|" + "---|" * (len(METHODS) + 5),
+    ]
+    for name, rs in groups.items():
+        t = totals(rs)
+        own = [r for r in rs if "own_path" in r.durations]
+        oc = sum(r.stats["optimiser_duration"] for r in own) / max(sum(r.durations["own_path"] for r in own), 1e-12)
+        nos = sum(r.durations.get("optimal", math.inf) <= r.durations.get("blended", 0) + 1e-9 for r in rs)
+        fb = sum("fallback" in r.stats for r in rs)
         lines.append(
-            f"| {r.label} | {r.n_waypoints} | {' | '.join(cells)} | {'yes' if tp.collides else 'no'} | {r.violations} |"
-        )
+            f"| {name} | {len(rs)} | " + " | ".join(_f(t[m]) for m in METHODS)
+            + f" | {_f(t['optimal'] / t['blended'])} | {_f(t['optimal'] / t['corridor'])} | {_f(oc)} "
+            f"| {nos}/{len(rs)} | {fb} |"
+        )  # fmt: skip
     return lines
 
 
 def speed_table(results: list[PathResult]) -> list[str]:
-    lines = [
-        "| method | timing alone, median [ms] | p95 [ms] | with validation, median [ms] | p95 [ms] "
-        "| of which collision checks, median [ms] | configurations checked, median |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for m in METHODS:
-        a = np.array([r.timing_ms[m] for r in results if m in r.timing_ms])
-        b = np.array([r.validated_ms[m] for r in results if m in r.validated_ms])
-        c = np.array([r.checker_ms[m] for r in results if m in r.checker_ms])
-        n = np.array([r.samples[m] for r in results if m in r.samples])
-        if len(a):
-            lines.append(
-                f"| {m} | {np.median(a):.3f} | {np.percentile(a, 95):.3f} | {np.median(b):.3f} "
-                f"| {np.percentile(b, 95):.3f} | {np.median(c):.3f} | {np.median(n):.0f} |"
-            )
-    tp = np.array([r.topp.compute * 1e3 for r in results if r.topp and not r.topp.failed])
-    if len(tp):
-        lines.append(f"| TOPP-RA (no validation) | {np.median(tp):.3f} | {np.percentile(tp, 95):.3f} | — | — | — | — |")
+    lines = ["| method | median [ms] | p95 [ms] | max [ms] |", "|---|---|---|---|"]
+    for m, what in (("blended", "(a) blended, with validation"), ("optimal", "(d) optimiser, with validation"),
+                    ("own_path", "(c) TOPP-RA on the optimiser's path")):  # fmt: skip
+        v = np.array([r.compute_ms[m] for r in results if m in r.compute_ms])
+        if len(v):
+            lines.append(f"| {what} | {np.median(v):.1f} | {np.percentile(v, 95):.1f} | {v.max():.1f} |")
     return lines
 
 
-def sensitivity(robot: Robot, swap_paths: list[np.ndarray]) -> list[str]:
-    """Swap-mission totals for other jerk limits (limits only: no collision re-check)."""
+def sensitivity(robot: Robot, swap: list[PathResult]) -> list[str]:
+    """Swap-mission totals of (a) and (d) for other acceleration and jerk ramp times (with the checker)."""
     lines = [
-        "| jerk ramp time [s] | fixed [s] | rest [s] | blended [s] | blended/rest | blended/fixed |",
+        "| acceleration ramp [s] | jerk ramp [s] | (a) blended [s] | (d) optimiser [s] | (d)/(a) | fallbacks |",
         "|---|---|---|---|---|---|",
     ]
-    base = Limits.default(robot)
-    for jt in (0.1, JERK_TIME, 0.02):
-        lim = base.with_limits(jerk=base.acceleration / jt)
-        d = {m: sum(time_path(W, lim, m, robot=robot).duration for W in swap_paths) for m in METHODS}
-        lines.append(
-            f"| {jt:g}{' (default)' if jt == JERK_TIME else ''} | {d['fixed']:.3f} | {d['rest']:.3f} "
-            f"| {d['blended']:.3f} | {d['blended'] / d['rest']:.3f} | {d['blended'] / d['fixed']:.3f} |"
-        )
+    v = np.asarray(robot.velocity_limit, dtype=float)
+    for at, jt in ((ACCELERATION_TIME, JERK_TIME), (0.2, JERK_TIME), (0.45, JERK_TIME),
+                   (ACCELERATION_TIME, 0.02), (ACCELERATION_TIME, 0.1)):  # fmt: skip
+        lim = Limits.default(robot).with_limits(acceleration=v / at, jerk=v / at / jt)
+        a = d = 0.0
+        fb = 0
+        for r in swap:
+            a += time_path(r.W, lim, "blended", r.checker).duration
+            tr = time_path(r.W, lim, "optimal", r.checker)
+            d += tr.duration
+            fb += "fallback" in tr.stats
+        tag = " (default)" if (at, jt) == (ACCELERATION_TIME, JERK_TIME) else ""
+        lines.append(f"| {at:g}{tag} | {jt:g} | {a:.3f} | {d:.3f} | {d / a:.3f} | {fb} |")
     return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeats", type=int, default=15, help="rounds of compute-time runs (the best per path counts)")
+    ap.add_argument("--repeats", type=int, default=10, help="compute-time runs per path and method (>= 10)")
     ap.add_argument("--per-scene", type=int, default=4, help="problems per planner-benchmark scene")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS / "timing.md")
@@ -382,133 +517,134 @@ def main(argv: list[str] | None = None) -> int:
     robot = Robot()
     limits = Limits.default(robot)
     _toppra()
-    load0 = os.getloadavg()[0]
-
+    load0 = os.getloadavg()
+    t_start = time.time()
     print("swap mission:", flush=True)
-    swap, _ = swap_mission(robot, limits, args.repeats, args.seed)
-    print("planner benchmark problems:", flush=True)
-    probs, skipped = corpus(robot, limits, args.repeats, args.per_scene, args.seed)
-    print(f"compute times: {args.repeats} rounds over all paths and methods", flush=True)
-    measure(swap + probs, args.repeats)
+    swap = swap_mission(robot, limits, args.seed)
+    print("planner corpus:", flush=True)
+    probs, skipped = corpus(robot, limits, args.per_scene, args.seed)
+    print("task motions:", flush=True)
+    tasks, skipped_t = task_motions(limits, args.seed)
+    everything = swap + probs + tasks
+    print(f"compute times: {args.repeats} rounds", flush=True)
+    load1 = os.getloadavg()
+    measure(everything, limits, args.repeats)
+    load2 = os.getloadavg()
+    print("sensitivity:", flush=True)
+    sens = sensitivity(robot, swap)
 
-    ts, tc = totals(swap), totals(probs)
-    everything = swap + probs
-    violations = sum(r.violations for r in everything)
-    failures = [f"{r.label}: {f}" for r in everything for f in r.failures]
-    n_traj = sum(len(r.durations) for r in everything)
-    # blended / TOPP-RA per path (swap motions and corpus paths), and whether TOPP-RA's own trajectory collides
-    per_path = [(r.durations["blended"] / r.topp.duration, r.label, r.topp.collides) for r in everything
-                if "blended" in r.durations and r.topp and not r.topp.failed]  # fmt: skip
-    free_paths = [x for x in per_path if not x[2]]
-    worst_free = max(free_paths) if free_paths else (math.nan, "", False)
-    above = sorted((x for x in per_path if x[0] > 1.25), reverse=True)
-
-    def med(results: list[PathResult], what: str) -> float:
-        vals = [getattr(r, what)["blended"] for r in results if "blended" in getattr(r, what)]
-        return float(np.median(vals)) if vals else math.nan
-
-    topp_coll = sum(1 for r in everything if r.topp and r.topp.collides)
-    topp_n = sum(1 for r in everything if r.topp and not r.topp.failed)
+    tc = totals(probs)
+    n_all = len(everything)
+    no_slower = sum(r.durations.get("optimal", math.inf) <= r.durations.get("blended", 0) + 1e-9 for r in everything)
+    own = [r for r in everything if "own_path" in r.durations]
+    own_ratio = sum(r.stats["optimiser_duration"] for r in own) / sum(r.durations["own_path"] for r in own)
+    own_worst = max(((r.stats["optimiser_duration"] / r.durations["own_path"], r.label) for r in own), default=(0, ""))
+    checked = [(r, m) for r in everything for m in ("blended", "optimal") if m in r.checks]
+    bad = [(r.label, m) for r, m in checked if not r.checks[m].ok]
+    opt_ms = np.array([r.compute_ms["optimal"] for r in everything if "optimal" in r.compute_ms])
+    fallbacks = [r for r in everything if "fallback" in r.stats]
+    fb_slower = sum("slower" in r.stats["fallback"] for r in fallbacks)
+    fb_single = sum("straight segment" in r.stats["fallback"] for r in fallbacks)
 
     def goal(ok: bool) -> str:
         return "met" if ok else "**not met**"
 
+    ratio = tc["optimal"] / tc["blended"]
+    med, p95 = float(np.median(opt_ms)), float(np.percentile(opt_ms, 95))
     g = [
-        ("blended / rest, swap mission", ts["blended"] / ts["rest"], 0.85),
-        ("blended / fixed, swap mission", ts["blended"] / ts["fixed"], 0.35),
-        ("blended / TOPP-RA, swap mission", ts["blended"] / ts["toppra"], 1.25),
-        ("blended / TOPP-RA, corpus total", tc["blended"] / tc["toppra"], 1.25),
-        (
-            f"blended / TOPP-RA, worst of the {len(free_paths)} paths on which TOPP-RA's trajectory is "
-            f"collision-free ({worst_free[1]})",
-            worst_free[0],
-            1.25,
-        ),
-        ("blended timing alone, median per motion, swap [ms]", med(swap, "timing_ms"), 1.0),
-        ("blended timing alone, median per path, corpus [ms]", med(probs, "timing_ms"), 1.0),
-        ("blended with validation, median per motion, swap [ms]", med(swap, "validated_ms"), 5.0),
-        ("blended with validation, median per path, corpus [ms]", med(probs, "validated_ms"), 5.0),
-        ("violations over all returned trajectories", violations, 0),
-    ]
+        ("(d)/(a) total over the planner corpus", ratio, "<= 0.85", ratio <= 0.85),
+        (f"paths where (d) is no slower than (a), of {n_all}", no_slower / n_all, ">= 0.90", no_slower >= 0.9 * n_all),
+        (f"optimiser / (c), total over the {len(own)} paths it shaped", own_ratio, "<= 1.10", own_ratio <= 1.10),
+        (f"optimiser / (c), worst path ({own_worst[1]})", own_worst[0], "<= 1.10", own_worst[0] <= 1.10),
+        (f"(a) and (d) failing the independent check, of {len(checked)}", len(bad), "0", not bad),
+        ("(d) compute time per motion, median [ms]", med, "<= 50", med <= 50),
+        ("(d) compute time per motion, p95 [ms]", p95, "<= 200", p95 <= 200),
+        (f"fallbacks to blended, of {n_all}", len(fallbacks), "counted", True),
+    ]  # fmt: skip
+    ref_bad = {
+        m: [r.label for r in everything if m in r.checks and not r.checks[m].ok] for m in ("corridor", "own_path")
+    }
     md = [
-        "# Trajectory timing benchmark (issue 5)",
+        "# Trajectory timing benchmark (issue 12)",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}; "
-        f"compute times per path: best of {args.repeats} runs, taken round robin over all paths and methods, "
-        f"then median / p95 over paths; "
-        f"load average (1 min) {load0:.2f} at the start, "
-        f"{os.getloadavg()[0]:.2f} at the end (a shared 2-core machine: compute times are only comparable within "
-        f"this run). Limits: `Limits.default(robot)` = {limits!r}.",
-        "Produced by `python benchmarks/timing.py`; every number below comes from this one run.",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}. Load average (1, 5, 15 min): {load0[0]:.2f} / {load0[1]:.2f} / {load0[2]:.2f} "
+        f"at the start, {load1[0]:.2f} / {load1[1]:.2f} / {load1[2]:.2f} before and {load2[0]:.2f} / {load2[1]:.2f} / "
+        f"{load2[2]:.2f} after the compute-time rounds (a shared machine: six sessions at once; compute times are "
+        f"comparable only within this run). Run time {time.time() - t_start:.0f} s.",
+        f"Limits: `Limits.default(robot)` = {limits!r}: velocity from the URDF (the servos' Velocity_Limit register, "
+        f"3.14 rad/s; shoulder 1 rad/s as published); acceleration = velocity / {ACCELERATION_TIME} s and jerk = "
+        f"acceleration / {JERK_TIME} s are **estimates** (the SDK's default accel_time, a ramp a sixth of it): see the "
+        "sensitivity table. Torques (no payload) are checked by `validate()` as the defaults do.",
+        "Produced by `python benchmarks/timing.py`; every number below comes from this one run. Every path is listed; "
+        "totals and worst cases include all of them. Each trajectory is re-checked by the benchmark's own check "
+        f"(positions every {CHECK_PERIOD * 1e3:g} ms, collisions where no joint moves more than {CHECK_STEP} rad "
+        "between samples with a checker built here, velocities and accelerations by finite differences), not by "
+        "`validate()`.",
         "",
         "## Goals",
         "",
         "| goal | measured | target | |",
         "|---|---|---|---|",
-    ]
-    for name, val, bound in g:
-        md.append(f"| {name} | {_fmt(float(val))} | <= {bound:g} | {goal(val <= bound)} |")
-    md += [
+        *[f"| {name} | {_f(float(v))} | {tgt} | {goal(ok)} |" for name, v, tgt, ok in g],
         "",
-        f"Trajectories returned and re-validated: {n_traj}; violations: {violations}; timing failures (raised, "
-        f"nothing returned): {len(failures)}. TOPP-RA collides on {topp_coll} of {topp_n} paths; its largest "
-        f"deviation from the checked polyline is {_fmt(max(r.topp.deviation for r in everything if r.topp))} rad "
-        f"and it exceeds the velocity limit by up to "
-        f"{100 * max(r.topp.over_velocity for r in everything if r.topp and not r.topp.failed):.3f} %.",
+        f"Fallbacks: {len(fallbacks)} of {n_all} paths returned the blended trajectory: {fb_single} single straight "
+        f"segments (rest to rest is time-optimal there: not optimised), {fb_slower} where the optimiser's own "
+        f"trajectory was slower, {len(fallbacks) - fb_slower - fb_single} where it found no valid one. "
+        f"Independent check failures of (a)/(d): {', '.join(f'{a} {b}' for a, b in bad) or 'none'}. "
+        f"References failing it (marked in the tables): (b) {len(ref_bad['corridor'])}, "
+        f"(c) {len(ref_bad['own_path'])}.",
         "",
-        f"Per path (all {len(per_path)}), blended / TOPP-RA: median {np.median([x[0] for x in per_path]):.3f}, "
-        f"worst {max(per_path)[0]:.3f} ({max(per_path)[1]}). Above 1.25: "
-        + (
-            ", ".join(f"{name} {x:.3f} (TOPP-RA {'collides' if c else 'collision-free'})" for x, name, c in above)
-            or "none"
-        )
-        + ". TOPP-RA leaves the waypoints, so on a path whose corridor it cuts its duration is out of reach of any "
-        "trajectory through them: `benchmarks/results/blend_search.md` has the fastest collision-free blends a slow "
-        "search finds there.",
+        "## Totals",
         "",
-        "## Swap mission (report Fig. 3: (-100, 225) and (100, 225) mm swapped through (250, 75) mm)",
+        *group_table({"planner corpus": probs, "swap mission": swap, "task motions": tasks, "all": everything}),
         "",
-        f"Totals over {ts['n']} motions: fixed {ts['fixed']:.3f} s, rest {ts['rest']:.3f} s, blended "
-        f"{ts['blended']:.3f} s, TOPP-RA {ts['toppra']:.3f} s.",
+        "(b) and (c) have no jerk limit; (b) stays in the corridor of the checked segments (rounded corners "
+        "re-checked, stops where no rounding is free) and (c) follows the optimiser's own shape. `optimiser/(c)` "
+        "compares the optimiser's own trajectory (also where a slower one was replaced by blended) with (c).",
+        "",
+        "## Compute time per motion",
+        "",
+        f"Per path the median of {args.repeats} runs (round robin over paths and methods), then over the {n_all} "
+        "paths:",
+        "",
+        *speed_table(everything),
+        "",
+        "## Sensitivity to the acceleration and jerk estimates (swap mission, with the checker)",
+        "",
+        *sens,
+        "",
+        "## Swap mission (report Fig. 3)",
         "",
         *path_table(swap),
-        "",
-        "Compute time per motion:",
-        "",
-        *speed_table(swap),
-        "",
-        "Sensitivity to the jerk limit (same waypoints, limits only):",
-        "",
-        *sensitivity(robot, [r_.trajectories["rest"].waypoints for r_ in swap if "rest" in r_.trajectories]),
         "",
         "![swap tool path](timing_swap_tool.png)",
         "",
         "![swap carry motion, joints](timing_swap_joints.png)",
         "",
-        "## Planner benchmark problems",
+        "## Planner corpus",
         "",
-        f"Problems: {len(probs) + len(skipped)}, of which {len(skipped)} without a path from plan() (skipped: "
-        f"{', '.join(skipped) or 'none'}).",
-        "",
-        f"Totals over {tc['n']} paths: fixed {tc['fixed']:.3f} s, rest {tc['rest']:.3f} s, blended "
-        f"{tc['blended']:.3f} s, TOPP-RA {tc['toppra']:.3f} s (blended/rest {tc['blended'] / tc['rest']:.3f}).",
-        "",
-        "Compute time per path:",
-        "",
-        *speed_table(probs),
+        f"Problems without a path from plan() (not timed): {', '.join(skipped) or 'none'}.",
         "",
         *path_table(probs),
+        "",
+        "## Task motions",
+        "",
+        f"Recorded task queries without a path from plan(): {', '.join(skipped_t) or 'none'}.",
+        "",
+        *path_table(tasks),
     ]
+    failures = [f"{r.label}: {f}" for r in everything for f in r.failures]
     if failures:
-        md += ["", "## Timing failures", "", *[f"- {f}" for f in failures]]
+        md += ["", "## Timing failures (nothing returned)", "", *[f"- {f}" for f in failures]]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(md) + "\n")
-    blended = [r.trajectories["blended"] for r in swap if "blended" in r.trajectories]
-    plot_tool_path(blended, robot, Scene.packaged("swap"), args.out.parent / "timing_swap_tool.png",
-                   title="swap mission, blended: tool path")  # fmt: skip
-    carry = swap[1].trajectories.get("blended")
+    opt = [r.trajectories["optimal"] for r in swap if "optimal" in r.trajectories]
+    plot_tool_path(opt, robot, Scene.packaged("swap"), args.out.parent / "timing_swap_tool.png",
+                   title="swap mission, optimiser: tool path")  # fmt: skip
+    carry = swap[1].trajectories.get("optimal")
     if carry is not None:
-        plot_joints(carry, limits, args.out.parent / "timing_swap_joints.png", title=f"{swap[1].label}, blended")
+        plot_joints(carry, limits, args.out.parent / "timing_swap_joints.png", title=f"{swap[1].label}, {carry.method}")
     print("\n".join(md))
     print(f"\nwrote {args.out}")
     return 0

@@ -189,6 +189,12 @@ def _time_optimal(
     """
     blended = _time_blended(solver, W, checker, limits, lower, upper, True)
     stats: dict[str, Any] = {"blended_duration": blended.duration}
+    if len(W) == 2 and not constraints:
+        # one straight segment: every joint's own time-optimal rest-to-rest motion bounds any motion
+        # between the two rests, and ruckig's synchronised one takes exactly the slowest joint's time
+        stats["requested"] = "optimal"
+        stats["fallback"] = "one straight segment: the rest-to-rest motion is already time-optimal"
+        return _with_stats(blended, stats)
     try:
         traj = optimise(blended, limits, checker, lower, upper, constraints, robot)
     except OptimiserError as exc:
@@ -202,6 +208,7 @@ def _time_optimal(
             f"the optimiser's trajectory ({traj.duration:.4f} s) is slower than the blended one "
             f"({blended.duration:.4f} s)"
         )
+        stats["optimised"] = traj  # valid, but slower: kept for comparisons
     stats["requested"] = "optimal"
     return _with_stats(blended, stats)
 
