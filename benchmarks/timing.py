@@ -146,13 +146,14 @@ def independent_check(positions, T: float, limits: Limits, checker: CollisionChe
 # ----------------------------------------------------------------------------------------------
 
 
-def _topp(path, limits: Limits):
+def _topp(path, limits: Limits, gridpoints: np.ndarray | None = None):
     """TOPP-RA with velocity and acceleration limits along a toppra path, rest to rest (None if it fails)."""
     _, algo, constraint = _toppra()
     vel = constraint.JointVelocityConstraint(np.column_stack((-limits.velocity, limits.velocity)))
     acc = constraint.JointAccelerationConstraint(np.column_stack((-limits.acceleration, limits.acceleration)))
+    kw = {} if gridpoints is None else {"gridpoints": gridpoints}
     try:
-        return algo.TOPPRA([vel, acc], path, parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)
+        return algo.TOPPRA([vel, acc], path, parametrizer="ParametrizeConstAccel", **kw).compute_trajectory(0, 0)
     except Exception:  # toppra raises assorted errors on paths it cannot parametrise
         return None
 
@@ -177,7 +178,7 @@ def _rounded_pieces(W: np.ndarray, f: np.ndarray) -> list[np.ndarray]:
             cur = [W[k]]
             continue
         c = W[k] + f[k] * (W[k + 1] - W[k])
-        m = max(3, math.ceil(np.abs(c - b).max() / 0.01) + 1)
+        m = max(25, math.ceil(np.abs(c - b).max() / 0.002) + 1)  # a small blend is sharp: many points
         u = np.linspace(0.0, 1.0, m)[1:, None]
         cur += list((1 - u) ** 2 * b + 2 * u * (1 - u) * W[k] + u**2 * c)
     pieces.append(np.array(cur))
@@ -217,7 +218,10 @@ def corridor_toppra(W: np.ndarray, limits: Limits, checker: CollisionChecker) ->
         for pts in _rounded_pieces(W, f):
             s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
             keep = np.concatenate(([True], np.diff(s) > 1e-12))
-            tr = _topp(ta.SplineInterpolator(s[keep] / s[keep][-1], pts[keep]), limits)
+            ss = s[keep] / s[keep][-1]
+            # the grid at the dense points (the blends' curvature starts and ends there), at most 1000
+            grid = ss[np.unique(np.linspace(0, len(ss) - 1, min(len(ss), 1000)).astype(int))]
+            tr = _topp(ta.SplineInterpolator(ss, pts[keep]), limits, grid)
             if tr is None:
                 return None
             trajs.append(tr)
@@ -248,11 +252,24 @@ def corridor_toppra(W: np.ndarray, limits: Limits, checker: CollisionChecker) ->
 
 
 def own_path_toppra(traj: Trajectory, limits: Limits):
-    """(c): TOPP-RA on the optimiser's B-spline: a clamped cubic spline through its knots is the same curve."""
+    """(c): TOPP-RA on the optimiser's path: its shape, re-parameterised by joint-space arc length.
+
+    The spline's own time parameter has a zero derivative at both rests, where TOPP-RA's path
+    parameterisation is singular (its discretisation then exceeded the acceleration limit by 2 %);
+    by arc length the path is regular: points every 0.005 rad of arc, a cubic spline through them,
+    the TOPP-RA grid at those points (at most 1000).
+    """
     ta, _, _ = _toppra()
-    knots = traj.knots
-    Q = traj.sample(knots)[0]
-    return _topp(ta.SplineInterpolator(knots / knots[-1], Q, bc_type="clamped"), limits)
+    t = np.linspace(0.0, traj.duration, max(200, math.ceil(traj.duration / 1e-3)))
+    Q = traj.sample(t)[0]
+    s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))))
+    pick = np.unique(np.searchsorted(s, np.linspace(0.0, s[-1], max(20, math.ceil(s[-1] / 0.005) + 1))))
+    pick = np.unique(np.concatenate((pick[pick < len(s)], [len(s) - 1])))
+    ss, P = s[pick] / s[-1], Q[pick]
+    keep = np.concatenate(([True], np.diff(ss) > 1e-9))
+    ss, P = ss[keep], P[keep]
+    grid = ss[np.unique(np.linspace(0, len(ss) - 1, min(len(ss), 1000)).astype(int))]
+    return _topp(ta.SplineInterpolator(ss, P), limits, grid)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -464,7 +481,8 @@ def group_table(groups: dict[str, list[PathResult]]) -> list[str]:
     for name, rs in groups.items():
         t = totals(rs)
         own = [r for r in rs if "own_path" in r.durations]
-        oc = sum(r.stats["optimiser_duration"] for r in own) / max(sum(r.durations["own_path"] for r in own), 1e-12)
+        t["own_path"] = sum(r.durations["own_path"] for r in own) if own else math.nan
+        oc = sum(r.stats["optimiser_duration"] for r in own) / t["own_path"] if own else math.nan
         nos = sum(r.durations.get("optimal", math.inf) <= r.durations.get("blended", 0) + 1e-9 for r in rs)
         fb = sum("fallback" in r.stats for r in rs)
         lines.append(
@@ -539,6 +557,7 @@ def main(argv: list[str] | None = None) -> int:
     own = [r for r in everything if "own_path" in r.durations]
     own_ratio = sum(r.stats["optimiser_duration"] for r in own) / sum(r.durations["own_path"] for r in own)
     own_worst = max(((r.stats["optimiser_duration"] / r.durations["own_path"], r.label) for r in own), default=(0, ""))
+    over_c = sum(r.stats["optimiser_duration"] / r.durations["own_path"] > 1.10 for r in own)
     checked = [(r, m) for r in everything for m in ("blended", "optimal") if m in r.checks]
     bad = [(r.label, m) for r, m in checked if not r.checks[m].ok]
     opt_ms = np.array([r.compute_ms["optimal"] for r in everything if "optimal" in r.compute_ms])
@@ -556,6 +575,7 @@ def main(argv: list[str] | None = None) -> int:
         (f"paths where (d) is no slower than (a), of {n_all}", no_slower / n_all, ">= 0.90", no_slower >= 0.9 * n_all),
         (f"optimiser / (c), total over the {len(own)} paths it shaped", own_ratio, "<= 1.10", own_ratio <= 1.10),
         (f"optimiser / (c), worst path ({own_worst[1]})", own_worst[0], "<= 1.10", own_worst[0] <= 1.10),
+        (f"paths with optimiser / (c) above 1.10, of {len(own)}", over_c, "0", over_c == 0),
         (f"(a) and (d) failing the independent check, of {len(checked)}", len(bad), "0", not bad),
         ("(d) compute time per motion, median [ms]", med, "<= 50", med <= 50),
         ("(d) compute time per motion, p95 [ms]", p95, "<= 200", p95 <= 200),
@@ -586,7 +606,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "| goal | measured | target | |",
         "|---|---|---|---|",
-        *[f"| {name} | {_f(float(v))} | {tgt} | {goal(ok)} |" for name, v, tgt, ok in g],
+        *[f"| {name} | {v if isinstance(v, int) else _f(float(v))} | {tgt} | {goal(ok)} |" for name, v, tgt, ok in g],
         "",
         f"Fallbacks: {len(fallbacks)} of {n_all} paths returned the blended trajectory: {fb_single} single straight "
         f"segments (rest to rest is time-optimal there: not optimised), {fb_slower} where the optimiser's own "
@@ -599,6 +619,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *group_table({"planner corpus": probs, "swap mission": swap, "task motions": tasks, "all": everything}),
         "",
+        "(c) is summed over the paths the optimiser shaped (not the single straight segments). "
         "(b) and (c) have no jerk limit; (b) stays in the corridor of the checked segments (rounded corners "
         "re-checked, stops where no rounding is free) and (c) follows the optimiser's own shape. `optimiser/(c)` "
         "compares the optimiser's own trajectory (also where a slower one was replaced by blended) with (c).",

@@ -103,14 +103,14 @@ def _motion_rows(motions, checker, limits) -> list[dict]:
         tr = m.trajectory
         # the hand-set baseline: the SDK's fixed moving time per commanded waypoint; a straight
         # line (approach, descent, lift) is one command from its start to its end, as the report did
-        W = tr.waypoints if m.kind == "plan" else tr.waypoints[[0, -1]]
+        W = tr.stats.get("path_waypoints", tr.waypoints) if m.kind == "plan" else tr.waypoints[[0, -1]]
         base = time_path(W, limits, method="fixed", validate_result=False)
         report = validate(tr, None, limits)
         rows.append(
             {
                 "label": m.label,
                 "kind": m.kind,
-                "waypoints": len(tr.waypoints),
+                "waypoints": len(tr.stats.get("path_waypoints", tr.waypoints)),
                 "planning_time": m.planning_time,
                 "duration": tr.duration,
                 "played": m.motion_time,

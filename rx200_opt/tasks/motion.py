@@ -67,7 +67,10 @@ class Mover:
         planner: Planner name for :func:`~rx200_opt.planning.plan`.
         time_limit: Planning time limit per move [s].
         seed: Seed of the planners' seeds (each move draws the next one).
-        method: Timing method of :func:`~rx200_opt.timing.time_path` (``"blended"`` by default).
+        method: Timing method of :func:`~rx200_opt.timing.time_path` for the planned moves
+            (``"optimal"`` by default: the trajectory optimiser where it is faster, blended where
+            not). Straight tool lines are timed ``"blended"`` through their line points when it is
+            ``"optimal"`` (the optimiser would reshape them).
 
     Attributes:
         motions: Every motion played, in order.
@@ -90,7 +93,7 @@ class Mover:
     planner: str = "rrt_connect"
     time_limit: float = 1.0
     seed: int = 0
-    method: str = "blended"
+    method: str = "optimal"
     motions: list[Motion] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -125,17 +128,18 @@ class Mover:
             return limits
         return limits.with_payload(*self.load())
 
-    def _time(self, waypoints: np.ndarray, limits: Limits) -> Trajectory:
+    def _time(self, waypoints: np.ndarray, limits: Limits, line: bool = False) -> Trajectory:
         """Time ``waypoints`` with :attr:`method`; if that fails validation, rest-to-rest on the same path.
 
         Rest-to-rest stays on the checked straight segments, so it is the fallback when a blended
         corridor does not validate. The limits get the load carried now (:meth:`load`).
         """
         limits = self._loaded(limits)
+        method = "blended" if line and self.method == "optimal" else self.method
         try:
-            return time_path(waypoints, limits, method=self.method, checker=self.checker)
+            return time_path(waypoints, limits, method=method, checker=self.checker)
         except TrajectoryError:
-            if self.method == "rest":
+            if method == "rest":
                 raise
         return time_path(waypoints, limits, method="rest", checker=self.checker)
 
@@ -273,7 +277,7 @@ class Mover:
             limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
             if check:
                 with self.checker.excluding(*exclude, *self.world.riders):
-                    traj = self._time(waypoints, limits)
+                    traj = self._time(waypoints, limits, line=True)
             else:
                 traj = time_path(waypoints, limits, method="rest")
         except TaskError as exc:
