@@ -29,7 +29,15 @@ HERE = pathlib.Path(__file__).resolve().parent
 
 
 def key(r: dict) -> str:
+    """Every field that does not measure the machine's speed."""
     return json.dumps([r[k] for k in ("cell_id", "seed", *DETERMINISTIC)])
+
+
+def outcome(r: dict) -> str:
+    """The outcome: the path's figures when solved, only the failure otherwise (a timed-out planner's
+    node and check counts depend on how far it got in the time, not only on its seed)."""
+    fields = DETERMINISTIC if r["solved"] else ("solved",)
+    return json.dumps([r["cell_id"], r["seed"], *(r[k] for k in fields)])
 
 
 def main(argv=None) -> int:
@@ -64,25 +72,33 @@ def main(argv=None) -> int:
         "other jobs (load averages over 1 minute before and after each run below).",
         "",
         "| executor | workers | wall time [s] | speed-up vs 1 worker | records identical to the first run | "
-        "load before / after |",
-        "|---|---|---|---|---|---|",
+        "outcomes identical | load before / after |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         base = next(x for x in runs if x["executor"] == r["executor"] and x["workers"] == min(args.workers))
         same = sum(key(a) == key(b) for a, b in zip(ref, r["records"], strict=True))
+        same_out = sum(outcome(a) == outcome(b) for a, b in zip(ref, r["records"], strict=True))
         lines.append(
             f"| {r['executor']} | {r['workers']} | {r['wall']:.1f} | {base['wall'] / r['wall']:.2f}x | "
-            f"{same} / {len(ref)} | {r['before'][0]:.2f} / {r['after'][0]:.2f} |"
+            f"{same} / {len(ref)} | {same_out} / {len(ref)} | {r['before'][0]:.2f} / {r['after'][0]:.2f} |"
         )
+    timeouts = sum(not r["solved"] for r in ref)
+    lines += [
+        "",
+        f"Records: every field that does not measure speed (success, lengths, waypoints, checks, nodes). "
+        f"Outcomes: the path's figures when solved, the failure alone when not ({timeouts} cells of the first "
+        "run hit the time limit; a timed-out planner's counts depend on how far it got in the time).",
+    ]
     differing = []
     for r in runs[1:]:
         for a, b in zip(ref, r["records"], strict=True):
-            if key(a) != key(b):
+            if outcome(a) != outcome(b):
                 near = max(a["plan_time"], b["plan_time"]) > 0.5 * limit
                 differing.append(f"{r['executor']} x{r['workers']}: {a['config']} {a['problem']} run {a['run']}"
                                  f"{' (near the time limit)' if near else ''}")  # fmt: skip
     if differing:
-        lines += ["", "Records that differ from the first run:", "", *[f"- {d}" for d in differing[:30]]]
+        lines += ["", "Outcomes that differ from the first run:", "", *[f"- {d}" for d in differing[:30]]]
     text = "\n".join(lines) + "\n"
     write_atomic(args.out, text)
     print(text)

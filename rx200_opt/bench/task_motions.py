@@ -14,7 +14,7 @@ from rx200_opt.planning.recording import record_queries
 
 
 def record_task(task: int, seed: int, every: int = 1, blocks: int | None = None) -> dict:
-    """Run task ``task`` with ``seed`` and return its planning queries as a problem set dict.
+    """Run task ``task`` with ``seed`` in the kinematic world and return its planning queries as a problem set.
 
     Args:
         task: Task number 1-5.
@@ -28,7 +28,11 @@ def record_task(task: int, seed: int, every: int = 1, blocks: int | None = None)
     """
     from rx200_opt.tasks.missions import run_task
 
+    import inspect
+
     kw = {} if blocks is None else {"blocks": blocks}
+    if "world" in inspect.signature(run_task).parameters:
+        kw["world"] = "kinematic"  # the planning calls of the fast world; the physical one asks the same kind
     with record_queries() as queries:
         result = run_task(task, seed=seed, **kw)
     scenes = []
