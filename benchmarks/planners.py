@@ -115,6 +115,15 @@ def length_lines(recs, variant) -> list[str]:
     ]
 
 
+def straight_free(problem) -> bool:
+    """Whether a straight motion from the start to some goal is free (checked here, every 0.005 rad)."""
+    from rx200_opt.bench.problems import checker_for
+    from rx200_opt.planning.checking import MotionChecker
+
+    motion = MotionChecker(checker_for(problem.world))
+    return any(motion.edge_is_free(problem.start_array, g) for g in problem.goals_array)
+
+
 def boxplots(records, configs, out: pathlib.Path) -> list[pathlib.Path]:
     import matplotlib
 
@@ -185,15 +194,27 @@ def main(argv: list[str] | None = None) -> int:
         "seeded clutter at levels 1-4 (seed 100) and the motions tasks 1-5 asked for in a run of seed 100 "
         "(some while carrying a block), which no tuning has seen. Brackets: bootstrap 95 % intervals.",
     ]
+    straight = {p.name for p in sw.problems if straight_free(p)}
     for split in SPLITS:
         recs = [r for r in records if r["split"] == split]
         if not recs:
             continue
-        lines += ["", f"## {split.replace('_', '-')} problems ({len({r['problem'] for r in recs})})", ""]
+        n_all = len({r["problem"] for r in recs})
+        n_straight = len({r["problem"] for r in recs} & straight)
+        lines += ["", f"## {split.replace('_', '-')} problems ({n_all})", ""]
+        lines += [f"All {n_all} problems ({n_straight} of them have a free straight motion from the start to a goal, "
+                  "which the project's planners try first and OMPL's do not):", ""]  # fmt: skip
         lines += time_lines(recs, tl, OWN, OMPL_RC, "same batched motion check")
         lines += time_lines(recs, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
         for v in (OWN, OWN_RESTARTS):
             lines += length_lines(recs, v)
+        blocked = [r for r in recs if r["problem"] not in straight]
+        if blocked and n_straight:
+            lines += ["", f"The {n_all - n_straight} problems whose straight motion is blocked:", ""]
+            lines += time_lines(blocked, tl, OWN, OMPL_RC, "same batched motion check")
+            lines += time_lines(blocked, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
+            for v in (OWN, OWN_RESTARTS):
+                lines += length_lines(blocked, v)
         lines += [
             "",
             "Cost per collision check, per planner (configurations checked until the first path; time "

@@ -26,9 +26,9 @@ def record_task(task: int, seed: int, every: int = 1, blocks: int | None = None)
         ``{"name": "task_N", "split": "held_out", "task": N, "seed": S, "success": bool,
         "scenes": [{armlab scene, "carried", "problems": [one problem]}, ...]}``.
     """
-    from rx200_opt.tasks.missions import run_task
-
     import inspect
+
+    from rx200_opt.tasks.missions import run_task
 
     kw = {} if blocks is None else {"blocks": blocks}
     if "world" in inspect.signature(run_task).parameters:
