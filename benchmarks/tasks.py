@@ -229,8 +229,8 @@ def main() -> None:
             "with noise every pick uses the align step. Success is judged on the world's state after every block "
             "came to rest. Placement error: distance in x, y of each placed block's centre from where the state "
             "machine put it. Tracking error: the largest joint error of the servos against the wanted trajectory at "
-            "a control sample. Real-time factor: simulated time / processor time of the physics steps (one "
-            "process, one core).",
+            "a control sample. Real-time factor: simulated time / processor time (the thread's CPU time) of the "
+            "physics and the servo streaming, on one core.",
         ]
     )
     text = table(list(done.values()), goal5, header)

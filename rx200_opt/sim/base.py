@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from rx200_opt.errors import TaskError
+from rx200_opt.errors import URDFError
 from rx200_opt.robot import TOOL_FRAME, Robot
 
 #: Within this angle of horizontal, the finger axis squares the block's faces to the fingers on closing [rad].
@@ -47,7 +47,7 @@ class GripperGeometry:
         """Read the finger pads' boxes and placements from the robot's URDF collision model.
 
         Raises:
-            TaskError: The URDF has no box collision on ``left_finger_link``/``right_finger_link``.
+            URDFError: The URDF has no box collision on ``left_finger_link``/``right_finger_link``.
         """
         geom = pin.buildGeomFromUrdfString(robot.model, robot.urdf_text, pin.GeometryType.COLLISION)
         pin.forwardKinematics(robot.model, robot.data, pin.neutral(robot.model))
@@ -62,7 +62,7 @@ class GripperGeometry:
                 T = T_tool.actInv(gdata.oMg[k])
                 pads.append((T.translation.copy(), np.abs(T.rotation) @ np.asarray(obj.geometry.halfSide)))
         if len(pads) != 2:
-            raise TaskError(
+            raise URDFError(
                 f"the gripper model needs one box collision on each finger link, found {len(pads)}; "
                 "check the URDF's left_finger_link and right_finger_link"
             )

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable
+from contextlib import contextmanager
 
 import mujoco
 import numpy as np
@@ -83,8 +84,8 @@ class MujocoWorld:
         q: The arm's measured configuration (5,) [rad] when the last motion ended.
         clock: Played motion time [s].
         sim_time: Simulated time in all (motions, grasps, releases, settling) [s].
-        wall_time: Processor time spent stepping the physics [s] (this process's CPU time: the speed on
-            one core, unaffected by other work on the machine).
+        wall_time: Processor time spent simulating (stepping the physics and streaming the servo goals,
+            the calling thread's CPU time: the speed on one core, unaffected by other work on the machine) [s].
         max_tracking_error: Largest |measured - wanted| joint error at a control sample over every
             motion [rad].
         tipped: Blocks seen knocked over after a release (tilted more than 5 degrees), in order.
@@ -110,6 +111,7 @@ class MujocoWorld:
         self.clock = 0.0
         self.sim_time = 0.0
         self.wall_time = 0.0
+        self._timing = False
         self.max_tracking_error = 0.0
         self.tipped: list[str] = []
         self.dropped: list[str] = []
@@ -228,10 +230,26 @@ class MujocoWorld:
             return q  # a pose near a joint limit or beyond the servos' torque: the plain goal
 
     def _step(self, n: int) -> None:
-        t0 = time.process_time()  # CPU time of this process: the speed on one core, whatever else runs
         mujoco.mj_step(self.model, self.data, nstep=n)
-        self.wall_time += time.process_time() - t0
         self.sim_time += n * self.model.opt.timestep
+
+    @contextmanager
+    def _timed(self):
+        """Add the processor time of the block to :attr:`wall_time`.
+
+        CPU time of the calling thread (MuJoCo steps in it): the speed on one core, whatever else runs.
+        Read once per motion (the process clock costs 50 us to 1 ms a call on this machine).
+        """
+        if self._timing:  # nested (a settle inside a motion): the outer block counts it
+            yield
+            return
+        self._timing = True
+        t0 = time.thread_time()
+        try:
+            yield
+        finally:
+            self.wall_time += time.thread_time() - t0
+            self._timing = False
 
     @property
     def _substeps(self) -> int:
@@ -254,11 +272,12 @@ class MujocoWorld:
         t = 0.0
         n = self._substeps
         dt = n * self.model.opt.timestep
-        while t < self.params.settle_limit:
-            self._step(n)
-            t += dt
-            if t >= 0.05 and self._blocks_at_rest():
-                break
+        with self._timed():
+            while t < self.params.settle_limit:
+                self._step(n)
+                t += dt
+                if t >= 0.05 and self._blocks_at_rest():
+                    break
         self._sync_scene()
         return t
 
@@ -310,6 +329,10 @@ class MujocoWorld:
             TaskError: The held block left the fingers during the motion (it is recorded in
                 :attr:`dropped`).
         """
+        with self._timed():
+            return self._execute(trajectory, guard, label, kind)
+
+    def _execute(self, trajectory, guard: Callable[[np.ndarray], bool] | None, label: str, kind: str) -> Execution:
         times, Q, QD, QDD = trajectory.at_rate(self.rate)
         n = self._substeps
         t_before = self.clock
@@ -408,6 +431,10 @@ class MujocoWorld:
 
     def _drive_fingers(self, target: float, until_stall: bool) -> None:
         """Drive each finger to ``target`` [m] (half the opening): until it stalls, or until it is there."""
+        with self._timed():
+            self._drive(target, until_stall)
+
+    def _drive(self, target: float, until_stall: bool) -> None:
         self.data.ctrl[self._grip_act] = 2 * target
         n = self._substeps
         dt = n * self.model.opt.timestep

@@ -552,6 +552,7 @@ def _solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.n
     """
     import piqp  # on first use: ``import rx200_opt`` loads no scipy
     from scipy import sparse
+
     solver = piqp.SparseSolver()
     solver.settings.verbose = False
     solver.settings.eps_abs = QP_TOLERANCE

@@ -55,6 +55,7 @@ def sample_grid(duration: float, period: float) -> np.ndarray:
         )
     return np.arange(0.0, duration, period)
 
+
 #: Relative tolerance of the limit checks.
 LIMIT_TOLERANCE = 1e-9
 
