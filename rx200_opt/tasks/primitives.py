@@ -415,7 +415,14 @@ def place(
             T_up[:3, 3] -= T_up[:3, 0] * RETREAT_BACK
             mover.line(T_up, f"{step}: retreat", exclude=(held.name, *riders), exclude_world=(held.name,))
         else:
-            T_up[2, 3] = chosen.T_above[2, 3]
+            if world.physical and chosen.manner != "top-down":
+                # a block set down from the side has a finger under or beside it, along the approach:
+                # rising straight up would drag it (and a tower under it) along; back out first
+                T_up[:3, 3] -= T_up[:3, 0] * RETREAT_BACK
+                mover.line(T_up, f"{step}: back out", exclude=(held.name,), exclude_world=(held.name,),
+                           check=False)  # fmt: skip
+                T_up = robot.fk(world.q)
+            T_up[2, 3] = max(T_up[2, 3], chosen.T_above[2, 3])
             # in a physical world the stop pose may have the fingers pressed past the model's clearance
             # (the block slides in the fingers under the press): the straight retreat is not refused for it
             mover.line(T_up, f"{step}: retreat", exclude=(held.name,), exclude_world=(held.name,),
