@@ -97,10 +97,15 @@ def run_worker(name: str, calls: int, seed: int, timeout: float) -> dict:
 
 
 def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, float], wall: float) -> Path:
+    only = f" --only {' '.join(args.only)}" if args.only else ""
+    head = (
+        ["", f"## More entry points (a second run, `{only.strip()} --append`)", ""]
+        if args.append
+        else ["# Fuzzing every public entry point", ""]
+    )
     lines = [
-        "# Fuzzing every public entry point",
-        "",
-        f"`python benchmarks/fuzz.py --calls {args.calls} --seed {args.seed}` on {platform.machine()}, "
+        *head,
+        f"`python benchmarks/fuzz.py --calls {args.calls} --seed {args.seed}{only}` on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}; {wall / 60:.1f} min in all. Load average "
         f"before / after: {load[0]:.2f} / {load[1]:.2f} (the machine is shared: the time per call is only a guide). "
         "Cases from `tests/fuzzing.py`: each call makes one or two arguments hostile and keeps the others valid; "
@@ -139,7 +144,10 @@ def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, f
         lines += ["", "Examples of every outcome other than ok and rejected (up to 5 per kind and entry point):", ""]
         lines += [f"- {name}, {kind}: `{text[:400]}`".replace("\n", " ") for name, kind, text in shown]
     out = args.out / "fuzz.md"
-    out.write_text("\n".join(lines) + "\n")
+    if args.append and out.exists():
+        out.write_text(out.read_text() + "\n".join(lines) + "\n")
+    else:
+        out.write_text("\n".join(lines) + "\n")
     return out
 
 
@@ -150,6 +158,7 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=60.0, help="seconds one call may take (default 60)")
     parser.add_argument("--only", nargs="*", default=None, help="entry points whose name contains one of these")
     parser.add_argument("--jobs", type=int, default=1, help="entry points run at once (default 1)")
+    parser.add_argument("--append", action="store_true", help="add the table to the existing fuzz.md")
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args()

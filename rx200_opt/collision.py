@@ -538,7 +538,13 @@ class CollisionChecker:
 
     # ------------------------------------------------------------------ helpers
     def _one(self, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
-        if type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous:
+        if (
+            type(q) is np.ndarray
+            and q.shape == (self._nq,)
+            and q.dtype == np.float64
+            and q.flags.c_contiguous
+            and math.isfinite(sum(q.tolist()))  # NaN or inf anywhere makes the sum non-finite
+        ):
             return q
         Q, batch = as_configurations(q, self._nq, name)
         if batch:
@@ -697,7 +703,7 @@ class CollisionChecker:
             (k,); :meth:`pair_names` names them.
         """
         q = self._one(q)
-        within = float(within)
+        within = as_scalar(within, "within", unit="m")
         self._sync()
         model, data, gm, gd = self._model, self._data, self._gm, self._gd_narrow
         if pairs is None:
@@ -706,7 +712,7 @@ class CollisionChecker:
             idx = np.flatnonzero(self._active)
             res = [results[int(k)] for k in idx]
         else:
-            idx = np.asarray(pairs, dtype=np.intp).reshape(-1)
+            idx = self._pair_indices(pairs)
             idx = idx[self._active[idx]]
             pin.updateGeometryPlacements(model, data, gm, gd, q)
             res = [pin.computeDistance(gm, gd, int(k)) for k in idx]
@@ -735,11 +741,28 @@ class CollisionChecker:
             G[i] = n @ (point_jacobian(jb, r.getNearestPoint2()) - point_jacobian(ja, r.getNearestPoint1()))
         return d[near], G, idx[near]
 
+    def _pair_indices(self, pairs: npt.ArrayLike) -> np.ndarray:
+        """Pair indices (k,) into the model's pair list, validated (InputError naming the bad ones)."""
+        try:
+            arr = np.asarray(pairs)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"pairs must be pair indices (integers), got {pairs!r}") from exc
+        if arr.size and arr.dtype.kind not in "iu":
+            raise InputError(f"pairs must be pair indices (integers), got {pairs!r}")
+        idx = arr.astype(np.intp).reshape(-1) if arr.size else np.zeros(0, dtype=np.intp)
+        bad = (idx < 0) | (idx >= len(self._pairs))
+        if bad.any():
+            raise InputError(
+                f"pairs index {int(idx[np.argmax(bad)])} is not a pair of this checker (0 to {len(self._pairs) - 1})"
+            )
+        return idx
+
     @_per_thread
     def pair_names(self, idx: npt.ArrayLike) -> list[tuple[str, str]]:
         """The names of pairs by index (as :meth:`clearances` returns them)."""
         self._sync()
-        return [(self._display(int(self._pairs[k, 0])), self._display(int(self._pairs[k, 1]))) for k in np.ravel(idx)]
+        pairs = self._pairs
+        return [(self._display(int(pairs[k, 0])), self._display(int(pairs[k, 1]))) for k in self._pair_indices(idx)]
 
     @_per_thread
     def contacts(self, q: npt.ArrayLike) -> list[tuple[str, str]]:

@@ -747,6 +747,11 @@ def entry_points(w: World) -> list[EntryPoint]:
             lambda w, q, Q: (w.checker.is_free(q), w.checker.are_free(Q), w.checker.closest(q), w.checker.contacts(q)),
         ),
         EntryPoint(
+            "CollisionChecker.closest/contacts/distance",
+            [q],
+            lambda w, q: (w.checker.closest(q), w.checker.contacts(q), w.checker.distance(q)),
+        ),
+        EntryPoint(
             "CollisionChecker.edge_is_free",
             [Arg("q0", _q, _qs), Arg("q1", lambda w: w.q_b.copy(), _qs), Arg("resolution", lambda w: 0.01, _scalars)],
             lambda w, q0, q1, resolution: w.checker.edge_is_free(q0, q1, resolution),
@@ -761,6 +766,26 @@ def entry_points(w: World) -> list[EntryPoint]:
                 Arg("name", lambda w: "blue_1", _names),
             ],
             lambda w, names, q, name: _excluding(w, names, q, name),
+        ),
+        EntryPoint(
+            "CollisionChecker.clearances/pair_names",
+            [
+                q,
+                Arg("within", lambda w: 0.05, _scalars),
+                Arg(
+                    "pairs",
+                    lambda w: None,
+                    lambda w: [
+                        *_anything(w),
+                        lambda: [10**6],
+                        lambda: [-1],
+                        lambda: [0.5],
+                        lambda: np.zeros((2, 2), int),
+                        lambda: [1e300],
+                    ],
+                ),
+            ],
+            lambda w, q, within, pairs: w.checker.pair_names(w.checker.clearances(q, within, pairs)[2]),
         ),
         EntryPoint(
             "plan",
