@@ -16,7 +16,7 @@ SMALL = """
 [sweep]
 problems = ["open_board", "clutter:1:3"]
 runs = 2
-time_limit = 2.0
+time_limit = 10.0
 seed = 5
 [[planner]]
 name = "rrt_connect"

@@ -107,7 +107,7 @@ class DaskExecutor:
                         n_workers=self.workers,
                         threads_per_worker=1,
                         processes=True,
-                        dashboard_address=None,
+                        dashboard_address=":0",  # a free port: never clashes with a running cluster
                         silence_logs=40,
                     )
                 )
