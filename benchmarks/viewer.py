@@ -1,6 +1,7 @@
 """Offline replay pages: size and time to open, in headless Chromium, on this machine.
 
-The demo's task 1 (seed 0, 6 blocks, the kinematic world) and the swap mission are recorded,
+The demo's task 1 (seed 0, 6 blocks) and the swap mission, in the MuJoCo world as the demo runs them
+(--world kinematic for the other), are recorded,
 exported as self-contained pages (rx200_opt.viewer.export_html), and each page is opened ROUNDS
 times in a fresh browser page with every network request refused. "Open" is timed from the
 navigation to the first drawn frame of the scene: the embedded recording decoded, the 3-D canvas
@@ -45,8 +46,56 @@ def _drawn(png: bytes) -> bool:
     return len(np.unique(img.reshape(-1, 3) // 8, axis=0)) > 50
 
 
-def open_time(browser, page_file: Path, viewport=(1000, 650)) -> float:
-    """Seconds from navigation to a drawn first frame, with the network refused."""
+#: Injected before the page's own scripts. It notes when the embedded recording is decoded (the
+#: client logs it), and reads the 3-D canvas back every animation frame (its WebGL context kept with
+#: preserveDrawingBuffer, which makes the frames a little dearer: the figure is conservative) until
+#: a picture is drawn on it: more than 50 colours on a 100 x 65 copy (a blank canvas has one). Both
+#: on the page's own clock, from the navigation's start.
+_PROBE = """
+(() => {
+  const log = console.log.bind(console);
+  console.log = (...args) => {
+    log(...args);
+    if (String(args[0]).includes("Embedded data loaded") && window.__rx200_loaded === undefined) {
+      window.__rx200_loaded = performance.now();
+    }
+  };
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (type, attrs) {
+    if (type === "webgl" || type === "webgl2") attrs = Object.assign({}, attrs || {}, {preserveDrawingBuffer: true});
+    return getContext.call(this, type, attrs);
+  };
+  const small = document.createElement("canvas");
+  small.width = 100;
+  small.height = 65;
+  const poll = () => {
+    const c = [...document.querySelectorAll("canvas")].sort((a, b) => b.width * b.height - a.width * a.height)[0];
+    if (c && c.width > 0 && window.__rx200_loaded !== undefined) {
+      const ctx = small.getContext("2d", {willReadFrequently: true});
+      ctx.drawImage(c, 0, 0, small.width, small.height);
+      const d = ctx.getImageData(0, 0, small.width, small.height).data;
+      const seen = new Set();
+      for (let i = 0; i < d.length; i += 4) seen.add(((d[i] >> 3) << 10) | ((d[i + 1] >> 3) << 5) | (d[i + 2] >> 3));
+      if (seen.size > 50) {
+        window.__rx200_drawn = performance.now();
+        return;
+      }
+    }
+    requestAnimationFrame(poll);
+  };
+  requestAnimationFrame(poll);
+})();
+"""
+
+
+def open_time(browser, page_file: Path, viewport=(1000, 650)) -> tuple[float, float, float]:
+    """Seconds to open a page with the network refused: (decoded, drawn, confirmed).
+
+    decoded and drawn are on the page's clock from the navigation's start: the embedded recording
+    decoded, then the scene drawn on the canvas (:data:`_PROBE`). confirmed is on this process's
+    clock: until a Playwright screenshot of the canvas shows a drawn scene (it includes the
+    screenshot's own cost, seconds for the first one of a page with software WebGL).
+    """
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
     asked: list[str] = []
 
@@ -58,9 +107,8 @@ def open_time(browser, page_file: Path, viewport=(1000, 650)) -> float:
             r.abort()
 
     context.route("**/*", route)
+    context.add_init_script(_PROBE)
     page = context.new_page()
-    loaded = []
-    page.on("console", lambda m: loaded.append(time.perf_counter()) if "Embedded data loaded" in m.text else None)
     try:
         t0 = time.perf_counter()
         page.goto(page_file.as_uri())
@@ -68,12 +116,12 @@ def open_time(browser, page_file: Path, viewport=(1000, 650)) -> float:
         canvas.wait_for(timeout=60000)
         while not _drawn(canvas.screenshot()):
             page.wait_for_timeout(20)
-        t = time.perf_counter() - t0
+        confirmed = time.perf_counter() - t0
+        page.wait_for_function("window.__rx200_drawn !== undefined", timeout=60000)
+        decoded, drawn = page.evaluate("[window.__rx200_loaded, window.__rx200_drawn]")
         if asked:
             raise RuntimeError(f"the offline page asked the network for {asked}")
-        if not loaded:
-            raise RuntimeError("the page never reported its embedded recording loaded")
-        return t
+        return decoded / 1e3, drawn / 1e3, confirmed
     finally:
         context.close()
 
@@ -100,6 +148,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rounds", type=int, default=9, help="openings of each page (default: %(default)s)")
     ap.add_argument("--figure", action="store_true", help="write docs/viewer_task1.png")
+    ap.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco", help="world (default: mujoco)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "viewer.md")
     args = ap.parse_args()
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -111,10 +160,11 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp())
     runs = {}
     t = time.perf_counter()
-    result = run_task(1, seed=0, blocks=6, robot=robot, scene=random_scene(0, 6, task=1), record=True)
+    result = run_task(1, seed=0, blocks=6, robot=robot, scene=random_scene(0, 6, task=1), world=args.world,
+                      record=True)  # fmt: skip
     runs["task 1 (seed 0, 6 blocks)"] = (result.record, time.perf_counter() - t)
     t = time.perf_counter()
-    _, world, _, _ = swap_mission(robot, 0)
+    _, world, _, _ = swap_mission(robot, 0, world=args.world)
     runs["swap mission"] = (world.recorder.record, time.perf_counter() - t)
     rows = []
     pages = {}
@@ -129,37 +179,47 @@ def main() -> int:
         browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--use-angle=swiftshader"])
         try:
             open_time(browser, pages[next(iter(pages))])  # warm-up: the browser's own start-up is not the page's
-            times = {name: [] for name in pages}
+            times: dict[str, list[tuple[float, float, float]]] = {name: [] for name in pages}
             for _ in range(args.rounds):
                 for name, page in pages.items():  # round robin: a burst of load costs each page one round
                     times[name].append(open_time(browser, page))
             if args.figure:
-                figure(browser, pages["task 1 (seed 0, 6 blocks)"], ROOT / "docs" / "viewer_task1.png", 0.17)
+                # the moment the arm carries its second block, halfway through the carrying move
+                rec = runs["task 1 (seed 0, 6 blocks)"][0]
+                grasp = [e for e in rec.events if e.kind == "grasp"][1]
+                carry = next(m for m in rec.motions if m.t0 >= grasp.time and m.kind == "plan")
+                t = 0.5 * (carry.t0 + carry.t1)
+                page = pages["task 1 (seed 0, 6 blocks)"]
+                figure(browser, page, ROOT / "docs" / "viewer_task1.png", t / rec.duration)
         finally:
             browser.close()
     load = os.getloadavg()
     lines = [
         "# Offline replay pages (rx200-opt view --export)",
         "",
-        f"`python benchmarks/viewer.py --rounds {args.rounds}`: each page opened {args.rounds} times in headless "
-        f"Chromium ({Path(exe).name}, software WebGL), round robin, every network request refused; open = "
-        "navigation to the first drawn frame (embedded recording decoded, canvas drawn). Machine load "
-        f"(1/5/15 min) at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores.",
+        f"`python benchmarks/viewer.py --rounds {args.rounds} --world {args.world}` (runs in the {args.world} world): "
+        f"each page opened {args.rounds} times in headless Chromium ({Path(exe).name}, software WebGL: SwiftShader), "
+        "round robin, in a fresh browser context each time, every network request refused. On the page's clock "
+        "from the navigation's start: *decoded* = the embedded recording decoded, *drawn* = the scene drawn "
+        "on the canvas (read back in the page every frame); *confirmed* = until a Playwright screenshot shows "
+        "the drawn scene (this process's clock; includes the first screenshot's own cost, seconds with "
+        "software WebGL). Machine load (1/5/15 min) at the end: "
+        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores (shared with other jobs).",
         "",
-        "| run | motions | replay [s] | page [MB] | export [s] | open median [s] | open worst [s] "
-        "| size target | open target |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| run | motions | replay [s] | page [MB] | export [s] | decoded [s] | drawn [s] | drawn worst [s] "
+        "| confirmed [s] | size <= 20 MB | drawn <= 2 s (median) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, n, dur, size, export_s in rows:
-        ts = times[name]
-        med, worst = statistics.median(ts), max(ts)
+        dec, drawn, conf = (statistics.median(x[i] for x in times[name]) for i in range(3))
+        worst = max(x[1] for x in times[name])
         lines.append(
-            f"| {name} | {n} | {dur:.1f} | {size / 1e6:.2f} | {export_s:.2f} | {med:.2f} | {worst:.2f} | "
-            f"{'met' if size <= SIZE_TARGET else 'MISSED'} (<= 20 MB) | "
-            f"{'met' if med <= OPEN_TARGET else 'MISSED'} (<= 2 s, median) |"
+            f"| {name} | {n} | {dur:.1f} | {size / 1e6:.2f} | {export_s:.2f} | {dec:.2f} | {drawn:.2f} | {worst:.2f} "
+            f"| {conf:.2f} | {'met' if size <= SIZE_TARGET else 'MISSED'} "
+            f"| {'met' if drawn <= OPEN_TARGET else 'MISSED'} |"
         )
-    lines += ["", "Every round [s]:", ""]
-    lines += [f"- {name}: " + ", ".join(f"{x:.2f}" for x in ts) for name, ts in times.items()]
+    lines += ["", "Every round, drawn / confirmed [s]:", ""]
+    lines += [f"- {name}: " + ", ".join(f"{x[1]:.2f} / {x[2]:.2f}" for x in ts) for name, ts in times.items()]
     text = "\n".join(lines) + "\n"
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,7 @@ BENCHMARKS = (
     "problem_sets",
     "fuzz",
     "dynamics",
+    "viewer",
 )
 
 

@@ -36,3 +36,17 @@ def test_pick_and_place_example_reports_unreachable_targets(tmp_path, capsys):
     """An unreachable target exits with code 2 and says why."""
     code = load("pick_and_place").main(["--to", "0.6", "0.4", "--out", str(tmp_path)])
     assert code == 2 and "out of reach" in capsys.readouterr().err
+
+
+def test_watch_a_task_example_writes_an_offline_page(tmp_path):
+    """The lab script runs a task with a record and writes its replay page."""
+    page = tmp_path / "t.html"
+    assert load("watch_a_task").main(["1", "--world", "kinematic", "--blocks", "1", "--export", str(page)]) == 0
+    assert "__VISER_EMBED_DATA__" in page.read_text()
+
+
+def test_watch_a_task_example_reports_a_bad_page_path(tmp_path, capsys):
+    """An export path in a missing folder exits with code 2 and says what to change."""
+    code = load("watch_a_task").main(["1", "--world", "kinematic", "--blocks", "1", "--export",
+                                      str(tmp_path / "no" / "t.html")])  # fmt: skip
+    assert code == 2 and "create it first" in capsys.readouterr().err

@@ -152,6 +152,20 @@ def test_timeline_puts_the_arm_at_traj_sample(viewer, robot, urdf, traj):
     assert viewer.time == traj.duration
 
 
+def test_a_path_is_drawn_as_the_tool_line_and_faint_arms(viewer, robot):
+    """add_path draws the tool's path from the first to the last waypoint and a faint arm at each waypoint."""
+    Q = np.array([[0.6, -0.3, 0.4, 0.9, 0.0], [0.0, -0.5, 0.2, 0.6, 0.3], [-0.7, 0.2, 0.1, 1.2, 0.5]])
+    viewer.add_path(Q)
+    handles = viewer.server.scene._handle_from_node_name
+    line = handles["/paths/0/tool"]
+    pts = np.asarray(line.points)
+    assert np.allclose(pts[0, 0], robot.fk(Q[0])[:3, 3]) and np.allclose(pts[-1, 1], robot.fk(Q[-1])[:3, 3])
+    ghosts = [n for n in handles if n.startswith("/paths/0/ghost") and n.count("/") == 4]  # not the parent frames
+    n_prims = sum(len(link.primitives) for link in viewer.arm.links)
+    assert len(ghosts) == len(Q) * n_prims
+    assert all(handles[n].opacity is not None and handles[n].opacity < 0.5 for n in ghosts)
+
+
 def test_play_advances_and_stops_at_the_end(viewer, traj):
     """Playing at 8x real time reaches the end of a trajectory and stops there."""
     viewer.add_trajectory(traj)
@@ -277,6 +291,13 @@ def test_view_cli_writes_a_page_and_a_record(tmp_path, capsys):
     assert page.stat().st_size > 0 and RunRecord.load(run).info["task"] == 1
     assert main(["view", str(run), "--export", str(tmp_path / "again.html")]) == 0
     assert "wrote the offline replay" in capsys.readouterr().out
+    # a trajectory file over a scene file
+    traj, scene = tmp_path / "traj.csv", tmp_path / "scene.json"
+    time_path(np.array([[0.6, -0.3, 0.4, 0.9, 0.0], [-0.7, 0.2, 0.1, 1.2, 0.5]]), validate_result=False).to_csv(traj)
+    Scene.packaged("swap").save(scene)
+    assert main(["view", str(traj), "--scene", str(scene), "--export", str(tmp_path / "traj.html")]) == 0
+    duration, messages = _read_page(tmp_path / "traj.html")
+    assert duration > 0 and _node_track(messages, "/blocks/red_1")
 
 
 # --------------------------------------------------------------------------- in a real browser
