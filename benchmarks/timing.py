@@ -334,9 +334,10 @@ def measure(results: list[PathResult], limits: Limits, repeats: int) -> None:
         for i, r in enumerate(results):
             for m in ("blended", "optimal"):
                 if m in r.trajectories:
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     time_path(r.W, limits, m, r.checker)
                     runs.setdefault((i, m), []).append(time.perf_counter() - t0)
+                    runs.setdefault((i, m + "_cpu"), []).append(time.process_time() - c0)
             opt = r.trajectories.get("optimal")
             shape = None if opt is None else (opt if opt.method == "optimal" else opt.stats.get("optimised"))
             if shape is not None:
@@ -494,12 +495,18 @@ def group_table(groups: dict[str, list[PathResult]]) -> list[str]:
 
 
 def speed_table(results: list[PathResult]) -> list[str]:
-    lines = ["| method | median [ms] | p95 [ms] | max [ms] |", "|---|---|---|---|"]
+    lines = [
+        "| method | paths | wall median [ms] | wall p95 [ms] | wall max [ms] | CPU median [ms] | CPU p95 [ms] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for m, what in (("blended", "(a) blended, with validation"), ("optimal", "(d) optimiser, with validation"),
                     ("own_path", "(c) TOPP-RA on the optimiser's path")):  # fmt: skip
         v = np.array([r.compute_ms[m] for r in results if m in r.compute_ms])
+        c = np.array([r.compute_ms[m + "_cpu"] for r in results if m + "_cpu" in r.compute_ms])
+        cpu = f"{np.median(c):.1f} | {np.percentile(c, 95):.1f}" if len(c) else "— | —"
         if len(v):
-            lines.append(f"| {what} | {np.median(v):.1f} | {np.percentile(v, 95):.1f} | {v.max():.1f} |")
+            wall = f"{np.median(v):.1f} | {np.percentile(v, 95):.1f} | {v.max():.1f}"
+            lines.append(f"| {what} | {len(v)} | {wall} | {cpu} |")
     return lines
 
 
@@ -561,6 +568,7 @@ def main(argv: list[str] | None = None) -> int:
     checked = [(r, m) for r in everything for m in ("blended", "optimal") if m in r.checks]
     bad = [(r.label, m) for r, m in checked if not r.checks[m].ok]
     opt_ms = np.array([r.compute_ms["optimal"] for r in everything if "optimal" in r.compute_ms])
+    opt_cpu = np.array([r.compute_ms["optimal_cpu"] for r in everything if "optimal_cpu" in r.compute_ms])
     fallbacks = [r for r in everything if "fallback" in r.stats]
     fb_slower = sum("slower" in r.stats["fallback"] for r in fallbacks)
     fb_single = sum("straight segment" in r.stats["fallback"] for r in fallbacks)
@@ -577,8 +585,11 @@ def main(argv: list[str] | None = None) -> int:
         (f"optimiser / (c), worst path ({own_worst[1]})", own_worst[0], "<= 1.10", own_worst[0] <= 1.10),
         (f"paths with optimiser / (c) above 1.10, of {len(own)}", over_c, "0", over_c == 0),
         (f"(a) and (d) failing the independent check, of {len(checked)}", len(bad), "0", not bad),
-        ("(d) compute time per motion, median [ms]", med, "<= 50", med <= 50),
-        ("(d) compute time per motion, p95 [ms]", p95, "<= 200", p95 <= 200),
+        ("(d) compute time per motion, wall clock, median [ms]", med, "<= 50", med <= 50),
+        ("(d) compute time per motion, wall clock, p95 [ms]", p95, "<= 200", p95 <= 200),
+        ("(d) compute time per motion, CPU, median [ms]", float(np.median(opt_cpu)), "<= 50", np.median(opt_cpu) <= 50),
+        ("(d) compute time per motion, CPU, p95 [ms]", float(np.percentile(opt_cpu, 95)), "<= 200",
+         np.percentile(opt_cpu, 95) <= 200),
         (f"fallbacks to blended, of {n_all}", len(fallbacks), "counted", True),
     ]  # fmt: skip
     ref_bad = {
@@ -627,7 +638,9 @@ def main(argv: list[str] | None = None) -> int:
         "## Compute time per motion",
         "",
         f"Per path the median of {args.repeats} runs (round robin over paths and methods), then over the {n_all} "
-        "paths:",
+        "paths (the single straight segments included: there the optimal method costs the blended timing). "
+        "Wall clock as a caller sees it on this loaded machine, and the process's CPU time (`time.process_time`), "
+        "which the other sessions' load inflates less:",
         "",
         *speed_table(everything),
         "",

@@ -86,6 +86,8 @@ ROWS_PER_SPAN = 2
 #: Limit rows used to at least this fraction of their bound at the iterate enter the programme
 #: at first (the others join when the solution breaks them).
 LIMIT_SCREEN = 0.3
+#: Programmes solved per iteration at most (the first, then again with the limit rows it broke).
+LIMIT_SOLVES = 4
 #: Trust region on the control points per iteration [rad], and its bounds.
 TRUST_REGION, MIN_TRUST_REGION = 0.25, 0.01
 #: Iterations at most.
@@ -618,7 +620,7 @@ def _step(
         lb = np.append(lb, 0.0)
         ub = np.append(ub, np.inf)
     x = None
-    for _ in range(4):
+    for _ in range(LIMIT_SOLVES):
         C = np.vstack([pad(C_lim[use]), *extra_C])
         lo_all = np.concatenate([np.full(int(use.sum()), -np.inf), *extra_lo])
         hi_all = np.concatenate([d_lim[use], *extra_hi])
