@@ -133,6 +133,19 @@ def test_guarded_place_stops_on_the_support(carry):
     assert np.linalg.norm(T[:2, 3] - (0.25, 0.075)) < 0.008
 
 
+def test_align_step_corrects_a_bad_detection(robot):
+    """With a detection 9 mm off, pick with the align step then place lands within 4 mm; without it, farther."""
+    errors = {}
+    for do_align in (False, True):
+        w = mujoco_world(robot, [Block("b", (0.05, 0.25, LARGE_BLOCK / 2), 0.2)])
+        mover = Mover(w, seed=0)
+        d = {x.name: x for x in Detector().detect(w)}["b"]
+        d.position[:2] += (0.006, -0.007)
+        place(mover, pick(mover, d, do_align=do_align).held, (0.2, 0.1, LARGE_BLOCK / 2))
+        errors[do_align] = float(np.linalg.norm(w.block_pose("b")[:2, 3] - (0.2, 0.1)))
+    assert errors[True] < 0.004 < errors[False]
+
+
 def test_closing_on_nothing_closes_fully(robot):
     """With nothing between the fingers the gripper closes to its stop and the grasp is refused."""
     w = mujoco_world(robot, [], q=ik.top_down(robot, (0.0, 0.3, 0.05), yaw=0.0)[0].q)
@@ -147,6 +160,10 @@ def test_same_seed_same_result(robot):
     b = run_task(1, seed=4, blocks=2, noise=(0.003, math.radians(3.0)), robot=robot)
     assert a.success and a.world == "mujoco"
     assert a.final_blocks == b.final_blocks and a.motion_time == b.motion_time and a.sim_time == b.sim_time
+    d = a.to_dict()
+    assert set(d) >= {"world", "level", "placement_error_mean", "placement_error_max", "dropped", "knocked_over",
+                      "max_tracking_error", "sim_time", "wall_time", "final_blocks"}  # fmt: skip
+    assert {tuple(sorted(b)) for b in d["final_blocks"]} == {("color", "name", "position", "rpy", "size")}
 
 
 def test_levels_make_harder_scenes():

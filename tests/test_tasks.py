@@ -94,18 +94,6 @@ def test_pick_out_of_reach_raises(robot):
     np.testing.assert_array_equal(world.q, q0)
 
 
-def test_align_centres_the_block_on_both_axes(robot):
-    """After the align step the block sits at the grasp point in both horizontal directions."""
-    world, mover = make(robot, Block("b", (0.05, 0.25, 0.019), 0.2))
-    d = detect(world, "b")
-    d.position[:2] += (0.006, -0.007)  # a detection 9 mm off
-    pr = pick(mover, d, do_align=True)
-    assert pr.held.aligned
-    T = world.tool_pose()
-    rel = np.linalg.inv(T) @ world.block_pose("b")
-    assert np.abs(rel[1:3, 3]).max() < 1e-6  # centred across and along the fingers
-
-
 def test_place_finds_contact_below_the_expected_height(robot):
     """The guarded descent stops at contact when the support is lower than the detection said."""
     base = Block("base", (0.0, 0.25, 0.019))

@@ -420,7 +420,7 @@ def place(
                 # rising straight up would drag it (and a tower under it) along; back out first
                 T_up[:3, 3] -= T_up[:3, 0] * RETREAT_BACK
                 mover.line(T_up, f"{step}: back out", exclude=(held.name,), exclude_world=(held.name,),
-                           check=False)  # fmt: skip
+                           check=False, slow=True)  # fmt: skip
                 T_up = robot.fk(world.q)
             T_up[2, 3] = max(T_up[2, 3], chosen.T_above[2, 3])
             # in a physical world the stop pose may have the fingers pressed past the model's clearance
