@@ -178,6 +178,7 @@ def main() -> None:
     ap.add_argument("--noises", nargs="+", default=["3mm", "none"], choices=list(NOISES))
     ap.add_argument("--worlds", nargs="+", default=["mujoco", "kinematic"], choices=["mujoco", "kinematic"])
     ap.add_argument("--resume", action="store_true", help="skip the cases already in the runs file")
+    ap.add_argument("--render", action="store_true", help="run nothing: write the tables of the runs file")
     ap.add_argument("--runs", type=Path, default=RESULTS / "tasks_runs.jsonl")
     ap.add_argument("--out", type=Path, default=RESULTS / "tasks.md")
     args = ap.parse_args()
@@ -185,7 +186,7 @@ def main() -> None:
     t0 = time.perf_counter()
     goal5 = _goal5()
     done: dict[tuple, dict] = {}
-    if args.resume and args.runs.exists():
+    if (args.resume or args.render) and args.runs.exists():
         for line in args.runs.read_text().splitlines():
             if line.strip():
                 r = json.loads(line)
@@ -201,11 +202,11 @@ def main() -> None:
         for level in args.levels
         for seed in range(args.seeds)
         for world in args.worlds
-        if (task, level, noise, seed, world) not in done
+        if (task, level, noise, seed, world) not in done and not args.render
     ]
     jobs.sort(key=lambda j: (args.noises.index(j[2]), j[3], j[0] == 5, j[1], j[0], j[5]))
     args.runs.parent.mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool, open(args.runs, "a") as fh:
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool, open(args.runs, "a") as fh:
         for k, r in enumerate(pool.map(one, jobs), 1):
             done[_key(r)] = r
             fh.write(json.dumps(r) + "\n")

@@ -409,7 +409,10 @@ def _arrange(
                 placed.append(name)
                 continue
             support = (top_name[group],) if stack and group in top_name else ()
-            chosen = (d, ref, z, support, (yaws or {}).get(group, 0.0))
+            # in a physical world each level goes on the column's axis, not on the detected top: placing
+            # on the top lets every level's error add up, and a leaning tower falls
+            target = np.asarray(xy0, dtype=float) if stack and run.world.physical else ref
+            chosen = (d, target, z, support, (yaws or {}).get(group, 0.0))
             break
         if chosen is None:
             return

@@ -36,7 +36,8 @@ class Motion:
         label: What it was (e.g. ``"pick red_1: descend"``).
         kind: ``"plan"`` (planner + timing) or ``"line"`` (straight tool line + timing).
         trajectory: The timed trajectory.
-        planning_time: Computing time: IK, planning and timing [s].
+        planning_time: Computing time: IK, planning and timing, as the thread's CPU time [s] (so that a
+            task's time budget and its outcome do not depend on the load of the machine).
         motion_time: Time the world played it [s] (shorter than the trajectory when a guard stopped it).
         stopped: Whether a guard stopped it.
         payload: Mass the controller believed it carried: the held block and its column [kg].
@@ -156,11 +157,11 @@ class Mover:
         if self.world.riders:
             # the planning checker holds one carried block, so the column's riders are checked here,
             # before anything moves, on the samples the playback will check (the same true-contact test)
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             n = max(2, int(np.ceil(traj.duration * self.world.rate)) + 1)
             ts = np.linspace(0.0, traj.duration, n)
             hit = self.world.rider_contacts(np.asarray(traj.sample(ts)[0]).reshape(n, -1), exclude_world)
-            planning_time += time.perf_counter() - t0
+            planning_time += time.thread_time() - t0
             if hit is not None:
                 i, a, b = hit
                 raise CollisionError(
@@ -187,7 +188,7 @@ class Mover:
             TaskError: No path, or the path cannot be timed; the message names the move.
         """
         exclude = tuple(exclude)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             with self.checker.excluding(*exclude, *self.world.riders):
                 if np.allclose(self.world.q, q_goal, atol=1e-9):
@@ -201,7 +202,7 @@ class Mover:
                 traj = self._time(waypoints, self.limits)
         except (PlanningError, TrajectoryError) as exc:
             raise task_error(label, exc) from exc
-        return self._play(label, "plan", traj, time.perf_counter() - t0, exclude, None)
+        return self._play(label, "plan", traj, time.thread_time() - t0, exclude, None)
 
     def line_waypoints(self, T_goal: np.ndarray) -> np.ndarray:
         """Joint waypoints (K, 5) [rad] that keep the tool on the straight line to ``T_goal``.
@@ -271,7 +272,7 @@ class Mover:
             TaskError: The line leaves the workspace or cannot be timed collision-free.
         """
         exclude = tuple(exclude)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             waypoints = self.line_waypoints(T_goal)
             limits = self.limits.scaled(GUARDED_SPEED) if slow else self.limits
@@ -285,7 +286,7 @@ class Mover:
         except TrajectoryError as exc:
             raise task_error(label, exc) from exc
         world_ex = exclude if exclude_world is None else tuple(exclude_world)
-        return self._play(label, "line", traj, time.perf_counter() - t0, world_ex, guard)
+        return self._play(label, "line", traj, time.thread_time() - t0, world_ex, guard)
 
     def joint_move(self, q_goal: np.ndarray, label: str, exclude: Iterable[str] = ()) -> Motion:
         """A straight joint-space move to ``q_goal`` (no planner: for short, known-free moves).
@@ -294,7 +295,7 @@ class Mover:
             TaskError: The move cannot be timed collision-free.
         """
         exclude = tuple(exclude)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             with self.checker.excluding(*exclude, *self.world.riders):
                 traj = time_path(
@@ -303,4 +304,4 @@ class Mover:
                 )  # fmt: skip
         except TrajectoryError as exc:
             raise task_error(label, exc) from exc
-        return self._play(label, "line", traj, time.perf_counter() - t0, exclude, None)
+        return self._play(label, "line", traj, time.thread_time() - t0, exclude, None)
