@@ -26,6 +26,7 @@ from rx200_opt.tasks.missions import run_task
 from rx200_opt.timing import Limits
 from rx200_opt.viewer import Replay, Viewer, export_html
 from rx200_opt.viewer.drawing import HIGHLIGHT_COLOR, block_rgb
+from rx200_opt.viewer.export import status_text
 from rx200_opt.world import World
 
 
@@ -251,6 +252,31 @@ def test_a_collision_is_recorded_and_its_pair_highlighted(viewer, robot):
     assert all(tuple(m.color) == HIGHLIGHT_COLOR for m in viewer.drawing._meshes[link])
     viewer.set_time(0.0)
     assert tuple(viewer.drawing.blocks["blue_1"].color) == block_rgb("blue")
+    assert "COLLISION" in status_text(viewer.replay, hit.time) and "COLLISION" not in status_text(viewer.replay, 0.0)
+
+
+def test_a_failure_is_captioned_for_a_while(robot):
+    """A recorded failure's reason shows in the caption from its time for HIGHLIGHT_TIME seconds."""
+    from rx200_opt.viewer.replay import HIGHLIGHT_TIME
+
+    rec = RunRecorder(Scene.packaged("swap"), np.zeros(5))
+    rec.motion("pick red_1: approach", 0.0, np.linspace(0.0, 5.0, 11), np.zeros((11, 5)), kind="plan")
+    rec.event("failure", 1.0, block="red_1", detail="pick red_1: no grasp reachable")
+    replay = Replay.from_record(rec.record)
+    assert "FAILED: pick red_1: no grasp reachable" in status_text(replay, 1.0 + 0.5 * HIGHLIGHT_TIME)
+    assert "FAILED" not in status_text(replay, 0.9) and "FAILED" not in status_text(replay, 1.1 + HIGHLIGHT_TIME)
+
+
+def test_the_collision_margin_is_drawn_around_every_primitive(viewer):
+    """The margin shells are the links' primitives grown by the margin, hidden until shown."""
+    handles = viewer.server.scene._handle_from_node_name
+    shells = {n: h for n, h in handles.items() if "/margin" in n}
+    assert len(shells) == sum(len(link.primitives) for link in viewer.arm.links)
+    assert not any(h.visible for h in shells.values())
+    viewer.show_margin(True)
+    assert all(h.visible for h in shells.values())
+    box = viewer.arm.links[0].primitives[0]
+    assert np.allclose(handles[f"/arm/{viewer.arm.links[0].name}/margin0"].dimensions, np.add(box.size, 2 * 0.005))
 
 
 # --------------------------------------------------------------------------- bad input

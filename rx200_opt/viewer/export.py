@@ -53,6 +53,11 @@ def status_text(replay: Replay, t: float) -> str:
     hit = replay.collision(t)
     if hit is not None:
         text += f"  |  COLLISION {hit.pair[0]} / {hit.pair[1]}" if hit.pair else "  |  COLLISION"
+    else:
+        failed = replay.recent(t, "failure")
+        if failed is not None:
+            reason = failed.detail if len(failed.detail) <= 90 else failed.detail[:87] + "..."
+            text += f"  |  FAILED: {reason}"
     return text
 
 

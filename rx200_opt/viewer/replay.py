@@ -230,13 +230,17 @@ class Replay:
             out[name] = self._robot.fk(self.q(t) if q is None else q[: self._robot.nq]) @ T_grasp
         return out
 
-    def collision(self, t: float) -> RunEvent | None:
-        """The collision to highlight at ``t``: the latest one at most :data:`HIGHLIGHT_TIME` before it."""
+    def recent(self, t: float, kind: str) -> RunEvent | None:
+        """The latest event of ``kind`` at most :data:`HIGHLIGHT_TIME` before ``t`` (or at it), or None."""
         hit = None
         for e in self.events:
-            if e.kind == "collision" and e.time <= t + 1e-9 and t - e.time <= HIGHLIGHT_TIME:
+            if e.kind == kind and e.time <= t + 1e-9 and t - e.time <= HIGHLIGHT_TIME:
                 hit = e
         return hit
+
+    def collision(self, t: float) -> RunEvent | None:
+        """The collision to highlight at ``t``: the latest one at most :data:`HIGHLIGHT_TIME` before it."""
+        return self.recent(t, "collision")
 
     def frame(self, t: float) -> Frame:
         """The arm, the blocks and the highlight at ``t`` [s]."""
