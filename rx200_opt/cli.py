@@ -265,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the 3-D viewer in the browser: a scene, a trajectory, a saved run, or a task run; or an offline page",
         description="Serve a 3-D view of the arm, the board and the blocks on http://HOST:PORT, with a timeline "
         "(play, pause, speed, slider; the motions and the events to jump to; a collision's pair highlighted). "
-        "SOURCE is an armlab scene (.json), a trajectory (.csv, shown over --scene), or a run record (.npz, "
+        "SCENE_OR_RUN is an armlab scene (.json), a trajectory (.csv, shown over --scene), or a run record (.npz, "
         "from --save); --task N runs a task first (with the options of `rx200-opt task`). With --export the "
         "replay is written as one self-contained HTML page (no server, no network) instead of served.",
     )
