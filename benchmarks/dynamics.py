@@ -408,8 +408,9 @@ def torque_tables(res: dict, tasks, seeds) -> list[str]:
 
 
 #: The MuJoCo task runs side by side: (name, compensation, servo stiffness scale of the simulated arm).
-TASK_WORLDS = (("compensation on", True, 1.0), ("compensation off", False, 1.0),
-               ("on, servos 20 % softer than the model", True, 0.8))  # fmt: skip
+TASK_WORLDS = (("compensation on", True, 1.0, None), ("compensation off", False, 1.0, None),
+               ("on, servos 20 % softer than the model", True, 0.8, None),
+               ("on, guard at 50 current units (not the report's 200)", True, 1.0, 50.0))  # fmt: skip
 
 
 def task_benchmark(tasks: tuple[int, ...], seeds: tuple[int, ...]) -> dict:
@@ -417,8 +418,10 @@ def task_benchmark(tasks: tuple[int, ...], seeds: tuple[int, ...]) -> dict:
     from rx200_opt.tasks.missions import run_task
 
     out = {}
-    for name, comp, ks in TASK_WORLDS:
+    for name, comp, ks, guard in TASK_WORLDS:
         params = SimParameters(compensation=comp, stiffness_scale=ks)
+        if guard is not None:
+            params = params.with_(guard_units=guard)
         for task in tasks:
             for seed in seeds:
                 r = run_task(task, seed=seed, world="mujoco", params=params)
@@ -432,7 +435,7 @@ def task_tables(res: dict, tasks, seeds) -> list[str]:
         "| dropped | knocked over | max tracking error [rad] | peak torque / limit |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for name, _, _ in TASK_WORLDS:
+    for name, *_ in TASK_WORLDS:
         means, maxes = [], []
         for task in tasks:
             rs = [res[(name, task, s)] for s in seeds]
@@ -494,8 +497,10 @@ def main() -> None:
             "",
             f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, level 1, no detector noise, "
             "in the MuJoCo world (`run_task(world='mujoco')`), side by side on the same seeds: the compensation "
-            "on (default), off (`--no-compensation`), and on against simulated servos 20 % softer than the "
-            "model it uses. Placement error: the distance in x, y of each placed block's centre from where the "
+            "on (default), off (`--no-compensation`), on against simulated servos 20 % softer than the "
+            "model it uses, and on with the guarded place stopping at 50 units of the elbow's current above its "
+            "start instead of the report's 200 (`SimParameters(guard_units=50)`). Placement error: the distance "
+            "in x, y of each placed block's centre from where the "
             "state machine put it, at the end (the task's own figure).",
             "",
             *task_tables(res, tasks, seeds),
