@@ -225,14 +225,15 @@ def plot_rest(res: dict, path: Path) -> None:
     row = res["rows"][("matched", PAYLOADS[-1])]
     held = row["held"]
     level0 = np.abs(xy[held, 2] - SIZE / 2) < 1e-9
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
+    fig.suptitle("Tool error at rest in MuJoCo, 150 g payload, block centres on the board (top-down)")
     vmax = float(row["a"].max() * 1e3)
     for ax, key, title in ((axes[0], "a", "no compensation"), (axes[1], "c", "the model's compensation")):
         e = row[key][level0] * 1e3
         sc = ax.scatter(xy[held][level0, 0], xy[held][level0, 1], c=e, s=90, cmap="viridis", vmin=0.0,
                         vmax=vmax if key == "a" else max(float(e.max()), 1e-3), marker="s")  # fmt: skip
         fig.colorbar(sc, ax=ax, label="tool error at rest [mm]")
-        ax.set_title(f"{title}: 150 g, blocks on the board (max {e.max():.2f} mm)")
+        ax.set_title(f"{title} (max {e.max():.2f} mm)")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_aspect("equal")
@@ -461,7 +462,6 @@ def main() -> None:
     parts = set(args.parts.split(","))
     robot = Robot()
     RESULTS.mkdir(exist_ok=True)
-    t_start = time.perf_counter()
     out = [
         "# Dynamics: gravity sag and its compensation, torques of the task motions",
         "",
@@ -472,6 +472,7 @@ def main() -> None:
         out += rest_section(robot, args.quick)
     if "torques" in parts:
         tasks, seeds = (1, 2, 3, 4, 5), tuple(range(2 if args.quick else 5))
+        t0 = time.perf_counter()
         res = torque_benchmark(robot, tasks, seeds)
         out += [
             "",
@@ -487,9 +488,12 @@ def main() -> None:
             "servo table.",
             "",
             *torque_tables(res, tasks, seeds),
+            "",
+            part_time(t0),
         ]
     if "tasks" in parts:
         tasks, seeds = (1, 2, 3, 4), tuple(range(2 if args.quick else 5))
+        t0 = time.perf_counter()
         res = task_benchmark(tasks, seeds)
         out += [
             "",
@@ -504,13 +508,29 @@ def main() -> None:
             "state machine put it, at the end (the task's own figure).",
             "",
             *task_tables(res, tasks, seeds),
+            "",
+            part_time(t0),
         ]
-    load = os.getloadavg()
-    out += ["", f"Total run time {time.perf_counter() - t_start:.0f} s; load average {load[0]:.2f} / {load[1]:.2f} / "
-            f"{load[2]:.2f} at the end (the machine is shared).", ""]  # fmt: skip
-    text = "\n".join(out)
+    text = merge_sections(RESULTS / "dynamics.md", "\n".join(out))
     (RESULTS / "dynamics.md").write_text(text)
     print(text)
+
+
+def merge_sections(path: Path, new: str) -> str:
+    """``new``, with the ``## `` sections of the existing file that this run did not produce kept (a partial run)."""
+    if not path.exists():
+        return new
+
+    def sections(text: str) -> tuple[str, dict[str, str]]:
+        head, *parts = text.split("\n## ")
+        return head, {p.split("\n", 1)[0]: "## " + p for p in parts}
+
+    _, old = sections(path.read_text())
+    head, fresh = sections(new)
+    order = ["At rest, in MuJoCo", "Torques of the task motions", "Placement errors in MuJoCo, compensation on and off"]
+    merged = {**{k: v for k, v in old.items() if k in order}, **fresh}
+    body = [merged[k].rstrip("\n") for k in order if k in merged]
+    return head.rstrip("\n") + "\n\n" + "\n\n".join(body) + "\n"
 
 
 def rest_section(robot: Robot, quick: bool) -> list[str]:
@@ -547,8 +567,14 @@ def rest_section(robot: Robot, quick: bool) -> list[str]:
         "",
         "![tool error at rest over the workspace, before and after](dynamics_rest.png)",
         "",
-        f"Run time of this part: {res['seconds']:.0f} s.",
+        part_time(time.perf_counter() - res["seconds"]),
     ]
+
+
+def part_time(t0: float) -> str:
+    load = os.getloadavg()
+    return (f"Run time of this part: {time.perf_counter() - t0:.0f} s; load average {load[0]:.2f} / {load[1]:.2f} / "
+            f"{load[2]:.2f} at its end (the 2-core machine is shared by other jobs).")  # fmt: skip
 
 
 if __name__ == "__main__":
