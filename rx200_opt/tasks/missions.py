@@ -473,13 +473,32 @@ def _clear_shadows(run: _Run, towers: list[np.ndarray]) -> None:
         run.move(d, slot, 0.0)
 
 
+def _unstack(run: _Run) -> None:
+    """Move every block seen standing on another to a drop slot, so that the camera sees them all.
+
+    A camera above the board sees only the top of a stack (a level-3 scene starts with some blocks
+    two high); the task's plan needs every block.
+    """
+    while not run.out_of_time():
+        dets = run.detect()
+        on_top = [d for d in dets.values() if d.position[2] - d.size / 2 > 0.003 and not run.give_up(d.name)]
+        if not on_top:
+            return
+        d = min(on_top, key=lambda d: float(np.hypot(*d.position[:2])))
+        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+        if slot is None:
+            run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to take {d.name} off its stack"))
+            return
+        run.move(d, slot, 0.0)
+
+
 def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> None:
     """Lift the small tower by its bottom block and set it on the high tower (the report's task 5).
 
     Tried up to :data:`MAX_ATTEMPTS` times; the column is grasped from the side at ``pitch`` [rad]
     and set down at the same pitch, on the detected top of the high tower.
     """
-    while not run.out_of_time() and not run.give_up(small[0]):
+    while small and not run.out_of_time() and not run.give_up(small[0]):
         dets = run.detect()
         if any(n not in dets for n in (*high, *small)):
             return
@@ -692,6 +711,7 @@ def run_task(
         lift = lift_strategy(robot, LARGE_BLOCK) if len(names) > reach.blocks else None
         base = np.array(reach.position)
         towers = [base] if lift is None else [base, np.array(lift.small_position)]
+        _unstack(run)
         _clear_shadows(run, towers)
         dets = run.detect()
         by_distance = sorted(dets, key=lambda n: float(np.linalg.norm(dets[n].position[:2] - base)))

@@ -273,11 +273,14 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     turned 90 degrees would press on the block's top and bottom); a secondary-manner grasp is
     returned unchanged.
 
+    When the wrist cannot turn (its range, or a neighbour beside the block at tight spacing), the
+    gripper goes back down and closes again where it was: the block is held unaligned.
+
     Returns:
-        The held block, now believed centred on both axes.
+        The held block, believed centred on both axes (``aligned``), or on the finger axis only.
 
     Raises:
-        TaskError: A step fails (no turned grasp in the wrist's range, a move, a collision).
+        TaskError: A step fails (a move, a collision).
     """
     if held.manner != "top-down":
         return held
@@ -294,11 +297,25 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     for dq in (math.pi / 2, -math.pi / 2):
         q = q_up.copy()
         q[4] += dq
-        if robot.within_limits(q) and mover.checker.is_free(q):
-            turned = q
-            break
+        if not (robot.within_limits(q) and mover.checker.is_free(q)):
+            continue
+        # the turned grasp must be free too (a neighbour beside the block, at tight spacing)
+        T_q = robot.fk(q)
+        T_q[2, 3] -= rise
+        try:
+            q_low = min((x.q for x in ik.analytic(robot, T_q, q0=q)), key=lambda x: float(np.sum((x - q) ** 2)))
+        except IKError:
+            continue
+        with mover.checker.excluding(held.name):
+            if mover.checker.is_free(q_low):
+                turned = q
+                break
     if turned is None:
-        raise TaskError(f"{step}: the wrist cannot turn 90 degrees from wrist_rotate = {q_up[4]:.3f} rad")
+        # no room to turn: close again where it was, unaligned (better than giving the block up)
+        mover.line(at.T, f"{step}: back down (no room to turn)", exclude=(held.name,), exclude_world=())
+        grasp = world.grasp()
+        _check_width(grasp, held.size, world, step, name=held.name)
+        return held
     mover.joint_move(turned, f"{step}: turn", exclude=(held.name,))
     T_down = robot.fk(world.q)
     T_down[2, 3] -= rise
