@@ -99,7 +99,7 @@ def run_worker(name: str, calls: int, seed: int, timeout: float) -> dict:
 def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, float], wall: float) -> Path:
     only = f" --only {' '.join(args.only)}" if args.only else ""
     head = (
-        ["", f"## More entry points (a second run, `{only.strip()} --append`)", ""]
+        ["", f"## A further run (`{only.strip()} --append`)", "", *([args.note, ""] if args.note else [])]
         if args.append
         else ["# Fuzzing every public entry point", ""]
     )
@@ -159,6 +159,7 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", default=None, help="entry points whose name contains one of these")
     parser.add_argument("--jobs", type=int, default=1, help="entry points run at once (default 1)")
     parser.add_argument("--append", action="store_true", help="add the table to the existing fuzz.md")
+    parser.add_argument("--note", default="", help="a sentence saying why the further run was made (with --append)")
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args()

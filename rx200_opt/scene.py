@@ -33,6 +33,9 @@ import numpy.typing as npt
 from rx200_opt.errors import InputError, SceneError
 from rx200_opt.robot import as_pose, as_scalar
 
+#: Smallest block edge the scene takes [m] (a cube the gripper and the detector could handle).
+MIN_BLOCK = 0.005
+
 #: Edge length of the lab's large blocks [m]. The report gives no sizes; these are the armlab ones.
 LARGE_BLOCK = 0.038
 #: Edge length of the lab's small blocks [m].
@@ -83,6 +86,8 @@ class Block:
         size = as_scalar(
             self.size, f"block {self.name!r}: size", positive=True, maximum=0.2, unit="m", hint="give it in metres"
         )
+        if size < MIN_BLOCK:
+            raise InputError(f"block {self.name!r}: size must be at least {MIN_BLOCK} m, got {self.size!r}")
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "yaw", _wrap(as_scalar(self.yaw, f"block {self.name!r}: yaw", unit="rad")))
         object.__setattr__(self, "size", size)

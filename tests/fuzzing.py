@@ -1037,6 +1037,8 @@ def run_case(ep: EntryPoint, w: World, choose: Choose, before: tuple | None = No
         if not isinstance(exc, INPUT_ERRORS) or _names_it(str(exc), kwargs, fuzzed, aliases):
             return Outcome("rejected")
         return Outcome("unnamed", f"{_show(kwargs, fuzzed)} -> {type(exc).__name__}: {str(exc)[:300]}")
+    except TimeoutError:  # the benchmark's per-call alarm: counted as a timeout there
+        raise
     except StateChanged as exc:
         return Outcome("state", f"{_show(kwargs, fuzzed)} -> {exc}")
     except Exception as exc:

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rx200_opt.errors import IKError, TaskError
+from rx200_opt.errors import IKError, InputError, TaskError
 from rx200_opt.robot import Robot, as_scalar
-from rx200_opt.scene import LARGE_BLOCK, Block, Scene
+from rx200_opt.scene import LARGE_BLOCK, MIN_BLOCK, Block, Scene
 from rx200_opt.sim.base import GripperGeometry
 from rx200_opt.sim.parameters import BLOCK_DENSITY as _BLOCK_DENSITY
 from rx200_opt.tasks.grasps import backed_off, grasp_targets, place_targets
@@ -133,6 +133,8 @@ def tallest_tower(robot: Robot | None = None, size: float = LARGE_BLOCK) -> Reac
         InputError: A size that is not in (0, 0.2] m.
     """
     size = as_scalar(size, "size", positive=True, maximum=0.2, unit="m", hint="a block side in metres")
+    if size < MIN_BLOCK:
+        raise InputError(f"size must be at least {MIN_BLOCK} m (a block side), got {size!r}")
     robot = Robot() if robot is None else robot
     key = (robot.urdf_text, size)
     if key not in _CACHE:
