@@ -57,8 +57,8 @@ def main(argv=None) -> int:
                 res = run_sweep(args.sweep, ex, n, None, tmp / f"{ex}_{n}", progress=False)
                 wall = time.perf_counter() - t0
                 after = os.getloadavg()
-                runs.append({"executor": ex, "workers": n, "wall": wall, "records": res["records"],
-                             "before": before, "after": after})  # fmt: skip
+                runs.append({"executor": ex, "workers": n, "wall": wall, "cells": res["elapsed"],
+                             "records": res["records"], "before": before, "after": after})  # fmt: skip
                 print(f"{ex} x{n}: {wall:.1f} s, load {before[0]:.2f} -> {after[0]:.2f}", file=sys.stderr)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -71,9 +71,9 @@ def main(argv=None) -> int:
         f"run into a fresh folder, one after another, on {cpu_info()} with {os.cpu_count()} cores shared with "
         "other jobs (load averages over 1 minute before and after each run below).",
         "",
-        "| executor | workers | wall time [s] | speed-up vs 1 worker | records identical to the first run | "
-        "outcomes identical | load before / after |",
-        "|---|---|---|---|---|---|---|",
+        "| executor | workers | wall time [s] | speed-up vs 1 worker | cells only [s] | speed-up | "
+        "records identical to the first run | outcomes identical | load before / after |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         base = next(x for x in runs if x["executor"] == r["executor"] and x["workers"] == min(args.workers))
@@ -81,10 +81,15 @@ def main(argv=None) -> int:
         same_out = sum(outcome(a) == outcome(b) for a, b in zip(ref, r["records"], strict=True))
         lines.append(
             f"| {r['executor']} | {r['workers']} | {r['wall']:.1f} | {base['wall'] / r['wall']:.2f}x | "
-            f"{same} / {len(ref)} | {same_out} / {len(ref)} | {r['before'][0]:.2f} / {r['after'][0]:.2f} |"
+            f"{r['cells']:.1f} | {base['cells'] / r['cells']:.2f}x | {same} / {len(ref)} | {same_out} / {len(ref)} | "
+            f"{r['before'][0]:.2f} / {r['after'][0]:.2f} |"
         )
     timeouts = sum(not r["solved"] for r in ref)
     lines += [
+        "",
+        "Wall time: the whole `run_sweep` (worker start-up, cells, the OMPL logs, database, tables and "
+        "plots); cells only: from starting the executor to the last cell (worker start-up included, "
+        "the output files not).",
         "",
         f"Records: every field that does not measure speed (success, lengths, waypoints, checks, nodes). "
         f"Outcomes: the path's figures when solved, the failure alone when not ({timeouts} cells of the first "
