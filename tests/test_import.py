@@ -101,5 +101,7 @@ def test_the_tests_run_on_the_installed_copy_when_ci_says_so():
     if not os.environ.get("RX200_OPT_EXPECT_INSTALLED"):
         pytest.skip("only in CI's run against the non-editable install")
     checkout = Path(__file__).resolve().parent.parent
-    assert checkout not in PACKAGE.parents and "site-packages" in PACKAGE.parts
+    # CI's virtual environment may live inside the checkout: what matters is that the package is the
+    # installed copy under site-packages, not the checkout's own rx200_opt folder
+    assert PACKAGE != checkout / "rx200_opt" and "site-packages" in PACKAGE.parts
     assert (PACKAGE / "urdf" / "rx200.urdf").is_file() and not (PACKAGE / "urdf").is_symlink()
