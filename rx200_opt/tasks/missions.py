@@ -466,11 +466,16 @@ def _clear_shadows(run: _Run, towers: list[np.ndarray]) -> None:
         if not shadowed:
             return
         d = min(shadowed, key=lambda d: float(np.hypot(*d.position[:2])))
-        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+        slot = next((s for s in _slots_by_reach() if _free(s, dets)), None)
         if slot is None:
             run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to clear {d.name} to"))
             return
         run.move(d, slot, 0.0)
+
+
+def _slots_by_reach() -> list[np.ndarray]:
+    """Every drop slot of both sides, nearest the waist axis first (the far ones are out of reach)."""
+    return sorted(drop_slots(-1, 16) + drop_slots(1, 16), key=lambda s: float(np.hypot(*s)))
 
 
 def _unstack(run: _Run) -> None:
@@ -485,7 +490,7 @@ def _unstack(run: _Run) -> None:
         if not on_top:
             return
         d = min(on_top, key=lambda d: float(np.hypot(*d.position[:2])))
-        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+        slot = next((s for s in _slots_by_reach() if _free(s, dets)), None)
         if slot is None:
             run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to take {d.name} off its stack"))
             return
@@ -517,6 +522,13 @@ def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> 
         if not run.world.physical and pl.settle.tipped:
             run.fail(bottom.name, RX200Error(f"release {bottom.name}: the column tipped over off {top.name}"))
             continue
+        # the column's blocks are now meant to stand on the high tower, one on another
+        z = top.position[2] + top.size / 2
+        for n in small:
+            size = dets[n].size
+            run.targets[n] = np.array([xy[0], xy[1], z + size / 2])
+            run.memory[n] = Detection(n, dets[n].color, size, run.targets[n].copy(), dets[n].yaw)
+            z += size
         run.handled += 1
         return
 
