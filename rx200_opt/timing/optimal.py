@@ -410,40 +410,68 @@ class _Programme:
         g = 2.0 * w * (D2S.T @ (D2full[np.abs(bspline.difference(2, N + 3) @ S).sum(axis=1) > 0]))
         self.g_smooth = np.concatenate((g.reshape(-1), [0.0]))
 
-    def limit_rows(self, h_k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Rows ``C x <= d`` of the velocity, acceleration and jerk limits, tangents at ``h_k``.
-
-        Returns:
-            ``(C, d, bound)``: the rows, their right-hand sides and each row's bound at ``h_k``.
-        """
-        n, nx = self.n, self.nx
-        lim = self.limits
-        blocks_C, blocks_d, blocks_s = [], [], []
-        for order, L in ((1, lim.velocity), (2, lim.acceleration), (3, lim.jerk)):
+    def _limit_pattern(self) -> None:
+        """The fixed sparsity of the limit rows (CSR), and which entries hold ``-alpha_j`` (the h column)."""
+        n, F = self.n, self.F
+        rows, cols, vals, hcol_joint, rhs_c, order_of = [], [], [], [], [], []
+        base = 0
+        for order in (1, 2, 3):
             DS, Dc = self.D[order]
             r = DS.shape[0]
-            if order == 1:
-                alpha, beta = L, np.zeros(n)
-            elif order == 2:
-                alpha, beta = 2.0 * L * h_k, -L * h_k**2
-            else:
-                alpha, beta = 3.0 * L * h_k**2, -2.0 * L * h_k**3
-            # row (k, j): +-(DS[k] . x_j + Dc[k, j]) - alpha_j h <= beta_j
-            C = np.zeros((2 * r * n, nx))
-            d = np.empty(2 * r * n)
-            for j in range(n):
-                rows_p = slice(j * r, (j + 1) * r)
-                rows_m = slice((n + j) * r, (n + j + 1) * r)
-                C[rows_p, j : self.F * n : n] = DS
-                C[rows_m, j : self.F * n : n] = -DS
-                C[rows_p, -1] = -alpha[j]
-                C[rows_m, -1] = -alpha[j]
-                d[rows_p] = beta[j] - Dc[:, j]
-                d[rows_m] = beta[j] + Dc[:, j]
-            blocks_C.append(C)
-            blocks_d.append(d)
-            blocks_s.append(np.tile(np.repeat(alpha * h_k + beta, r), 2))
-        return np.vstack(blocks_C), np.concatenate(blocks_d), np.concatenate(blocks_s)
+            k, m = np.nonzero(DS)  # (row of DS, free point)
+            for sign, off in ((1.0, 0), (-1.0, n)):
+                for j in range(n):
+                    row0 = base + (off + j) * r
+                    rows.append(row0 + k)
+                    cols.append(m * n + j)
+                    vals.append(sign * DS[k, m])
+                    hcol_joint.append(np.full(k.size, -1))
+                    rows.append(row0 + np.arange(r))
+                    cols.append(np.full(r, self.nx - 1))
+                    vals.append(np.zeros(r))
+                    hcol_joint.append(np.full(r, j))
+                    rhs_c.append(sign * Dc[:, j])
+                    order_of.append(np.full(r, order * 10 + j))
+            base += 2 * r * n
+        rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
+        order = np.lexsort((cols_a, rows_a))
+        self._lim_rows, self._lim_cols = rows_a[order], cols_a[order]
+        self._lim_vals = np.concatenate(vals)[order]
+        hj = np.concatenate(hcol_joint)[order]
+        self._lim_h = np.flatnonzero(hj >= 0)  # entries in the h column
+        self._lim_h_code = None
+        self._lim_indptr = np.zeros(base + 1, dtype=np.int64)
+        np.cumsum(np.bincount(self._lim_rows, minlength=base), out=self._lim_indptr[1:])
+        self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
+        code = np.concatenate(order_of)  # order * 10 + joint, per row
+        self._lim_order, self._lim_joint = code // 10, code % 10
+        self._lim_h_row = self._lim_rows[self._lim_h]  # the row of each h entry
+        self.n_limit_rows = base
+
+    def limit_rows(self, h_k: float) -> tuple[Any, np.ndarray, np.ndarray]:
+        """Rows ``C x <= d`` of the velocity, acceleration and jerk limits, tangents at ``h_k``.
+
+        Row ``(k, j)`` of order ``o``: ``+-(DS[k] . x_j + Dc[k, j]) - alpha_j h <= beta_j`` with
+        ``alpha, beta = (v, 0)``, ``(2 a h_k, -a h_k^2)``, ``(3 j h_k^2, -2 j h_k^3)``.
+
+        Returns:
+            ``(C, d, bound)``: the rows (scipy CSR, a fixed sparsity pattern), their right-hand
+            sides and each row's bound at ``h_k``.
+        """
+        from scipy import sparse
+
+        if not hasattr(self, "_lim_rows"):
+            self._limit_pattern()
+        lim = self.limits
+        L = np.stack((lim.velocity, lim.acceleration, lim.jerk))  # (3, n)
+        alpha_o = np.stack((L[0], 2.0 * L[1] * h_k, 3.0 * L[2] * h_k**2))
+        beta_o = np.stack((np.zeros(self.n), -L[1] * h_k**2, -2.0 * L[2] * h_k**3))
+        o, j = self._lim_order - 1, self._lim_joint
+        alpha, beta = alpha_o[o, j], beta_o[o, j]  # per row
+        vals = self._lim_vals.copy()
+        vals[self._lim_h] = -alpha[self._lim_h_row]
+        C = sparse.csr_matrix((vals, self._lim_cols, self._lim_indptr), shape=(self.n_limit_rows, self.nx))
+        return C, beta - self._lim_rhs_c, alpha * h_k + beta
 
 
 def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
@@ -546,23 +574,26 @@ def _collision_rows(
     )
 
 
-def _solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+def _solve(H: Any, g: np.ndarray, C: Any, lo: np.ndarray, hi: np.ndarray,
            lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:  # fmt: skip
     """Minimise ``x^T H x / 2 + g^T x`` subject to ``lo <= C x <= hi`` and ``lb <= x <= ub`` (PIQP, sparse).
 
-    Rows with ``lo == hi`` are equalities. Returns None when PIQP reports no solution.
+    ``H`` is scipy CSC, ``C`` scipy CSR. Rows with ``lo == hi`` are equalities. Returns None when
+    PIQP reports no solution.
     """
     import piqp  # on first use: ``import rx200_opt`` loads no scipy
-    from scipy import sparse
 
     solver = piqp.SparseSolver()
     solver.settings.verbose = False
     solver.settings.eps_abs = QP_TOLERANCE
     solver.settings.eps_rel = 0.1 * QP_TOLERANCE
     eq = lo == hi
-    A = sparse.csc_matrix(C[eq]) if eq.any() else None
-    b = hi[eq] if eq.any() else None
-    solver.setup(sparse.csc_matrix(H), g, A, b, sparse.csc_matrix(C[~eq]), lo[~eq], hi[~eq], lb, ub)
+    if eq.any():
+        A, b = C[eq].tocsc(), hi[eq]
+        G, lo, hi = C[~eq].tocsc(), lo[~eq], hi[~eq]
+    else:
+        A, b, G = None, None, C.tocsc()
+    solver.setup(H, g, A, b, G, lo, hi, lb, ub)
     if solver.solve() != piqp.PIQP_SOLVED:
         return None
     return np.array(solver.result.x)
@@ -600,6 +631,8 @@ def _step(
     def pad(A: np.ndarray) -> np.ndarray:
         return np.hstack((A, np.zeros((A.shape[0], 1)))) if nc else A
 
+    from scipy import sparse
+
     for con in constraints:
         A, lo_c, hi_c = con.rows(it)
         extra_C.append(pad(A))
@@ -619,9 +652,14 @@ def _step(
         g[-1] = SLACK_WEIGHT
         lb = np.append(lb, 0.0)
         ub = np.append(ub, np.inf)
+    H = sparse.csc_matrix(H)
+    nxp = prog.nx + (1 if nc else 0)
+    extra = sparse.csr_matrix(np.vstack(extra_C)) if extra_C else sparse.csr_matrix((0, nxp))
     x = None
     for _ in range(LIMIT_SOLVES):
-        C = np.vstack([pad(C_lim[use]), *extra_C])
+        C_use = C_lim[use]
+        C_use = sparse.csr_matrix((C_use.data, C_use.indices, C_use.indptr), shape=(C_use.shape[0], nxp))
+        C = sparse.vstack((C_use, extra), format="csr")
         lo_all = np.concatenate([np.full(int(use.sum()), -np.inf), *extra_lo])
         hi_all = np.concatenate([d_lim[use], *extra_hi])
         x = _solve(H, g, C, lo_all, hi_all, lb, ub)
