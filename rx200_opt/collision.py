@@ -719,26 +719,32 @@ class CollisionChecker:
         d = np.fromiter((r.min_distance for r in res), dtype=np.float64, count=len(res))
         near = np.flatnonzero(d < within)
         G = np.zeros((near.size, self._nq))
-        if near.size:
-            pin.computeJointJacobians(model, data, q)
-        jacobians: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-        def point_jacobian(joint: int, p: np.ndarray) -> np.ndarray:
-            if joint == 0:
-                return np.zeros((3, self._nq))
-            if joint not in jacobians:
-                J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                jacobians[joint] = (J, data.oMi[joint].translation.copy())
-            J, o = jacobians[joint]
-            r = p - o  # v_p = v_o + w x r = v_o - [r]x w
-            return J[:3] - np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]) @ J[3:]
-
+        if near.size == 0:
+            return d[near], G, idx[near]
+        pin.computeJointJacobians(model, data, q)
+        # g = n . (v_b - v_a) per unit joint speed; a point's velocity is v_p = v_o + w x (p - o) and
+        # n . (w x r) = (r x n) . w, so a body's part is (n, r x n) . J (J: 6 x nq, world-aligned)
+        jacobians: dict[int, tuple[np.ndarray, list[float]]] = {}
+        geoms, pairs, frame = gm.geometryObjects, self._pairs, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, m in enumerate(near.tolist()):
             r = res[m]
-            a, b = (int(x) for x in self._pairs[idx[m]])
-            ja, jb = gm.geometryObjects[a].parentJoint, gm.geometryObjects[b].parentJoint
-            n = np.asarray(r.normal, dtype=np.float64)
-            G[i] = n @ (point_jacobian(jb, r.getNearestPoint2()) - point_jacobian(ja, r.getNearestPoint1()))
+            a, b = pairs[idx[m]].tolist()
+            nx, ny, nz = r.normal.tolist()
+            g = None
+            for joint, p, sign in ((geoms[b].parentJoint, r.getNearestPoint2(), 1.0),
+                                   (geoms[a].parentJoint, r.getNearestPoint1(), -1.0)):  # fmt: skip
+                if joint == 0:
+                    continue  # the board and resting blocks do not move
+                if joint not in jacobians:
+                    J = pin.getJointJacobian(model, data, joint, frame)
+                    jacobians[joint] = (J, data.oMi[joint].translation.tolist())
+                J, (ox, oy, oz) = jacobians[joint]
+                rx, ry, rz = p[0] - ox, p[1] - oy, p[2] - oz
+                w6 = np.array((nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx))
+                part = w6 @ J
+                g = sign * part if g is None else g + sign * part
+            if g is not None:
+                G[i] = g
         return d[near], G, idx[near]
 
     def _pair_indices(self, pairs: npt.ArrayLike) -> np.ndarray:
