@@ -390,6 +390,8 @@ class _Programme:
         self.fixed[:3] = q0
         self.fixed[N:] = q1
         self.limits = limits
+        #: Limit rows the last programme included (screened, or broken by a solution), or None.
+        self.limit_use: np.ndarray | None = None
         # difference operators on the free part: rows that involve a free point
         self.D = {}
         for order in (1, 2, 3):
@@ -618,6 +620,8 @@ def _step(
     # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
     # rows the solution breaks join and the programme is solved again
     use = (C_lim @ x_k - d_lim) / scale >= LIMIT_SCREEN - 1.0
+    if prog.limit_use is not None:
+        use |= prog.limit_use  # the rows an earlier programme needed (it saves most second solves)
     col_rows = [col.rows, *(c[0] for c in cuts)]
     col_rhs = [col.rhs, *(c[1] for c in cuts)]
     nc = sum(r.shape[0] for r in col_rows)
@@ -670,6 +674,7 @@ def _step(
         if not (broken & ~use).any():
             break
         use |= broken
+    prog.limit_use = use
     return x
 
 
