@@ -51,7 +51,7 @@ from rx200_opt.timing import bspline
 from rx200_opt.timing.limits import Limits, _with_bounds
 from rx200_opt.timing.torques import DYNAMIC_KINDS, _time_scale
 from rx200_opt.timing.trajectory import Trajectory
-from rx200_opt.timing.validation import validate
+from rx200_opt.timing.validation import COLLISION_STEP, validate
 
 if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
@@ -95,12 +95,14 @@ MAX_ITERATIONS = 14
 #: Stop when an iteration shortens the duration by less than this fraction.
 TOLERANCE = 2e-3
 #: Weight of the smoothness term, relative to the seed's duration.
-SMOOTHNESS = 0.01
+SMOOTHNESS = 0.002
 #: Weight of the proximal term [s / rad^2].
 PROXIMAL = 0.02
 #: Tolerance of the quadratic programmes (PIQP's absolute tolerance; the limits are made exact
 #: afterwards by a time scaling, the collisions are checked).
 QP_TOLERANCE = 1e-7
+#: Free iterates tried, fastest first, until one passes validation.
+VALIDATION_TRIES = 3
 #: Weight of the collision slack [s / m].
 SLACK_WEIGHT = 1e3
 
@@ -155,6 +157,20 @@ class SplineIterate:
         spans = np.append(spans, N - 1)
         u = np.append(u, 1.0)
         return spans, u
+
+    def dense_samples(self, step: float) -> np.ndarray:
+        """Configurations (S, n) [rad] along the spline, no joint moving more than ``step`` between two.
+
+        On a span, dq/du is a quadratic B-spline of its three control-point differences (weights
+        summing to one), so a joint moves at most ``max |P_{k+1} - P_k|`` per unit of u there.
+        """
+        P, N = self.P, self.N
+        dP = np.abs(np.diff(P, axis=0)).max(axis=1)  # (N+2,)
+        rate = np.maximum(np.maximum(dP[:-2], dP[1:-1]), dP[2:])  # (N,)
+        counts = np.maximum(1, np.ceil(rate / step).astype(int))
+        spans = np.append(np.repeat(np.arange(N), counts), N - 1)
+        u = np.append(np.concatenate([np.arange(c) / c for c in counts]), 1.0)
+        return self.positions(spans, u)
 
     def positions(self, spans: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Configurations (S, n) [rad] at the samples."""
@@ -414,7 +430,7 @@ class _Programme:
 
     def _limit_pattern(self) -> None:
         """The fixed sparsity of the limit rows (CSR), and which entries hold ``-alpha_j`` (the h column)."""
-        n, F = self.n, self.F
+        n = self.n
         rows, cols, vals, hcol_joint, rhs_c, order_of = [], [], [], [], [], []
         base = 0
         for order in (1, 2, 3):
@@ -441,7 +457,6 @@ class _Programme:
         self._lim_vals = np.concatenate(vals)[order]
         hj = np.concatenate(hcol_joint)[order]
         self._lim_h = np.flatnonzero(hj >= 0)  # entries in the h column
-        self._lim_h_code = None
         self._lim_indptr = np.zeros(base + 1, dtype=np.int64)
         np.cumsum(np.bincount(self._lim_rows, minlength=base), out=self._lim_indptr[1:])
         self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
@@ -731,13 +746,13 @@ def optimise(
     margin = float(checker.margin) if checker is not None else 0.0
     candidates: set[int] = set()
     trust = TRUST_REGION
-    best: tuple[float, np.ndarray, float] | None = None  # (duration, P, h) of the fastest free iterate
+    frees: list[tuple[float, np.ndarray, float]] = []  # (duration, P, h) of the free iterates
     stats: dict[str, Any] = {"spans": N, "seed_duration": T_seed, "iterations": 0, "qp_failures": 0}
     step = SAMPLE_STEP
     col = _collision_rows(SplineIterate(P, h, robot), checker, wide, candidates, margin, step)
     free = col.min_clearance >= margin and all(con.holds(SplineIterate(P, h, robot)) for con in constraints)
     if free:
-        best = (N * h, P.copy(), h)
+        frees.append((N * h, P.copy(), h))
     cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
     for _ in range(MAX_ITERATIONS):
         stats["iterations"] += 1
@@ -762,8 +777,8 @@ def optimise(
             # accepted: a free iterate, or any while none has been free yet
             P, h, col, free = P_new, h_new, col_new, free_new
             cuts = []
-            if free and (best is None or T_new < best[0]):
-                best = (T_new, P.copy(), h)
+            if free:
+                frees.append((T_new, P.copy(), h))
             if free and T - T_new < TOLERANCE * T:
                 break
             trust = min(TRUST_REGION, 1.5 * trust)
@@ -775,9 +790,39 @@ def optimise(
             trust *= 0.5
             if trust < MIN_TRUST_REGION:
                 break
-    if best is None:
+    if not frees:
         raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations", stats)
-    _, P, h = best
+    # the fastest free iterate; where it fails validation (a collision between the samples), the
+    # next fastest ones (at most VALIDATION_TRIES in all)
+    frees.sort(key=lambda f: f[0])
+    error: OptimiserError | None = None
+    for k, (_, P, h) in enumerate(frees[:VALIDATION_TRIES]):
+        if k:
+            stats["validation_retries"] = k
+        try:
+            traj = _validated(P, h, seed, limits, checker, lower, upper, stats)
+        except OptimiserError as exc:
+            error = error or exc
+            continue
+        break
+    else:
+        assert error is not None
+        raise error
+    for con in constraints:
+        if isinstance(con, StraightToolLine):
+            dev = con.deviation(robot, traj)
+            if dev > con.tolerance:
+                raise OptimiserError(f"the tool leaves its straight line by {dev * 1e3:.3f} mm", stats)
+        else:
+            msg = con.satisfied(traj)
+            if msg:
+                raise OptimiserError(msg, stats)
+    return traj
+
+
+def _validated(P: np.ndarray, h: float, seed: Trajectory, limits: Limits, checker: Any, lower: np.ndarray,
+               upper: np.ndarray, stats: dict[str, Any]) -> Trajectory:  # fmt: skip
+    """The iterate's trajectory, its time scaled to the limits and the torques, validated (or OptimiserError)."""
     h = max(h, _exact_time_scale(P, h, limits) * (1.0 + 1e-12))
     traj = _to_trajectory(P, h, seed, stats)
     dyn = getattr(limits, "dynamics", None)
@@ -797,16 +842,14 @@ def optimise(
         traj = _to_trajectory(P, h, seed, stats)
         report = validate(traj, checker, _bounded(limits, lower, upper))
     if not report.ok:
-        raise OptimiserError(f"the best iterate fails validation: {report.violations[0]}", stats)
-    for con in constraints:
-        if isinstance(con, StraightToolLine):
-            dev = con.deviation(robot, traj)
-            if dev > con.tolerance:
-                raise OptimiserError(f"the tool leaves its straight line by {dev * 1e3:.3f} mm", stats)
-        else:
-            msg = con.satisfied(traj)
-            if msg:
-                raise OptimiserError(msg, stats)
+        raise OptimiserError(f"the iterate fails validation: {report.violations[0]}", stats)
+    if checker is not None:
+        # validate() samples every COLLISION_STEP of joint motion: a graze thinner than that can
+        # pass between its samples; the spline is checked again at half that spacing
+        Q = SplineIterate(P, h, checker.robot).dense_samples(0.5 * COLLISION_STEP)
+        hit = np.flatnonzero(~checker.are_free(Q))
+        if hit.size:
+            raise OptimiserError(f"the iterate collides between the validation's samples at q = {Q[hit[0]]}", stats)
     return traj
 
 
