@@ -466,7 +466,7 @@ def _clear_shadows(run: _Run, towers: list[np.ndarray]) -> None:
         if not shadowed:
             return
         d = min(shadowed, key=lambda d: float(np.hypot(*d.position[:2])))
-        slot = next((s for s in _slots_by_reach() if _free(s, dets)), None)
+        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
         if slot is None:
             run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to clear {d.name} to"))
             return
