@@ -112,23 +112,33 @@ def held_world(robot, extra=(), z=0.05, size=LARGE_BLOCK, xy=P):
     return w
 
 
+def _corners_z(world, name):
+    """Heights [m] of the eight corners of block ``name`` as the world holds it (its pose and size)."""
+    T, h = world.block_pose(name), world.block_size(name) / 2
+    corners = np.array([[x, y, z, 1.0] for x in (-h, h) for y in (-h, h) for z in (-h, h)])
+    return (T @ corners.T)[2]
+
+
 def test_release_settles_on_the_board(robot):
-    """Released above the board, a block falls onto it, upright, under where it was held."""
+    """Released above the board, a block ends resting on it: upright, touching, not sunk in, under where it was held."""
     w = held_world(robot, z=0.03)
     x, y = w.block_pose("h")[:2, 3]
     s = w.release()
-    assert s.support == "board" and not s.tipped
-    np.testing.assert_allclose(s.position, (x, y, LARGE_BLOCK / 2), atol=1e-9)
-    assert s.drop == pytest.approx(0.03 - LARGE_BLOCK / 2, abs=1e-9)
+    assert s.support == "board" and not s.tipped and w.held is None
+    z = _corners_z(w, "h")
+    assert abs(z.min()) < 1e-9  # its lowest corner on the board's surface (z = 0), not above or below it
+    assert np.sort(z)[:4] == pytest.approx([z.min()] * 4, abs=1e-9)  # four corners down: upright
+    np.testing.assert_allclose(w.block_pose("h")[:2, 3], (x, y), atol=1e-9)
 
 
 def test_release_settles_on_the_block_below(robot):
-    """Released over another block, a block comes to rest on its top face."""
+    """Released over another block, a block ends resting on that block's top face, upright."""
     base = Block("base", (P[0] + 0.1, P[1], LARGE_BLOCK / 2))
     w = held_world(robot, (base,), z=0.06, xy=(P[0] + 0.1 + 0.005, P[1]))
     s = w.release()
     assert s.support == "base" and not s.tipped
-    assert s.position[2] == pytest.approx(base.top + LARGE_BLOCK / 2)
+    z, top = _corners_z(w, "h"), _corners_z(w, "base").max()
+    assert abs(z.min() - top) < 1e-9 and np.sort(z)[:4] == pytest.approx([top] * 4, abs=1e-9)
 
 
 def test_overhanging_block_tips_onto_the_board(robot):
