@@ -36,7 +36,7 @@ friction loss       0.02 N m     0.01 N m     [estimate]: the gearbox's Coulomb 
 
 The stiffness is the least certain figure: with it a MuJoCo arm sags by centimetres under gravity, more
 than a lab's arm is seen to. It is a parameter to state, not a fact; everything that depends on it takes
-the table (or a changed copy of it, :func:`arm_servos` with ``scale``) rather than a constant.
+the table (or a changed copy of it, :func:`arm_servos` with ``stiffness_scale``) rather than a constant.
 
 A joint driven by ``count`` servos in parallel (the shoulder's two) adds their torque, stiffness,
 damping, armature and friction.
@@ -45,7 +45,7 @@ damping, armature and friction.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -246,7 +246,3 @@ def stiffnesses(*, stiffness_scale: float = 1.0) -> np.ndarray:
     """The arm joints' position-loop stiffnesses (5,) [N m/rad], in joint order (estimates)."""
     return np.array([s.stiffness for s in arm_servos(stiffness_scale=stiffness_scale)])
 
-
-def scaled(servo: JointServo, **changes: float) -> JointServo:
-    """A copy of ``servo`` with some fields replaced (e.g. ``torque_limit=...``), for what-if models."""
-    return replace(servo, **changes)
