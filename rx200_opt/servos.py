@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -229,7 +230,22 @@ def joint_servo(joint: str, *, stiffness_scale: float = 1.0) -> JointServo:
 
 def arm_servos(*, stiffness_scale: float = 1.0) -> tuple[JointServo, ...]:
     """The drives of the five arm joints, in the URDF's joint order."""
+    if stiffness_scale == 1.0 and not isinstance(stiffness_scale, bool):
+        return _table_arm_servos()
     return tuple(joint_servo(j, stiffness_scale=stiffness_scale) for j in ARM_JOINTS)
+
+
+@lru_cache(maxsize=1)
+def _table_arm_servos() -> tuple[JointServo, ...]:
+    # The table's drives, built once: the servo streaming asks for them at every control sample.
+    return tuple(joint_servo(j) for j in ARM_JOINTS)
+
+
+@lru_cache(maxsize=1)
+def _table_array(field: str) -> np.ndarray:
+    out = np.array([getattr(s, field) for s in _table_arm_servos()])
+    out.flags.writeable = False
+    return out
 
 
 def gripper_servo() -> JointServo:
@@ -239,10 +255,12 @@ def gripper_servo() -> JointServo:
 
 def torque_limits() -> np.ndarray:
     """The arm joints' torque limits (5,) [N m], in joint order: the stall torques at 12 V."""
-    return np.array([s.torque_limit for s in arm_servos()])
+    return _table_array("torque_limit").copy()
 
 
 def stiffnesses(*, stiffness_scale: float = 1.0) -> np.ndarray:
     """The arm joints' position-loop stiffnesses (5,) [N m/rad], in joint order (estimates)."""
+    if stiffness_scale == 1.0 and not isinstance(stiffness_scale, bool):
+        return _table_array("stiffness").copy()
     return np.array([s.stiffness for s in arm_servos(stiffness_scale=stiffness_scale)])
 
