@@ -263,4 +263,3 @@ def stiffnesses(*, stiffness_scale: float = 1.0) -> np.ndarray:
     if stiffness_scale == 1.0 and not isinstance(stiffness_scale, bool):
         return _table_array("stiffness").copy()
     return np.array([s.stiffness for s in arm_servos(stiffness_scale=stiffness_scale)])
-

@@ -27,8 +27,8 @@ def robot():
     return Robot()
 
 
-def mujoco_world(robot, blocks, q=None):
-    return MujocoWorld(CollisionChecker(robot, Scene(list(blocks))), q=q)
+def mujoco_world(robot, blocks, q=None, params=DEFAULT_PARAMETERS):
+    return MujocoWorld(CollisionChecker(robot, Scene(list(blocks))), q=q, params=params)
 
 
 def test_model_comes_from_the_urdf(robot):
@@ -56,15 +56,24 @@ def test_block_dropped_from_1cm_comes_to_rest_upright(robot):
     assert np.linalg.norm(T[:2, 3] - (0.1, 0.3)) < 1e-3
 
 
-def test_tower_of_five_stands_for_ten_seconds(robot):
-    """Five large blocks stacked stand for 10 s of simulated time: none moves more than a millimetre."""
+@pytest.mark.parametrize("sleep", [0.0, DEFAULT_PARAMETERS.sleep_tolerance], ids=["every-step", "sleeping"])
+def test_tower_of_five_stands_for_ten_seconds(robot, sleep):
+    """Five large blocks stacked stand for 10 s of simulated time: none moves more than a millimetre.
+
+    With every block stepped all the time (the physics itself), and with MuJoCo's sleeping as the
+    tasks run it, where the resting tower must fall asleep (what makes task 5 fast) in the same place.
+    """
     blocks = [Block(f"b{i}", (0.0, 0.25, LARGE_BLOCK * (i + 0.5)), yaw=0.0) for i in range(5)]
-    w = mujoco_world(robot, blocks)
+    w = mujoco_world(robot, blocks, params=DEFAULT_PARAMETERS.with_(sleep_tolerance=sleep))
     before = {b.name: b.T[:3, 3].copy() for b in w.block_states()}
     w._step(int(10.0 / w.model.opt.timestep))
     for b in w.block_states():
         assert np.linalg.norm(b.T[:3, 3] - before[b.name]) < 1e-3
         assert yaw_and_tilt(b.T[:3, :3])[1] < math.radians(1.0)
+    arm = w.model.body_treeid[w.model.body("shoulder_link").id]
+    asleep = [t for t in range(w.model.ntree) if w.data.tree_asleep[t] >= 0]
+    assert arm not in asleep  # the arm is streamed commands: it never sleeps
+    assert (len(asleep) > 0) == (sleep > 0)
 
 
 def test_camera_sees_only_the_top_of_a_stack(robot):

@@ -61,6 +61,15 @@ def _urdf_for_mujoco(urdf_text: str) -> str:
     return head + sep + rest[:close] + tag + rest[close:]
 
 
+def _never_sleep(body, moving: bool = False) -> None:
+    # MuJoCo's sleep policy belongs to a kinematic tree's movable root body
+    for child in body.bodies:
+        root = not moving and len(child.joints) > 0
+        if root:
+            child.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+        _never_sleep(child, moving or root)
+
+
 def build_spec(robot: Robot, scene: Scene, params: SimParameters) -> mujoco.MjSpec:
     """The MuJoCo specification of the arm (from ``robot.urdf_text``), the board and ``scene``'s blocks.
 
@@ -79,7 +88,11 @@ def build_spec(robot: Robot, scene: Scene, params: SimParameters) -> mujoco.MjSp
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.impratio = params.impratio
     opt.noslip_iterations = params.noslip_iterations
+    if params.sleep_tolerance > 0.0:
+        opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        opt.sleep_tolerance = params.sleep_tolerance
 
+    _never_sleep(spec.worldbody)  # the arm (the blocks come later): it is streamed commands all the time
     for g in spec.geoms:
         g.contype, g.conaffinity = ARM, ENV
     for link in ("left_finger_link", "right_finger_link"):

@@ -37,6 +37,14 @@ guard threshold        200 current units     the report's place rule: the elbow'
                                              above its value at the descent's start; 200 x 2.69 mA x
                                              (4.1 N m / 2.3 A) = 0.96 N m on the elbow
 at rest                1 mm/s, 0.02 rad/s    every block slower than this counts as at rest
+sleep tolerance        0.1 mm/s              MuJoCo's sleeping: a block (or stack) whose every point moves
+                                             slower than this for a while stops being stepped until something
+                                             touches it; 10x under MuJoCo 4's default (1 mm/s) and under the
+                                             at-rest speed, so a tower that starts to lean is still stepped
+                                             (a leaning tower speeds up; frozen creep is the soft contacts'
+                                             artefact that no-slip removes too). The arm never sleeps.
+                                             15 resting blocks made task 5 step at 10x real time, 26x with
+                                             it. 0 turns it off
 ====================== ===================== ================================================================
 """
 
@@ -78,6 +86,8 @@ class SimParameters:
             instead of the wanted one.
         stiffness_scale: Factor on the servos' stiffness in the simulated arm (a world whose servos
             differ from the model the compensation uses).
+        sleep_tolerance: Speed under which MuJoCo lets resting blocks sleep [m/s]; 0 keeps every
+            block stepped.
     """
 
     timestep: float = 0.002
@@ -99,12 +109,14 @@ class SimParameters:
     settle_limit: float = 3.0
     compensation: bool = True
     stiffness_scale: float = 1.0
+    sleep_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
         for name in ("timestep", "control_rate", "impratio", "block_density", "grip_force", "finger_stiffness",
                      "finger_damping", "guard_units", "rest_speed", "rest_spin", "settle_limit",
                      "stiffness_scale"):  # fmt: skip
             as_scalar(getattr(self, name), name, positive=True)
+        as_scalar(self.sleep_tolerance, "sleep_tolerance", nonnegative=True)
         if self.timestep > 0.002:
             raise InputError(f"timestep must be at most 0.002 s (physics at 2 ms or finer), got {self.timestep!r}")
         if self.control_rate < 1.0:
