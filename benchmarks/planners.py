@@ -3,13 +3,13 @@
     rx200-opt bench planners [--runs N] [--time-limit T] [--executor local|dask] [--workers N] [--resume]
 
 Runs the sweep ``benchmarks/sweeps/planners.toml`` (every planner on the tuned and the held-out
-problem sets, 10 runs each, 1 s; rx200_opt.bench) and adds the like-for-like comparison:
+problem sets, 10 runs each, a budget of collision checks; rx200_opt.bench) and adds the like-for-like comparison:
 
 - time: the project's RRT-Connect over OMPL's RRTConnect (both through the same batched motion
   check, and OMPL through its own per-state validator), as a ratio of medians and as the median of
   per-problem ratios, each with a bootstrap 95 % interval; the cost per collision check on each side;
 - length: the project's smoothed paths over the best OMPL anytime planner's simplified ones (RRT*,
-  BIT*, PRM given the whole second), per problem, raw lengths beside.
+  BIT*, PRM given the whole check budget), per problem, raw lengths beside.
 
 Writes benchmarks/results/planners.md, planners_time.png and planners_length.png, and the sweep's
 files under benchmarks/results/planners/ (OMPL logs, sweep.db, records.json, results.md).
@@ -29,9 +29,9 @@ import numpy as np
 from rx200_opt.bench import run_sweep
 from rx200_opt.bench.ompl_log import cpu_info
 from rx200_opt.bench.problems import SPLITS, write_atomic
-from rx200_opt.bench.report import tables
+from rx200_opt.bench.report import nondeterministic, tables
 from rx200_opt.bench.stats import fmt_ci, median_ci, ratio_ci
-from rx200_opt.bench.sweep import config_name, from_dict
+from rx200_opt.bench.sweep import REFERENCE_CHECK_COST, config_name, from_dict
 
 HERE = pathlib.Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -42,7 +42,9 @@ ANYTIME = ("ompl:RRTstar", "ompl:BITstar", "ompl:PRM")
 
 
 def times(recs, time_limit):
-    return [r["plan_time"] if r["solved"] else time_limit for r in recs]
+    """Planning times [s]; a failure counts at its time to the end of its check budget (records without a
+    check budget, from before budgets, at the wall-clock limit)."""
+    return [r["plan_time"] if r["solved"] or r.get("max_checks") else time_limit for r in recs]
 
 
 def med(x) -> float:
@@ -69,10 +71,14 @@ def time_lines(recs, tl, mine, theirs, name) -> list[str]:
     ratios = [pa[p] / pb[p] for p in sorted(pa) if p in pb and pb[p] > 0]
     pm, plo, phi = median_ci(ratios)
     ma, mb = median_ci(times(a, tl)), median_ci(times(b, tl))
+    ca, cb = [x["plan_checks"] for x in a], [x["plan_checks"] for x in b]
+    cr, clo, chi = ratio_ci(ca, cb)
     return [
         f"- Planning time, `{mine}` / `{theirs}` ({name}): medians {fmt_ci(*ma, scale=1e3, digits=1)} ms and "
         f"{fmt_ci(*mb, scale=1e3, digits=1)} ms, ratio of medians **{fmt_ci(r, lo, hi)}**; median of the "
-        f"{len(ratios)} per-problem ratios {fmt_ci(pm, plo, phi)}, worst {max(ratios, default=math.nan):.2f}."
+        f"{len(ratios)} per-problem ratios {fmt_ci(pm, plo, phi)}, worst {max(ratios, default=math.nan):.2f}. "
+        f"Collision checks to the first path (the machine-independent figure): medians {med(ca):.0f} and "
+        f"{med(cb):.0f}, ratio {fmt_ci(cr, clo, chi)}."
     ]
 
 
@@ -157,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rx200-opt bench planners", description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweep", type=pathlib.Path, default=SWEEP, help="the sweep file (default: %(default)s)")
     parser.add_argument("--runs", type=int, default=None, help="runs per planner and problem (default: the file's, 10)")
-    parser.add_argument("--time-limit", type=float, default=None, help="planning budget [s] (default: the file's, 1)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="planning budget [s at the reference cost per check] (default: the file's)")  # fmt: skip
     parser.add_argument("--executor", choices=("local", "dask"), default="local")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--scheduler", default=None)
@@ -181,7 +188,9 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"`rx200-opt bench planners` (sweep `{sw.path}`): {len(sw.problems)} problems "
         f"({sum(p.split == 'tuned' for p in sw.problems)} tuned, {sum(p.split == 'held_out' for p in sw.problems)} "
-        f"held-out) x {len(configs)} planner configurations x {sw.runs} runs, time limit {tl} s; "
+        f"held-out) x {len(configs)} planner configurations x {sw.runs} runs; budget {sw.max_checks} collision checks "
+        f"per planning call (`time_limit = {tl}` s at the reference {1e6 * REFERENCE_CHECK_COST:g} us per check; "
+        f"the wall-clock cap, {sw.cap_for(sw.max_checks):g} s, is only a safety net); "
         f"{res['elapsed']:.0f} s of this invocation ({res['ran']} cells run, {res['skipped']} resumed) on "
         f"{args.workers} {args.executor} worker(s), {cpu_info()}, {os.cpu_count()} cores shared with other jobs "
         f"(load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end). Every motion is checked every "
@@ -193,6 +202,13 @@ def main(argv: list[str] | None = None) -> int:
         "Tuned problems: the nine scenes the project's planners were developed and tuned on. Held-out: "
         "seeded clutter at levels 1-4 (seed 100) and the motions tasks 1-5 asked for in a run of seed 100 "
         "(some while carrying a block), which no tuning has seen. Brackets: bootstrap 95 % intervals.",
+        "",
+        "The budget is the same number of collision checks for every planner: the project's planners and OMPL's "
+        "RRTConnect end on their own long before it; OMPL's anytime planners (RRT*, BIT*, PRM) spend all of it, "
+        "so their paths do not depend on the machine's speed or load (PRM's do: it times its own roadmap phases). "
+        "A budget in checks gives a planner with a higher cost per check (BIT*) more time than one second would.",
+        "",
+        *nondeterministic(records),
     ]
     straight = {p.name for p in sw.problems if straight_free(p)}
     for split in SPLITS:

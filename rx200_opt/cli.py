@@ -21,6 +21,7 @@ BENCHMARKS = (
     "blend_search",
     "tasks",
     "sweep_scaling",
+    "check_cost",
     "problem_sets",
     "fuzz",
     "dynamics",

@@ -28,6 +28,27 @@ range = [0.5]
 """
 
 
+#: Planners that do reach their budget: the report's RRT with no straight-line try through clutter
+#: (a budget too small for some cells), and OMPL's RRT* (anytime: it always spends the whole budget).
+BUDGETED = """
+[sweep]
+problems = ["clutter:2:3"]
+runs = 2
+max_checks = 4000
+wall_clock_cap = 60.0
+seed = 9
+[[planner]]
+name = "rrt"
+direct = false
+step_size = [0.1, 0.3]
+[[planner]]
+name = "ompl:RRTstar"
+[[planner]]
+name = "rrt_connect"
+max_checks = [400]
+"""
+
+
 def write(tmp_path, text, name="s.toml"):
     p = tmp_path / name
     p.write_text(text)
@@ -64,6 +85,51 @@ def test_local_and_dask_two_workers_identical(local_run, tmp_path):
     assert res["ran"] == len(local_run["records"])
     assert all(r["solved"] for r in res["records"])
     assert same(local_run["records"], res["records"])
+
+
+def test_cells_that_spend_their_budget_are_identical_on_every_executor_and_order(tmp_path):
+    """Cells ended by their check budget (failures and an anytime planner) give the same records in this
+    process, in reverse order, and on a 2-worker Dask LocalCluster; none depends on the wall clock."""
+    from rx200_opt.bench.runner import run_cell
+
+    path = write(tmp_path, BUDGETED)
+    local = run_sweep(path, out=tmp_path / "local", progress=False)["records"]
+    dask = run_sweep(path, executor="dask", workers=2, out=tmp_path / "dask", progress=False)["records"]
+    cells = sorted(load(path).cells(), key=lambda c: c.cell_id)
+    backwards = [run_cell(c) for c in cells[::-1]][::-1]
+    stops = [r["stopped_by"] for r in local]
+    assert all(r["deterministic"] for r in local) and "time" not in stops
+    by_label = {lab: {r["stopped_by"] for r in local if r["label"] == lab} for lab in ("rrt", "ompl:RRTstar")}
+    assert by_label["ompl:RRTstar"] == {"checks"} and "checks" in by_label["rrt"]
+    assert any(not r["solved"] for r in local) and any(r["solved"] for r in local)
+    assert {r["max_checks"] for r in local} == {4000, 400}
+    assert same(local, dask) and same(local, backwards)
+    text = (tmp_path / "local" / "results.md").read_text()
+    assert f"Non-deterministic cells: **0 of {len(local)}**" in text
+
+
+def test_wall_clock_cap_flags_the_cells_it_cuts(tmp_path):
+    """A wall-clock cap reached before the budget: those cells are flagged and counted in the tables."""
+    text = BUDGETED.replace("max_checks = 4000", "max_checks = 100000000").replace("= 60.0", "= 0.02").replace(
+        "runs = 2", "runs = 1")  # fmt: skip
+    res = run_sweep(write(tmp_path, text), out=tmp_path / "o", progress=False)
+    star = [r for r in res["records"] if r["label"] == "ompl:RRTstar"]
+    assert star and all(r["stopped_by"] == "time" and not r["deterministic"] for r in star)
+    n_bad = sum(not r["deterministic"] for r in res["records"])
+    text = (tmp_path / "o" / "results.md").read_text()
+    assert f"Non-deterministic cells: **{n_bad} of {len(res['records'])}**" in text
+
+
+def test_time_limit_becomes_a_check_budget_at_the_reference_cost(tmp_path):
+    """A sweep's time_limit is a check budget at the documented reference cost; the cap a multiple of it."""
+    from rx200_opt.bench.sweep import REFERENCE_CHECK_COST, WALL_CLOCK_FACTOR
+
+    cells = load(write(tmp_path, SMALL)).cells()
+    assert {c.budget for c in cells} == {round(10.0 / REFERENCE_CHECK_COST)}
+    assert {c.wall_clock_cap for c in cells} == {WALL_CLOCK_FACTOR * round(10.0 / REFERENCE_CHECK_COST) *
+                                                 REFERENCE_CHECK_COST}  # fmt: skip
+    other = load(write(tmp_path, SMALL.replace("time_limit = 10.0", "time_limit = 5.0"), "t.toml")).cells()
+    assert not {c.cell_id for c in cells} & {c.cell_id for c in other}
 
 
 def test_outputs_one_db_row_per_cell_with_parameter_columns(local_run):
@@ -114,6 +180,9 @@ def test_resume_runs_only_missing_cells(local_run, tmp_path):
         (SMALL.replace("[sweep]", "[sweeps]"), "unknown table 'sweeps'"),
         (SMALL.replace("runs = 2", "runs = = 2"), "malformed TOML"),
         (SMALL.replace("maxiter = [10, 50]", "maxiter = [10, -1]"), "'maxiter'"),
+        (SMALL.replace("seed = 5", "seed = 5\nmax_checks = 0"), r"max_checks must be an integer in \[1, "),
+        (SMALL.replace("seed = 5", "seed = 5\nwall_clock_cap = -1.0"), "wall_clock_cap must be a number of seconds"),
+        (SMALL.replace("maxiter = [10, 50]", "max_checks = [10, 0.5]"), "'max_checks'"),
     ],
 )
 def test_bad_sweep_files_name_the_key_and_write_nothing(tmp_path, text, match):

@@ -112,6 +112,52 @@ def test_same_seed_same_path(slit, planner):
     assert a.raw.shape != c.raw.shape or not np.array_equal(a.raw, c.raw)
 
 
+@pytest.mark.parametrize(
+    ("planner", "budget"), [("rrt", 3000), ("rrt_connect", 3000), ("ompl:RRTConnect", 3000), ("ompl:RRTstar", 3000)]
+)
+def test_check_budget_same_seed_same_result_and_spent_deterministically(robot, slit, planner, budget):
+    """With max_checks, a planner that runs out of budget stops after the same check for the same seed.
+
+    Through a door too small for the budget (or an anytime planner, which always spends it): the
+    same seed gives the same outcome and the same check count, another seed another count; the
+    stop is the budget's, never the clock's.
+    """
+    checker = slit if planner == "ompl:RRTstar" else BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, 0.3, 0.32)))
+
+    def outcome(seed):
+        try:
+            s = plan(checker, START, GOAL, planner=planner, seed=seed, max_checks=budget).stats
+        except NoPathError as exc:
+            s = exc.stats
+        return s
+
+    a, b, c = outcome(5), outcome(5), outcome(6)
+    assert a.stopped_by == "checks" and a.deterministic and a.max_checks == budget and a.time_limit == float("inf")
+    assert a.plan_checks >= budget
+    fields = ("solved", "plan_checks", "collision_checks", "nodes", "iterations", "smoothed_length", "waypoints")
+    assert repr([getattr(a, f) for f in fields]) == repr([getattr(b, f) for f in fields])
+    assert (a.plan_checks, a.collision_checks) != (c.plan_checks, c.collision_checks)
+
+
+def test_anytime_planner_on_a_check_budget_returns_the_same_path(slit):
+    """OMPL's RRT* spends its whole check budget and returns, for one seed, the same improved path each time."""
+    a = plan(slit, START, GOAL, planner="ompl:RRTstar", seed=3, max_checks=4000, simplify=True)
+    b = plan(slit, START, GOAL, planner="ompl:RRTstar", seed=3, max_checks=4000, simplify=True)
+    assert a.stats.stopped_by == "checks" and a.stats.deterministic
+    assert np.array_equal(a.raw, b.raw) and np.array_equal(a.waypoints, b.waypoints)
+    # a larger budget is the same run continued: never a longer raw path
+    c = plan(slit, START, GOAL, planner="ompl:RRTstar", seed=3, max_checks=12000, simplify=True)
+    assert path_length(c.raw) <= path_length(a.raw) + 1e-9
+
+
+def test_wall_clock_limit_is_reported_as_not_deterministic(slit):
+    """time_limit alone is a wall-clock limit: an anytime planner runs to it and its result is flagged."""
+    path = plan(slit, START, GOAL, planner="ompl:RRTstar", time_limit=0.05, seed=1)
+    assert path.stats.stopped_by == "time" and not path.stats.deterministic and path.stats.max_checks is None
+    quick = plan(slit, START, GOAL, planner="rrt_connect", time_limit=5.0, seed=1)
+    assert quick.stats.stopped_by == "planner" and quick.stats.deterministic
+
+
 def test_goal_set_reaches_one_of_them(robot):
     """With several goal configurations the path ends on one of them, a free one."""
     checker = BoxChecker(robot, wall(robot, 0, -0.2, 0.2, gap=(1, 0.3, 0.7)))
@@ -164,6 +210,10 @@ def test_start_in_collision_names_pair(slit):
         ({"planner": "nope"}, "unknown planner 'nope'"),
         ({"planner": "ompl:Nope"}, "not in the installed OMPL"),
         ({"time_limit": 0.0}, r"time_limit must be a finite number > 0 \[s\], got 0.0"),
+        ({"max_checks": 0}, r"max_checks must be >= 1 collision check, got 0; pass None"),
+        ({"max_checks": 2.5}, r"max_checks must be a whole number of collision checks >= 1, got 2.5"),
+        ({"max_checks": "many"}, r"max_checks must be a whole number .* got 'many'"),
+        ({"max_checks": 2**40}, r"max_checks must be <= 2147483647 collision checks, got 1099511627776"),
         ({"seed": -1}, "seed must be"),
         ({"stepp": 0.1}, "no option stepp"),
     ],
@@ -376,6 +426,9 @@ def test_ompl_prm_answers_several_goals_itself(robot):
         path = plan(door, START, goals, planner=f"ompl:{name}", time_limit=0.3, seed=3, smooth=False)
         assert np.min(np.linalg.norm(goals - path.goal, axis=1)) == 0.0
         assert door.are_free(path_samples(path.waypoints, FINE)).all()
+        # PRM times its own roadmap phases: even on a check budget its result is flagged
+        budgeted = plan(door, START, goals, planner=f"ompl:{name}", max_checks=40000, seed=3, smooth=False)
+        assert not budgeted.stats.deterministic and budgeted.stats.stopped_by == "checks"
 
 
 def test_recording_keeps_each_query_and_its_world(towers, robot):

@@ -2,8 +2,14 @@
 
 Each executor takes cells and yields ``(cell, record)`` as cells finish, in any order; the sweep
 writes each record as it arrives (so ``--resume`` can skip it) and sorts them afterwards. Because a
-cell's seed comes from its content (:func:`rx200_opt.bench.sweep.derive_seed`), the records do not
-depend on the executor, the number of workers or the order.
+cell's seed comes from its content (:func:`rx200_opt.bench.sweep.derive_seed`) and its budget is a
+number of collision checks, the records do not depend on the executor, the number of workers or the
+order.
+
+Several workers get the cells in chunks of consecutive cells (:func:`chunks`): a sweep's cells take
+tens of milliseconds each, and one task per cell made the scheduling, the transfers and the
+bookkeeping in the sweep's own process (which shares the cores with the workers) a visible part of
+the run; chunks small enough that every worker gets many keep the tail short.
 
 - ``local``: one worker runs the cells in this process; N workers are N processes of the standard
   library's :class:`concurrent.futures.ProcessPoolExecutor` (spawned, one thread each).
@@ -21,7 +27,7 @@ import multiprocessing
 import os
 from collections.abc import Iterator
 
-from rx200_opt.bench.runner import run_cell
+from rx200_opt.bench.runner import run_cell, run_cells
 from rx200_opt.bench.sweep import Cell
 from rx200_opt.errors import BenchmarkError
 
@@ -29,6 +35,19 @@ EXECUTORS = ("local", "dask")
 
 #: Seconds to wait for a Dask scheduler before calling it unreachable.
 CONNECT_TIMEOUT = 10.0
+
+#: Largest number of cells in one task, and the least number of tasks per worker.
+MAX_CHUNK, MIN_TASKS_PER_WORKER = 8, 16
+
+
+def chunks(cells: list[Cell], workers: int) -> list[list[Cell]]:
+    """``cells`` in order, cut into tasks of consecutive cells.
+
+    At most MAX_CHUNK cells a task, and at least MIN_TASKS_PER_WORKER tasks per worker where there are
+    enough cells.
+    """
+    size = max(1, min(MAX_CHUNK, len(cells) // (MIN_TASKS_PER_WORKER * max(1, workers))))
+    return [cells[i : i + size] for i in range(0, len(cells), size)]
 
 
 def _single_thread_env() -> None:
@@ -63,10 +82,10 @@ class LocalExecutor:
         _single_thread_env()
         ctx = multiprocessing.get_context("spawn")
         with concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=ctx) as pool:
-            futures = {pool.submit(run_cell, c): c for c in cells}
+            futures = {pool.submit(run_cells, chunk): chunk for chunk in chunks(cells, self.workers)}
             try:
                 for fut in concurrent.futures.as_completed(futures):
-                    yield futures[fut], fut.result()
+                    yield from zip(futures[fut], fut.result(), strict=True)
             finally:
                 for fut in futures:
                     fut.cancel()
@@ -130,11 +149,13 @@ class DaskExecutor:
         """Run ``cells`` on the cluster; yield each with its record as it finishes."""
         from distributed import as_completed
 
-        futures = self.client.map(run_cell, cells, pure=False)
-        by_key = {f.key: c for f, c in zip(futures, cells, strict=True)}
+        workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        parts = chunks(cells, workers)
+        futures = self.client.map(run_cells, parts, pure=False)
+        by_key = {f.key: part for f, part in zip(futures, parts, strict=True)}
         try:
             for fut in as_completed(futures):
-                yield by_key[fut.key], fut.result()
+                yield from zip(by_key[fut.key], fut.result(), strict=True)
         finally:
             self.client.cancel(futures)
 

@@ -22,9 +22,13 @@ def _med(x) -> float:
 
 
 def config_row(config: str, recs: list[dict], time_limit: float) -> str:
-    """One table row: success, median planning time (failures at the time limit) and lengths with CIs."""
+    """One table row: success, median planning time (failures: to the end of their budget), lengths with CIs.
+
+    ``time_limit`` [s] stands in for the planning time of records without a check budget (older records,
+    whose failures ran to their wall-clock limit).
+    """
     ok = [r for r in recs if r["solved"]]
-    times = [r["plan_time"] if r["solved"] else time_limit for r in recs]
+    times = [r["plan_time"] if r["solved"] or r.get("max_checks") else time_limit for r in recs]
     checks = sum(r["plan_checks"] for r in recs)
     cost = 1e6 * sum(r["plan_check_time"] for r in recs) / checks if checks else math.nan
     return (
@@ -33,6 +37,23 @@ def config_row(config: str, recs: list[dict], time_limit: float) -> str:
         f"{_med([r['raw_length'] for r in ok]):.2f} | {_med([r['waypoints'] for r in ok]):.0f} | "
         f"{_med([r['raw_waypoints'] for r in ok]):.0f} | {_med([r['plan_checks'] for r in recs]):.0f} | {cost:.2f} |"
     )
+
+
+def nondeterministic(records: list[dict]) -> list[str]:
+    """Lines saying how many records the seed alone did not decide (wall-clock cap, or a self-timed planner)."""
+    bad = [r for r in records if not r.get("deterministic", False)]
+    capped = [r for r in bad if r.get("stopped_by") == "time"]
+    lines = [
+        f"Non-deterministic cells: **{len(bad)} of {len(records)}** ({len(capped)} cut short by the wall-clock cap, "
+        f"{len(bad) - len(capped)} of planners that time their own phases, OMPL's PRM family); every other cell "
+        "ended by its planner or its check budget, so its result is the same on any machine and executor."
+    ]
+    if bad:
+        per = {}
+        for r in bad:
+            per[r["config"]] = per.get(r["config"], 0) + 1
+        lines.append("By configuration: " + ", ".join(f"`{c}` {n}" for c, n in sorted(per.items())) + ".")
+    return lines
 
 
 def tables(records: list[dict], configs: list[str], time_limit: float) -> list[str]:
@@ -76,7 +97,8 @@ def parameter_plots(records: list[dict], swept: dict[str, list[str]], out: Path,
                 sub = [r for r in recs if group_key is None or r["params"].get(group_key) == g]
                 rows = [[r for r in sub if r["params"][key] == v] for v in values]
                 succ = [100.0 * np.mean([r["solved"] for r in rr]) if rr else math.nan for rr in rows]
-                tm = [1e3 * _med([r["plan_time"] if r["solved"] else time_limit for r in rr]) for rr in rows]
+                tm = [1e3 * _med([r["plan_time"] if r["solved"] or r.get("max_checks") else time_limit for r in rr])
+                      for rr in rows]  # fmt: skip
                 ln = [_med([r["length"] for r in rr if r["solved"]]) for rr in rows]
                 wp = [_med([r["waypoints"] for r in rr if r["solved"]]) for rr in rows]
                 name = "all" if g is None else f"{group_key}={g}"
@@ -94,7 +116,8 @@ def parameter_plots(records: list[dict], swept: dict[str, list[str]], out: Path,
             if group_key:
                 axes[0].legend(fontsize=8)
             fig.suptitle(f"{label}: {key}", fontsize=11)
-            fig.tight_layout()
+            # Fixed margins: tight_layout measured every label and took half the plotting time.
+            fig.subplots_adjust(left=0.045, right=0.99, bottom=0.15, top=0.84, wspace=0.28)
             path = out / f"{label.replace(':', '_')}_{key}.png"
             tmp = path.with_name(f".{path.name}.tmp.png")
             fig.savefig(tmp, dpi=100)

@@ -31,7 +31,7 @@ from rx200_opt.bench import sweep as sweep_mod
 from rx200_opt.bench.executors import make_executor
 from rx200_opt.bench.ompl_log import cpu_info, experiment_log, safe_name, write_database
 from rx200_opt.bench.problems import write_atomic
-from rx200_opt.bench.report import parameter_plots, tables
+from rx200_opt.bench.report import nondeterministic, parameter_plots, tables
 from rx200_opt.errors import BenchmarkError
 
 
@@ -158,11 +158,14 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         sw.description,
         "",
         f"`rx200-opt bench sweep {sw.path}`: {len(records)} cells ({len(configs)} configurations x "
-        f"{len(sw.problems)} problems x {sw.runs} runs), time limit {sw.time_limit} s, seed {sw.seed}; "
+        f"{len(sw.problems)} problems x {sw.runs} runs), seed {sw.seed}; budget {_budgets(records)} collision "
+        f"checks per planning call ({_budget_origin(sw)}), wall-clock cap {_caps(records)} s as a safety net; "
         f"{elapsed:.0f} s on {where}, {started.strftime('%Y-%m-%d %H:%M')} UTC, {cpu_info()} "
         f"({socket.gethostname()}, {os.cpu_count()} cores, load average {load[0]:.2f} at the end).",
         "",
-        "Planning time is the planner's time to its first path (failures count at the time limit); "
+        *nondeterministic(records),
+        "",
+        "Planning time is the planner's time to its first path (failures: to the end of their budget); "
         "lengths and waypoints are medians over solved runs, of the returned path (the project's "
         "smoothing, or OMPL's simplifier for OMPL's planners) and of the planner's raw path. Brackets: "
         "bootstrap 95 % intervals of the median. Check cost: time inside the collision checker per "
@@ -174,6 +177,23 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         "SQLite database for Planner Arena).",
     ]
     write_atomic(out / "results.md", "\n".join(lines) + "\n")
+
+
+def _budgets(records: list[dict]) -> str:
+    values = sorted({r.get("max_checks") for r in records if r.get("max_checks")})
+    return ", ".join(str(v) for v in values) or "no"
+
+
+def _caps(records: list[dict]) -> str:
+    values = sorted({r.get("wall_clock_cap") for r in records if r.get("wall_clock_cap")})
+    return ", ".join(f"{v:g}" for v in values) or "none"
+
+
+def _budget_origin(sw) -> str:
+    if sw.max_checks == sweep_mod.checks_for(sw.time_limit):
+        return (f"time_limit {sw.time_limit} s at the reference {1e6 * sweep_mod.REFERENCE_CHECK_COST:g} us per "
+                "check")  # fmt: skip
+    return "the file's max_checks"
 
 
 def main(args) -> int:

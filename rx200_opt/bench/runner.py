@@ -14,9 +14,11 @@ from rx200_opt.bench.problems import checker_for
 from rx200_opt.bench.sweep import Cell
 from rx200_opt.errors import NoPathError, PlanningError
 
-#: Record fields that depend only on the cell (not on the machine's speed) when the planner ends
-#: before its time limit: the executors' results are compared on these.
-DETERMINISTIC = ("solved", "raw_length", "length", "raw_waypoints", "waypoints", "plan_checks", "checks", "nodes")
+#: Record fields that depend only on the cell, not on the machine's speed or load, in every record with
+#: ``"deterministic": true`` (the budget is a number of checks): the executors' results are compared on these.
+DETERMINISTIC = (
+    "solved", "raw_length", "length", "raw_waypoints", "waypoints", "plan_checks", "checks", "nodes", "stopped_by",
+)  # fmt: skip
 
 
 def run_cell(cell: Cell) -> dict:
@@ -34,18 +36,24 @@ def run_cell(cell: Cell) -> dict:
         "run": cell.run,
         "seed": cell.seed,
         "time_limit": cell.time_limit,
+        "max_checks": cell.budget,
+        "wall_clock_cap": cell.wall_clock_cap,
     }
     t0 = time.perf_counter()
     try:
-        path = plan(checker, cell.problem.start_array, cell.problem.goals_array, cell.planner, cell.time_limit,
+        path = plan(checker, cell.problem.start_array, cell.problem.goals_array, cell.planner, cell.wall_clock_cap,
                     cell.seed, **cell.plan_kwargs())  # fmt: skip
     except NoPathError as exc:
         s = exc.stats
         rec |= _failed(s.plan_time, s.time, s.plan_checks, s.collision_checks, s.nodes, s.plan_check_time)
+        rec |= {"stopped_by": s.stopped_by, "deterministic": s.deterministic}
         return rec
     except PlanningError:  # a path that failed plan()'s final dense re-check: a failure
         elapsed = time.perf_counter() - t0
         rec |= _failed(elapsed, elapsed, 0, 0, 0, 0.0) | {"rejected": True}
+        # Without the planner's statistics: deterministic unless the cap may have cut it short.
+        timed = cell.planner.startswith("ompl:") and cell.planner[5:] in _timed()
+        rec |= {"stopped_by": "planner", "deterministic": elapsed < cell.wall_clock_cap and not timed}
         return rec
     s = path.stats
     rec |= {
@@ -61,8 +69,16 @@ def run_cell(cell: Cell) -> dict:
         "length": s.smoothed_length,
         "raw_waypoints": s.raw_waypoints,
         "waypoints": s.waypoints,
+        "stopped_by": s.stopped_by,
+        "deterministic": s.deterministic,
     }
     return rec
+
+
+def _timed() -> frozenset:
+    from rx200_opt.planning.ompl_planners import TIMED
+
+    return TIMED
 
 
 def plan(*args, **kwargs):

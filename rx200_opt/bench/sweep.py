@@ -6,8 +6,10 @@ The format (more keys are fine where noted)::
     name = "report_tuning"                  # optional; the file's stem by default
     problems = ["open_board", "towers"]     # problem specs (rx200_opt.bench.problems.resolve)
     runs = 10
-    time_limit = 1.0                        # [s] per planning call
+    time_limit = 1.0                        # budget per planning call [s at the reference cost per check]
     seed = 0
+    # max_checks = 300000                   # optional: the budget in collision checks (overrides time_limit's)
+    # wall_clock_cap = 20.0                 # optional: the safety net [s] (default 20 x the budget's seconds)
 
     [[planner]]
     name = "rrt"                            # a plan() planner name
@@ -28,8 +30,14 @@ OMPL's simplifier and no project smoothing (``simplify = true, smooth = false``)
 says otherwise.
 
 Every cell (a planner block, one value per swept parameter, a problem, a run) has a seed derived
-from the sweep's seed and the cell's content (SHA-256), so results do not depend on the executor or
-the order cells run in.
+from the sweep's seed and the cell's content (SHA-256), and a deterministic budget: ``max_checks``
+collision checks, by default ``time_limit / REFERENCE_CHECK_COST`` (what ``time_limit`` seconds of
+planning check on this machine, idle). A planner then stops after the same check whatever machine,
+executor, worker or load runs it, so the results do not depend on any of them, anytime planners and
+failures included. A wall-clock cap (``wall_clock_cap``, default ``WALL_CLOCK_FACTOR`` times the
+budget's seconds) stays only as a safety net: a cell it cuts short is recorded with
+``"deterministic": false`` (``stopped_by = "time"``), as are the cells of planners that time their
+own phases (OMPL's PRM), and the tables count them. A block may sweep ``max_checks`` itself.
 """
 
 from __future__ import annotations
@@ -39,14 +47,33 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from rx200_opt.bench.problems import BenchProblem, resolve
 from rx200_opt.errors import BenchmarkError, InputError
 
 #: Keys of the [sweep] table and their defaults (None: required).
-SWEEP_KEYS = {"name": "", "problems": None, "runs": 10, "time_limit": 1.0, "seed": 0, "description": ""}
+SWEEP_KEYS = {"name": "", "problems": None, "runs": 10, "time_limit": 1.0, "seed": 0, "description": "",
+              "max_checks": None, "wall_clock_cap": None}  # fmt: skip
+
+#: Planning time per collision check on this machine, idle [s]: a sweep's ``time_limit`` becomes a
+#: budget of ``round(time_limit / REFERENCE_CHECK_COST)`` checks. Measured by
+#: benchmarks/check_cost.py (median over the planner benchmark's planners and the tuned problems;
+#: benchmarks/results/check_cost.md). Fixed here, never re-measured at run time: a sweep's budget must
+#: not depend on the machine that runs it.
+REFERENCE_CHECK_COST = 3.0e-6
+
+#: The default wall-clock cap of a cell, as a multiple of its budget's seconds at the reference cost:
+#: generous, so that only a hung or extremely loaded worker reaches it (the planners' own cost per check
+#: spans about 3x, a loaded machine another few times).
+WALL_CLOCK_FACTOR = 20.0
+
+
+def checks_for(seconds: float) -> int:
+    """The check budget of ``seconds`` of planning at :data:`REFERENCE_CHECK_COST` (at least 1)."""
+    return max(1, round(seconds / REFERENCE_CHECK_COST))
+
 
 #: Aliases of sweep parameters: the issue's names for the project's planners' options.
 ALIASES = {"step_size": "step"}
@@ -83,7 +110,9 @@ class Cell:
         problem: The problem.
         run: Run index 0 .. runs-1.
         seed: The derived seed of this cell.
-        time_limit: Planning budget [s].
+        time_limit: The sweep's ``time_limit`` [s].
+        max_checks: The cell's deterministic budget of collision checks.
+        wall_clock_cap: The wall-clock safety net [s].
     """
 
     key: str
@@ -94,6 +123,8 @@ class Cell:
     run: int
     seed: int
     time_limit: float
+    max_checks: int = 0
+    wall_clock_cap: float = math.inf
 
     @property
     def cell_id(self) -> str:
@@ -106,8 +137,13 @@ class Cell:
         return config_name(self.label, self.params)
 
     def plan_kwargs(self) -> dict:
-        """``plan()`` keyword options of this cell."""
-        return plan_options(self.planner, self.params)
+        """``plan()`` keyword options of this cell (its budget; a swept ``max_checks`` overrides it)."""
+        return {"max_checks": self.max_checks} | plan_options(self.planner, self.params)
+
+    @property
+    def budget(self) -> int:
+        """The check budget ``plan()`` gets: the block's ``max_checks`` when it sets one, else the sweep's."""
+        return int(self.plan_kwargs()["max_checks"])
 
 
 def config_name(label: str, params) -> str:
@@ -162,6 +198,14 @@ class Sweep:
     seed: int
     blocks: tuple[PlannerBlock, ...]
     description: str = ""
+    max_checks: int = 0
+    wall_clock_cap: float | None = None
+
+    def cap_for(self, max_checks: int) -> float:
+        """The wall-clock cap [s] of a cell with budget ``max_checks``: the file's, or the default."""
+        if self.wall_clock_cap is not None:
+            return self.wall_clock_cap
+        return WALL_CLOCK_FACTOR * max_checks * REFERENCE_CHECK_COST
 
     def cells(self) -> list[Cell]:
         """Every cell, interleaved: for each problem and run, every configuration in turn.
@@ -176,22 +220,22 @@ class Sweep:
                     for params in block.configs():
                         key = json.dumps(
                             [block.label, block.name, [list(p) for p in params], prob.name, prob.world, run,
-                             self.time_limit],
+                             self.time_limit, self.max_checks],
                             sort_keys=True,
                             default=str,
                         )  # fmt: skip
-                        out.append(
-                            Cell(
-                                key,
-                                block.name,
-                                block.label,
-                                params,
-                                prob,
-                                run,
-                                derive_seed(self.seed, key),
-                                self.time_limit,
-                            )
+                        cell = Cell(
+                            key,
+                            block.name,
+                            block.label,
+                            params,
+                            prob,
+                            run,
+                            derive_seed(self.seed, key),
+                            self.time_limit,
+                            self.max_checks,
                         )
+                        out.append(replace(cell, wall_clock_cap=self.cap_for(cell.budget)))
         return out
 
     def swept(self) -> dict[str, list[str]]:
@@ -241,6 +285,19 @@ def from_dict(data: dict, source: str = "<sweep>") -> Sweep:
     seed = head.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BenchmarkError(f"{source}: [sweep] seed must be an integer >= 0, got {seed!r}")
+    max_checks = head.get("max_checks")
+    if max_checks is None:
+        max_checks = checks_for(float(tl))
+    elif isinstance(max_checks, bool) or not isinstance(max_checks, int) or not 1 <= max_checks <= 2**31 - 1:
+        raise BenchmarkError(
+            f"{source}: [sweep] max_checks must be an integer in [1, {2**31 - 1}] (collision checks per planning "
+            f"call), got {max_checks!r}; or leave it out to use time_limit's"
+        )
+    cap = head.get("wall_clock_cap")
+    if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int | float) or not math.isfinite(cap)
+                            or cap <= 0):  # fmt: skip
+        raise BenchmarkError(f"{source}: [sweep] wall_clock_cap must be a number of seconds > 0, got {cap!r}; "
+                             "leave it out for the default")  # fmt: skip
     problems: list[BenchProblem] = []
     for k, spec in enumerate(specs):
         problems += resolve(spec, key=f"{source}: [sweep] problems[{k}]")
@@ -258,7 +315,7 @@ def from_dict(data: dict, source: str = "<sweep>") -> Sweep:
         raise BenchmarkError(f"{source}: planner configuration {dup[0]!r} appears twice; give the blocks labels")
     name = head.get("name") or Path(source).stem
     return Sweep(str(name), source, tuple(problems), tuple(specs), runs, float(tl), seed, tuple(blocks),
-                 str(head.get("description", "")))  # fmt: skip
+                 str(head.get("description", "")), int(max_checks), None if cap is None else float(cap))  # fmt: skip
 
 
 def _block(i: int, raw, source: str) -> PlannerBlock:
@@ -314,6 +371,11 @@ def _check_plan_option(key: str, value, where: str) -> None:
     try:
         if key in ("maxiter", "shortcut_iterations", "restarts"):
             as_count(value, key)
+        elif key == "max_checks":
+            from rx200_opt.planning.budget import as_max_checks
+
+            if as_max_checks(value) is None:
+                raise InputError("max_checks must be a whole number of collision checks >= 1 in a sweep, got None")
         elif key in ("resolution", "check_resolution"):
             as_scalar(value, key, positive=True, unit="rad")
         elif not isinstance(value, bool):

@@ -1,12 +1,17 @@
 """The planning interface: a validated :class:`Problem`, a :class:`Planner`, and ``plan()``.
 
-``plan(checker, start, goal, planner="rrt_connect", time_limit=1.0, seed=0, **options)`` builds the
+``plan(checker, start, goal, planner="rrt_connect", time_limit=None, seed=0, max_checks=None, **options)`` builds the
 problem (start and goal checked against the joint limits and the checker; a tool-pose goal becomes
 the set of its analytic IK solutions), runs the planner, smooths the result (report Algorithm 2 and
 further shortening) and re-checks the final path densely against the same checker before it returns
 a :class:`Path`. Whatever goes wrong raises a :class:`~rx200_opt.errors.PlanningError` that names the
-joint, the colliding pair or the IK reason; no path in time raises its subclass
-:class:`~rx200_opt.errors.NoPathError` with the planner's statistics.
+joint, the colliding pair or the IK reason; no path within the budget raises its
+subclass :class:`~rx200_opt.errors.NoPathError` with the planner's statistics.
+
+The budget (:mod:`rx200_opt.planning.budget`) is wall-clock seconds (``time_limit``, 1 s by default:
+what lab scripts use), a number of collision checks (``max_checks``: the same seed then gives the
+same result on any machine, however loaded), or both (whichever ends first; ``time_limit`` is then a
+safety net, and ``path.stats.deterministic`` says whether it cut anything short).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import IKError, InputError, NoPathError, PlanningCollisionError, PlanningError
+from rx200_opt.planning.budget import Budget, as_max_checks
 from rx200_opt.planning.checking import (
     CHECK_RESOLUTION,
     DEFAULT_RESOLUTION,
@@ -61,6 +67,14 @@ class PlanStats:
         plan_check_time: Of ``plan_time``, the wall time spent inside the collision checker [s]
             (``plan_check_time / plan_checks`` is the cost per check; the rest is the planner's
             own work and, for OMPL, the calls across the bindings).
+        max_checks: The check budget asked for (None: none).
+        time_limit: The wall-clock limit [s] (``math.inf``: none).
+        stopped_by: What ended planning: ``"planner"`` (a path, or an anytime planner's cost
+            threshold), ``"checks"`` (the check budget: an anytime planner's usual end, or a
+            failure) or ``"time"`` (the wall clock).
+        deterministic: Whether the seed alone decided the result: nothing was cut short by the wall
+            clock and the planner times none of its own phases (OMPL's PRM does; see
+            :data:`rx200_opt.planning.ompl_planners.TIMED`).
     """
 
     planner: str
@@ -81,6 +95,10 @@ class PlanStats:
     solved: bool = True
     paths: int = 1
     plan_check_time: float = 0.0
+    max_checks: int | None = None
+    time_limit: float = math.inf
+    stopped_by: str = "planner"
+    deterministic: bool = True
 
 
 @dataclass(frozen=True)
@@ -265,9 +283,9 @@ class Solution:
 
 
 class PlanningTimeout(Exception):  # noqa: N818 (internal signal, turned into NoPathError by plan())
-    """Raised by a planner's ``solve`` when its deadline passes; carries its counters."""
+    """Raised by a planner's ``solve`` when its budget is spent; carries its counters."""
 
-    def __init__(self, nodes: int, iterations: int, reason: str = "time limit reached") -> None:
+    def __init__(self, nodes: int, iterations: int, reason: str = "budget spent") -> None:
         self.nodes = int(nodes)
         self.iterations = int(iterations)
         self.reason = reason
@@ -278,19 +296,22 @@ class Planner(abc.ABC):
     """A path planner: options in the constructor, one ``solve`` per query."""
 
     name: str = "planner"
+    #: Whether the planner's result depends on its seed and budget alone (False: it times some of
+    #: its own phases by the wall clock, whatever the budget).
+    deterministic: bool = True
 
     @abc.abstractmethod
-    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
+    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, budget: Budget) -> Solution:
         """Find a path from ``problem.start`` to any of ``problem.goals``.
 
         Args:
             problem: The validated query.
             motion: The motion checks to use (they count what they check).
             rng: Seeded random generator.
-            deadline: ``time.perf_counter()`` value at which to give up.
+            budget: When to give up: ask ``budget.spent()`` before every iteration.
 
         Raises:
-            PlanningTimeout: No path before the deadline.
+            PlanningTimeout: No path within the budget.
         """
 
     @staticmethod
@@ -312,7 +333,8 @@ PLAN_OPTIONS = {
     "shorten": "after Algorithm 2, vertex reduction and partial shortcuts (True)",
     "shortcut_iterations": "largest number of partial-shortcut attempts (60)",
     "check_resolution": "resolution of the final re-check [rad] (0.005, or resolution if finer)",
-    "restarts": "extra planner runs within the time limit, each smoothed; the shortest is kept (0)",
+    "restarts": "extra planner runs within the budget, each smoothed; the shortest is kept (0)",
+    "max_checks": "budget of collision checks for planning, deterministic (None: time_limit alone)",
 }
 
 
@@ -358,8 +380,9 @@ def plan(
     start: npt.ArrayLike,
     goal: npt.ArrayLike,
     planner: str = "rrt_connect",
-    time_limit: float = 1.0,
+    time_limit: float | None = None,
     seed: int = 0,
+    max_checks: int | None = None,
     **options,
 ) -> Path:
     """Plan a collision-free joint-space path from ``start`` to ``goal``.
@@ -371,8 +394,15 @@ def plan(
             analytic IK solutions are all goals.
         planner: ``"rrt"`` (the report's), ``"rrt_connect"`` (default) or ``"ompl:NAME"`` for any
             OMPL geometric planner (``"ompl:RRTConnect"``, ``"ompl:BITstar"``, ...).
-        time_limit: Planning budget [s] (smoothing and the re-check come on top).
-        seed: Random seed; the same seed gives the same path.
+        time_limit: Wall-clock planning limit [s] (smoothing and the re-check come on top). None:
+            1 s without ``max_checks``, no wall-clock limit with it. What a planner finds within a
+            wall-clock limit depends on the machine's speed and load.
+        seed: Random seed; with a ``max_checks`` budget (or a planner that ends on its own before
+            ``time_limit``) the same seed gives the same path on every machine.
+        max_checks: Budget of collision checks (configurations handed to the checker) for
+            planning, restarts included; smoothing and the re-check come on top. The planner stops
+            at the first iteration that starts with the budget spent, so the result depends only on
+            the seed. Anytime planners (``ompl:RRTstar``, ``ompl:BITstar``, ...) use all of it.
         **options: ``plan()`` options (see :data:`PLAN_OPTIONS`: ``resolution``, ``smooth``,
             ``maxiter``, ``shorten``, ``shortcut_iterations``, ``check_resolution``) and the
             planner's own (``step``, ``goal_bias``, ... ; for OMPL ``simplify``, ``cost_threshold``,
@@ -385,7 +415,8 @@ def plan(
         InputError: Bad arguments.
         PlanningError: Invalid start or goal (see :meth:`Problem.build`), or a path that failed the
             final re-check.
-        NoPathError: No path within ``time_limit``; its ``stats`` has the planner's statistics.
+        NoPathError: No path within the budget; its ``stats`` has the planner's statistics
+            (``stats.stopped_by`` says which limit ended it).
     """
     t0 = time.perf_counter()
     resolution = as_resolution(options.pop("resolution", DEFAULT_RESOLUTION))
@@ -397,7 +428,11 @@ def plan(
     shorten = bool(options.pop("shorten", True))
     shortcut_iterations = as_count(options.pop("shortcut_iterations", 60), "shortcut_iterations")
     restarts = as_count(options.pop("restarts", 0), "restarts")
-    time_limit = Planner._positive("time_limit", time_limit, unit="s")
+    max_checks = as_max_checks(max_checks)
+    if time_limit is None:
+        time_limit = 1.0 if max_checks is None else math.inf
+    elif not (isinstance(time_limit, float) and time_limit == math.inf):  # inf: no wall-clock limit
+        time_limit = Planner._positive("time_limit", time_limit, unit="s")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     solver = make_planner(planner, **options)
@@ -409,8 +444,10 @@ def plan(
     rng = np.random.default_rng(int(seed))
 
     t_plan = time.perf_counter()
+    budget = Budget(motion, max_checks, time_limit)
+    limits = dict(max_checks=max_checks, time_limit=float(time_limit))
     try:
-        sol = solver.solve(problem, motion, rng, t_plan + time_limit)
+        sol = solver.solve(problem, motion, rng, budget)
     except PlanningTimeout as exc:
         elapsed = time.perf_counter() - t_plan
         stats = PlanStats(
@@ -431,11 +468,19 @@ def plan(
             resolution=resolution,
             solved=False,
             plan_check_time=motion.seconds,
+            **limits,
+            stopped_by=budget.stopped_by,
+            deterministic=budget.deterministic and solver.deterministic,
         )
+        ended = (
+            f"check budget of {max_checks} spent" if budget.stopped_by == "checks"
+            else f"time limit {time_limit} s reached" if budget.stopped_by == "time" else exc.reason
+        )  # fmt: skip
         raise NoPathError(
-            f"{planner} found no path in {elapsed:.3f} s (time limit {time_limit} s; {exc.reason}): "
+            f"{planner} found no path in {elapsed:.3f} s ({ended}; {exc.reason}): "
             f"{exc.nodes} nodes, {exc.iterations} iterations, {motion.checks} collision checks; "
-            "raise time_limit, try another seed or planner, or clear the way",
+            f"raise {'max_checks' if budget.stopped_by == 'checks' else 'time_limit'}, try another seed or "
+            "planner, or clear the way",
             stats,
         ) from None
     plan_time = time.perf_counter() - t_plan - sol.simplify_time
@@ -449,10 +494,10 @@ def plan(
     # Restarts: more independent solutions within the time limit, each smoothed; keep the shortest.
     paths = 1
     for _ in range(restarts):
-        if time.perf_counter() >= t_plan + time_limit:
+        if budget.spent():
             break
         try:
-            more = solver.solve(problem, motion, rng, t_plan + time_limit)
+            more = solver.solve(problem, motion, rng, budget)
         except PlanningTimeout:
             break
         paths += 1
@@ -479,6 +524,9 @@ def plan(
         resolution=resolution,
         paths=paths,
         plan_check_time=plan_check_time,
+        **limits,
+        stopped_by=budget.stopped_by,
+        deterministic=budget.deterministic and solver.deterministic,
     )
     return Path(W, stats, raw)
 

@@ -18,6 +18,17 @@ nanobind trampoline, calling :meth:`MotionChecker.edge_is_free`). OMPL pitfalls 
   variant; ``motions="per_state"`` gives them OMPL's own validator.
 - Anytime planners (RRT*, BIT*, PRM, ...) use their whole budget unless the objective has a cost
   threshold: pass ``cost_threshold`` [rad] to let them stop at a good-enough path.
+- Budgets: OMPL's ``solve`` gets one ``PlannerTerminationCondition``: OMPL's timed one for the
+  wall-clock limit (or its never-terminating one without a limit), which the project's state and
+  motion validators end with ``terminate()`` as soon as the call's check count reaches
+  ``max_checks``. OMPL evaluates the condition at the top of each of its iterations, so the planner
+  stops after the same check on every machine, and the condition costs no Python call per
+  evaluation (a Python ``fn`` would be called by PRM's second thread too). OMPL seeds every random
+  generator it creates from one seed generator, reseeded from the call's seed before anything is
+  built: with a check budget, the same seed gives the same path (tested against two executors).
+- PRM and PRM* are not deterministic whatever the budget (:data:`TIMED`): their roadmap alternates
+  growing and expanding phases of fixed wall-clock length (0.2 s / 0.1 s in OMPL 2.0.1) and a
+  second thread looks for solutions every millisecond; their results carry ``deterministic=False``.
 - PRM's ``solve`` adds goal milestones from a second thread while the first grows the roadmap, and
   the bindings keep the GIL in ``solve``: with Python checks the two deadlock. Every goal is made a
   milestone first, in the calling thread, by zero-time ``solve`` calls (each adds one); the real
@@ -38,6 +49,7 @@ import numpy as np
 
 from rx200_opt.errors import InputError, PlanningError, RX200Error
 from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
+from rx200_opt.planning.budget import Budget
 from rx200_opt.planning.checking import MotionChecker
 
 #: Planners that keep improving their path until the time limit or a cost threshold.
@@ -47,6 +59,12 @@ ANYTIME = frozenset({"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRM"
 #: milestones (validity and motion checks in Python) while the first grows the roadmap holding the GIL,
 #: which deadlocks; every goal is made a milestone first, in the calling thread (see ``_preload_goals``).
 ROADMAP = frozenset({"PRM", "PRMstar"})
+
+#: Planners that time their own phases by the wall clock, so no budget makes their results depend on
+#: the seed alone (OMPL 2.0.1 sources: PRM's ``constructRoadmap`` alternates ``growRoadmap`` and
+#: ``expandRoadmap`` on ``timedPlannerTerminationCondition`` and ``checkForSolution`` runs in a second
+#: thread; SPARS, pRRT, pSBL, CForest and AnytimePathShortening time phases or run threads too).
+TIMED = frozenset({"PRM", "PRMstar", "SPARS", "SPARStwo", "pRRT", "pSBL", "CForest", "AnytimePathShortening"})
 
 #: How OMPL checks motions: ``"batched"`` through the project's batched motion check (a Python
 #: ``MotionValidator`` calling :meth:`MotionChecker.edge_is_free`, like the project's planners),
@@ -133,6 +151,7 @@ class OMPLPlanner(Planner):
             )
         self.planner_class = name
         self.name = f"ompl:{name}"
+        self.deterministic = name not in TIMED
         self.simplify = bool(simplify)
         self.simplify_time = None if simplify_time is None else self._positive("simplify_time", simplify_time, unit="s")
         self.cost_threshold = None if cost_threshold is None else self._positive("cost_threshold", cost_threshold)
@@ -153,14 +172,14 @@ class OMPLPlanner(Planner):
             if not hasattr(getattr(og, name), f"set{key}"):
                 raise InputError(f"OMPL {name} has no setting {key!r} (no method set{key})")
 
-    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
-        """Run the OMPL planner until an exact solution or ``deadline`` (``time.perf_counter``)."""
+    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, budget: Budget) -> Solution:
+        """Run the OMPL planner until an exact solution (an anytime one: until the budget is spent)."""
         ob, og, ou = _ompl()
         with quiet_ompl():
             # OMPL seeds every RNG it creates from one seed generator: reseed it before building.
             ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))
             try:
-                result = self._solve(ob, og, problem, motion, deadline)
+                result = self._solve(ob, og, problem, motion, budget)
             except (RuntimeError, TypeError, ValueError) as exc:  # OMPL's own failures, as the project's error
                 result = PlanningError(f"OMPL {self.planner_class} failed: {type(exc).__name__}: {exc}")
         # Raised here, not inside _solve: a traceback holding _solve's frame would keep its OMPL
@@ -170,7 +189,7 @@ class OMPLPlanner(Planner):
         return result
 
     def _solve(
-        self, ob, og, problem: Problem, motion: MotionChecker, deadline: float
+        self, ob, og, problem: Problem, motion: MotionChecker, budget: Budget
     ) -> Solution | PlanningTimeout | RX200Error:
         dim = len(problem.lower)
         space = ob.RealVectorStateSpace(dim)
@@ -180,12 +199,14 @@ class OMPLPlanner(Planner):
             bounds.setHigh(i, float(problem.upper[i]))
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
-        # The callables capture only the project's objects, never an OMPL one (that would be a
-        # reference cycle through the bindings, reported as leaked at exit).
-        si.setStateValidityChecker(_state_checker(motion, problem.checker, dim))
+        # The callables capture only the project's objects and ``stop``, a list that holds OMPL's
+        # termination condition during ``solve`` alone (anything longer would be a reference cycle
+        # through the bindings, reported as leaked at exit).
+        stop: list = []
+        si.setStateValidityChecker(_state_checker(motion, problem.checker, dim, budget, stop))
         si.setStateValidityCheckingResolution(motion.resolution / si.getMaximumExtent())
         if self.motions == "batched":
-            si.setMotionValidator(_batched_validator(ob, si, motion, dim))
+            si.setMotionValidator(_batched_validator(ob, si, motion, dim, budget, stop))
         si.setup()
 
         ss = og.SimpleSetup(si)
@@ -216,17 +237,34 @@ class OMPLPlanner(Planner):
 
         if self.planner_class in ROADMAP:
             _preload_goals(ob, ss, len(problem.goals))
-        remaining = deadline - time.perf_counter()
-        # A timed termination condition avoids the monitor thread of ss.solve(seconds).
-        ss.solve(ob.timedPlannerTerminationCondition(max(remaining, 1e-4)))
+        # A timed termination condition avoids the monitor thread of ss.solve(seconds); the
+        # validators end it when the check budget is spent.
+        seconds = budget.seconds_left()
+        ptc = (
+            ob.plannerNonTerminatingCondition() if seconds == math.inf
+            else ob.timedPlannerTerminationCondition(max(seconds, 1e-4))
+        )  # fmt: skip
+        stop.append(ptc)
+        if budget.checks_left() <= 0:
+            ptc.terminate()
+        try:
+            ss.solve(ptc)
+        finally:
+            stop.clear()
+            del ptc
+        exact = ss.haveExactSolutionPath()
+        if budget.checks_left() <= 0:
+            budget.note_checks()
+        elif budget.seconds_left() <= 0.0 and (self.planner_class in ANYTIME or not exact):
+            budget.note_time()
         nodes = -1  # unknown
         if self.planner_class not in NO_PLANNER_DATA:
             data = ob.PlannerData(si)
             planner.getPlannerData(data)
             nodes = data.numVertices()
             del data
-        if not ss.haveExactSolutionPath():
-            return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution in time")
+        if not exact:
+            return PlanningTimeout(nodes=nodes, iterations=0, reason="OMPL found no exact solution")
         W = _waypoints(ss.getSolutionPath(), dim)
         simplified, simplify_time, checks0, seconds0 = None, 0.0, motion.checks, motion.seconds
         if self.simplify:
@@ -271,9 +309,13 @@ def _preload_goals(ob, ss, n_goals: int) -> None:
     ss.getProblemDefinition().clearSolutionPaths()
 
 
-def _state_checker(motion: MotionChecker, checker, dim: int):
-    """OMPL's state validity callable: the checker's ``is_free``, counted and timed."""
+def _state_checker(motion: MotionChecker, checker, dim: int, budget: Budget, stop: list):
+    """OMPL's state validity callable: the checker's ``is_free``, counted and timed.
+
+    It ends ``stop[0]`` (OMPL's termination condition) when the check budget is spent.
+    """
     is_free, clock = checker.is_free, time.perf_counter
+    limit = budget.check_limit
 
     def valid(state) -> bool:
         q = np.array(state[0:dim])
@@ -282,6 +324,8 @@ def _state_checker(motion: MotionChecker, checker, dim: int):
         motion.seconds += clock() - t0
         motion.checks += 1
         motion.calls += 1
+        if limit is not None and motion.checks >= limit and stop:
+            stop[0].terminate()
         return bool(ok)
 
     return valid
@@ -292,11 +336,18 @@ def _waypoints(path, dim: int) -> np.ndarray:
     return np.array([path.getState(k)[0:dim] for k in range(path.getStateCount())], dtype=float)
 
 
-def _batched_validator(ob, si, motion: MotionChecker, dim: int):
-    """An OMPL MotionValidator that checks a whole motion with the project's batched motion check."""
+def _batched_validator(ob, si, motion: MotionChecker, dim: int, budget: Budget, stop: list):
+    """An OMPL MotionValidator that checks a whole motion with the project's batched motion check.
+
+    It ends ``stop[0]`` (OMPL's termination condition) when the check budget is spent.
+    """
+    limit = budget.check_limit
 
     class BatchedMotionValidator(ob.MotionValidator):
         def checkMotion(self, s1, s2) -> bool:  # OMPL's name
-            return motion.edge_is_free(np.array(s1[0:dim]), np.array(s2[0:dim]))
+            free = motion.edge_is_free(np.array(s1[0:dim]), np.array(s2[0:dim]))
+            if limit is not None and motion.checks >= limit and stop:
+                stop[0].terminate()
+            return free
 
     return BatchedMotionValidator(si)

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 from dataclasses import replace
 
 import numpy as np
 
 from rx200_opt.planning.base import Planner, PlanningTimeout, Problem, Solution
+from rx200_opt.planning.budget import Budget
 from rx200_opt.planning.checking import MotionChecker
 
 
@@ -138,8 +138,8 @@ class RRT(Planner):
         self.goal_tolerance = self._positive("goal_tolerance", goal_tolerance)
         self.direct = bool(direct)
 
-    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
-        """Grow the tree until a goal is reached or ``deadline`` (a ``time.perf_counter`` value) passes."""
+    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, budget: Budget) -> Solution:
+        """Grow the tree until a goal is reached or the budget is spent (checked before every iteration)."""
         goals = problem.goals
         if self.direct:
             for g, goal in enumerate(goals):
@@ -147,7 +147,7 @@ class RRT(Planner):
                     return Solution(np.stack([problem.start, goal]), nodes=1, iterations=0, goal_index=g)
         tree = Tree(problem.start)
         iterations = 0
-        while time.perf_counter() < deadline:
+        while not budget.spent():
             iterations += 1
             if rng.random() < self.goal_bias:
                 target = goals[rng.integers(len(goals))]
@@ -187,7 +187,7 @@ class RRTConnect(Planner):
         step: Node spacing of the walks [rad] (the report's 0.1).
         direct: Try the straight motion from start to each goal first.
         nearest_goal_first: First plan to the goal nearest to the start alone (see :meth:`solve`).
-        nearest_goal_share: Share of the time limit that first attempt may use.
+        nearest_goal_share: Share of the budget (checks and seconds) that first attempt may use.
         reach: Longest EXTEND walk toward a sample [rad] (``math.inf``: until trapped, like the
             CONNECT walk). A bounded walk spends fewer collision checks on branches that lead
             nowhere: 1 rad needed about 25 % fewer checks than an unbounded one on the benchmark.
@@ -209,34 +209,34 @@ class RRTConnect(Planner):
         self.nearest_goal_first = bool(nearest_goal_first)
         self.nearest_goal_share = self._fraction("nearest_goal_share", nearest_goal_share)
 
-    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
-        """Grow both trees until they connect or ``deadline`` (a ``time.perf_counter`` value) passes.
+    def solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, budget: Budget) -> Solution:
+        """Grow both trees until they connect or the budget is spent (checked before every iteration).
 
         With several goals and ``nearest_goal_first``, a goal tree rooted at the goal nearest to
-        the start gets the first ``nearest_goal_share`` of the time: the wrist-turned alternatives of
-        a grasp are usually longer detours. Then the trees grow again from every goal.
+        the start gets the first ``nearest_goal_share`` of the budget (checks and seconds left): the
+        wrist-turned alternatives of a grasp are usually longer detours. Then the trees grow again
+        from every goal.
         """
         nodes = iterations = 0
         if self.nearest_goal_first and len(problem.goals) > 1:
             g = int(np.argmin(np.linalg.norm(problem.goals - problem.start, axis=1)))
-            now = time.perf_counter()
             try:
                 sol = self._solve(
                     replace(problem, goals=problem.goals[g : g + 1]),
                     motion,
                     rng,
-                    now + self.nearest_goal_share * (deadline - now),
+                    budget.share(self.nearest_goal_share),
                 )
                 return replace(sol, goal_index=g)
             except PlanningTimeout as exc:
                 nodes, iterations = exc.nodes, exc.iterations
         try:
-            sol = self._solve(problem, motion, rng, deadline)
+            sol = self._solve(problem, motion, rng, budget)
         except PlanningTimeout as exc:
             raise PlanningTimeout(nodes + exc.nodes, iterations + exc.iterations) from None
         return replace(sol, nodes=sol.nodes + nodes, iterations=sol.iterations + iterations)
 
-    def _solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, deadline: float) -> Solution:
+    def _solve(self, problem: Problem, motion: MotionChecker, rng: np.random.Generator, budget: Budget) -> Solution:
         goals = problem.goals
         if self.direct:
             for g, goal in enumerate(goals):
@@ -245,7 +245,7 @@ class RRTConnect(Planner):
         start_tree, goal_tree = Tree(problem.start), Tree(goals)
         a, b = start_tree, goal_tree
         iterations = 0
-        while time.perf_counter() < deadline:
+        while not budget.spent():
             iterations += 1
             target = rng.uniform(problem.lower, problem.upper)
             status, new = extend(a, motion, target, self.step, self.reach)
