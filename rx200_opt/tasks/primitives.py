@@ -327,6 +327,43 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
     return Held(held.name, held.size, held.color, T_tb, held.manner, aligned=True)
 
 
+def _level(axis: np.ndarray) -> np.ndarray:
+    # the approach direction on the board's plane: backing out along a tool axis the servos' sag has
+    # tipped down would aim the fingers lower with every centimetre (a tower's top is near the reach's edge)
+    flat = np.array([axis[0], axis[1], 0.0])
+    n = float(np.linalg.norm(flat))
+    return flat / n if n > 1e-6 else np.asarray(axis, dtype=float)
+
+
+def _clearing_back(world, held: Held) -> float:
+    # how far the tool must back out for the fingertips to clear the block's near face, with a margin [m]
+    return world.gripper.pad_x[1] + held.size / 2 + 0.005
+
+
+def _back_out_goal(mover: Mover, T: np.ndarray, shortest: float) -> np.ndarray:
+    """The farthest reachable back-out goal from ``T``: :data:`RETREAT_BACK`, down to ``shortest`` [m].
+
+    A tower's top near the arm's reach leaves no room behind the tool for the full distance; any
+    distance that clears the fingertips will do.
+
+    Raises:
+        TaskError: Not even ``shortest`` is reachable on a straight line.
+    """
+    direction = _level(T[:3, 0])
+    last: TaskError | None = None
+    for d in np.linspace(max(RETREAT_BACK, shortest), shortest, 4):
+        goal = T.copy()
+        goal[:3, 3] -= direction * d
+        try:
+            mover.line_waypoints(goal)
+        except TaskError as exc:
+            last = exc
+            continue
+        return goal
+    assert last is not None
+    raise last
+
+
 def place(
     mover: Mover,
     held: Held,
@@ -374,6 +411,15 @@ def place(
             ik.analytic(robot, T_low, q0=t.q)
         except IKError:
             continue
+        if world.physical and not riders and t.manner != "top-down":
+            # set down from the side, the fingers must back out along the approach before rising
+            # (see below): a pose whose back-out point is out of reach would leave them round the block
+            T_back = t.T.copy()
+            T_back[:3, 3] -= _level(T_back[:3, 0]) * _clearing_back(world, held)
+            try:
+                ik.analytic(robot, T_back, q0=t.q)
+            except IKError:
+                continue
         with checker.excluding(*riders):
             if not checker.is_free(t.q_above):
                 continue
@@ -435,7 +481,7 @@ def place(
             if world.physical and chosen.manner != "top-down":
                 # a block set down from the side has a finger under or beside it, along the approach:
                 # rising straight up would drag it (and a tower under it) along; back out first
-                T_up[:3, 3] -= T_up[:3, 0] * RETREAT_BACK
+                T_up = _back_out_goal(mover, T_up, _clearing_back(world, held))
                 mover.line(T_up, f"{step}: back out", exclude=(held.name,), exclude_world=(held.name,),
                            check=False, slow=True)  # fmt: skip
                 T_up = robot.fk(world.q)
