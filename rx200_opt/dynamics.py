@@ -292,6 +292,145 @@ def compensate(
     return q_cmd
 
 
+#: Prior spread of a calibrated joint's compliance scale (relative standard deviation): where the
+#: calibration poses barely load a joint (the waist, whose axis gravity never turns; the wrist's roll)
+#: its scale stays near 1, the servo table's.
+CALIBRATION_PRIOR = 0.5
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Joint stiffnesses fitted to what the servos reported at rest (:func:`calibrate`).
+
+    Attributes:
+        stiffness: Calibrated joint stiffnesses (5,) [N m/rad], for ``sag``/``compensate``'s
+            ``stiffness=``: the servo table's divided by ``scale``.
+        scale: Fitted compliance scale per joint (5,): the measured deflection over the model's
+            (1.25 = the joint gives 25 % more under its gravity torque than the model says).
+        residual: Root-mean-square of the fit's residual deflections [rad].
+        poses: Number of measured poses the fit used.
+    """
+
+    stiffness: np.ndarray
+    scale: np.ndarray
+    residual: float
+    poses: int
+
+
+def calibrate(
+    robot: Robot,
+    q_cmd: npt.ArrayLike,
+    q_meas: npt.ArrayLike,
+    payloads: Payload | float | list = 0.0,
+    *,
+    resolution: float = servos.POSITION_UNIT,
+    prior: float = CALIBRATION_PRIOR,
+) -> Calibration:
+    """Fit each joint's compliance to measured resting poses: the model's sag, learnt from the encoders.
+
+    A servo's encoder sits on its output shaft, so its Present Position reports where the joint
+    rests, deflection included. Commanded ``q_cmd`` and resting at ``q_meas`` with a payload, joint
+    ``j`` gave ``q_cmd_j - q_meas_j = c_j g_j(q_meas, payload) / k_j`` (the model's gravity torque
+    at the measured pose, the servo table's stiffness ``k_j``) up to the encoder's resolution and
+    the joint friction's dead band. This fits the scale ``c_j`` per joint by least squares, with a
+    prior ``c_j = 1 +- prior`` against measurement noise of ``resolution``, so a joint the poses do
+    not load keeps the table's stiffness. The scale absorbs a stiffness that differs from the table
+    and a uniform error of the arm's and payload's masses (both scale ``g / k`` alike); a payload
+    whose mass is known while the arm's is off is absorbed only to within the payload's share of
+    the torque times the arm's mass error.
+
+    Args:
+        robot: The arm.
+        q_cmd: The commands (N, 5) [rad] (whatever was commanded: the plain pose or a compensated one).
+        q_meas: The joints' reported positions at rest (N, 5) [rad].
+        payloads: The payload at each pose: one for all, or a list of N (:class:`Payload` or kg).
+        resolution: Standard deviation of one measured deflection [rad] (one encoder unit by default).
+        prior: Relative standard deviation of the prior on each scale (around 1).
+
+    Returns:
+        The calibrated stiffness, for ``sag(..., stiffness=cal.stiffness)`` and ``compensate``.
+
+    Raises:
+        InputError: Shapes that differ, non-finite values, a bad payload, resolution or prior.
+        DynamicsError: A measured pose the model says its servos cannot hold with its payload.
+    """
+    Qc, _ = _batch(robot, q_cmd, "q_cmd")
+    Qm, _ = _batch(robot, q_meas, "q_meas")
+    if Qc.shape != Qm.shape:
+        raise InputError(f"q_cmd and q_meas must have the same shape, got {Qc.shape} and {Qm.shape}")
+    n = len(Qc)
+    loads = list(payloads) if isinstance(payloads, list | tuple) else [payloads] * n
+    if len(loads) != n:
+        raise InputError(f"give one payload or {n} (one per pose), got {len(loads)}")
+    for name, v in (("resolution", resolution), ("prior", prior)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not (0.0 < float(v) < math.inf):
+            raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+    k = servos.stiffnesses()
+    limits = servos.torque_limits()
+    X = np.empty((n, robot.nq))  # the model's deflection per unit scale, g(q_meas) / k
+    for i, (q, load) in enumerate(zip(Qm, loads, strict=True)):
+        p = Payload.of(load)
+        tau = gravity_torques(robot, q, p)
+        _check_torques(robot, tau, p, limits)
+        X[i] = tau / k
+    D = Qc - Qm
+    w_data, w_prior = 1.0 / float(resolution) ** 2, 1.0 / float(prior) ** 2
+    scale = (w_data * np.sum(X * D, axis=0) + w_prior) / (w_data * np.sum(X * X, axis=0) + w_prior)
+    scale = np.maximum(scale, 1e-3)
+    residual = float(np.sqrt(np.mean((D - X * scale) ** 2)))
+    stiffness = k / scale
+    for a in (stiffness, scale):
+        a.setflags(write=False)
+    return Calibration(stiffness, scale, residual, n)
+
+
+def press_offset(
+    robot: Robot,
+    q: npt.ArrayLike,
+    force: float,
+    *,
+    point: npt.ArrayLike = (0.0, 0.0, 0.0),
+    stiffness: npt.ArrayLike | None = None,
+) -> np.ndarray:
+    """The change of the servos' goals (5,) [rad] that presses a point of the gripper straight down.
+
+    With the arm held at ``q`` by a support under the gripper (a block set down on the board), goals
+    moved by ``dq`` make the servos' springs add the torques ``k dq``. The offset returned,
+    ``dq = -force J_z(q)^T / k`` with ``J_z`` the vertical row of the point's Jacobian, makes those
+    torques those of a pure vertical force ``force`` [N] pushing down through ``point``, and nothing
+    else: no sideways push for the support's friction to resist, no moment to tip the block about its
+    edge. Moving the goals down a straight line in the tool's position instead (the joints' goals
+    that would move a free tool down) presses with a force whose sideways part and moment follow the
+    joints' stiffnesses, and the soft wrist servo turns it into a moment on the block.
+
+    Args:
+        robot: The arm.
+        q: The configuration the support holds the arm at (5,) [rad].
+        force: The downward force [N], >= 0.
+        point: The point pressed down, in the tool frame ``ee_grasp`` (3,) [m]: the held block's
+            centre, so the force passes through its footprint.
+        stiffness: Joint stiffnesses (5,) [N m/rad]; the servo table's when omitted.
+
+    Returns:
+        ``dq`` [rad]: the goals ``q + dq`` press with ``force``.
+
+    Raises:
+        InputError: A malformed configuration, point or stiffness, or a negative or non-finite force.
+    """
+    q = _one(robot, q, "q")
+    if isinstance(force, bool) or not isinstance(force, int | float) or not (0.0 <= float(force) < math.inf):
+        raise InputError(f"force must be a finite number >= 0 [N], got {force!r}")
+    r = np.asarray(point, dtype=float)
+    if r.shape != (3,) or not np.all(np.isfinite(r)):
+        raise InputError(f"point must be 3 finite numbers [m] in the tool frame, got {point!r}")
+    k = _stiffness(stiffness, robot.nq)
+    J = robot.jacobian(q)
+    r_world = robot.fk(q)[:3, :3] @ r
+    # vertical velocity of the point: J_lin + w x r, z row
+    jz = J[2] + r_world[1] * J[3] - r_world[0] * J[4]
+    return -float(force) * jz / k
+
+
 def _batch(robot: Robot, X: npt.ArrayLike, name: str) -> tuple[np.ndarray, bool]:
     return as_configurations(X, robot.nq, name)
 

@@ -30,9 +30,10 @@ def _arm(stiffness_scale=1.0, mass_scale=1.0):
     return m
 
 
-def _rest(m, q_cmd, seconds=2.0):
+def _rest(m, q_cmd, seconds=2.0, d=None):
     """Start at the command, at rest, and let the arm sag onto its resting pose: the tool position there."""
-    d = mujoco.MjData(m)
+    d = mujoco.MjData(m) if d is None else d
+    mujoco.mj_resetData(m, d)
     qadr, _, act = arm_indices(m)
     d.qpos[qadr] = q_cmd
     d.ctrl[act] = q_cmd
@@ -100,3 +101,44 @@ def test_a_payload_beyond_the_servos_at_a_pose_raises_naming_the_limit():
     with pytest.raises(dynamics.DynamicsError, match=r"kg payload needs .* N m on .* limit of") as err:
         dynamics.compensate(ROBOT, q, 2.0)
     assert err.value.value > err.value.limit == pytest.approx(limits[ROBOT.joint_names.index(err.value.joint)])
+
+
+def test_calibrated_from_the_encoders_the_model_compensates_a_mismatched_arm():
+    """Fitted to Present Position at two poses, the model brings a 20 % softer, heavier arm within 1.5 mm elsewhere."""
+    m = _arm(stiffness_scale=0.8, mass_scale=1.2)
+    d = mujoco.MjData(m)
+    qadr, _, _ = arm_indices(m)
+    calib = [ik.top_down(ROBOT, p, yaw=0.0)[0].q for p in ((0.15, 0.2, 0.019), (-0.1, 0.3, 0.05))]
+    q_meas = []
+    for q in calib:
+        _rest(m, q, d=d)
+        q_meas.append(np.round(d.qpos[qadr] / servos.POSITION_UNIT) * servos.POSITION_UNIT)  # the register
+    cal = dynamics.calibrate(ROBOT, calib, q_meas, PAYLOAD_MODEL)
+    for q in POSES:
+        want = ROBOT.fk(q)[:3, 3]
+        plain = np.linalg.norm(_rest(m, dynamics.compensate(ROBOT, q, PAYLOAD_MODEL)) - want)
+        calibrated = np.linalg.norm(_rest(m, dynamics.compensate(ROBOT, q, PAYLOAD_MODEL, stiffness=cal.stiffness))
+                                    - want)  # fmt: skip
+        assert calibrated < 1.5e-3 and calibrated < plain / 5
+
+
+def test_the_guarded_press_sets_the_block_down_where_it_was_meant_to_go():
+    """The report's 200-unit rule on the elbow, in MuJoCo: the press pushes the block straight down, so it lands
+    within 2 mm of its target, and the guard fires before the fingers slide down the block (the tool stops
+    within 2 mm of the contact height: it stopped 10 mm lower, the block slipping out, at (0.10, 0.20))."""
+    from rx200_opt.collision import CollisionChecker
+    from rx200_opt.scene import LARGE_BLOCK, Block
+    from rx200_opt.sim import MujocoWorld
+    from rx200_opt.sim.detector import Detector
+    from rx200_opt.tasks.motion import Mover
+    from rx200_opt.tasks.primitives import pick, place
+
+    w = MujocoWorld(CollisionChecker(ROBOT, Scene([Block("b", (-0.15, 0.2, LARGE_BLOCK / 2), 0.0)])))
+    assert w.params.guard_units == 200.0
+    mover = Mover(w, seed=0)
+    for target in ((0.10, 0.20), (0.0, 0.32)):
+        d = {x.name: x for x in Detector().detect(w)}["b"]
+        res = place(mover, pick(mover, d).held, (*target, LARGE_BLOCK / 2))
+        assert res.motions[-2].stopped  # the guarded descent ended on the guard
+        assert abs(res.contact_height - res.target.T[2, 3]) < 0.002
+        assert np.linalg.norm(w.block_pose("b")[:2, 3] - target) < 0.002

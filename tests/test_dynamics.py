@@ -117,3 +117,60 @@ def test_column_rejects_bad_geometry():
         dynamics.Column(width=0.038, height=-0.1, friction=1.0)
     with pytest.raises(InputError, match="offset"):
         dynamics.Column(width=0.038, height=0.1, friction=1.0, offset=0.02)
+
+
+def test_calibration_recovers_the_stiffness_that_produced_the_deflections():
+    """Deflections from a model 30 % softer on the shoulder and 20 % stiffer on the elbow: the fit finds both."""
+    true_k = servos.stiffnesses() * np.array([1.0, 0.7, 1.2, 1.0, 1.0])
+    Q = [_config(s) for s in range(4)]
+    q_meas = [q + dynamics.sag(ROBOT, q, 0.05, stiffness=true_k) for q in Q]
+    cal = dynamics.calibrate(ROBOT, Q, q_meas, 0.05, resolution=1e-6)
+    assert cal.poses == 4 and cal.residual < 1e-6
+    np.testing.assert_allclose(cal.stiffness[1:3], true_k[1:3], rtol=1e-3)
+    # the waist's axis is vertical: gravity never loads it, so it keeps the table's stiffness
+    assert cal.stiffness[0] == pytest.approx(servos.stiffnesses()[0])
+    # what the calibrated model predicts elsewhere is what the true arm does
+    q = _config(9)
+    np.testing.assert_allclose(dynamics.sag(ROBOT, q, 0.1, stiffness=cal.stiffness),
+                               dynamics.sag(ROBOT, q, 0.1, stiffness=true_k), atol=1e-5)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        {"q_meas": np.zeros((2, 5))},  # 3 commands, 2 measurements
+        {"payloads": [0.0, 0.1]},  # 3 poses, 2 payloads
+        {"payloads": -0.1},
+        {"payloads": float("nan")},
+        {"resolution": 0.0},
+    ],
+)
+def test_calibration_rejects_bad_input(args):
+    kw = {"q_cmd": np.zeros((3, 5)), "q_meas": np.zeros((3, 5)), "payloads": 0.0} | args
+    with pytest.raises(InputError):
+        dynamics.calibrate(ROBOT, kw.pop("q_cmd"), kw.pop("q_meas"), **kw)
+
+
+def test_calibration_refuses_a_payload_the_servos_cannot_hold():
+    q = _config(2)
+    with pytest.raises(DynamicsError, match="limit of") as err:
+        dynamics.calibrate(ROBOT, [q], [q], 5.0)
+    assert err.value.value > err.value.limit
+
+
+def test_press_offset_makes_the_springs_push_the_point_straight_down():
+    """k dq are the joint torques of a pure downward force through the point: -F dz/dq, by finite differences."""
+    q = _config(3)
+    point = np.array([0.01, -0.005, 0.02])
+    force = 4.0
+
+    def z(qq):
+        T = ROBOT.fk(qq)
+        return (T[:3, :3] @ point + T[:3, 3])[2]
+
+    h = 1e-6
+    dz = np.array([(z(q + h * e) - z(q - h * e)) / (2 * h) for e in np.eye(5)])
+    k = servos.stiffnesses()
+    np.testing.assert_allclose(k * dynamics.press_offset(ROBOT, q, force, point=point), -force * dz, atol=1e-6)
+    with pytest.raises(InputError):
+        dynamics.press_offset(ROBOT, q, -1.0)

@@ -142,6 +142,7 @@ class MujocoWorld:
         self._riders: tuple[str, ...] = ()
         self._payload = 0.0
         self._elbow_per_unit = servos.joint_servo("elbow").torque_per_current_unit
+        self._model_k = None if params.model_stiffness is None else np.array(params.model_stiffness)
         q0 = np.zeros(self.robot.nq) if q is None else as_configurations(q)[0][0].copy()
         self.data.qpos[self._qadr] = q0
         self.data.qpos[self._finger_q] = self._open
@@ -166,6 +167,12 @@ class MujocoWorld:
     def guard_threshold(self) -> float:
         """The guarded place's threshold on the elbow's effort [N m]: the report's 200 current units."""
         return self.params.guard_units * self._elbow_per_unit
+
+    @property
+    def model_stiffness(self) -> np.ndarray:
+        """The joint stiffnesses (5,) [N m/rad] the controller's model uses (a calibration, or the servo table's)."""
+        k = self.params.model_stiffness
+        return servos.stiffnesses() if k is None else np.array(k)
 
     def block_pose(self, name: str) -> np.ndarray:
         """Pose (4, 4) of block ``name`` in the physics state."""
@@ -225,7 +232,7 @@ class MujocoWorld:
         from rx200_opt import dynamics
 
         try:
-            return dynamics.compensate(self.robot, q, self._payload, qd=qd, qdd=qdd)
+            return dynamics.compensate(self.robot, q, self._payload, qd=qd, qdd=qdd, stiffness=self._model_k)
         except DynamicsError:
             return q  # a pose near a joint limit or beyond the servos' torque: the plain goal
 
@@ -322,8 +329,8 @@ class MujocoWorld:
 
         Returns:
             What was played. ``q_end`` (and :attr:`q`) is the last goal streamed, or at a guard stop
-            the configuration with the goal's tool orientation at the measured tool position (the
-            arm's goal went on below the support it stopped on).
+            the configuration with the motion's starting tool orientation at the measured tool position
+            (the arm's goal went on below the support it stopped on).
 
         Raises:
             TaskError: The held block left the fingers during the motion (it is recorded in
@@ -352,7 +359,7 @@ class MujocoWorld:
                 samples_b.append([self.block_pose(b) for b in names])
             if guard is not None and guard(q_want):
                 stopped, k_end = True, k
-                q_stop = self._stopped_at(q_want, meas)
+                q_stop = self._stopped_at(q_want, meas, Q[0])
                 self.data.ctrl[self._act] = self._command(q_stop)  # hold where the arm stopped
                 self._step(n)
                 break
@@ -378,12 +385,15 @@ class MujocoWorld:
         self._sync_scene()
         return Execution(duration=played, stopped=stopped, q_end=self.q.copy())
 
-    def _stopped_at(self, q_want: np.ndarray, meas: np.ndarray) -> np.ndarray:
-        """The configuration with ``q_want``'s tool orientation at the tool position of ``meas``."""
+    def _stopped_at(self, q_want: np.ndarray, meas: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+        """The configuration with ``q_start``'s tool orientation at ``meas``'s tool position, nearest ``q_want``.
+
+        (A guarded press's goals tilt the tool's goal orientation; the tool held on its support did not turn.)
+        """
         from rx200_opt import ik
         from rx200_opt.errors import IKError
 
-        T = self.robot.fk(q_want)
+        T = self.robot.fk(q_start)
         T[:3, 3] = self.robot.fk(meas)[:3, 3]
         try:
             sols = ik.analytic(self.robot, T, q0=q_want)

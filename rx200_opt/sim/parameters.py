@@ -88,6 +88,9 @@ class SimParameters:
             differ from the model the compensation uses).
         sleep_tolerance: Speed under which MuJoCo lets resting blocks sleep [m/s]; 0 keeps every
             block stepped.
+        model_stiffness: The joint stiffnesses (5,) [N m/rad] the controller's model uses (the
+            compensation and the guarded press), e.g. ``rx200_opt.dynamics.calibrate(...).stiffness``
+            measured on this arm; the servo table's when None.
     """
 
     timestep: float = 0.002
@@ -110,6 +113,7 @@ class SimParameters:
     compensation: bool = True
     stiffness_scale: float = 1.0
     sleep_tolerance: float = 1e-4
+    model_stiffness: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("timestep", "control_rate", "impratio", "block_density", "grip_force", "finger_stiffness",
@@ -117,6 +121,17 @@ class SimParameters:
                      "stiffness_scale"):  # fmt: skip
             as_scalar(getattr(self, name), name, positive=True)
         as_scalar(self.sleep_tolerance, "sleep_tolerance", nonnegative=True)
+        if self.model_stiffness is not None:
+            import numpy as np
+
+            try:
+                k = np.asarray(self.model_stiffness, dtype=float)
+            except (TypeError, ValueError):
+                k = np.zeros(0)
+            if isinstance(self.model_stiffness, str) or k.shape != (5,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
+                raise InputError(f"model_stiffness must be 5 finite numbers > 0 [N m/rad] or None, got "
+                                 f"{self.model_stiffness!r}")  # fmt: skip
+            object.__setattr__(self, "model_stiffness", tuple(float(v) for v in k))
         if self.timestep > 0.002:
             raise InputError(f"timestep must be at most 0.002 s (physics at 2 ms or finer), got {self.timestep!r}")
         if self.control_rate < 1.0:

@@ -288,6 +288,26 @@ class Mover:
         world_ex = exclude if exclude_world is None else tuple(exclude_world)
         return self._play(label, "line", traj, time.thread_time() - t0, world_ex, guard)
 
+    def guarded_path(
+        self, waypoints: np.ndarray, label: str, guard: Callable[[np.ndarray], bool], exclude_world: Iterable[str] = ()
+    ) -> Motion:
+        """Play joint waypoints (K, 5) [rad] from the arm's configuration, slowly, until ``guard`` holds.
+
+        For a physical world's guarded press (:func:`rx200_opt.tasks.primitives.place`): the goals
+        go on past the support the arm stops on, so the path is not checked against the planning
+        scene. Timed rest to rest through each waypoint at :data:`GUARDED_SPEED` of the limits.
+
+        Raises:
+            TaskError: The path cannot be timed.
+        """
+        t0 = time.thread_time()
+        W = np.vstack([self.world.q, np.asarray(waypoints, dtype=float)])
+        try:
+            traj = time_path(W, self.limits.scaled(GUARDED_SPEED), method="rest")
+        except TrajectoryError as exc:
+            raise task_error(label, exc) from exc
+        return self._play(label, "line", traj, time.thread_time() - t0, tuple(exclude_world), guard)
+
     def joint_move(self, q_goal: np.ndarray, label: str, exclude: Iterable[str] = ()) -> Motion:
         """A straight joint-space move to ``q_goal`` (no planner: for short, known-free moves).
 

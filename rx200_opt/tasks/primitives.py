@@ -7,7 +7,8 @@
   90 degrees, grasp again; the two closings centre the block along both horizontal axes.
 * :func:`place`: a planned move to above the target, a guarded descent that stops at contact with
   what is below (the world's guard: in MuJoCo the report's rule, the elbow servo's effort rising by
-  200 units of current above its value at the descent's start; in the kinematic world a geometric
+  200 units of current above its value at the descent's start, the servos' goals pressing the block
+  straight down past the expected contact (:func:`_press`); in the kinematic world a geometric
   contact query), release, a straight retreat.
 
 The controller knows only what the detector says: where it believes the held block sits in the
@@ -41,12 +42,9 @@ from rx200_opt.tasks.motion import Motion, Mover
 #: How far below the expected contact the guarded descent may go before it gives up [m].
 GUARD_OVERTRAVEL = 0.02
 
-#: How far below the expected contact the guarded descent's goal goes in a physical world [m]: the
-#: arm stops on the support while its goal goes on down, and the servos' compliance turns that gap into
-#: the effort the guard waits for. With the servo table's stiffness the elbow's effort rises by the
-#: report's 200 units (0.96 N m) about 25 mm below a top-down contact (the shoulder takes most of the
-#: press): measured in MuJoCo; the fingers never get there, the block holds them up.
-PRESS_OVERTRAVEL = 0.06
+#: A physical world's guarded press ends where its force would be this many times the one that trips
+#: the guard (:func:`_press`); the guard fires on the way.
+PRESS_MARGIN = 2.0
 
 #: A grasp whose fingers stall at an opening this far from the detected block's size is refused [m]:
 #: they closed on something else (another block, a block's corner).
@@ -173,6 +171,38 @@ def _overtravel(T: np.ndarray, floor: float, gripper, margin: float) -> float:
     the block should land on (the fingers reach below a block's centre).
     """
     return float(max(0.0, min(GUARD_OVERTRAVEL, lowest_pad_point(T, gripper) - floor - margin - 0.001)))
+
+
+def _press(mover: Mover, T_contact: np.ndarray, held: Held, label: str) -> Motion:
+    """A physical world's guarded descent: down to the expected contact, then a press straight down.
+
+    The tool goes down its straight line to ``T_contact`` (the expected contact) and stops there;
+    beyond it the servos' goals move along :func:`rx200_opt.dynamics.press_offset` through the held
+    block's believed centre, so that, once the support holds the arm, the servos' springs push the
+    block straight down and nothing else, until the world's guard (the report's rule on the elbow's
+    effort) fires. The goals end where the press would be :data:`PRESS_MARGIN` times the one the
+    guard needs.
+
+    A press whose goals go on down the tool's line instead (the joints' goals of a free tool
+    moving down) pushes the block sideways and tips it about an edge while the elbow's effort builds
+    up (the soft wrist servo turns the press into a moment): at the report's 200 units it needs
+    about 10 N on the block, which moved it 1-3 mm in the fingers' grip, and where 10 N is more than
+    the fingers' friction holds (2 x 5 N x friction 1) the fingers slid down off the block before the
+    guard fired. Along the press offset the guard fires at 4-6 N.
+    """
+    from rx200_opt import dynamics
+
+    world, robot = mover.world, mover.robot
+    W = mover.line_waypoints(T_contact)
+    q_c = W[-1]
+    point = held.T_tool_block[:3, 3]
+    k = world.model_stiffness
+    unit = dynamics.press_offset(robot, q_c, 1.0, point=point, stiffness=k)
+    elbow = list(robot.joint_names).index("elbow")
+    per_newton = abs(float(unit[elbow] * k[elbow]))  # the elbow's torque per newton of press [N m/N]
+    force = PRESS_MARGIN * world.guard_threshold / max(per_newton, 1e-3)
+    q_end = np.clip(q_c + force * unit, robot.lower, robot.upper)
+    return mover.guarded_path(np.vstack([W[1:], q_end]), label, world.contact_guard())
 
 
 def _check_width(grasp: Grasp, size: float, world, step: str = "grasp", name: str | None = None) -> None:
@@ -406,7 +436,8 @@ def place(
     chosen = None
     for t in targets:
         T_low = t.T.copy()
-        T_low[2, 3] -= PRESS_OVERTRAVEL if world.physical else _overtravel(t.T, floor, world.gripper, checker.margin)
+        if not world.physical:  # (a physical world presses along the servos' goals, past the contact pose)
+            T_low[2, 3] -= _overtravel(t.T, floor, world.gripper, checker.margin)
         try:
             ik.analytic(robot, T_low, q0=t.q)
         except IKError:
@@ -443,7 +474,7 @@ def place(
             mover.joint_move(chosen.q_above, f"{step}: turn (column upright)")
         else:
             mover.move_to(chosen.q_above, f"{step}: approach")
-        over = PRESS_OVERTRAVEL if world.physical else _overtravel(chosen.T, floor, world.gripper, checker.margin)
+        over = 0.0 if world.physical else _overtravel(chosen.T, floor, world.gripper, checker.margin)
         # down at full speed to GUARD_START above the expected contact, then slowly to the overtravel,
         # both guarded: whichever touches first stops the arm
         T_start = chosen.T.copy()
@@ -454,7 +485,9 @@ def place(
             T_start, f"{step}: descent", exclude=(held.name, *support), exclude_world=(),
             guard=None if world.physical else world.contact_guard(),
         )  # fmt: skip
-        if not m.stopped:
+        if not m.stopped and world.physical:
+            m = _press(mover, chosen.T, held, f"{step}: guarded descent")
+        elif not m.stopped:
             T_low = chosen.T.copy()
             T_low[2, 3] -= over
             m = mover.line(
@@ -464,12 +497,11 @@ def place(
                 exclude_world=(),
                 guard=world.contact_guard(),
                 slow=True,
-                check=not world.physical,
             )
         if not m.stopped:
-            raise TaskError(
-                f"guarded descent: no contact down to {over * 1e3:.1f} mm below the expected height {c[2]:.4f} m"
-            )
+            how = (f"{PRESS_MARGIN:g} times the press that trips the guard" if world.physical
+                   else f"{over * 1e3:.1f} mm below the expected height {c[2]:.4f} m")  # fmt: skip
+            raise TaskError(f"guarded descent: no contact down to {how}")
         contact = float(robot.fk(world.q)[2, 3])
         settle = world.release()
         T_up = robot.fk(world.q)
