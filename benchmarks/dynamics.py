@@ -159,6 +159,32 @@ def tune_elbow_offset(robot: Robot, mass: float) -> float:
     return float(minimize_scalar(err, bounds=(-0.4, 0.4), method="bounded", options={"xatol": 1e-5}).x)
 
 
+def measured(q: np.ndarray) -> np.ndarray:
+    """What the servos report: the joint positions in Present Position's register units of 2 pi / 4096 rad."""
+    return np.round(q / servos.POSITION_UNIT) * servos.POSITION_UNIT
+
+
+def calibration_pairs(robot: Robot, stiffness_scale: float, mass_scale: float) -> tuple[list, list, list]:
+    """The calibration routine, on the poses (b)'s constant is tuned on: the swap mission's two block poses,
+    once with the gripper empty and once holding the swap mission's block.
+
+    At each, the arm is commanded the model's compensated pose and left to settle; the servos' reported
+    positions (:func:`measured`) are kept with the command and the payload the model believes it holds.
+    Returns ``(commands, reported positions, payloads)`` for :func:`rx200_opt.dynamics.calibrate`.
+    """
+    swap_mass = BLOCK_DENSITY * SIZE**3
+    q_cmd, q_meas, loads = [], [], []
+    for mass in (0.0, swap_mass):
+        arm = ArmAtRest(robot, mass, stiffness_scale, mass_scale)
+        payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
+        for _, q in swap_place_poses(robot):
+            cmd = dynamics.compensate(robot, q, payload)
+            q_cmd.append(cmd)
+            q_meas.append(measured(arm.rest(cmd)[1]))
+            loads.append(payload)
+    return q_cmd, q_meas, loads
+
+
 def rest_benchmark(robot: Robot, quick: bool) -> dict:
     poses = grid_poses(robot, quick)
     swap_mass = BLOCK_DENSITY * SIZE**3
@@ -166,31 +192,33 @@ def rest_benchmark(robot: Robot, quick: bool) -> dict:
     c_elbow = tune_elbow_offset(robot, swap_mass)
     rows = {}  # (world, payload) -> {method: errors (n,)}, plus beyond (poses the servos cannot hold)
     xy = np.array([p for p, _ in poses])
+    calibrations = {}
     for wname, ks, ms in WORLDS:
+        cal = calibrations[wname] = dynamics.calibrate(robot, *calibration_pairs(robot, ks, ms))
         for mass in PAYLOADS:
             arm = ArmAtRest(robot, mass * 1.0, ks, ms)
             payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
-            errs = {"a": [], "b": [], "c": [], "d": []}
+            errs = {"a": [], "b": [], "c": [], "k": [], "d": []}
             held = []
             for i, (p, q) in enumerate(poses):
                 try:
                     q_c = dynamics.compensate(robot, q, payload)
+                    q_k = dynamics.compensate(robot, q, payload, stiffness=cal.stiffness)
                 except RX200Error:
                     continue  # beyond the servos or the joint range with this payload
                 held.append(i)
                 q_b = q.copy()
                 if mass > 0:
                     q_b[2] += c_elbow
-                for key, cmd in (("a", q), ("b", q_b), ("c", q_c)):
+                for key, cmd in (("a", q), ("b", q_b), ("k", q_k), ("c", q_c)):
                     tool, q_rest = arm.rest(cmd)
                     errs[key].append(float(np.linalg.norm(tool - p)))
                 # (d): (c), then one correction by the joint error the servos report (Present Position, in
                 # register units of 2 pi / 4096 rad), from where the arm rests
-                q_meas = np.round(q_rest / servos.POSITION_UNIT) * servos.POSITION_UNIT
-                tool, _ = arm.rest(q_c + (q - q_meas), reset=False)
+                tool, _ = arm.rest(q_c + (q - measured(q_rest)), reset=False)
                 errs["d"].append(float(np.linalg.norm(tool - p)))
             rows[(wname, mass)] = {k: np.array(v) for k, v in errs.items()} | {"held": np.array(held)}
-    return {"poses": xy, "rows": rows, "c_elbow": c_elbow, "swap_mass": swap_mass,
+    return {"poses": xy, "rows": rows, "c_elbow": c_elbow, "swap_mass": swap_mass, "calibrations": calibrations,
             "seconds": time.perf_counter() - t0}  # fmt: skip
 
 
@@ -222,13 +250,16 @@ def plot_rest(res: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     xy = res["poses"]
-    row = res["rows"][("matched", PAYLOADS[-1])]
-    held = row["held"]
-    level0 = np.abs(xy[held, 2] - SIZE / 2) < 1e-9
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.9), constrained_layout=True)
     fig.suptitle("Tool error at rest in MuJoCo, 150 g payload, block centres on the board (top-down)")
-    vmax = float(row["a"].max() * 1e3)
-    for ax, key, title in ((axes[0], "a", "no compensation"), (axes[1], "c", "the model's compensation")):
+    panels = (("matched", "a", "no compensation"), ("matched", "c", "the model's compensation"),
+              ("softer, heavier", "k", "servos 20 % softer, masses 20 % heavier:\n"
+               "the model calibrated on the swap poses"))  # fmt: skip
+    vmax = float(res["rows"][("matched", PAYLOADS[-1])]["a"].max() * 1e3)
+    for ax, (world, key, title) in zip(axes, panels, strict=True):
+        row = res["rows"][(world, PAYLOADS[-1])]
+        held = row["held"]
+        level0 = np.abs(xy[held, 2] - SIZE / 2) < 1e-9
         e = row[key][level0] * 1e3
         sc = ax.scatter(xy[held][level0, 0], xy[held][level0, 1], c=e, s=90, cmap="viridis", vmin=0.0,
                         vmax=vmax if key == "a" else max(float(e.max()), 1e-3), marker="s")  # fmt: skip
@@ -245,19 +276,28 @@ def plot_rest(res: dict, path: Path) -> None:
 def rest_tables(res: dict) -> list[str]:
     lines = [
         "| simulator | payload [g] | poses held | (a) none: median / max [mm] | (b) elbow offset: median / max | "
-        "(c) model: median / max | (a) / (c) at (a)'s worst pose | (d) model + one measured correction: median / max |",
-        "|---|---|---|---|---|---|---|---|",
+        "(c) model, uncalibrated: median / max | (a) / (c) at (a)'s worst pose | **(c) model calibrated on the "
+        "swap poses**: median / max | (a) / (c calibrated) at (a)'s worst pose | (d) model + one measured "
+        "correction: median / max |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (wname, mass), row in res["rows"].items():
         cells = []
-        for k in ("a", "b", "c"):
+        w = int(np.argmax(row["a"]))
+        for k in ("a", "b", "c", "k", "d"):
             e = row[k] * 1e3
             cells.append(f"{np.median(e):.2f} / {e.max():.2f}")
-        w = int(np.argmax(row["a"]))
-        ratio = row["a"][w] / max(row["c"][w], 1e-12)
-        e = row["d"] * 1e3
-        lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + f" | {ratio:.0f}x "
-                     f"| {np.median(e):.2f} / {e.max():.2f} |")  # fmt: skip
+            if k in ("c", "k"):
+                cells.append(f"{row['a'][w] / max(row[k][w], 1e-12):.0f}x")
+        lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + " |")
+    lines += ["", "The calibration the calibrated column uses, fitted in each simulator (`dynamics.calibrate`, "
+              "compliance scale per joint: waist, shoulder, elbow, wrist_angle, wrist_rotate; the simulator's "
+              "true scale is its mass scale / stiffness scale on every joint):", "",
+              "| simulator | fitted scale | true scale | fit residual [mrad] |", "|---|---|---|---|"]
+    for wname, ks, ms in WORLDS:
+        cal = res["calibrations"][wname]
+        lines.append(f"| {wname} | " + ", ".join(f"{x:.3f}" for x in cal.scale) + f" | {ms / ks:.3f} | "
+                     f"{cal.residual * 1e3:.2f} |")  # fmt: skip
     return lines
 
 
@@ -408,33 +448,56 @@ def torque_tables(res: dict, tasks, seeds) -> list[str]:
     return lines
 
 
-#: The MuJoCo task runs side by side: (name, compensation, servo stiffness scale of the simulated arm).
-TASK_WORLDS = (("compensation on", True, 1.0, None), ("compensation off", False, 1.0, None),
-               ("on, servos 20 % softer than the model", True, 0.8, None),
-               ("on, guard at 50 current units (not the report's 200)", True, 1.0, 50.0))  # fmt: skip
+#: The MuJoCo task runs side by side: (name, compensation, servo stiffness scale of the simulated arm, guard units
+#: or None for the report's 200, whether the model is calibrated on the simulated arm first).
+TASK_WORLDS = (("compensation on", True, 1.0, None, False), ("compensation off", False, 1.0, None, False),
+               ("on, servos 20 % softer than the model", True, 0.8, None, False),
+               ("on, servos 20 % softer, model calibrated on them", True, 0.8, None, True),
+               ("on, guard at 50 current units (not the report's 200)", True, 1.0, 50.0, False))  # fmt: skip
+
+#: What the placement table keeps of a task run.
+RUN_FIELDS = ("success", "placement_error_mean", "placement_error_max", "dropped", "knocked_over",
+              "max_tracking_error", "max_torque_fraction", "motion_time")  # fmt: skip
 
 
-def task_benchmark(tasks: tuple[int, ...], seeds: tuple[int, ...]) -> dict:
-    """Tasks in MuJoCo (level 1, no detector noise), with the compensation on and off, same seeds."""
+def _task_run(task: int, seed: int, params: SimParameters) -> dict:
     from rx200_opt.tasks.missions import run_task
 
-    out = {}
-    for name, comp, ks, guard in TASK_WORLDS:
+    r = run_task(task, seed=seed, world="mujoco", params=params)
+    return {f: getattr(r, f) for f in RUN_FIELDS}
+
+
+def task_benchmark(tasks: tuple[int, ...], seeds: tuple[int, ...], jobs: int = 1) -> dict:
+    """Tasks in MuJoCo (level 1, no detector noise), with the compensation on and off, same seeds.
+
+    The calibrated world's model is fitted first by the calibration routine (:func:`calibration_pairs`) on an
+    arm with that world's servos.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+    from types import SimpleNamespace
+
+    robot = Robot()
+    out, cases = {}, []
+    for name, comp, ks, guard, calibrated in TASK_WORLDS:
         params = SimParameters(compensation=comp, stiffness_scale=ks)
         if guard is not None:
             params = params.with_(guard_units=guard)
-        for task in tasks:
-            for seed in seeds:
-                r = run_task(task, seed=seed, world="mujoco", params=params)
-                out[(name, task, seed)] = r
+        if calibrated:
+            cal = dynamics.calibrate(robot, *calibration_pairs(robot, ks, 1.0))
+            params = params.with_(model_stiffness=tuple(cal.stiffness))
+        cases += [(name, task, seed, params) for task in tasks for seed in seeds]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {(n, t, s): pool.submit(_task_run, t, s, p) for n, t, s, p in cases}
+        for key, f in futures.items():
+            out[key] = SimpleNamespace(**f.result())
     return out
 
 
 def task_tables(res: dict, tasks, seeds) -> list[str]:
     lines = [
         "| world | task | success | placement error mean / max [mm] (mean over runs of the run's mean; max of maxes) "
-        "| dropped | knocked over | max tracking error [rad] | peak torque / limit |",
-        "|---|---|---|---|---|---|---|---|",
+        "| dropped | knocked over | max tracking error [rad] | peak torque / limit | motion time [s], median |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, *_ in TASK_WORLDS:
         means, maxes = [], []
@@ -448,9 +511,9 @@ def task_tables(res: dict, tasks, seeds) -> list[str]:
                 f"| {name} | {task} | {sum(r.success for r in rs)}/{len(rs)} | "
                 f"{np.mean(m) * 1e3:.2f} / {np.max(x) * 1e3:.2f} | {sum(len(r.dropped) for r in rs)} | "
                 f"{sum(len(r.knocked_over) for r in rs)} | {max(r.max_tracking_error for r in rs):.3f} | "
-                f"{np.nanmax([r.max_torque_fraction for r in rs]):.2f} |"
+                f"{np.nanmax([r.max_torque_fraction for r in rs]):.2f} | {np.median([r.motion_time for r in rs]):.2f} |"
             )
-        lines.append(f"| {name} | all | | **{np.mean(means) * 1e3:.2f}** / {np.max(maxes) * 1e3:.2f} | | | | |")
+        lines.append(f"| {name} | all | | **{np.mean(means) * 1e3:.2f}** / {np.max(maxes) * 1e3:.2f} | | | | | |")
     return lines
 
 
@@ -458,6 +521,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a coarse grid, fewer seeds (a smoke run)")
     ap.add_argument("--parts", default="rest,torques,tasks", help="comma-separated: rest, torques, tasks")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds of the MuJoCo task part (default 5; 2 quick)")
+    ap.add_argument("--jobs", type=int, default=1, help="processes for the MuJoCo task part")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     robot = Robot()
@@ -492,9 +557,10 @@ def main() -> None:
             part_time(t0),
         ]
     if "tasks" in parts:
-        tasks, seeds = (1, 2, 3, 4), tuple(range(2 if args.quick else 5))
+        tasks = (1, 2, 3, 4)
+        seeds = tuple(range(args.seeds if args.seeds is not None else 2 if args.quick else 5))
         t0 = time.perf_counter()
-        res = task_benchmark(tasks, seeds)
+        res = task_benchmark(tasks, seeds, args.jobs)
         out += [
             "",
             "## Placement errors in MuJoCo, compensation on and off",
@@ -502,10 +568,15 @@ def main() -> None:
             f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, level 1, no detector noise, "
             "in the MuJoCo world (`run_task(world='mujoco')`), side by side on the same seeds: the compensation "
             "on (default), off (`--no-compensation`), on against simulated servos 20 % softer than the "
-            "model it uses, and on with the guarded place stopping at 50 units of the elbow's current above its "
-            "start instead of the report's 200 (`SimParameters(guard_units=50)`). Placement error: the distance "
-            "in x, y of each placed block's centre from where the "
-            "state machine put it, at the end (the task's own figure).",
+            "model it uses, the same with the model calibrated on those servos first (the rest part's "
+            "calibration routine, `SimParameters(model_stiffness=dynamics.calibrate(...).stiffness)`; the "
+            "routine's own motions are not in the task's time), and on with the guarded place stopping at 50 "
+            "units of the elbow's current above its start instead of the report's 200 "
+            "(`SimParameters(guard_units=50)`). Every row but the last keeps the report's 200-unit rule; the "
+            "guarded descent presses the block straight down past the expected contact "
+            "(`dynamics.press_offset`). Placement error: the distance in x, y of each placed block's centre "
+            "from where the state machine put it, at the end (the task's own figure). Motion time: the played "
+            f"motions' total, median over the seeds. {args.jobs} process(es).",
             "",
             *task_tables(res, tasks, seeds),
             "",
@@ -555,9 +626,15 @@ def rest_section(robot: Robot, quick: bool) -> list[str]:
         f"(b) is the report's fixed offset on the third servo while a block is carried: "
         f"{res['c_elbow']:+.4f} rad on the elbow, tuned in MuJoCo (bounded scalar search) to the least "
         f"mean error over the swap mission's two block poses with its {res['swap_mass'] * 1e3:.0f} g block; "
-        "with no payload it adds nothing, so (b) = (a) there. (d) is not the model alone: after (c) settles, "
-        "the joint error the servos report (their Present Position, in register units of 2 pi / 4096 rad) is "
-        "added to the command once.",
+        "with no payload it adds nothing, so (b) = (a) there. (c) is the project's model as pure feed-forward "
+        "(`dynamics.compensate`), uncalibrated (the servo table and the URDF's masses) and calibrated: tuned, "
+        "like (b), on the swap mission's two block poses, by a routine a lab script can run "
+        "(`calibration_pairs`): at each pose, with the gripper empty and holding the swap block, command the "
+        "model's compensated pose, let it settle and read the servos' Present Position (register units of "
+        "2 pi / 4096 rad); `dynamics.calibrate` fits one compliance scale per joint to those 4 readings, and the "
+        "calibrated model then commands the whole grid, nothing else measured. (d) is not the model alone: "
+        "after (c) uncalibrated settles, the joint error the servos report at that pose is added to the "
+        "command once.",
         "",
         *rest_tables(res),
         "",
