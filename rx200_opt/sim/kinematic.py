@@ -23,6 +23,7 @@ y finger travel). Lengths [m], angles [rad], times [s].
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
@@ -505,17 +506,16 @@ class KinematicWorld:
         """
         mine = _square_xy(centre, yaw, size)
         bottom = centre[2] - size / 2
-        best = ("board", 0.0, None)
-        for other, b in self.scene.blocks.items():
-            if other == name:
-                continue
-            top = b.top
-            if top > bottom + slack or top <= best[1]:
+        below = [(b.top, other, b) for other, b in self.scene.blocks.items()
+                 if other != name and 0.0 < b.top <= bottom + slack]  # fmt: skip
+        for top, other, b in sorted(below, key=lambda x: -x[0]):  # highest first: the first found is it
+            reach = (size + b.size) * math.sqrt(0.5)  # the squares' circumscribed circles: apart, no overlap
+            if (centre[0] - b.position[0]) ** 2 + (centre[1] - b.position[1]) ** 2 >= reach * reach:
                 continue
             poly = _square_xy(b.position, b.yaw, b.size)
             if footprints_overlap(mine, poly):
-                best = (other, top, poly)
-        return best
+                return (other, top, poly)
+        return ("board", 0.0, None)
 
     # ------------------------------------------------------------------ the World interface
     def block_states(self) -> list[BlockState]:
