@@ -33,12 +33,18 @@ from pathlib import Path
 
 import numpy as np
 
+from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
 from rx200_opt.tasks.missions import run_task
 from rx200_opt.tasks.reach import lift_strategy, tallest_tower
 
 NOISES = {"3mm": (0.003, math.radians(3.0)), "none": (0.0, 0.0)}
 NOISE_LABEL = {"3mm": "3 mm, 3 deg", "none": "none"}
 RESULTS = Path(__file__).resolve().parent / "results"
+#: The worlds a case can run in: "mujoco-awake" is the MuJoCo world with sleeping off (every block
+#: stepped at every step), to show what MuJoCo's sleeping of resting blocks changes.
+WORLDS = ("mujoco", "kinematic", "mujoco-awake")
+#: The section of tasks.md that benchmarks/timing_tasks.py writes; kept when the tables are rewritten.
+OPTIMISER_SECTION = "## Motion time with the trajectory optimiser (issue 12)"
 
 
 def _goal5() -> int:
@@ -51,8 +57,10 @@ def one(job: tuple[int, int, str, int, int, str]) -> dict:
     task, level, noise, seed, blocks, world = job
     base = {"task": task, "level": level, "noise": noise, "seed": seed, "world": world, "blocks": blocks}
     t0 = time.perf_counter()
+    awake = DEFAULT_PARAMETERS.with_(sleep_tolerance=0.0)
+    kind, params = ("mujoco", awake) if world == "mujoco-awake" else (world, None)
     try:
-        r = run_task(task, seed=seed, blocks=blocks, noise=NOISES[noise], world=world, level=level)
+        r = run_task(task, seed=seed, blocks=blocks, noise=NOISES[noise], world=kind, level=level, params=params)
     except Exception as exc:
         return base | {"success": False, "crash": f"{type(exc).__name__}: {exc}", "wall": time.perf_counter() - t0,
                        "failures": [f"CRASH {type(exc).__name__}: {exc}"]}  # fmt: skip
@@ -106,9 +114,66 @@ def _why(r: dict) -> str:
     return "; ".join(parts) or "a block not at its place at the end"
 
 
+def _sleep_section(runs: list[dict], by: dict) -> list[str]:
+    """MuJoCo with sleeping (the default) against every block stepped, case by case."""
+    pairs = [(by[(*_key(r)[:4], "mujoco")], r) for r in runs
+             if r["world"] == "mujoco-awake" and (*_key(r)[:4], "mujoco") in by]  # fmt: skip
+    if not pairs:
+        return []
+    same = sum(a["success"] == b["success"] and a.get("height") == b.get("height") for a, b in pairs)
+    ok_a, ok_b = sum(a["success"] for a, _ in pairs), sum(b["success"] for _, b in pairs)
+    err = [abs(a["err_mean"] - b["err_mean"]) * 1e3 for a, b in pairs
+           if a.get("err_mean") is not None and b.get("err_mean") is not None]  # fmt: skip
+    rt = [(a["sim_time"] / a["physics_wall"]) / (b["sim_time"] / b["physics_wall"]) for a, b in pairs
+          if a.get("physics_wall") and b.get("physics_wall")]  # fmt: skip
+    out = [
+        "",
+        f"MuJoCo's sleeping of resting blocks (the default, tolerance {DEFAULT_PARAMETERS.sleep_tolerance} m/s) "
+        f"against every block stepped at every step (`sleep_tolerance=0`), on the same {len(pairs)} cases:",
+        "",
+        f"- success: {ok_a}/{len(pairs)} with sleeping, {ok_b}/{len(pairs)} without; the same outcome (success and "
+        f"stack height) in {same}/{len(pairs)} cases",
+        f"- placement error, difference of the run means: median {_med(err):.2f} mm, max {max(err, default=0):.2f} mm",
+        f"- real-time factor with sleeping / without: median {_med(rt):.2f}x, min {min(rt, default=float('nan')):.2f}x",
+    ]
+    differ = [(a, b) for a, b in pairs if a["success"] != b["success"]]
+    out += [f"- differs: task {a['task']}, level {a['level']}, noise {NOISE_LABEL[a['noise']]}, seed {a['seed']}: "
+            f"with sleeping {'ok' if a['success'] else _why(a)}; without {'ok' if b['success'] else _why(b)}"
+            for a, b in sorted(differ, key=lambda p: _key(p[0]))]  # fmt: skip
+    return out
+
+
+def goals(runs: list[dict], goal5: int) -> list[str]:
+    """Issue 10's goals against the MuJoCo runs with 3 mm / 3 deg noise."""
+    mj = [r for r in runs if r["world"] == "mujoco" and r["noise"] == "3mm"]
+    if not mj:
+        return []
+    out = ["", "## Goals (MuJoCo, 3 mm / 3 deg noise)", "", "| goal | measured | target | met |", "|---|---|---|---|"]
+    for level in (1, 2, 3):
+        target = 0.80 if level == 3 else 0.95
+        for task in (1, 2, 3, 4):
+            rs = [r for r in mj if r["task"] == task and r["level"] == level]
+            if rs:
+                ok = sum(r["success"] for r in rs)
+                out.append(f"| task {task}, level {level} | {_pct(ok, len(rs))} | >= {target:.0%} | "
+                           f"{'yes' if ok >= target * len(rs) else 'no'} |")  # fmt: skip
+    for level in (1, 2, 3):
+        rs = [r for r in mj if r["task"] == 5 and r["level"] == level]
+        if rs:
+            ok = sum(r.get("height", 0) >= goal5 for r in rs)
+            out.append(f"| task 5, level {level}: a standing tower of {goal5} | {_pct(ok, len(rs))} | >= 90% | "
+                       f"{'yes' if ok >= 0.9 * len(rs) else 'no'} |")  # fmt: skip
+    for tasks, name in (((1, 2, 3, 4), "tasks 1-4"), ((5,), "task 5")):
+        rt = [r["sim_time"] / r["physics_wall"] for r in mj if r["task"] in tasks and r.get("physics_wall")]
+        if rt:
+            out.append(f"| real-time factor, {name} (median / min over runs) | {_med(rt):.1f}x / {min(rt):.1f}x | "
+                       f">= 10x | {'yes' if min(rt) >= 10 else 'median only' if _med(rt) >= 10 else 'no'} |")
+    return out
+
+
 def table(runs: list[dict], goal5: int, header: str) -> str:
     """The markdown tables of every case in ``runs``."""
-    lines = [header, ""]
+    lines = [header, *goals(runs, goal5), "", "## Every setting", ""]
     lines += [
         "| task | level | noise | world | success | motion [s] median | planning [s] median | placement error "
         "[mm] median of means / max | drops | knock-overs | tracking error [rad] median / max | real-time factor "
@@ -117,7 +182,7 @@ def table(runs: list[dict], goal5: int, header: str) -> str:
     ]
     groups = sorted({(r["task"], r["level"], r["noise"]) for r in runs}, key=lambda g: (g[0], g[1], g[2] != "3mm"))
     for task, level, noise in groups:
-        for world in ("mujoco", "kinematic"):
+        for world in WORLDS:
             rs = [r for r in runs if (r["task"], r["level"], r["noise"], r["world"]) == (task, level, noise, world)]
             if not rs:
                 continue
@@ -131,7 +196,7 @@ def table(runs: list[dict], goal5: int, header: str) -> str:
                 f"| {_med([r.get('motion') for r in rs]):.1f} | {_med([r.get('planning') for r in rs]):.2f} "
                 f"| {_med(em) * 1e3:.1f} / {max(ex, default=float('nan')) * 1e3:.1f} "
                 f"| {sum(len(r.get('dropped', [])) for r in rs)} | {sum(len(r.get('knocked', [])) for r in rs)} "
-                + (f"| {_med(tr):.3f} / {max(tr):.3f} " if world == "mujoco" and tr else "| - ")
+                + (f"| {_med(tr):.3f} / {max(tr):.3f} " if world != "kinematic" and tr else "| - ")
                 + (f"| {_med(rt):.0f}x / {min(rt):.0f}x |" if rt else "| - |")
             )
     t5 = [r for r in runs if r["task"] == 5 and r["world"] == "mujoco"]
@@ -158,6 +223,7 @@ def table(runs: list[dict], goal5: int, header: str) -> str:
         lines += ["", f"Other failed runs ({len(other)}):", ""]
         lines += [f"- {r['world']}: task {r['task']}, level {r['level']}, noise {NOISE_LABEL[r['noise']]}, "
                   f"seed {r['seed']}: {_why(r)}" for r in sorted(other, key=_key)]  # fmt: skip
+    lines += _sleep_section(runs, by)
     reasons = Counter()
     for r in runs:
         for f in r.get("failures", []):
@@ -176,7 +242,7 @@ def main() -> None:
     ap.add_argument("--tasks", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--levels", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--noises", nargs="+", default=["3mm", "none"], choices=list(NOISES))
-    ap.add_argument("--worlds", nargs="+", default=["mujoco", "kinematic"], choices=["mujoco", "kinematic"])
+    ap.add_argument("--worlds", nargs="+", default=["mujoco", "kinematic"], choices=list(WORLDS))
     ap.add_argument("--resume", action="store_true", help="skip the cases already in the runs file")
     ap.add_argument("--render", action="store_true", help="run nothing: write the tables of the runs file")
     ap.add_argument("--runs", type=Path, default=RESULTS / "tasks_runs.jsonl")
@@ -237,6 +303,9 @@ def main() -> None:
     text = table(list(done.values()), goal5, header)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    old = args.out.read_text() if args.out.exists() else ""
+    if OPTIMISER_SECTION in old:  # benchmarks/timing_tasks.py's section stays
+        text += "\n" + old[old.index(OPTIMISER_SECTION):]
     args.out.write_text(text)
 
 
