@@ -47,11 +47,12 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=pathlib.Path, default=HERE / "results" / "sweep_scaling.md")
     args = parser.parse_args(argv)
-    # Warm this process first (the plots' and OMPL's imports), so the first timed run does not pay for them.
+    # Warm this process first (the plots', the statistics' and OMPL's imports): no timed run pays for them.
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot
+    import scipy.stats  # noqa: F401 (imported to be warm, not used here)
 
     from rx200_opt.planning.ompl_planners import available_ompl_planners
 

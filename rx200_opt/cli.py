@@ -54,8 +54,10 @@ def sweep_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="rx200-opt bench sweep",
         description="Run a parameter sweep of planners from a TOML file (see docs/planning.md): every planner "
-        "x parameter values x problem x run, each with its own seed from the sweep's; write OMPL's benchmark "
-        "log and database, a markdown table and plots per parameter to --out.",
+        "x parameter values x problem x run, each with its own seed from the sweep's and a deterministic budget "
+        "of collision checks (time_limit at the reference cost per check, or max_checks), so the results are the "
+        "same on any executor; write OMPL's benchmark log and database, a markdown table and plots per parameter "
+        "to --out.",
     )
     p.add_argument("sweep", type=Path, help="the sweep file (TOML)")
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="where cells run (default: local)")

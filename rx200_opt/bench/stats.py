@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
 
 #: Bootstrap resamples per interval.
 RESAMPLES = 2000
@@ -31,6 +30,8 @@ def median_ci(x, seed: int = 0) -> tuple[float, float, float]:
     m = float(np.median(a))
     if a.size < 3 or np.all(a == a[0]):
         return m, m, m
+    from scipy import stats  # late: sweep workers import this package and never need scipy.stats
+
     res = stats.bootstrap((a,), np.median, n_resamples=RESAMPLES, confidence_level=LEVEL,
                           method="percentile", random_state=np.random.default_rng(seed))  # fmt: skip
     return m, float(res.confidence_interval.low), float(res.confidence_interval.high)
@@ -47,6 +48,8 @@ def ratio_ci(x, y, seed: int = 0) -> tuple[float, float, float]:
 
     def stat(u, v, axis=-1):
         return np.median(u, axis=axis) / np.median(v, axis=axis)
+
+    from scipy import stats
 
     res = stats.bootstrap((a, b), stat, n_resamples=RESAMPLES, confidence_level=LEVEL, method="percentile",
                           vectorized=True, random_state=np.random.default_rng(seed))  # fmt: skip
