@@ -318,6 +318,15 @@ class CollisionChecker:
         """Remake the per-query data and managers after the geometry model grew (about 2 ms at 23 blocks)."""
         gm, model = self._gm, self._model
         self._pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], dtype=np.intp).reshape(-1, 2)
+        # for clearances_at: each object's joint, and which joints' velocities move each joint's body
+        self._geom_joint = np.array([g.parentJoint for g in gm.geometryObjects], dtype=np.intp)
+        supports = np.zeros((model.njoints, model.nv))
+        for j in range(model.njoints):
+            for i in model.supports[j]:
+                if i > 0:
+                    v, nv = model.joints[i].idx_v, model.joints[i].nv
+                    supports[j, v : v + nv] = 1.0
+        self._supports = supports
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
         for gd in (self._gd, self._gd_narrow):
@@ -746,6 +755,90 @@ class CollisionChecker:
             if g is not None:
                 G[i] = g
         return d[near], G, idx[near]
+
+    @_per_thread
+    def clearances_at(
+        self, Q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`clearances` at every row of ``Q`` (S, 5) [rad] in one call, the rows' results concatenated.
+
+        The same distances and gradients, computed with one validation, one placement update per
+        row and the gradients of every row at once: for a point ``p`` on a body, the velocity that
+        joint ``i`` gives it is ``v_i + w_i x p`` with ``(v_i, w_i)`` column ``i`` of Pinocchio's
+        world Jacobian (``computeJointJacobians``) where ``i`` supports the body, so the gradient
+        of a pair is ``n . (v_b - v_a)`` summed that way from the two closest points. For the
+        trajectory optimiser, which asks at dozens of samples per iteration.
+
+        Args:
+            Q: Configurations (S, 5) [rad].
+            within: Report the pairs whose signed distance is below this [m].
+            pairs: Pair indices to compute at every row (as :meth:`clearances`); None for every
+                active pair.
+
+        Returns:
+            ``(d, G, idx, row)``: distances (k,) [m], gradients (k, 5) [m/rad], the pairs' indices
+            (k,) and the row of ``Q`` each belongs to (k,), ordered by row.
+        """
+        Q, _ = as_configurations(Q, self._nq, "Q")
+        within = as_scalar(within, "within", unit="m")
+        self._sync()
+        if pairs is None:
+            idx = np.flatnonzero(self._active)
+        else:
+            idx = self._pair_indices(pairs)
+            idx = idx[self._active[idx]]
+        nq = self._nq
+        empty = (np.zeros(0), np.zeros((0, nq)), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+        if idx.size == 0 or Q.shape[0] == 0:
+            return empty
+        model, data, gm, gd = self._model, self._data, self._gm, self._gd_narrow
+        place, distance, distances = pin.updateGeometryPlacements, pin.computeDistance, pin.computeDistances
+        jacobians = pin.computeJointJacobians
+        idx_list = idx.tolist()
+        results = gd.distanceResults
+        rows: list[int] = []
+        pair_of: list[int] = []
+        dist: list[float] = []
+        normals: list[list[float]] = []
+        p1: list[list[float]] = []
+        p2: list[list[float]] = []
+        J: list[np.ndarray] = []
+        for s, q in enumerate(Q):
+            if pairs is None:
+                distances(model, data, gm, gd, q)
+                res = [results[k] for k in idx_list]
+            else:
+                place(model, data, gm, gd, q)
+                res = [distance(gm, gd, k) for k in idx_list]
+            found = False
+            for k, r in zip(idx_list, res, strict=True):
+                d = r.min_distance
+                if d < within:
+                    found = True
+                    rows.append(s)
+                    pair_of.append(k)
+                    dist.append(d)
+                    normals.append(r.normal.tolist())  # copies: the results are overwritten per row
+                    p1.append(r.getNearestPoint1().tolist())
+                    p2.append(r.getNearestPoint2().tolist())
+            if found:
+                J.append(np.array(jacobians(model, data, q)))
+        if not rows:
+            return empty
+        row = np.asarray(rows, dtype=np.intp)
+        pair = np.asarray(pair_of, dtype=np.intp)
+        n = np.asarray(normals)
+        # the Jacobian of each result's row: J holds one per row with a result, in row order
+        first = np.r_[True, row[1:] != row[:-1]]
+        Jr = np.asarray(J)[np.cumsum(first) - 1]  # (k, 6, nq)
+        Jv, Jw = Jr[:, :3], Jr[:, 3:]
+        nv = np.einsum("ki,kij->kj", n, Jv)
+        ga = nv + np.einsum("ki,kij->kj", np.cross(np.asarray(p1), n), Jw)
+        gb = nv + np.einsum("ki,kij->kj", np.cross(np.asarray(p2), n), Jw)
+        a, b = self._pairs[pair, 0], self._pairs[pair, 1]
+        support = self._supports
+        G = support[self._geom_joint[b]] * gb - support[self._geom_joint[a]] * ga
+        return np.asarray(dist), G, pair, row
 
     def _pair_indices(self, pairs: npt.ArrayLike) -> np.ndarray:
         """Pair indices (k,) into the model's pair list, validated (InputError naming the bad ones)."""

@@ -575,3 +575,39 @@ def test_clearances_gradients_match_finite_differences(robot):
             checked += 1
     assert checked >= 20
     assert agree >= 0.9 * checked
+
+
+def test_clearances_at_is_clearances_row_by_row(robot):
+    """clearances_at(): at every row the pairs and distances of clearances(), gradients by finite differences.
+
+    Gradients are compared with central differences of the distance (where two faces are parallel
+    the closest points are not unique and there is no gradient: nine in ten must agree).
+    """
+    scene = Scene([Block("a", (0.05, 0.25, 0.019), yaw=0.4), Block("b", (0.15, 0.2, 0.019), yaw=0.9)])
+    checker = CollisionChecker(robot, scene)
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(0.6 * robot.lower, 0.6 * robot.upper, size=(80, 5))
+    some = np.arange(0, len(checker.checked_pairs()), 2)
+    for pairs in (None, some):
+        d, G, idx, row = checker.clearances_at(Q, 0.05, pairs)
+        assert np.all(np.diff(row) >= 0) and len(d) == len(G) == len(idx) == len(row) > 10
+        for s, q in enumerate(Q):
+            d1, _, idx1 = checker.clearances(q, 0.05, pairs)
+            assert np.array_equal(np.sort(idx[row == s]), np.sort(idx1))
+            assert np.allclose(np.sort(d[row == s]), np.sort(d1), atol=1e-5)  # GJK: its tolerance, its warm start
+    agree = checked = 0
+    e = 1e-3  # coal's distances carry about 1e-6 of GJK tolerance: a 1e-4 step makes 1e-2 of noise
+    for k in np.flatnonzero(d > 0)[:40]:
+        q = Q[row[k]]
+
+        def dist(x, pair=int(idx[k])):
+            return checker.clearances(x, 1.0, [pair])[0][0]
+
+        fd = np.array([(dist(q + e * dq) - dist(q - e * dq)) / (2 * e) for dq in np.eye(5)])
+        agree += bool(np.allclose(G[k], fd, atol=3e-3))
+        checked += 1
+    assert checked >= 20 and agree >= 0.9 * checked
+    empty = checker.clearances_at(Q[:0], 0.05)
+    assert [a.shape for a in empty] == [(0,), (0, 5), (0,), (0,)]
+    with pytest.raises(InputError):
+        checker.clearances_at(np.full((2, 5), np.nan), 0.05)

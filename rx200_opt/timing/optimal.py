@@ -101,6 +101,9 @@ PROXIMAL = 0.02
 #: Tolerance of the quadratic programmes (PIQP's absolute tolerance; the limits are made exact
 #: afterwards by a time scaling, the collisions are checked).
 QP_TOLERANCE = 1e-7
+#: Whether PIQP also checks the duality gap (off: the primal and dual residuals decide; 20 % fewer
+#: interior-point iterations and no change in the benchmark's durations).
+QP_GAP = False
 #: Free iterates tried, fastest first, until one passes validation.
 VALIDATION_TRIES = 3
 #: Weight of the collision slack [s / m].
@@ -538,9 +541,11 @@ def _collision_rows(
 
     The samples are screened twice with broadphase checks: with the activation distance as margin
     (a twin checker: which samples have a pair within :data:`ACTIVATION`) and with the checker
-    itself (which samples collide). At a screened sample only the candidate pairs are computed (the
-    pairs found near so far, about 0.6 us each); every pair (narrowphase, about 0.15 ms) only where
-    the candidates do not account for what the screens saw, and those pairs join the candidates.
+    itself (which samples collide). At the picked samples only the candidate pairs are computed (the
+    pairs found near so far), all samples in one :meth:`~rx200_opt.collision.CollisionChecker.clearances_at`
+    call; every pair (narrowphase, about 0.15 ms) only where the candidates do not account for what
+    the screens saw (:func:`_distances`), and those pairs join the candidates. The rows are built for
+    every result at once and reduced to the closest sample of each pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -557,37 +562,83 @@ def _collision_rows(
     rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
     pick = rank < ROWS_PER_SPAN
     near, colliding = near[pick], colliding[pick]
-    M, c = it.position_map(spans[near], u[near])
-    rows: dict[tuple[int, int], tuple[float, np.ndarray, float]] = {}
-    worst = math.inf
-    for s, k in enumerate(near.tolist()):
-        q = Q[k]
-        cand = np.fromiter(candidates, dtype=np.intp, count=len(candidates))
-        d, G, idx = checker.clearances(q, ACTIVATION, cand)
-        if d.size == 0 or (colliding[s] and d.min() >= margin):
-            d, G, idx = checker.clearances(q, ACTIVATION)  # what the candidates miss: every pair, once
+    d, G, idx, smp = _distances(checker, Q[near], colliding, candidates, margin)
+    m = near.size
+    closest = np.full(m, math.inf)
+    np.minimum.at(closest, smp, d)
+    # the smallest clearance at the samples: a colliding sample counts below the margin
+    has = np.isfinite(closest)
+    worst = min(
+        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding], initial=math.inf)),
+        float(np.min(np.maximum(closest, margin)[~colliding & has], initial=math.inf)),
+    )
+    if d.size == 0:
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, m)
+    # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
+    # it is inside that buffer already); a pair inside the margin is pushed out to margin + BUFFER:
+    # d + g . (q(x) - q) >= target  <=>  -g . (M x) <= d - target - g . (q - c), q = M x + c
+    target = np.where(d >= margin, np.minimum(margin + BUFFER, d), margin + BUFFER)
+    sp, uu = spans[near][smp], u[near][smp]
+    B = bspline.basis(uu)  # (k, 4): the weights of control points sp .. sp + 3
+    n, N = it.P.shape[1], it.N
+    ctrl = sp[:, None] + np.arange(4)[None, :]
+    free = (ctrl >= 3) & (ctrl <= N - 1)
+    q = Q[near][smp]
+    c = np.einsum("kr,krj->kj", np.where(free, 0.0, B), it.P[ctrl])  # the fixed control points' part
+    b = d - target - np.einsum("kj,kj->k", G, q - c)
+    k_idx, r_idx = np.nonzero(free)
+    A = np.zeros((d.size, it.n_variables))
+    cols = (ctrl[k_idx, r_idx] - 3)[:, None] * n + np.arange(n)[None, :]
+    A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
+    live = np.abs(A).sum(axis=1) > 1e-9
+    # one row per pair and span: its closest sample
+    key = sp * (int(idx.max()) + 1) + idx
+    order = np.lexsort((d, key))
+    order = order[live[order]]
+    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    pick = order[first]
+    return _Collisions(A[pick], b[pick], worst, m)
+
+
+def _distances(
+    checker: Any, Q: np.ndarray, colliding: np.ndarray, candidates: set[int], margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pairs within :data:`ACTIVATION` at the samples ``Q`` (m, n): ``(d, G, idx, sample)``.
+
+    The candidate pairs (those found near so far) at every sample, in one call. Where they do not
+    account for what the screens saw (no candidate near, or a collision no candidate shows), every
+    pair at the first such sample; its pairs join the candidates and the other such samples are
+    computed again with them, round after round (every pair at all of them once a round adds none).
+    """
+    m = Q.shape[0]
+    parts = []
+    todo = np.arange(m)
+    while todo.size:
+        cand = np.fromiter(sorted(candidates), dtype=np.intp, count=len(candidates))
+        d, G, idx, smp = checker.clearances_at(Q[todo], ACTIVATION, cand)
+        closest = np.full(todo.size, math.inf)
+        np.minimum.at(closest, smp, d)
+        bad = ~np.isfinite(closest) | (colliding[todo] & (closest >= margin))
+        ok = ~bad[smp]
+        parts.append((d[ok], G[ok], idx[ok], todo[smp[ok]]))
+        todo = todo[bad]
+        if not todo.size:
+            break
+        d, G, idx, _ = checker.clearances_at(Q[todo[:1]], ACTIVATION)
+        parts.append((d, G, idx, np.full(d.size, todo[0])))
+        before = len(candidates)
+        candidates.update(idx.tolist())
+        todo = todo[1:]
+        if len(candidates) == before and todo.size:
+            d, G, idx, smp = checker.clearances_at(Q[todo], ACTIVATION)
             candidates.update(idx.tolist())
-        if colliding[s]:
-            worst = min(worst, float(d.min()) if d.size else -math.inf, margin - 1e-12)
-        elif d.size:
-            worst = min(worst, max(float(d.min()), margin))
-        if d.size == 0:
-            continue
-        # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
-        # it is inside that buffer already); a pair inside the margin is pushed out to margin + BUFFER
-        target = np.where(d >= margin, np.minimum(margin + BUFFER, d), margin + BUFFER)
-        # d + g . (q(x) - q) >= target  <=>  -g M x <= d - target - g . q + g . c
-        A = -(G @ M[s])
-        b = d - target - G @ q + G @ c[s]
-        span = int(spans[k])
-        for r in np.flatnonzero(np.abs(A).sum(axis=1) > 1e-9).tolist():
-            key = (span, int(idx[r]))  # one row per pair and span: its closest sample
-            if key not in rows or d[r] < rows[key][0]:
-                rows[key] = (float(d[r]), A[r], float(b[r]))
-    if not rows:
-        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, int(near.size))
-    return _Collisions(
-        np.array([v[1] for v in rows.values()]), np.array([v[2] for v in rows.values()]), worst, int(near.size)
+            parts.append((d, G, idx, todo[smp]))
+            break
+    return (
+        np.concatenate([p[0] for p in parts]),
+        np.vstack([p[1] for p in parts]),
+        np.concatenate([p[2] for p in parts]),
+        np.concatenate([p[3] for p in parts]),
     )
 
 
@@ -604,6 +655,8 @@ def _solve(H: Any, g: np.ndarray, C: Any, lo: np.ndarray, hi: np.ndarray,
     solver.settings.verbose = False
     solver.settings.eps_abs = QP_TOLERANCE
     solver.settings.eps_rel = 0.1 * QP_TOLERANCE
+    solver.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
+    solver.settings.check_duality_gap = QP_GAP
     eq = lo == hi
     if eq.any():
         A, b = C[eq].tocsc(), hi[eq]
