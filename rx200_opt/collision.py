@@ -329,6 +329,7 @@ class CollisionChecker:
         self._supports = supports
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
+        self._gd_pairs: tuple[frozenset[int], pin.GeometryData] | None = None  # clearances_at's (pairs, data)
         for gd in (self._gd, self._gd_narrow):
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
@@ -791,10 +792,21 @@ class CollisionChecker:
         empty = (np.zeros(0), np.zeros((0, nq)), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
         if idx.size == 0 or Q.shape[0] == 0:
             return empty
-        model, data, gm, gd = self._model, self._data, self._gm, self._gd_narrow
-        place, distance, distances = pin.updateGeometryPlacements, pin.computeDistance, pin.computeDistances
-        jacobians = pin.computeJointJacobians
+        model, data, gm = self._model, self._data, self._gm
+        distances, jacobians = pin.computeDistances, pin.computeJointJacobians
         idx_list = idx.tolist()
+        if pairs is None:
+            gd = self._gd_narrow
+        else:
+            # a geometry data with only these pairs active: one call computes them all at a row
+            key = frozenset(idx_list)
+            if self._gd_pairs is None or self._gd_pairs[0] != key:
+                gdp = self._gd_pairs[1] if self._gd_pairs is not None else gm.createData()
+                gdp.deactivateAllCollisionPairs()
+                for k in idx_list:
+                    gdp.activateCollisionPair(k)
+                self._gd_pairs = (key, gdp)
+            gd = self._gd_pairs[1]
         results = gd.distanceResults
         rows: list[int] = []
         pair_of: list[int] = []
@@ -804,12 +816,8 @@ class CollisionChecker:
         p2: list[list[float]] = []
         J: list[np.ndarray] = []
         for s, q in enumerate(Q):
-            if pairs is None:
-                distances(model, data, gm, gd, q)
-                res = [results[k] for k in idx_list]
-            else:
-                place(model, data, gm, gd, q)
-                res = [distance(gm, gd, k) for k in idx_list]
+            distances(model, data, gm, gd, q)
+            res = [results[k] for k in idx_list]
             found = False
             for k, r in zip(idx_list, res, strict=True):
                 d = r.min_distance
@@ -839,6 +847,52 @@ class CollisionChecker:
         support = self._supports
         G = support[self._geom_joint[b]] * gb - support[self._geom_joint[a]] * ga
         return np.asarray(dist), G, pair, row
+
+    @_per_thread
+    def lever_arms(self) -> np.ndarray:
+        """Per joint, a bound [m] on how far from its axis any checked point it moves can be, in any configuration.
+
+        The robot's collision shapes and the carried block (when it is checked): for a joint, the
+        largest sum over the chain from it to a shape's joint of the joint offsets (the URDF's
+        origins), plus the shape's farthest point from its own joint (its placement and its local
+        bounding sphere). Moving the joints by ``dq`` then moves no checked point, and changes no
+        checked pair's distance, by more than ``sum_j |dq_j| * lever_arms()[j]``: a configuration
+        whose pairs are all more than that beyond a distance vouches for every configuration that
+        close to it.
+
+        Returns:
+            (5,) [m], in joint order.
+        """
+        self._sync()
+        model, gm = self._model, self._gm
+        far: dict[int, float] = {}  # joint -> farthest point of its shapes from its origin
+        for gid in np.flatnonzero(self._enabled[: self._n_moving]).tolist():
+            g = gm.geometryObjects[gid]
+            joint = int(g.parentJoint)
+            if joint == 0:
+                continue
+            shape = g.geometry
+            shape.computeLocalAABB()
+            reach = (
+                float(np.linalg.norm(g.placement.translation))
+                + float(np.linalg.norm(g.placement.rotation @ shape.aabb_center))
+                + float(shape.aabb_radius)
+            )
+            far[joint] = max(far.get(joint, 0.0), reach)
+        out = np.zeros(model.nv)
+        for j in range(1, model.njoints):
+            best = 0.0
+            for k, reach in far.items():
+                if j not in model.supports[k]:
+                    continue
+                length, i = 0.0, k
+                while i != j:  # the offsets from joint j down to joint k
+                    length += float(np.linalg.norm(model.jointPlacements[i].translation))
+                    i = model.parents[i]
+                best = max(best, length + reach)
+            v, nv = model.joints[j].idx_v, model.joints[j].nv
+            out[v : v + nv] = best
+        return out
 
     def _pair_indices(self, pairs: npt.ArrayLike) -> np.ndarray:
         """Pair indices (k,) into the model's pair list, validated (InputError naming the bad ones)."""

@@ -153,10 +153,12 @@ class SplineIterate:
         """Samples along the spline at most about ``step`` of joint motion apart: spans (S,) and local u (S,)."""
         P, N = self.P, self.N
         # the motion of a span is at most its control points' spread (convex hull)
-        spread = np.stack([np.ptp(P[i : i + 4], axis=0).max() for i in range(N)])
+        window = np.lib.stride_tricks.sliding_window_view(P, 4, axis=0)  # (N, n, 4)
+        spread = (window.max(axis=2) - window.min(axis=2)).max(axis=1)
         counts = np.maximum(1, np.ceil(spread / step).astype(int))
         spans = np.repeat(np.arange(N), counts)
-        u = np.concatenate([np.arange(c) / c for c in counts])
+        start = np.repeat(np.cumsum(counts) - counts, counts)
+        u = (np.arange(spans.size) - start) / np.repeat(counts, counts)
         spans = np.append(spans, N - 1)
         u = np.append(u, 1.0)
         return spans, u
@@ -456,31 +458,28 @@ class _Programme:
             base += 2 * r * n
         rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
         order = np.lexsort((cols_a, rows_a))
-        self._lim_rows, self._lim_cols = rows_a[order], cols_a[order]
+        #: Row and column of each entry of the limit rows (a fixed pattern; values from limit_rows).
+        self.lim_rows, self.lim_cols = rows_a[order], cols_a[order]
         self._lim_vals = np.concatenate(vals)[order]
         hj = np.concatenate(hcol_joint)[order]
         self._lim_h = np.flatnonzero(hj >= 0)  # entries in the h column
-        self._lim_indptr = np.zeros(base + 1, dtype=np.int64)
-        np.cumsum(np.bincount(self._lim_rows, minlength=base), out=self._lim_indptr[1:])
         self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
         code = np.concatenate(order_of)  # order * 10 + joint, per row
         self._lim_order, self._lim_joint = code // 10, code % 10
-        self._lim_h_row = self._lim_rows[self._lim_h]  # the row of each h entry
+        self._lim_h_row = self.lim_rows[self._lim_h]  # the row of each h entry
         self.n_limit_rows = base
 
-    def limit_rows(self, h_k: float) -> tuple[Any, np.ndarray, np.ndarray]:
+    def limit_rows(self, h_k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows ``C x <= d`` of the velocity, acceleration and jerk limits, tangents at ``h_k``.
 
         Row ``(k, j)`` of order ``o``: ``+-(DS[k] . x_j + Dc[k, j]) - alpha_j h <= beta_j`` with
         ``alpha, beta = (v, 0)``, ``(2 a h_k, -a h_k^2)``, ``(3 j h_k^2, -2 j h_k^3)``.
 
         Returns:
-            ``(C, d, bound)``: the rows (scipy CSR, a fixed sparsity pattern), their right-hand
-            sides and each row's bound at ``h_k``.
+            ``(values, d, bound)``: the entries of ``C`` in its fixed pattern (:attr:`lim_rows`,
+            :attr:`lim_cols`), the rows' right-hand sides and each row's bound at ``h_k``.
         """
-        from scipy import sparse
-
-        if not hasattr(self, "_lim_rows"):
+        if not hasattr(self, "lim_rows"):
             self._limit_pattern()
         lim = self.limits
         L = np.stack((lim.velocity, lim.acceleration, lim.jerk))  # (3, n)
@@ -490,8 +489,24 @@ class _Programme:
         alpha, beta = alpha_o[o, j], beta_o[o, j]  # per row
         vals = self._lim_vals.copy()
         vals[self._lim_h] = -alpha[self._lim_h_row]
-        C = sparse.csr_matrix((vals, self._lim_cols, self._lim_indptr), shape=(self.n_limit_rows, self.nx))
-        return C, beta - self._lim_rhs_c, alpha * h_k + beta
+        return vals, beta - self._lim_rhs_c, alpha * h_k + beta
+
+    def limit_apply(self, vals: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``C x`` for the limit rows with entries ``vals`` (from :meth:`limit_rows`)."""
+        return np.bincount(self.lim_rows, weights=vals * x[self.lim_cols], minlength=self.n_limit_rows)
+
+    def hessian(self, slack: bool) -> Any:
+        """The objective's Hessian (scipy CSC): smoothness and proximal terms, with a slack column or not."""
+        cache = self.__dict__.setdefault("_hessians", {})
+        if slack not in cache:
+            from scipy import sparse
+
+            nx = self.nx + (1 if slack else 0)
+            H = np.zeros((nx, nx))
+            H[: self.nx, : self.nx] = self.H_smooth
+            H[np.arange(self.nx - 1), np.arange(self.nx - 1)] += 2.0 * PROXIMAL
+            cache[slack] = sparse.csc_matrix(H)
+        return cache[slack]
 
 
 def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
@@ -504,7 +519,7 @@ def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
 
 
 class _WideCheckers:
-    """Per checker, a twin with the activation distance as its margin (broadphase screening)."""
+    """Per checker, twins with wider margins (broadphase screening), one per margin."""
 
     def __init__(self) -> None:
         self._twins: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -512,11 +527,12 @@ class _WideCheckers:
     def get(self, checker: CollisionChecker, margin: float) -> CollisionChecker:
         from rx200_opt.collision import CollisionChecker
 
-        twin = self._twins.get(checker)
-        if twin is None or twin.scene is not checker.scene or twin.margin != margin:
+        twins = self._twins.setdefault(checker, {})
+        twin = twins.get(margin)
+        if twin is None or twin.scene is not checker.scene:
             allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
             twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
-            self._twins[checker] = twin
+            twins[margin] = twin
         twin._excluded = checker.excluded  # the same blocks left out (names already validated)
         return twin
 
@@ -642,12 +658,11 @@ def _distances(
     )
 
 
-def _solve(H: Any, g: np.ndarray, C: Any, lo: np.ndarray, hi: np.ndarray,
+def _solve(H: Any, g: np.ndarray, G: Any, lo: np.ndarray, hi: np.ndarray, A: Any, b: np.ndarray | None,
            lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:  # fmt: skip
-    """Minimise ``x^T H x / 2 + g^T x`` subject to ``lo <= C x <= hi`` and ``lb <= x <= ub`` (PIQP, sparse).
+    """Minimise ``x^T H x / 2 + g^T x`` s.t. ``lo <= G x <= hi``, ``A x = b``, ``lb <= x <= ub`` (PIQP, sparse).
 
-    ``H`` is scipy CSC, ``C`` scipy CSR. Rows with ``lo == hi`` are equalities. Returns None when
-    PIQP reports no solution.
+    ``H``, ``G`` and ``A`` (or None) are scipy CSC. Returns None when PIQP reports no solution.
     """
     import piqp  # on first use: ``import rx200_opt`` loads no scipy
 
@@ -657,12 +672,6 @@ def _solve(H: Any, g: np.ndarray, C: Any, lo: np.ndarray, hi: np.ndarray,
     solver.settings.eps_rel = 0.1 * QP_TOLERANCE
     solver.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
     solver.settings.check_duality_gap = QP_GAP
-    eq = lo == hi
-    if eq.any():
-        A, b = C[eq].tocsc(), hi[eq]
-        G, lo, hi = C[~eq].tocsc(), lo[~eq], hi[~eq]
-    else:
-        A, b, G = None, None, C.tocsc()
     solver.setup(H, g, A, b, G, lo, hi, lb, ub)
     if solver.solve() != piqp.PIQP_SOLVED:
         return None
@@ -684,37 +693,38 @@ def _step(
     """One programme at the iterate: the solution ``x`` (free control points, h, slack), or None."""
     P, h, N = it.P, it.h, it.N
     x_k = np.concatenate((P[3:N].reshape(-1), [h]))
-    C_lim, d_lim, scale = prog.limit_rows(h)
+    vals, d_lim, scale = prog.limit_rows(h)
     # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
     # rows the solution breaks join and the programme is solved again
-    use = (C_lim @ x_k - d_lim) / scale >= LIMIT_SCREEN - 1.0
+    use = (prog.limit_apply(vals, x_k) - d_lim) / scale >= LIMIT_SCREEN - 1.0
     if prog.limit_use is not None:
         use |= prog.limit_use  # the rows an earlier programme needed (it saves most second solves)
     col_rows = [col.rows, *(c[0] for c in cuts)]
     col_rhs = [col.rhs, *(c[1] for c in cuts)]
     nc = sum(r.shape[0] for r in col_rows)
-    extra_C, extra_lo, extra_hi = [], [], []
+    nxp = prog.nx + (1 if nc else 0)  # one shared slack relaxes every collision row
+    # the rows besides the limit rows, dense: collision rows (with the slack), task constraints
+    extra, extra_lo, extra_hi = [], [], []
     if nc:
-        R = np.vstack(col_rows)
-        extra_C.append(np.hstack((R, -np.ones((nc, 1)))))  # one shared slack relaxes every row
+        extra.append(np.hstack((np.vstack(col_rows), -np.ones((nc, 1)))))
         extra_lo.append(np.full(nc, -np.inf))
         extra_hi.append(np.concatenate(col_rhs))
-
-    def pad(A: np.ndarray) -> np.ndarray:
-        return np.hstack((A, np.zeros((A.shape[0], 1)))) if nc else A
-
-    from scipy import sparse
-
     for con in constraints:
-        A, lo_c, hi_c = con.rows(it)
-        extra_C.append(pad(A))
+        A_c, lo_c, hi_c = con.rows(it)
+        extra.append(np.hstack((A_c, np.zeros((A_c.shape[0], nxp - A_c.shape[1])))))
         extra_lo.append(lo_c)
         extra_hi.append(hi_c)
-    nx = prog.nx + (1 if nc else 0)
-    H = np.zeros((nx, nx))
-    H[: prog.nx, : prog.nx] = prog.H_smooth
-    H[np.arange(prog.nx - 1), np.arange(prog.nx - 1)] += 2.0 * PROXIMAL
-    g = np.zeros(nx)
+    from scipy import sparse
+
+    E = np.vstack(extra) if extra else np.zeros((0, nxp))
+    E_lo = np.concatenate(extra_lo) if extra else np.zeros(0)
+    E_hi = np.concatenate(extra_hi) if extra else np.zeros(0)
+    eq = E_lo == E_hi
+    A_eq, b_eq = (sparse.csc_matrix(E[eq]), E_hi[eq]) if eq.any() else (None, None)
+    E, E_lo, E_hi = E[~eq], E_lo[~eq], E_hi[~eq]
+    er, ec = np.nonzero(E)
+    H = prog.hessian(bool(nc))
+    g = np.zeros(nxp)
     g[: prog.nx] = prog.g_smooth
     g[prog.nx - 1] += N  # the duration N h
     g[: prog.nx - 1] -= 2.0 * PROXIMAL * x_k[:-1]
@@ -724,21 +734,25 @@ def _step(
         g[-1] = SLACK_WEIGHT
         lb = np.append(lb, 0.0)
         ub = np.append(ub, np.inf)
-    H = sparse.csc_matrix(H)
-    nxp = prog.nx + (1 if nc else 0)
-    extra = sparse.csr_matrix(np.vstack(extra_C)) if extra_C else sparse.csr_matrix((0, nxp))
     x = None
     for _ in range(LIMIT_SOLVES):
-        C_use = C_lim[use]
-        C_use = sparse.csr_matrix((C_use.data, C_use.indices, C_use.indptr), shape=(C_use.shape[0], nxp))
-        C = sparse.vstack((C_use, extra), format="csr")
-        lo_all = np.concatenate([np.full(int(use.sum()), -np.inf), *extra_lo])
-        hi_all = np.concatenate([d_lim[use], *extra_hi])
-        x = _solve(H, g, C, lo_all, hi_all, lb, ub)
+        nu = int(use.sum())
+        row_of = np.cumsum(use) - 1  # the used limit rows, renumbered
+        sel = use[prog.lim_rows]
+        G = sparse.csc_matrix(
+            (
+                np.concatenate((vals[sel], E[er, ec])),
+                (np.concatenate((row_of[prog.lim_rows[sel]], nu + er)), np.concatenate((prog.lim_cols[sel], ec))),
+            ),
+            shape=(nu + E.shape[0], nxp),
+        )
+        lo_all = np.concatenate((np.full(nu, -np.inf), E_lo))
+        hi_all = np.concatenate((d_lim[use], E_hi))
+        x = _solve(H, g, G, lo_all, hi_all, A_eq, b_eq, lb, ub)
         stats["qp_solves"] = stats.get("qp_solves", 0) + 1
         if x is None:
             return None
-        broken = (C_lim @ x[: prog.nx] - d_lim) > 1e-9 * scale
+        broken = (prog.limit_apply(vals, x[: prog.nx]) - d_lim) > 1e-9 * scale
         if not (broken & ~use).any():
             break
         use |= broken
