@@ -95,6 +95,46 @@ def _dynamic_violations(
     return out
 
 
+def _segments_dynamic_violations(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    starts: list[int],
+    dyn: DynamicLimits,
+    names: tuple[str, ...],
+) -> list[Violation]:
+    """:func:`_dynamic_violations` of every segment (intervals ``starts[i]`` to ``starts[i+1]``) with one evaluation.
+
+    Each segment's samples are exactly its own (its knots and its grid, from its start, evaluated
+    on its local intervals, as :func:`_dynamic_violations` computes them); the torques of all of
+    them are computed at once, and only a segment with a sample over a limit is reported (by
+    :func:`_dynamic_violations` itself). For a trajectory of many short segments (the optimiser's
+    spans) the per-segment calls cost more than the torques.
+    """
+    bounds = list(zip(starts, (*starts[1:], len(P)), strict=True))
+    samples = []
+    for a, b in bounds:
+        kl = knots[a : b + 1] - knots[a]
+        samples.append(_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b]))
+    Q, QD, QDD = (np.vstack([x[i] for x in samples]) for i in (1, 2, 3))
+    tau = dyn.torques(Q, QD, QDD)
+    bad = np.any(np.abs(tau) > _sampled_limit(dyn) * (1.0 + LIMIT_TOLERANCE), axis=1)
+    if dyn.column is not None:
+        a_h, bound = dyn.column_excess(dyn.rider_acceleration(Q, QD, QDD))
+        bad |= a_h > bound * (1.0 + LIMIT_TOLERANCE)
+    if not bad.any():
+        return []
+    out: list[Violation] = []
+    ends = np.cumsum([len(x[0]) for x in samples])
+    for (a, b), e, x in zip(bounds, ends, samples, strict=True):
+        if bad[e - len(x[0]) : e].any():
+            kl = knots[a : b + 1] - knots[a]
+            out += _dynamic_violations(kl, P[a:b], V[a:b], A[a:b], J[a:b], dyn, names, offset=float(knots[a]))
+    return out
+
+
 def _sampled_limit(dyn: DynamicLimits) -> np.ndarray:
     """The torque limits (5,) [N m] the sampled check holds the joints to (:data:`TORQUE_SAMPLING_ALLOWANCE`)."""
     return dyn.torque_limit * (1.0 - TORQUE_SAMPLING_ALLOWANCE)

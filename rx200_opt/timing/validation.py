@@ -548,14 +548,10 @@ def validate(
         starts=starts,
     )
     if limits.dynamics is not None:
-        from rx200_opt.timing.torques import _dynamic_violations  # it builds on this module
+        from rx200_opt.timing.torques import _segments_dynamic_violations  # it builds on this module
 
-        knots = traj.knots
-        for a, b in itertools.pairwise((*starts, len(traj.position))):
-            k0 = knots[a]
-            pieces = (knots[a : b + 1] - k0, *(X[a:b] for X in (traj.position, traj.velocity, traj.acceleration,
-                                                              traj.jerk)))  # fmt: skip
-            violations += _dynamic_violations(*pieces, limits.dynamics, limits.joint_names, offset=float(k0))
+        pieces = (traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk)
+        violations += _segments_dynamic_violations(*pieces, starts, limits.dynamics, limits.joint_names)
     violations += _continuity_violations(traj, limits)
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
     report = ValidationReport(tuple(violations), n_lim, n_col)
