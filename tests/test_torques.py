@@ -105,6 +105,33 @@ def test_validate_reports_torque_violations_with_the_joint_and_limit():
     assert validate(fast, None, Limits.default(ROBOT, payload=None)).ok  # kinematically fine
 
 
+def test_validate_checks_each_segments_own_torque_samples_at_once():
+    """validate() evaluates every segment's torques in one batch: the violations of checking them one by one.
+
+    A trajectory of many short segments (the optimiser's spans) and one of a few (blended), with a
+    payload the servos can and one they cannot carry fast.
+    """
+    from rx200_opt.timing.torques import _dynamic_violations
+
+    found = {}
+    for method in ("blended", "optimal"):
+        for timed in ("unlimited", "0 kg"):
+            lim_t = Limits.default(ROBOT, payload=None) if timed == "unlimited" else Limits.default(ROBOT)
+            traj = time_path(REACH, lim_t, method=method)
+            starts = np.flatnonzero(np.diff(traj.segment, prepend=-1)).tolist()
+            assert len(starts) >= 3
+            lim = Limits.default(ROBOT).with_payload(0.15 if timed == "unlimited" else 0.0, robot=ROBOT)
+            one_by_one = []
+            for a, b in zip(starts, (*starts[1:], len(traj.position)), strict=True):
+                kl = traj.knots[a : b + 1] - traj.knots[a]
+                pieces = (traj.position[a:b], traj.velocity[a:b], traj.acceleration[a:b], traj.jerk[a:b])
+                one_by_one += _dynamic_violations(kl, *pieces, lim.dynamics, lim.joint_names, float(traj.knots[a]))
+            batched = [v for v in validate(traj, None, lim).violations if v.kind in ("torque", "column")]
+            assert sorted(batched, key=str) == sorted(one_by_one, key=str)
+            found[method, timed] = bool(batched)
+    assert found == {(m, t): t == "unlimited" for m in ("blended", "optimal") for t in ("unlimited", "0 kg")}
+
+
 def test_a_payload_the_servos_cannot_hold_on_the_path_raises_naming_it():
     with pytest.raises(DynamicsError, match=r"0\.900 kg payload.*limit of") as err:
         time_path(REACH, method="rest", payload=0.9)
