@@ -188,3 +188,22 @@ def test_lift_strategy_beats_single_placement(robot):
     assert lift.small == lift_capacity(LARGE_BLOCK) >= 2 and lift.high <= reach.blocks
     assert 0.0 < lift.pitch < math.pi / 2  # a side grasp: the gripper cannot be inside the column
     assert np.hypot(*np.subtract(lift.small_position, reach.position)) >= 0.1
+
+
+def test_a_planned_move_does_not_depend_on_the_machines_speed(robot, monkeypatch):
+    """A move that must go round a tower is the same on a machine 1000x slower (a check budget, not a clock)."""
+    from rx200_opt.planning import budget
+
+    tower = [Block(f"t{i}", (0.0, 0.25, LARGE_BLOCK * (i + 0.5))) for i in range(6)]
+    q_a, q_b = np.array([-0.9, 0.3, 0.2, 0.5, 0.0]), np.array([0.9, 0.3, 0.2, 0.5, 0.0])
+
+    def waypoints():
+        world, mover = make(robot, *tower, seed=3)
+        assert not world.checker.edge_is_free(q_a, q_b)  # the straight move hits the tower: it is planned
+        world.q = q_a.copy()
+        return mover.move_to(q_b, "round the tower").trajectory.waypoints
+
+    fast = waypoints()
+    clock = iter(range(0, 10**9, 1000))  # every reading of the clock 1000 s after the last
+    monkeypatch.setattr(budget.time, "perf_counter", lambda: float(next(clock)))
+    np.testing.assert_array_equal(waypoints(), fast)

@@ -27,6 +27,12 @@ LINE_TOLERANCE = 0.0005
 #: Speed scale of the guarded descent (a fraction of every velocity, acceleration and jerk limit).
 GUARDED_SPEED = 0.25
 
+#: Collision checks a planned move may spend (:class:`Mover`'s default budget): about the 1 s of
+#: planning the tasks allowed before, at the sweeps' reference cost of 3 us per check
+#: (:data:`rx200_opt.bench.sweep.REFERENCE_CHECK_COST`), counted instead of timed so that a task's
+#: outcome does not depend on the load of the machine.
+MOVE_CHECKS = 300_000
+
 
 @dataclass(frozen=True)
 class Motion:
@@ -66,7 +72,11 @@ class Mover:
         world: The simulated world (its checker is the planning checker).
         limits: Kinematic limits; :meth:`Limits.default` of the robot when None.
         planner: Planner name for :func:`~rx200_opt.planning.plan`.
-        time_limit: Planning time limit per move [s].
+        time_limit: Wall-clock planning limit per move [s]; None (default): none beside ``max_checks``.
+        max_checks: Budget of collision checks per planned move (:func:`~rx200_opt.planning.plan`),
+            so that a task's outcome depends on its seed only, not on the machine's speed or load;
+            :data:`MOVE_CHECKS` by default, None for the wall-clock ``time_limit`` alone (1 s when
+            that is None too).
         seed: Seed of the planners' seeds (each move draws the next one).
         method: Timing method of :func:`~rx200_opt.timing.time_path` for the planned moves
             (``"optimal"`` by default: the trajectory optimiser where it is faster, blended where
@@ -92,7 +102,8 @@ class Mover:
     world: World
     limits: Limits | None = None
     planner: str = "rrt_connect"
-    time_limit: float = 1.0
+    time_limit: float | None = None
+    max_checks: int | None = None
     seed: int = 0
     method: str = "optimal"
     motions: list[Motion] = field(default_factory=list)
@@ -103,6 +114,8 @@ class Mover:
         if self.limits is None:
             self.limits = Limits.default(self.robot)
         self._rng = np.random.default_rng(self.seed)
+        if self.max_checks is None and self.time_limit is None:
+            self.max_checks = MOVE_CHECKS
 
     @property
     def planning_time(self) -> float:
@@ -195,9 +208,8 @@ class Mover:
                     waypoints = np.array([self.world.q, q_goal])
                 else:
                     seed = int(self._rng.integers(2**31 - 1))
-                    path = plan(
-                        self.checker, self.world.q, q_goal, planner=self.planner, time_limit=self.time_limit, seed=seed
-                    )
+                    path = plan(self.checker, self.world.q, q_goal, planner=self.planner, time_limit=self.time_limit,
+                                seed=seed, max_checks=self.max_checks)  # fmt: skip
                     waypoints = path.waypoints
                 traj = self._time(waypoints, self.limits)
         except (PlanningError, TrajectoryError) as exc:
