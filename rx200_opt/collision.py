@@ -226,6 +226,7 @@ class CollisionChecker:
         self._slots: list[_Slot] = []
         self._build_robot_geometry(allowed)
         self._stamp: tuple[int, int, frozenset[str]] | None = None
+        self._arms: tuple[tuple, np.ndarray] | None = None  # lever_arms() at a stamp
         self._rebuild_data()
         self._sync()
 
@@ -864,6 +865,9 @@ class CollisionChecker:
             (5,) [m], in joint order.
         """
         self._sync()
+        cached = self._arms
+        if cached is not None and cached[0] == self._stamp:
+            return cached[1].copy()
         model, gm = self._model, self._gm
         far: dict[int, float] = {}  # joint -> farthest point of its shapes from its origin
         for gid in np.flatnonzero(self._enabled[: self._n_moving]).tolist():
@@ -892,7 +896,8 @@ class CollisionChecker:
                 best = max(best, length + reach)
             v, nv = model.joints[j].idx_v, model.joints[j].nv
             out[v : v + nv] = best
-        return out
+        self._arms = (self._stamp, out)  # until the scene, the carried block or the exclusions change
+        return out.copy()
 
     def _pair_indices(self, pairs: npt.ArrayLike) -> np.ndarray:
         """Pair indices (k,) into the model's pair list, validated (InputError naming the bad ones)."""

@@ -611,3 +611,27 @@ def test_clearances_at_is_clearances_row_by_row(robot):
     assert [a.shape for a in empty] == [(0,), (0, 5), (0,), (0,)]
     with pytest.raises(InputError):
         checker.clearances_at(np.full((2, 5), np.nan), 0.05)
+
+
+def test_lever_arms_bound_how_far_any_pair_distance_moves(robot):
+    """No checked pair's distance changes by more than sum |dq_j| * lever_arms_j, the carried block included."""
+    from rx200_opt.scene import LARGE_BLOCK
+
+    scene = Scene([Block("a", (0.05, 0.25, 0.019)), Block("c", (0.0, 0.2, 0.1), size=LARGE_BLOCK)])
+    scene.attach("c", robot.fk(np.array([0.0, 0.3, 0.2, 0.5, 0.0])))
+    rng = np.random.default_rng(7)
+    for checker in (CollisionChecker(robot, Scene([Block("a", (0.05, 0.25, 0.019))])), CollisionChecker(robot, scene)):
+        arms = checker.lever_arms()
+        assert arms.shape == (5,) and np.all(arms > 0) and np.all(np.diff(arms) <= 0)  # each joint moves its successors
+        worst = 0.0
+        for _ in range(150):
+            q = rng.uniform(0.7 * robot.lower, 0.7 * robot.upper)
+            dq = rng.uniform(-0.02, 0.02, 5) * (rng.random(5) < 0.6)
+            dq[rng.integers(5)] = 0.02
+            d0, _, i0 = checker.clearances(q, 10.0)
+            d1, _, i1 = checker.clearances(q + dq, 10.0)
+            assert np.array_equal(i0, i1)
+            bound = float(np.abs(dq) @ arms)
+            assert np.all(np.abs(d1 - d0) <= bound + 1e-5)  # coal's distances: to about 1e-6
+            worst = max(worst, float(np.max(np.abs(d1 - d0))) / bound)
+        assert worst > 0.3  # and not a loose one

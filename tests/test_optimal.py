@@ -70,6 +70,7 @@ def test_optimal_is_valid_faster_and_independently_checked(robot, limits, betwee
     traj = time_path(path, limits, "optimal", checker)
     assert traj.duration <= blended.duration
     assert validate(traj, checker, limits, sampled=True).ok
+    assert validate(traj, checker, limits, certify=True).ok  # free between the samples too, proven
     chk = independent_check(traj, checker, limits)
     assert chk["free"] and chk["range"]
     assert chk["velocity"] <= 1.0 + 1e-6 and chk["acceleration"] <= 1.0 + 1e-3

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rx200_opt import (
+    Block,
     CollisionChecker,
     InputError,
     Limits,
@@ -579,3 +580,33 @@ def test_a_reduced_blend_is_never_slower_than_a_stop(robot, limits):
     traj = time_path(W, limits, "blended", checker)
     assert validate(traj, checker, limits).ok
     assert traj.duration <= time_path(W, limits, "rest", robot=robot).duration * (1 + 1e-12)
+
+
+def test_certified_validation_finds_a_collision_between_the_samples(robot, monkeypatch):
+    """validate(certify=True) proves the motion between the collision samples free, or reports where it is not.
+
+    A waist sweep whose gripper passes through a 1 cm block only for |waist| < 0.1 rad: with the
+    collision samples 0.25 rad apart they straddle it and the sampled check passes; the certified
+    one finds the collision between them. With the block out of the way both pass, and at the
+    validator's own spacing both find it.
+    """
+    from rx200_opt.timing import validation
+
+    qm = np.array([0.0, 0.0, 0.3, 0.6, 0.0])
+    p = robot.fk(qm)[:3, 3]
+    sweep = np.array([0.35, 0, 0, 0, 0])
+    W = np.array([qm - sweep, qm + sweep])
+    limits = Limits.default(robot)
+    traj = time_path(W, limits, "rest")
+    hit = CollisionChecker(robot, Scene([Block("b", (p[0], p[1] - 0.01, p[2] + 0.06), size=0.01)]))
+    away = CollisionChecker(robot, Scene([Block("b", (p[0], p[1] - 0.01, p[2] + 0.2), size=0.01)]))
+    assert not validate(traj, hit, limits).ok and not validate(traj, hit, limits, certify=True).ok
+    assert validate(traj, away, limits, certify=True).ok
+    monkeypatch.setattr(validation, "COLLISION_STEP", 0.25)
+    assert validate(traj, hit, limits).ok  # the samples straddle the block
+    report = validate(traj, hit, limits, certify=True)
+    (v,) = report.violations
+    assert v.kind == "collision" and v.value > 0 and "between the samples" in v.detail
+    q = traj.sample(0.5 * (v.time + v.end_time))[0]
+    assert abs(q[0]) < 0.1 and not hit.is_free(q)
+    assert validate(traj, away, limits, certify=True).ok

@@ -38,7 +38,6 @@ The quadratic programmes are solved with PIQP's sparse proximal interior-point s
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
@@ -51,7 +50,7 @@ from rx200_opt.timing import bspline
 from rx200_opt.timing.limits import Limits, _with_bounds
 from rx200_opt.timing.torques import DYNAMIC_KINDS, _time_scale
 from rx200_opt.timing.trajectory import Trajectory
-from rx200_opt.timing.validation import COLLISION_STEP, validate
+from rx200_opt.timing.validation import _TWINS, validate
 
 if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
@@ -83,6 +82,8 @@ BUFFER = 0.0015
 SAMPLE_STEP = 0.012
 #: Near samples per span at which the pairs' distances are computed (one row per pair and span).
 ROWS_PER_SPAN = 2
+#: Pick the near samples of a span evenly (else the first ones, colliding ones first).
+PICK_EVENLY = False
 #: Limit rows used to at least this fraction of their bound at the iterate enter the programme
 #: at first (the others join when the solution breaks them).
 LIMIT_SCREEN = 0.3
@@ -90,8 +91,12 @@ LIMIT_SCREEN = 0.3
 LIMIT_SOLVES = 4
 #: Trust region on the control points per iteration [rad], and its bounds.
 TRUST_REGION, MIN_TRUST_REGION = 0.25, 0.01
+#: On a step that collides, try half of it before rejecting it.
+LINE_SEARCH = True
+#: Factor on the trust region after a rejected step.
+REJECT_SHRINK = 0.5
 #: Iterations at most.
-MAX_ITERATIONS = 14
+MAX_ITERATIONS = 6
 #: Stop when an iteration shortens the duration by less than this fraction.
 TOLERANCE = 2e-3
 #: Weight of the smoothness term, relative to the seed's duration.
@@ -162,20 +167,6 @@ class SplineIterate:
         spans = np.append(spans, N - 1)
         u = np.append(u, 1.0)
         return spans, u
-
-    def dense_samples(self, step: float) -> np.ndarray:
-        """Configurations (S, n) [rad] along the spline, no joint moving more than ``step`` between two.
-
-        On a span, dq/du is a quadratic B-spline of its three control-point differences (weights
-        summing to one), so a joint moves at most ``max |P_{k+1} - P_k|`` per unit of u there.
-        """
-        P, N = self.P, self.N
-        dP = np.abs(np.diff(P, axis=0)).max(axis=1)  # (N+2,)
-        rate = np.maximum(np.maximum(dP[:-2], dP[1:-1]), dP[2:])  # (N,)
-        counts = np.maximum(1, np.ceil(rate / step).astype(int))
-        spans = np.append(np.repeat(np.arange(N), counts), N - 1)
-        u = np.append(np.concatenate([np.arange(c) / c for c in counts]), 1.0)
-        return self.positions(spans, u)
 
     def positions(self, spans: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Configurations (S, n) [rad] at the samples."""
@@ -518,26 +509,6 @@ def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
     return max(r, 1e-6)
 
 
-class _WideCheckers:
-    """Per checker, twins with wider margins (broadphase screening), one per margin."""
-
-    def __init__(self) -> None:
-        self._twins: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-    def get(self, checker: CollisionChecker, margin: float) -> CollisionChecker:
-        from rx200_opt.collision import CollisionChecker
-
-        twins = self._twins.setdefault(checker, {})
-        twin = twins.get(margin)
-        if twin is None or twin.scene is not checker.scene:
-            allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
-            twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
-            twins[margin] = twin
-        twin._excluded = checker.excluded  # the same blocks left out (names already validated)
-        return twin
-
-
-_WIDE = _WideCheckers()
 
 
 @dataclass
@@ -571,13 +542,23 @@ def _collision_rows(
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
-    # distances at most ROWS_PER_SPAN near samples per span (evenly among them), colliding ones first
-    order = np.lexsort((~colliding, spans[near]))
-    near, colliding = near[order], colliding[order]
-    first = np.r_[True, spans[near][1:] != spans[near][:-1]]
-    rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
-    pick = rank < ROWS_PER_SPAN
-    near, colliding = near[pick], colliding[pick]
+    if PICK_EVENLY:
+        # distances at about ROWS_PER_SPAN near samples per span, evenly among them, and every colliding one
+        sp = spans[near]
+        first = np.r_[True, sp[1:] != sp[:-1]]
+        rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
+        count = np.bincount(sp, minlength=it.N)[sp]
+        stride = np.maximum(1, -(-count // ROWS_PER_SPAN))
+        pick = colliding | (rank % stride == (count - 1) % stride // 2)
+        near, colliding = near[pick], colliding[pick]
+    else:
+        # distances at most ROWS_PER_SPAN near samples per span, colliding ones first
+        order = np.lexsort((~colliding, spans[near]))
+        near, colliding = near[order], colliding[order]
+        first = np.r_[True, spans[near][1:] != spans[near][:-1]]
+        rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
+        pick = rank < ROWS_PER_SPAN
+        near, colliding = near[pick], colliding[pick]
     d, G, idx, smp = _distances(checker, Q[near], colliding, candidates, margin)
     m = near.size
     closest = np.full(m, math.inf)
@@ -809,7 +790,7 @@ def optimise(
     h = max(T_seed / N, _exact_time_scale(P, 0.0, limits))
     smooth0 = float(np.sum(np.diff(P, n=2, axis=0) ** 2))
     prog = _Programme(N, n, q0, q1, limits, smooth0, T_seed)
-    wide = _WIDE.get(checker, ACTIVATION) if checker is not None else None
+    wide = _TWINS.get(checker, ACTIVATION) if checker is not None else None  # broadphase screening
     margin = float(checker.margin) if checker is not None else 0.0
     candidates: set[int] = set()
     trust = TRUST_REGION
@@ -821,6 +802,7 @@ def optimise(
     if free:
         frees.append((N * h, P.copy(), h))
     cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
+    keep_cuts: list[tuple[np.ndarray, np.ndarray]] = []
     for _ in range(MAX_ITERATIONS):
         stats["iterations"] += 1
         it = SplineIterate(P, h, robot)
@@ -840,10 +822,26 @@ def optimise(
         )
         T, T_new = N * h, N * h_new
         stats.setdefault("trace", []).append((round(T_new, 4), free_new, round(trust, 3)))
+        if free and not free_new and LINE_SEARCH:
+            # the step collides: half of it (within the same linearised limits), checked, instead
+            if col_new.rows.shape[0]:
+                cuts.append((col_new.rows, col_new.rhs))
+            P_half = 0.5 * (P + P_new)
+            h_half = max(0.5 * (h + h_new), _exact_time_scale(P_half, 0.0, limits))
+            col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, wide, candidates, margin, step)
+            free_half = col_half.min_clearance >= margin and all(
+                con.holds(SplineIterate(P_half, h_half, robot)) for con in constraints
+            )
+            stats["trace"].append((round(N * h_half, 4), free_half, round(0.5 * trust, 3)))
+            if free_half and N * h_half < T:
+                P_new, h_new, col_new, free_new, T_new = P_half, h_half, col_half, True, N * h_half
+                trust /= 1.5  # unchanged after the growth below
+                keep_cuts = cuts
         if free_new or not free:
             # accepted: a free iterate, or any while none has been free yet
             P, h, col, free = P_new, h_new, col_new, free_new
-            cuts = []
+            cuts = keep_cuts
+            keep_cuts = []
             if free:
                 frees.append((T_new, P.copy(), h))
             if free and T - T_new < TOLERANCE * T:
@@ -852,9 +850,9 @@ def optimise(
         else:
             # rejected: it collides where the linearisation at this iterate did not see; its own
             # linearisation joins the programme as cuts and the step shrinks
-            if col_new.rows.shape[0]:
+            if col_new.rows.shape[0] and not LINE_SEARCH:
                 cuts.append((col_new.rows, col_new.rhs))
-            trust *= 0.5
+            trust *= REJECT_SHRINK
             if trust < MIN_TRUST_REGION:
                 break
     if not frees:
@@ -901,22 +899,17 @@ def _validated(P: np.ndarray, h: float, seed: Trajectory, limits: Limits, checke
             h /= s
             stats["torque_time_scale"] = s
             traj = _to_trajectory(P, h, seed, stats)
-    report = validate(traj, checker, _bounded(limits, lower, upper))
+    # certified: the motion between the validation's samples is proven free too (a sampled check of
+    # its own, at half the spacing, once let a graze through that the benchmark's check found)
+    report = validate(traj, checker, _bounded(limits, lower, upper), certify=True)
     for _ in range(20):
         if report.ok or any(v.kind not in DYNAMIC_KINDS for v in report.violations):
             break
         h /= 0.97  # the samples of the slowed spline fall elsewhere: a little slower again
         traj = _to_trajectory(P, h, seed, stats)
-        report = validate(traj, checker, _bounded(limits, lower, upper))
+        report = validate(traj, checker, _bounded(limits, lower, upper), certify=True)
     if not report.ok:
         raise OptimiserError(f"the iterate fails validation: {report.violations[0]}", stats)
-    if checker is not None:
-        # validate() samples every COLLISION_STEP of joint motion: a graze thinner than that can
-        # pass between its samples; the spline is checked again at half that spacing
-        Q = SplineIterate(P, h, checker.robot).dense_samples(0.5 * COLLISION_STEP)
-        hit = np.flatnonzero(~checker.are_free(Q))
-        if hit.size:
-            raise OptimiserError(f"the iterate collides between the validation's samples at q = {Q[hit[0]]}", stats)
     return traj
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -29,6 +30,8 @@ if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
 
 __all__ = [
+    "CERTIFY_LEVELS",
+    "CERTIFY_SLACK",
     "COLLISION_STEP",
     "CONTINUITY_TOLERANCE",
     "LIMIT_SAMPLE_PERIOD",
@@ -212,6 +215,7 @@ def _check(
     sampled: bool = False,
     details: bool = True,
     starts: list[int] | None = None,
+    certify: bool = False,
 ) -> tuple[list[Violation], int, int]:
     """Limit and collision violations of constant-jerk intervals (local times, reported + offset).
 
@@ -244,6 +248,8 @@ def _check(
         starts: First interval of each waypoint-to-waypoint segment: the collision samples are
             then spaced segment by segment, each segment's own ends included (the samples the
             blend search checks), rather than along the whole trajectory.
+        certify: Also prove the motion between the collision samples free (:func:`_uncertified`,
+            a project checker only), reporting what it cannot prove as collisions.
 
     Returns:
         The violations, the number of limit samples and the number of collision samples.
@@ -253,23 +259,32 @@ def _check(
     out: list[Violation] = []
     n_col = 0
     if checker is not None:
-        if starts is None or len(starts) < 2:
-            times, Qc = _collision_samples(knots, P, V, A, J)
-        else:  # segment by segment, as the blend search checked them
-            parts = []
-            for a, b in itertools.pairwise((*starts, len(P))):
-                k0 = knots[a]
-                kl = knots[a : b + 1] - k0
-                tl, Ql = _collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
-                parts.append((tl + k0, Ql))
-            times = np.concatenate([p[0] for p in parts])
-            Qc = np.vstack([p[1] for p in parts])
+        segments = [(0, len(P))] if starts is None or len(starts) < 2 else list(itertools.pairwise((*starts, len(P))))
+        parts = []  # segment by segment, as the blend search checked them
+        for a, b in segments:
+            k0 = knots[a]
+            kl = knots[a : b + 1] - k0
+            tl, Ql = _collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
+            parts.append((tl + k0, Ql, tl))
+        times = np.concatenate([p[0] for p in parts])
+        Qc = np.vstack([p[1] for p in parts])
         free = np.ones(len(times), dtype=bool)
         todo = np.ones(len(times), dtype=bool)
-        n_col = _probe_collisions(checker, Qc, free, todo, probe)
+        certify = certify and _certifies(checker)
+        vouched = np.zeros(len(times), dtype=bool) if certify else None
+        n_col = _probe_collisions(checker, Qc, free, todo, probe, vouched=vouched)
         if todo.any():  # stopped at a coarse level that collides
             return _collision_violations(times, Qc, free, checker, offset, details), len(te), n_col
         out += _collision_violations(times, Qc, free, checker, offset, details)
+        if certify and not out:
+            i0 = 0
+            for (a, b), (_, Ql, tl) in zip(segments, parts, strict=True):
+                k0 = knots[a]
+                pieces = (knots[a : b + 1] - k0, P[a:b], V[a:b], A[a:b], J[a:b])
+                i1 = i0 + len(tl)
+                for t0, t1, hits, why in _uncertified(checker, *pieces, tl, Ql, vouched[i0:i1]):
+                    out.append(Violation("collision", t0 + k0 + offset, t1 + k0 + offset, "", hits, 0.0, why))
+                i0 = i1
     found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
     if not found and not sampled:
         return out, len(te), n_col
@@ -320,6 +335,7 @@ def _probe_collisions(
     strides: tuple[int, ...],
     full: bool = True,
     configs: Callable[[np.ndarray], np.ndarray] | None = None,
+    vouched: np.ndarray | None = None,
 ) -> int:
     """Check the samples ``todo`` of ``Q`` coarse to fine, in place; returns how many were checked.
 
@@ -327,20 +343,174 @@ def _probe_collisions(
     (with ``full``) the rest; it stops after the first level that finds a collision. ``free`` gets
     the results, ``todo`` loses the checked samples. With ``configs``, the rows of ``Q`` are not
     filled in yet: ``configs(idx)`` computes the ones a level checks, which are stored in ``Q``.
+    With ``vouched`` (for the certified check, :func:`_uncertified`), each sample is first checked
+    with the margin plus :data:`CERTIFY_SLACK`, and ``vouched`` records which pass; only the others
+    are checked at the margin.
     """
     n = 0
+    twin = None if vouched is None else _TWINS.get(checker, float(checker.margin) + CERTIFY_SLACK)
     for stride in (*strides, 1) if full else strides:
         idx = np.flatnonzero(todo[::stride]) * stride
         if idx.size:
             if configs is not None:
                 Q[idx] = configs(idx)
-            res = _are_free(checker, Q[idx])
+            if twin is None:
+                res = _are_free(checker, Q[idx])
+            else:
+                # free at the margin plus the slack: free, and vouched for (only the others get the checker)
+                res = _are_free(twin, Q[idx])
+                vouched[idx] = res
+                if not res.all():
+                    res[~res] = _are_free(checker, Q[idx[~res]])
             free[idx] = res
             todo[idx] = False
             n += idx.size
             if not res.all():
                 break
     return n
+
+
+#: Slack of the certified collision check's first level [m] (:func:`_uncertified`): a sample free at
+#: the checker's margin plus this vouches for every configuration within this much motion of it.
+CERTIFY_SLACK = 0.006
+
+#: Refinement levels of the certified collision check: each halves the slack and the samples'
+#: spacing; the deepest vouches for 0.05 mm (``CERTIFY_SLACK / 2**CERTIFY_LEVELS``).
+CERTIFY_LEVELS = 7
+
+
+class _Twins:
+    """Per checker, twins with wider margins (same robot, scene, allowed pairs and exclusions), one per margin."""
+
+    def __init__(self) -> None:
+        self._twins: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    def get(self, checker: Any, margin: float) -> Any:
+        from rx200_opt.collision import CollisionChecker
+
+        twins = self._twins.setdefault(checker, {})
+        twin = twins.get(margin)
+        if twin is None or twin.scene is not checker.scene:
+            allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
+            twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
+            twins[margin] = twin
+        twin._excluded = checker.excluded  # the same blocks left out (names already validated)
+        return twin
+
+
+_TWINS = _Twins()
+
+
+def _certifies(checker: Any) -> bool:
+    """Whether the certified collision check applies: a project checker (with lever arms and twins)."""
+    from rx200_opt.collision import CollisionChecker
+
+    return isinstance(checker, CollisionChecker)
+
+
+def _window(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, a: float, b: float, step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collision samples of the part ``[a, b]`` [s] of constant-jerk intervals, ``step`` [rad] apart: times and q."""
+    k0 = min(int(np.searchsorted(knots, a, side="right")) - 1, len(knots) - 2)
+    k1 = max(int(np.searchsorted(knots, b, side="left")), k0 + 1)
+    q, qd, qdd = _eval_intervals(knots, P, V, A, J, np.array([a]))
+    kw = np.concatenate(([0.0], knots[k0 + 1 : k1] - a, [b - a]))
+    pieces = [
+        kw,
+        np.vstack((q, P[k0 + 1 : k1])),
+        np.vstack((qd, V[k0 + 1 : k1])),
+        np.vstack((qdd, A[k0 + 1 : k1])),
+        np.ascontiguousarray(J[k0:k1]),
+    ]
+    for X in pieces[1:]:  # read-only, like a Trajectory's: the kernels' one compiled variant
+        X.setflags(write=False)
+    _, t, k = kernels.screen_segment(*pieces, *_NO_LIMITS[P.shape[1]], False, LIMIT_TOLERANCE, step)
+    return t + a, kernels.positions(*pieces, t, k)
+
+
+def _uncertified(
+    checker: Any,
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    times: np.ndarray,
+    Q: np.ndarray,
+    vouched: np.ndarray | None = None,
+) -> list[tuple[float, float, int, str]]:
+    """Where free collision samples do not prove the motion between them free: ``(start, end, hits, why)``.
+
+    The samples ``times`` [s] (configurations ``Q``, every one free at the checker's margin) are at
+    most :data:`COLLISION_STEP` of motion of any joint apart (:func:`_collision_samples`), so between
+    two of them no checked point moves, and no checked pair's distance changes, by more than
+    ``step * sum(lever_arms)`` (:meth:`~rx200_opt.collision.CollisionChecker.lever_arms`). A sample
+    free at the margin plus a slack (a twin checker with that margin) vouches for every
+    configuration within the slack of motion of it; an interval whose two ends vouch for half its
+    motion bound each is free throughout. The others are sampled again, more finely, their new
+    samples checked at the margin (a collision there is returned with its count of colliding
+    samples, ``hits``), and vouched for with half the slack, :data:`CERTIFY_LEVELS` times; what is
+    left (a motion within ``CERTIFY_SLACK / 2**CERTIFY_LEVELS`` of the margin) is returned with
+    ``hits`` 0.
+
+    Args:
+        checker: The collision checker (a :class:`~rx200_opt.collision.CollisionChecker`; any other
+            checker gets no certificate: nothing is returned).
+        knots: Interval boundaries (M+1,) from 0 [s].
+        P: Positions at the interval starts (M, n) [rad].
+        V: Velocities there (M, n) [rad/s].
+        A: Accelerations there (M, n) [rad/s^2].
+        J: Jerk in each interval (M, n) [rad/s^3].
+        times: The collision samples (S,) [s], both ends included.
+        Q: Their configurations (S, n) [rad].
+        vouched: Whether each sample is free at the margin plus :data:`CERTIFY_SLACK` (None: checked here).
+    """
+    if len(times) < 2 or not _certifies(checker):
+        return []
+    reach = float(np.sum(checker.lever_arms()))
+    margin = float(checker.margin)
+    slack = CERTIFY_SLACK
+    if COLLISION_STEP * reach > 2.0 * slack:  # the samples are too far apart for the first slack: resample
+        times, Q = _window(knots, P, V, A, J, float(times[0]), float(times[-1]), 2.0 * slack / reach)
+        vouched = None
+    windows = [(times, Q)]
+    out: list[tuple[float, float, int, str]] = []
+    for level in range(CERTIFY_LEVELS + 1):
+        if vouched is None:
+            vouched = _are_free(_TWINS.get(checker, margin + slack), np.vstack([w[1] for w in windows]))
+        runs: list[tuple[float, float]] = []
+        base = 0
+        for t, _ in windows:
+            m = len(t)
+            bad = ~(vouched[base : base + m - 1] & vouched[base + 1 : base + m])  # intervals not vouched for
+            runs += [(float(t[i0]), float(t[i1 + 1])) for i0, i1 in _runs(bad)]
+            base += m
+        vouched = None
+        if not runs:
+            return out
+        if level == CERTIFY_LEVELS:
+            why = f"not provably clear of the margin between the samples (within {slack * 1e3:.3f} mm of it)"
+            return out + [(a, b, 0, why) for a, b in runs]
+        slack *= 0.5
+        windows = [_window(knots, P, V, A, J, a, b, 2.0 * slack / reach) for a, b in runs]
+        free = _are_free(checker, np.vstack([w[1][1:-1] for w in windows]))
+        if not free.all():
+            base = 0
+            keep = []
+            for w in windows:
+                m = len(w[0]) - 2
+                hit = ~free[base : base + m]
+                if hit.any():
+                    t = w[0][1:-1][hit]
+                    out.append((float(t[0]), float(t[-1]), int(hit.sum()), "between the samples"))
+                else:
+                    keep.append(w)
+                base += m
+            windows = keep
+            if not windows:
+                return out
+    return out
 
 
 def _limit_violations(
@@ -470,6 +640,7 @@ def validate(
     raise_on_violation: bool = False,
     sampled: bool = False,
     payload: Any = None,
+    certify: bool = False,
 ) -> ValidationReport:
     """Check a trajectory against joint limits, kinematic limits, torques, continuity and collisions.
 
@@ -493,6 +664,13 @@ def validate(
       ends included): exactly the configurations :func:`~rx200_opt.timing.methods.time_path`'s blend search checked, so
       what it returns passes here too (two different sample sets of the same density can
       disagree on a graze thinner than the spacing).
+    * With ``certify`` (and a :class:`~rx200_opt.collision.CollisionChecker`), the motion between
+      the samples is proven free as well: a sample at least :data:`CERTIFY_SLACK` (6 mm) beyond
+      the margin vouches for every configuration within that much motion of any checked point
+      (:meth:`~rx200_opt.collision.CollisionChecker.lever_arms` bound it), and the intervals no
+      sample vouches for are sampled again finer, halving the slack, :data:`CERTIFY_LEVELS`
+      times. A collision found between the samples, or a motion within 0.05 mm of the margin
+      that cannot be proven clear of it, is a collision violation.
 
     Args:
         traj: The trajectory.
@@ -508,6 +686,7 @@ def validate(
         payload: The body in the gripper (a :class:`~rx200_opt.dynamics.Payload` or a mass [kg]),
             replacing the payload of ``limits`` (:meth:`~rx200_opt.timing.limits.Limits.with_payload`);
             None keeps ``limits`` as they are.
+        certify: Prove the motion between the collision samples free too (above).
 
     Returns:
         A :class:`ValidationReport` listing every violation (runs of samples merged).
@@ -519,7 +698,7 @@ def validate(
     """
     if not isinstance(traj, Trajectory):
         raise InputError(f"traj must be a Trajectory, got {type(traj).__name__}")
-    for flag, value in (("sampled", sampled), ("raise_on_violation", raise_on_violation)):
+    for flag, value in (("sampled", sampled), ("raise_on_violation", raise_on_violation), ("certify", certify)):
         if not isinstance(value, bool | np.bool_):
             raise InputError(f"{flag} must be True or False, got {value!r}")
     if checker is not None and not callable(getattr(checker, "are_free", None)):
@@ -546,6 +725,7 @@ def validate(
         checker,
         sampled=sampled,
         starts=starts,
+        certify=bool(certify),
     )
     if limits.dynamics is not None:
         from rx200_opt.timing.torques import _segments_dynamic_violations  # it builds on this module
