@@ -250,11 +250,11 @@ def plot_rest(res: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     xy = res["poses"]
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.9), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5.2), constrained_layout=True)
     fig.suptitle("Tool error at rest in MuJoCo, 150 g payload, block centres on the board (top-down)")
     panels = (("matched", "a", "no compensation"), ("matched", "c", "the model's compensation"),
-              ("softer, heavier", "k", "servos 20 % softer, masses 20 % heavier:\n"
-               "the model calibrated on the swap poses"))  # fmt: skip
+              ("softer, heavier", "k", "servos 20 % softer, masses 20 % heavier,\n"
+               "the model calibrated"))  # fmt: skip
     vmax = float(res["rows"][("matched", PAYLOADS[-1])]["a"].max() * 1e3)
     for ax, (world, key, title) in zip(axes, panels, strict=True):
         row = res["rows"][(world, PAYLOADS[-1])]

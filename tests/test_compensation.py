@@ -142,3 +142,11 @@ def test_the_guarded_press_sets_the_block_down_where_it_was_meant_to_go():
         assert res.motions[-2].stopped  # the guarded descent ended on the guard
         assert abs(res.contact_height - res.target.T[2, 3]) < 0.002
         assert np.linalg.norm(w.block_pose("b")[:2, 3] - target) < 0.002
+
+
+@pytest.mark.parametrize("bad", [(1.0, 2.0), "abcde", (1.0, 1.0, 1.0, 1.0, float("nan")), (0.0, 1.0, 1.0, 1.0, 1.0)])
+def test_a_bad_model_stiffness_for_the_world_is_rejected(bad):
+    from rx200_opt.errors import InputError
+
+    with pytest.raises(InputError, match="model_stiffness"):
+        SimParameters(model_stiffness=bad)
