@@ -82,8 +82,6 @@ BUFFER = 0.0015
 SAMPLE_STEP = 0.012
 #: Near samples per span at which the pairs' distances are computed (one row per pair and span).
 ROWS_PER_SPAN = 2
-#: Pick the near samples of a span evenly (else the first ones, colliding ones first).
-PICK_EVENLY = False
 #: Limit rows used to at least this fraction of their bound at the iterate enter the programme
 #: at first (the others join when the solution breaks them).
 LIMIT_SCREEN = 0.3
@@ -155,12 +153,17 @@ class SplineIterate:
         return (self.N - 3) * self.P.shape[1] + 1
 
     def sample_times(self, step: float) -> tuple[np.ndarray, np.ndarray]:
-        """Samples along the spline at most about ``step`` of joint motion apart: spans (S,) and local u (S,)."""
+        """Samples along the spline, no joint moving more than ``step`` between two: spans (S,) and local u (S,).
+
+        On a span, dq/du is a quadratic B-spline of its three control-point differences (weights
+        summing to one), so a joint moves at most ``max |P_k+1 - P_k|`` per unit of u there; each
+        span gets that over ``step`` samples, evenly in u. (Bounding the motion by the spread of the
+        span's four control points instead took about a third more samples.)
+        """
         P, N = self.P, self.N
-        # the motion of a span is at most its control points' spread (convex hull)
-        window = np.lib.stride_tricks.sliding_window_view(P, 4, axis=0)  # (N, n, 4)
-        spread = (window.max(axis=2) - window.min(axis=2)).max(axis=1)
-        counts = np.maximum(1, np.ceil(spread / step).astype(int))
+        dP = np.abs(np.diff(P, axis=0)).max(axis=1)  # (N+2,)
+        rate = np.maximum(np.maximum(dP[:-2], dP[1:-1]), dP[2:])  # (N,): |dq/du| on each span, at most
+        counts = np.maximum(1, np.ceil(rate / step).astype(int))
         spans = np.repeat(np.arange(N), counts)
         start = np.repeat(np.cumsum(counts) - counts, counts)
         u = (np.arange(spans.size) - start) / np.repeat(counts, counts)
@@ -542,23 +545,13 @@ def _collision_rows(
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
-    if PICK_EVENLY:
-        # distances at about ROWS_PER_SPAN near samples per span, evenly among them, and every colliding one
-        sp = spans[near]
-        first = np.r_[True, sp[1:] != sp[:-1]]
-        rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
-        count = np.bincount(sp, minlength=it.N)[sp]
-        stride = np.maximum(1, -(-count // ROWS_PER_SPAN))
-        pick = colliding | (rank % stride == (count - 1) % stride // 2)
-        near, colliding = near[pick], colliding[pick]
-    else:
-        # distances at most ROWS_PER_SPAN near samples per span, colliding ones first
-        order = np.lexsort((~colliding, spans[near]))
-        near, colliding = near[order], colliding[order]
-        first = np.r_[True, spans[near][1:] != spans[near][:-1]]
-        rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
-        pick = rank < ROWS_PER_SPAN
-        near, colliding = near[pick], colliding[pick]
+    # distances at most ROWS_PER_SPAN near samples per span, colliding ones first
+    order = np.lexsort((~colliding, spans[near]))
+    near, colliding = near[order], colliding[order]
+    first = np.r_[True, spans[near][1:] != spans[near][:-1]]
+    rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
+    pick = rank < ROWS_PER_SPAN
+    near, colliding = near[pick], colliding[pick]
     d, G, idx, smp = _distances(checker, Q[near], colliding, candidates, margin)
     m = near.size
     closest = np.full(m, math.inf)
