@@ -14,8 +14,10 @@ kinematics. Commands, side by side on the same poses:
   table's stiffness, never the simulator's state);
 
 each also in simulators whose servos and masses differ by 20 % from the model: (stiffness x 0.8,
-masses x 1.2) and (stiffness x 1.2, masses x 0.8), the payload's mass included. The arm starts at
-its command, at rest, and sags onto its resting pose through the joints' friction, as after a motion.
+masses x 1.2) and (stiffness x 1.2, masses x 0.8), the payload's mass included, and (stiffness x 0.8, the
+arm's masses x 1.2, the payload's as modelled: a lab that weighed its block). (c) is shown uncalibrated and
+calibrated on the swap mission's poses from the servos' reported positions (:func:`calibration_pairs`).
+The arm starts at its command, at rest, and sags onto its resting pose through the joints' friction, as after a motion.
 A plot of the error over the workspace, before (a) and after (c), goes to
 ``benchmarks/results/dynamics_rest.png``.
 
@@ -51,8 +53,10 @@ PAYLOADS = (0.0, 0.05, 0.10, 0.15)
 #: Side of the blocks of the grid's poses and of the payload box [m].
 SIZE = 0.038
 
-#: The simulators that differ from the model: (name, stiffness scale, mass scale).
-WORLDS = (("matched", 1.0, 1.0), ("softer, heavier", 0.8, 1.2), ("stiffer, lighter", 1.2, 0.8))
+#: The simulators that differ from the model: (name, stiffness scale, mass scale of the arm, of the payload). The
+#: last one is a lab's case: the payload's mass known (weighed), the arm's off.
+WORLDS = (("matched", 1.0, 1.0, 1.0), ("softer, heavier", 0.8, 1.2, 1.2), ("stiffer, lighter", 1.2, 0.8, 0.8),
+          ("softer, heavier arm, payload as modelled", 0.8, 1.2, 1.0))  # fmt: skip
 
 #: The arm counts as at rest when every joint is slower than this [rad/s] ...
 REST_SPEED = 1e-4
@@ -68,6 +72,7 @@ class ArmAtRest:
     payload: float
     stiffness_scale: float = 1.0
     mass_scale: float = 1.0
+    payload_scale: float | None = None  # the payload's mass scale; mass_scale when None
 
     def __post_init__(self) -> None:
         params = SimParameters(stiffness_scale=self.stiffness_scale)
@@ -82,6 +87,10 @@ class ArmAtRest:
         # the simulator's masses off from the model's: every body's mass and inertia (arm and payload)
         m.body_mass[1:] *= self.mass_scale
         m.body_inertia[1:] *= self.mass_scale
+        if self.payload > 0.0 and self.payload_scale is not None:
+            b = m.body("payload").id
+            m.body_mass[b] *= self.payload_scale / self.mass_scale
+            m.body_inertia[b] *= self.payload_scale / self.mass_scale
         self.data = mujoco.MjData(m)
         self.qadr, self.vadr, self.act = arm_indices(m)
         self.grip = m.actuator(GRIPPER_ACTUATOR).id
@@ -164,7 +173,9 @@ def measured(q: np.ndarray) -> np.ndarray:
     return np.round(q / servos.POSITION_UNIT) * servos.POSITION_UNIT
 
 
-def calibration_pairs(robot: Robot, stiffness_scale: float, mass_scale: float) -> tuple[list, list, list]:
+def calibration_pairs(
+    robot: Robot, stiffness_scale: float, mass_scale: float, payload_scale: float | None = None
+) -> tuple[list, list, list]:
     """The calibration routine, on the poses (b)'s constant is tuned on: the swap mission's two block poses,
     once with the gripper empty and once holding the swap mission's block.
 
@@ -175,7 +186,7 @@ def calibration_pairs(robot: Robot, stiffness_scale: float, mass_scale: float) -
     swap_mass = BLOCK_DENSITY * SIZE**3
     q_cmd, q_meas, loads = [], [], []
     for mass in (0.0, swap_mass):
-        arm = ArmAtRest(robot, mass, stiffness_scale, mass_scale)
+        arm = ArmAtRest(robot, mass, stiffness_scale, mass_scale, payload_scale)
         payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
         for _, q in swap_place_poses(robot):
             cmd = dynamics.compensate(robot, q, payload)
@@ -193,10 +204,10 @@ def rest_benchmark(robot: Robot, quick: bool) -> dict:
     rows = {}  # (world, payload) -> {method: errors (n,)}, plus beyond (poses the servos cannot hold)
     xy = np.array([p for p, _ in poses])
     calibrations = {}
-    for wname, ks, ms in WORLDS:
-        cal = calibrations[wname] = dynamics.calibrate(robot, *calibration_pairs(robot, ks, ms))
+    for wname, ks, ms, ps in WORLDS:
+        cal = calibrations[wname] = dynamics.calibrate(robot, *calibration_pairs(robot, ks, ms, ps))
         for mass in PAYLOADS:
-            arm = ArmAtRest(robot, mass * 1.0, ks, ms)
+            arm = ArmAtRest(robot, mass * 1.0, ks, ms, ps)
             payload = dynamics.Payload.box(SIZE, mass / SIZE**3) if mass > 0 else dynamics.Payload(0.0)
             errs = {"a": [], "b": [], "c": [], "k": [], "d": []}
             held = []
@@ -292,11 +303,13 @@ def rest_tables(res: dict) -> list[str]:
         lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + " |")
     lines += ["", "The calibration the calibrated column uses, fitted in each simulator (`dynamics.calibrate`, "
               "compliance scale per joint: waist, shoulder, elbow, wrist_angle, wrist_rotate; the simulator's "
-              "true scale is its mass scale / stiffness scale on every joint):", "",
+              "true scale is its mass scale / stiffness scale on every joint, the arm's and the payload's apart "
+              "where they differ):", "",
               "| simulator | fitted scale | true scale | fit residual [mrad] |", "|---|---|---|---|"]
-    for wname, ks, ms in WORLDS:
+    for wname, ks, ms, ps in WORLDS:
         cal = res["calibrations"][wname]
-        lines.append(f"| {wname} | " + ", ".join(f"{x:.3f}" for x in cal.scale) + f" | {ms / ks:.3f} | "
+        true = f"{ms / ks:.3f}" if ps == ms else f"{ms / ks:.3f} (arm), {ps / ks:.3f} (payload)"
+        lines.append(f"| {wname} | " + ", ".join(f"{x:.3f}" for x in cal.scale) + f" | {true} | "
                      f"{cal.residual * 1e3:.2f} |")  # fmt: skip
     return lines
 

@@ -298,6 +298,11 @@ def compensate(
 CALIBRATION_PRIOR = 0.5
 
 
+#: The compliance scales :func:`calibrate` accepts: a joint 10x stiffer or softer than the servo table says
+#: is a measurement in the wrong unit or sign, not a servo.
+CALIBRATION_RANGE = (0.1, 10.0)
+
+
 @dataclass(frozen=True)
 class Calibration:
     """Joint stiffnesses fitted to what the servos reported at rest (:func:`calibrate`).
@@ -343,7 +348,7 @@ def calibrate(
         robot: The arm.
         q_cmd: The commands (N, 5) [rad] (whatever was commanded: the plain pose or a compensated one).
         q_meas: The joints' reported positions at rest (N, 5) [rad].
-        payloads: The payload at each pose: one for all, or a list of N (:class:`Payload` or kg).
+        payloads: The payload at each pose: one for all, or a list (or array) of N (:class:`Payload` or kg).
         resolution: Standard deviation of one measured deflection [rad] (one encoder unit by default).
         prior: Relative standard deviation of the prior on each scale (around 1).
 
@@ -351,7 +356,8 @@ def calibrate(
         The calibrated stiffness, for ``sag(..., stiffness=cal.stiffness)`` and ``compensate``.
 
     Raises:
-        InputError: Shapes that differ, non-finite values, a bad payload, resolution or prior.
+        InputError: Shapes that differ, non-finite values, a bad payload, resolution or prior, or
+            deflections that give a joint a scale outside :data:`CALIBRATION_RANGE` (naming it).
         DynamicsError: A measured pose the model says its servos cannot hold with its payload.
     """
     Qc, _ = _batch(robot, q_cmd, "q_cmd")
@@ -359,7 +365,7 @@ def calibrate(
     if Qc.shape != Qm.shape:
         raise InputError(f"q_cmd and q_meas must have the same shape, got {Qc.shape} and {Qm.shape}")
     n = len(Qc)
-    loads = list(payloads) if isinstance(payloads, list | tuple) else [payloads] * n
+    loads = list(payloads) if isinstance(payloads, list | tuple | np.ndarray) else [payloads] * n
     if len(loads) != n:
         raise InputError(f"give one payload or {n} (one per pose), got {len(loads)}")
     for name, v in (("resolution", resolution), ("prior", prior)):
@@ -376,7 +382,15 @@ def calibrate(
     D = Qc - Qm
     w_data, w_prior = 1.0 / float(resolution) ** 2, 1.0 / float(prior) ** 2
     scale = (w_data * np.sum(X * D, axis=0) + w_prior) / (w_data * np.sum(X * X, axis=0) + w_prior)
-    scale = np.maximum(scale, 1e-3)
+    lo, hi = CALIBRATION_RANGE
+    bad = np.flatnonzero((scale < lo) | (scale > hi))
+    if len(bad):
+        j = int(bad[0])
+        raise InputError(
+            f"the fitted compliance scale of {robot.joint_names[j]} is {scale[j]:.3g}, outside [{lo:g}, {hi:g}] of the "
+            "servo table's: the measured deflections do not follow gravity; check that q_meas are the joints' "
+            "reported positions at rest in radians, with the URDF's signs, and the payloads what was held"
+        )
     residual = float(np.sqrt(np.mean((D - X * scale) ** 2)))
     stiffness = k / scale
     for a in (stiffness, scale):

@@ -151,6 +151,14 @@ def test_calibration_rejects_bad_input(args):
         dynamics.calibrate(ROBOT, kw.pop("q_cmd"), kw.pop("q_meas"), **kw)
 
 
+def test_calibration_refuses_deflections_that_oppose_gravity():
+    """Readings in the wrong sign (the arm 'rising' under its weight) name the joint and the accepted range."""
+    Q = [_config(s) for s in range(3)]
+    q_meas = [q - dynamics.sag(ROBOT, q, 0.0) for q in Q]  # the sag's sign flipped
+    with pytest.raises(InputError, match=r"compliance scale of \w+ is .* outside \[0.1, 10\]"):
+        dynamics.calibrate(ROBOT, Q, q_meas, 0.0)
+
+
 def test_calibration_refuses_a_payload_the_servos_cannot_hold():
     q = _config(2)
     with pytest.raises(DynamicsError, match="limit of") as err:
