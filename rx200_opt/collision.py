@@ -816,22 +816,20 @@ class CollisionChecker:
         p1: list[list[float]] = []
         p2: list[list[float]] = []
         J: list[np.ndarray] = []
+        res = [results[k] for k in idx_list]  # live views of the results: each row's call refills them
         for s, q in enumerate(Q):
             distances(model, data, gm, gd, q)
-            res = [results[k] for k in idx_list]
-            found = False
-            for k, r in zip(idx_list, res, strict=True):
-                d = r.min_distance
-                if d < within:
-                    found = True
-                    rows.append(s)
-                    pair_of.append(k)
-                    dist.append(d)
-                    normals.append(r.normal.tolist())  # copies: the results are overwritten per row
-                    p1.append(r.getNearestPoint1().tolist())
-                    p2.append(r.getNearestPoint2().tolist())
-            if found:
-                J.append(np.array(jacobians(model, data, q)))
+            close = [(k, r, d) for k, r in zip(idx_list, res, strict=True) if (d := r.min_distance) < within]
+            if not close:
+                continue
+            for k, r, d in close:
+                rows.append(s)
+                pair_of.append(k)
+                dist.append(d)
+                normals.append(r.normal.tolist())  # copies: the next row overwrites the results
+                p1.append(r.getNearestPoint1().tolist())
+                p2.append(r.getNearestPoint2().tolist())
+            J.append(np.array(jacobians(model, data, q)))
         if not rows:
             return empty
         row = np.asarray(rows, dtype=np.intp)
