@@ -55,7 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # planning_scenes, bes
 
 import planning_scenes
 
-from rx200_opt import CollisionChecker, Limits, Robot, Scene, ik, plan, time_path
+from rx200_opt import CollisionChecker, Limits, Robot, Scene, ik, plan, time_path, validate
 from rx200_opt.errors import PlanningError, RX200Error
 from rx200_opt.plot import plot_joints, plot_tool_path
 from rx200_opt.timing import ACCELERATION_TIME, JERK_TIME, Trajectory
@@ -290,6 +290,7 @@ class PathResult:
     corridor: dict = field(default_factory=dict)
     trajectories: dict = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+    verify: CollisionChecker | None = None
 
 
 def run_path(label: str, group: str, W: np.ndarray, limits: Limits, checker: CollisionChecker) -> PathResult:
@@ -299,7 +300,7 @@ def run_path(label: str, group: str, W: np.ndarray, limits: Limits, checker: Col
         own.set_excluded((*own.excluded, name))
     verify = CollisionChecker(checker.robot, checker.scene.copy(), margin=checker.margin)
     verify.set_excluded(own.excluded)
-    r = PathResult(label, group, W, own)
+    r = PathResult(label, group, W, own, verify=verify)
     for m in ("blended", "optimal"):
         try:
             traj = time_path(W, limits, m, own)
@@ -346,6 +347,58 @@ def measure(results: list[PathResult], limits: Limits, repeats: int) -> None:
                 runs.setdefault((i, "own_path"), []).append(time.perf_counter() - t0)
     for (i, m), v in runs.items():
         results[i].compute_ms[m] = 1e3 * float(np.median(v))
+
+
+def certification(results: list[PathResult], limits: Limits, repeats: int = 5) -> list[str]:
+    """validate() against validate(certify=True) on every path's (a), (d) and rest-to-rest trajectories.
+
+    CPU time per call (median of ``repeats``), verdicts, and whether the benchmark's own check finds
+    the trajectory colliding: a certified check must reject every trajectory that one finds
+    colliding (it proves the motion free, the benchmark's check only samples it more finely).
+    """
+    rows = []
+    for r in results:
+        for m in ("rest", "blended", "optimal"):
+            traj = r.trajectories.get(m)
+            if traj is None and m == "rest":
+                try:
+                    traj = time_path(r.W, limits, "rest", r.checker)
+                except RX200Error:
+                    continue
+                r.trajectories["rest"] = traj
+                r.checks["rest"] = independent_check(lambda t, tr=traj: tr.sample(t)[0], traj.duration, limits,
+                                                     r.verify)  # fmt: skip
+            if traj is None:
+                continue
+            cpu: dict[bool, list[float]] = {False: [], True: []}
+            ok = {}
+            for _ in range(repeats):
+                for cert in (False, True):
+                    c0 = time.process_time()
+                    ok[cert] = validate(traj, r.checker, limits, certify=cert).ok
+                    cpu[cert].append(time.process_time() - c0)
+            rows.append((m, r, ok, {k: 1e3 * float(np.median(v)) for k, v in cpu.items()}))
+    md = [
+        "| trajectories | n | validate() CPU median [ms] | certify=True CPU median [ms] | ratio of medians | "
+        "passing validate() | passing certify=True | colliding by the benchmark's check | of those, certify=True "
+        "rejects |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for m, label in (("rest", "rest to rest (the planner's straight segments)"), ("blended", "(a) blended"),
+                     ("optimal", "(d) optimiser")):  # fmt: skip
+        sel = [x for x in rows if x[0] == m]
+        if not sel:
+            continue
+        a = np.median([x[3][False] for x in sel])
+        b = np.median([x[3][True] for x in sel])
+        coll = [x for x in sel if not x[1].checks[m].free]
+        md.append(
+            f"| {label} | {len(sel)} | {a:.2f} | {b:.2f} | {b / a:.2f} | {sum(x[2][False] for x in sel)} | "
+            f"{sum(x[2][True] for x in sel)} | {len(coll)} | {sum(not x[2][True] for x in coll)} |"
+        )
+    refused = [f"{x[1].label} ({x[0]})" for x in rows if x[2][False] and not x[2][True]]
+    md += ["", f"Passing validate() but not certify=True: {', '.join(refused) or 'none'}."]
+    return md
 
 
 # ----------------------------------------------------------------------------------------------
@@ -557,6 +610,8 @@ def main(argv: list[str] | None = None) -> int:
     load2 = os.getloadavg()
     print("sensitivity:", flush=True)
     sens = sensitivity(robot, swap)
+    print("certified validation:", flush=True)
+    cert = certification(everything, limits)
 
     tc = totals(probs)
     n_all = len(everything)
@@ -601,8 +656,8 @@ def main(argv: list[str] | None = None) -> int:
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}. Load average (1, 5, 15 min): {load0[0]:.2f} / {load0[1]:.2f} / {load0[2]:.2f} "
         f"at the start, {load1[0]:.2f} / {load1[1]:.2f} / {load1[2]:.2f} before and {load2[0]:.2f} / {load2[1]:.2f} / "
-        f"{load2[2]:.2f} after the compute-time rounds (a shared machine: six sessions at once; compute times are "
-        f"comparable only within this run). Run time {time.time() - t_start:.0f} s.",
+        f"{load2[2]:.2f} after the compute-time rounds (on 2 cores; other sessions' runs count in the load: compute "
+        f"times are comparable only within this run). Run time {time.time() - t_start:.0f} s.",
         f"Limits: `Limits.default(robot)` = {limits!r}: velocity from the URDF (the servos' Velocity_Limit register, "
         f"3.14 rad/s; shoulder 1 rad/s as published); acceleration = velocity / {ACCELERATION_TIME} s and jerk = "
         f"acceleration / {JERK_TIME} s are **estimates** (the SDK's default accel_time, a ramp a sixth of it): see the "
@@ -639,14 +694,25 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Per path the median of {args.repeats} runs (round robin over paths and methods), then over the {n_all} "
         "paths (the single straight segments included: there the optimal method costs the blended timing). "
-        "Wall clock as a caller sees it on this loaded machine, and the process's CPU time (`time.process_time`), "
-        "which the other sessions' load inflates less:",
+        "Wall clock as a caller sees it at the load stated above, and the process's CPU time (`time.process_time`), "
+        "which other processes' load inflates less:",
         "",
         *speed_table(everything),
         "",
         "## Sensitivity to the acceleration and jerk estimates (swap mission, with the checker)",
         "",
         *sens,
+        "",
+        "## Certified validation (`validate(..., certify=True)`)",
+        "",
+        "The validator samples collisions every 0.005 rad of joint motion; a graze thinner than that passes it. "
+        "`certify=True` proves the motion between the samples free (a sample 6 mm beyond the margin vouches for "
+        "every configuration within 6 mm of motion of any checked point, `CollisionChecker.lever_arms` bounding "
+        "that motion; the rest is sampled again finer, 7 times). The optimiser validates its result this way; "
+        "`blended` and `rest` validate by samples as the planner checks its path. Every path's trajectories, "
+        "validated both ways in this run:",
+        "",
+        *cert,
         "",
         "## Swap mission (report Fig. 3)",
         "",
