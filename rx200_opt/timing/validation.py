@@ -265,7 +265,7 @@ def _check(
             k0 = knots[a]
             kl = knots[a : b + 1] - k0
             tl, Ql = _collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
-            parts.append((tl + k0, Ql, tl))
+            parts.append((tl + k0, Ql))
         times = np.concatenate([p[0] for p in parts])
         Qc = np.vstack([p[1] for p in parts])
         free = np.ones(len(times), dtype=bool)
@@ -277,14 +277,10 @@ def _check(
             return _collision_violations(times, Qc, free, checker, offset, details), len(te), n_col
         out += _collision_violations(times, Qc, free, checker, offset, details)
         if certify and not out:
-            i0 = 0
-            for (a, b), (_, Ql, tl) in zip(segments, parts, strict=True):
-                k0 = knots[a]
-                pieces = (knots[a : b + 1] - k0, P[a:b], V[a:b], A[a:b], J[a:b])
-                i1 = i0 + len(tl)
-                for t0, t1, hits, why in _uncertified(checker, *pieces, tl, Ql, vouched[i0:i1]):
-                    out.append(Violation("collision", t0 + k0 + offset, t1 + k0 + offset, "", hits, 0.0, why))
-                i0 = i1
+            # one pass over the whole trajectory (a segment's last sample is the next one's first)
+            keep = np.r_[True, np.diff(times) > 0.0]
+            for t0, t1, hits, why in _uncertified(checker, knots, P, V, A, J, times[keep], Qc[keep], vouched[keep]):
+                out.append(Violation("collision", t0 + offset, t1 + offset, "", hits, 0.0, why))
     found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
     if not found and not sampled:
         return out, len(te), n_col
