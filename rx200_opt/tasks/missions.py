@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -508,12 +508,21 @@ def _lift_column(run: _Run, high: list[str], small: list[str], pitch: float) -> 
         if any(n not in dets for n in (*high, *small)):
             return
         top, bottom = dets[high[-1]], dets[small[0]]
+        if bottom.name in run.targets:
+            # believed on the column's axis, as its riders are (each was set there): the camera's last
+            # sight of it, before the next covered it, is off by the detector's noise, and a grasp
+            # checked against riders believed elsewhere is refused for fingers in them
+            t = run.targets[bottom.name]
+            bottom = replace(bottom, position=np.array([t[0], t[1], bottom.position[2]]))
         column = _resting_on(dets, bottom)
         if not column or abs(bottom.position[2] - bottom.size / 2) > 0.003:
             return  # the small tower is not standing on the board as built: nothing to lift
         try:
             pr = pick(run.mover, bottom, carry_column=True, pitch=pitch)
-            xy = top.position[:2]
+            # in a physical world on the high tower's axis, where each of its levels was set (as for
+            # single blocks): the detected top is off by the detector's noise, and a column set on
+            # the wrong side of a noisy top overhangs it
+            xy = run.targets[top.name][:2] if run.world.physical and top.name in run.targets else top.position[:2]
             pl = place(run.mover, pr.held, (xy[0], xy[1], top.position[2] + top.size / 2 + bottom.size / 2),
                        support=(top.name,))  # fmt: skip
         except RX200Error as exc:
