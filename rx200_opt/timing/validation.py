@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -390,8 +391,11 @@ class _Twins:
             allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
             twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
             twins[margin] = twin
-        twin._excluded = checker.excluded  # the same blocks left out (names already validated)
-        return twin
+        # the calling thread's copy (a checker's other threads query their own), with the same blocks
+        # left out as the checker has in this thread (names already validated)
+        local = twin if threading.get_ident() == twin._owner else twin._for_thread()
+        local._excluded = checker.excluded
+        return local
 
 
 _TWINS = _Twins()
