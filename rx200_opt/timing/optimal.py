@@ -14,20 +14,22 @@ the goal rests. Each iteration solves one quadratic programme (sequential convex
   tangents lie below them: every solution of the programme is within the true limits (an inner
   convex approximation), and the limits hold without a line search;
 - collisions: the signed distances of the pairs within :data:`ACTIVATION` of each other at the
-  current iterate (coal, through :meth:`~rx200_opt.collision.CollisionChecker.clearances`), with
+  current iterate (coal, through :meth:`~rx200_opt.collision.CollisionChecker.clearances_at`), with
   their gradients from Pinocchio's Jacobians, linearised at samples along the spline
   (``d + g . (q(P) - q_k) >= margin + BUFFER``), softened by one shared slack with a large weight
   so that the programme is always feasible;
 - task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`) and any other
   :class:`LinearisedConstraint` (the hook for torque limits with a payload): rows linear in the
   variables, re-linearised every iteration;
-- a trust region on the control points.
+- a trust region on the control points; a step that collides is tried at half its length before
+  it is rejected.
 
-The seed is the planner's path timed rest to rest (its straight, checked segments), fitted by
-least squares. An iterate counts as collision-free when every sample along it clears the margin;
-the fastest such iterate is rescaled in time so that the limits hold exactly (the programme's
-solver tolerance aside), converted exactly to a :class:`~rx200_opt.timing.trajectory.Trajectory`
-(piecewise constant jerk) and validated. Whatever fails raises :class:`OptimiserError`; the caller
+The seed is the planner's path timed through its waypoints (the blended timing), fitted by least
+squares. An iterate counts as collision-free when every sample along it clears the margin; the
+fastest such iterate is rescaled in time so that the limits hold exactly (the programme's solver
+tolerance aside), converted exactly to a :class:`~rx200_opt.timing.trajectory.Trajectory`
+(piecewise constant jerk) and validated with ``certify=True`` (the motion between the
+validator's samples proven free too). Whatever fails raises :class:`OptimiserError`; the caller
 (:func:`~rx200_opt.timing.methods.time_path`) then falls back to the blended timing and says so in
 the trajectory's ``stats``.
 
@@ -105,7 +107,7 @@ PROXIMAL = 0.02
 #: afterwards by a time scaling, the collisions are checked).
 QP_TOLERANCE = 1e-7
 #: Whether PIQP also checks the duality gap (off: the primal and dual residuals decide; 20 % fewer
-#: interior-point iterations and no change in the benchmark's durations).
+#: interior-point iterations, the benchmark's corpus durations 0.2 % shorter).
 QP_GAP = False
 #: Free iterates tried, fastest first, until one passes validation.
 VALIDATION_TRIES = 3
