@@ -214,6 +214,7 @@ def test_start_in_collision_names_pair(slit):
         ({"max_checks": 2.5}, r"max_checks must be a whole number of collision checks >= 1, got 2.5"),
         ({"max_checks": "many"}, r"max_checks must be a whole number .* got 'many'"),
         ({"max_checks": 2**40}, r"max_checks must be <= 2147483647 collision checks, got 1099511627776"),
+        ({"time_limit": float("inf")}, r"time_limit = inf needs a check budget: .* pass max_checks=N"),
         ({"seed": -1}, "seed must be"),
         ({"stepp": 0.1}, "no option stepp"),
     ],

@@ -433,6 +433,11 @@ def plan(
         time_limit = 1.0 if max_checks is None else math.inf
     elif not (isinstance(time_limit, float) and time_limit == math.inf):  # inf: no wall-clock limit
         time_limit = Planner._positive("time_limit", time_limit, unit="s")
+    elif max_checks is None:
+        raise InputError(
+            "time_limit = inf needs a check budget: without max_checks a planner that finds no path would never "
+            "stop; pass max_checks=N, or a finite time_limit"
+        )
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     solver = make_planner(planner, **options)
