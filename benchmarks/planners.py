@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         f"({sum(p.split == 'tuned' for p in sw.problems)} tuned, {sum(p.split == 'held_out' for p in sw.problems)} "
         f"held-out) x {len(configs)} planner configurations x {sw.runs} runs; budget {sw.max_checks} collision checks "
         f"per planning call (`time_limit = {tl}` s at the reference {1e6 * REFERENCE_CHECK_COST:g} us per check; "
-        f"the wall-clock cap, {sw.cap_for(sw.max_checks):g} s, is only a safety net); "
+        f"the wall-clock cap, {sw.cap_for(sw.max_checks):.0f} s, is only a safety net); "
         f"{res['elapsed']:.0f} s of this invocation ({res['ran']} cells run, {res['skipped']} resumed) on "
         f"{args.workers} {args.executor} worker(s), {cpu_info()}, {os.cpu_count()} cores shared with other jobs "
         f"(load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end). Every motion is checked every "

@@ -39,6 +39,13 @@ def key(r: dict) -> str:
     return json.dumps([r[k] for k in ("cell_id", "seed", "deterministic", *DETERMINISTIC)])
 
 
+def compare(ref: list[dict], recs: list[dict]) -> tuple[int, int, int]:
+    """(identical records, records deterministic in both runs, of those the identical ones)."""
+    same = sum(key(a) == key(b) for a, b in zip(ref, recs, strict=True))
+    both = [(a, b) for a, b in zip(ref, recs, strict=True) if a["deterministic"] and b["deterministic"]]
+    return same, len(both), sum(key(a) == key(b) for a, b in both)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="rx200-opt bench sweep_scaling", description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweep", type=pathlib.Path, default=HERE / "sweeps" / "default.toml")
@@ -46,6 +53,7 @@ def main(argv=None) -> int:
     parser.add_argument("--executors", nargs="+", default=["local", "dask"])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=pathlib.Path, default=HERE / "results" / "sweep_scaling.md")
+    parser.add_argument("--records", type=pathlib.Path, default=None, help="keep every run's records here")
     args = parser.parse_args(argv)
     # Warm this process first (the plots', the statistics' and OMPL's imports): no timed run pays for them.
     import matplotlib
@@ -91,19 +99,20 @@ def main(argv=None) -> int:
         f"the wall-clock cap {stops['time']}; non-deterministic cells (cap, or a self-timed planner): {nondet}.",
         "",
         "| run | executor | workers | wall time [s] | speed-up vs 1 worker | cells only [s] | speed-up | "
-        "records identical to the first run | load before / after |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "records identical to the first run | of the records deterministic in both: identical | load before / after |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     speedups: dict[str, list[tuple[float, float]]] = {}
     for r in runs:
         base = next(x for x in runs if x["rep"] == r["rep"] and x["executor"] == r["executor"] and x["workers"] == one)
-        same = sum(key(a) == key(b) for a, b in zip(ref, r["records"], strict=True))
+        same, n_both, same_both = compare(ref, r["records"])
         sp, sp_cells = base["wall"] / r["wall"], base["cells"] / r["cells"]
         if r["workers"] != one:
             speedups.setdefault(f"{r['executor']} x{r['workers']}", []).append((sp, sp_cells))
         lines.append(
             f"| {r['rep'] + 1} | {r['executor']} | {r['workers']} | {r['wall']:.1f} | {sp:.2f}x | {r['cells']:.1f} | "
-            f"{sp_cells:.2f}x | {same} / {len(ref)} | {r['before'][0]:.2f} / {r['after'][0]:.2f} |"
+            f"{sp_cells:.2f}x | {same} / {len(ref)} | {same_both} / {n_both} | "
+            f"{r['before'][0]:.2f} / {r['after'][0]:.2f} |"
         )
     lines += ["", f"Medians over the {args.repeat} runs (range in brackets), {one} worker as the base:", "",
               "| executor, workers | speed-up (wall) | speed-up (cells only) |", "|---|---|---|"]  # fmt: skip
@@ -112,11 +121,18 @@ def main(argv=None) -> int:
         lines.append(f"| {name} | {statistics.median(w):.2f}x ({min(w):.2f}-{max(w):.2f}) | "
                      f"{statistics.median(c):.2f}x ({min(c):.2f}-{max(c):.2f}) |")  # fmt: skip
     differing = [
-        f"run {r['rep'] + 1} {r['executor']} x{r['workers']}: {a['config']} {a['problem']} run {a['run']}"
+        f"run {r['rep'] + 1} {r['executor']} x{r['workers']}: {a['config']} {a['problem']} run {a['run']} "
+        f"(stopped by {a['stopped_by']} / {b['stopped_by']}"
+        f"{'' if a['deterministic'] and b['deterministic'] else ', flagged non-deterministic'})"
         for r in runs[1:]
         for a, b in zip(ref, r["records"], strict=True)
         if key(a) != key(b)
     ]
+    if args.records:
+        args.records.mkdir(parents=True, exist_ok=True)
+        for r in runs:
+            path = args.records / f"{r['rep'] + 1}_{r['executor']}_{r['workers']}.json"
+            write_atomic(path, json.dumps(r["records"], default=str))
     lines += [
         "",
         "Wall time: the whole `run_sweep` (worker start-up, cells, the OMPL logs, database, tables and plots); "

@@ -186,7 +186,7 @@ def _budgets(records: list[dict]) -> str:
 
 def _caps(records: list[dict]) -> str:
     values = sorted({r.get("wall_clock_cap") for r in records if r.get("wall_clock_cap")})
-    return ", ".join(f"{v:g}" for v in values) or "none"
+    return ", ".join(f"{v:.3g}" for v in values) or "none"
 
 
 def _budget_origin(sw) -> str:

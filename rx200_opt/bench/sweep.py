@@ -9,7 +9,7 @@ The format (more keys are fine where noted)::
     time_limit = 1.0                        # budget per planning call [s at the reference cost per check]
     seed = 0
     # max_checks = 300000                   # optional: the budget in collision checks (overrides time_limit's)
-    # wall_clock_cap = 20.0                 # optional: the safety net [s] (default 20 x the budget's seconds)
+    # wall_clock_cap = 60.0                 # optional: the safety net [s] (default 60 x the budget's seconds)
 
     [[planner]]
     name = "rrt"                            # a plan() planner name
@@ -65,9 +65,10 @@ SWEEP_KEYS = {"name": "", "problems": None, "runs": 10, "time_limit": 1.0, "seed
 REFERENCE_CHECK_COST = 3.0e-6
 
 #: The default wall-clock cap of a cell, as a multiple of its budget's seconds at the reference cost:
-#: generous, so that only a hung or extremely loaded worker reaches it (the planners' own cost per check
-#: spans about 3x, a loaded machine another few times).
-WALL_CLOCK_FACTOR = 20.0
+#: generous, so that only a hung or extremely loaded worker reaches it. 20 was not enough: at load 7-9
+#: on 2 cores, BIT*'s median was 16x its budget's seconds (its planning time per check was 50 us there,
+#: 17x the reference) and 108 of its 350 cells in the planner benchmark went past 20x.
+WALL_CLOCK_FACTOR = 60.0
 
 
 def checks_for(seconds: float) -> int:

@@ -27,7 +27,7 @@ nanobind trampoline, calling :meth:`MotionChecker.edge_is_free`). OMPL pitfalls 
   generator it creates from one seed generator, reseeded from the call's seed before anything is
   built: with a check budget, the same seed gives the same path (tested against two executors).
 - PRM and PRM* are not deterministic whatever the budget (:data:`TIMED`): their roadmap alternates
-  growing and expanding phases of fixed wall-clock length (0.2 s / 0.1 s in OMPL 2.0.1) and a
+  growing and expanding phases of fixed wall-clock length (0.4 s / 0.2 s in OMPL 2.0.1) and a
   second thread looks for solutions every millisecond; their results carry ``deterministic=False``.
 - PRM's ``solve`` adds goal milestones from a second thread while the first grows the roadmap, and
   the bindings keep the GIL in ``solve``: with Python checks the two deadlock. Every goal is made a
