@@ -260,6 +260,11 @@ def _spaced_points(rng: np.random.Generator, n: int, spacing: float = MIN_SPACIN
     raise InputError(f"{n} blocks do not fit {spacing} m apart in the start area; use fewer")
 
 
+#: Drop slots farther than this from the waist axis are not used to clear a tower's shadow [m]: at
+#: 0.41 m a large block has one reachable place pose left, beside the slot's neighbour.
+SLOT_REACH = 0.40
+
+
 def drop_slots(side: int, n: int) -> list[np.ndarray]:
     """Board places (x, y) [m] in the negative half plane, on the right (side=+1) or left (-1).
 
@@ -465,8 +470,11 @@ def _clear_shadows(run: _Run, towers: list[np.ndarray]) -> None:
         ]
         if not shadowed:
             return
-        d = min(shadowed, key=lambda d: float(np.hypot(*d.position[:2])))
-        slot = next((s for s in drop_slots(-1, 16) + drop_slots(1, 16) if _free(s, dets)), None)
+        # nearest first; a block that failed goes behind the others (boxed in by neighbours at tight
+        # spacing, it may be free once they are moved)
+        d = min(shadowed, key=lambda d: (run.attempts.get(d.name, 0), float(np.hypot(*d.position[:2]))))
+        slots = [s for s in drop_slots(-1, 16) + drop_slots(1, 16) if float(np.hypot(*s)) <= SLOT_REACH]
+        slot = next((s for s in slots if _free(s, dets)), None)
         if slot is None:
             run.fail(d.name, RX200Error(f"task {run.task}: no free drop slot to clear {d.name} to"))
             return
