@@ -152,8 +152,11 @@ def test_anytime_planner_on_a_check_budget_returns_the_same_path(slit):
 
 def test_wall_clock_limit_is_reported_as_not_deterministic(slit):
     """time_limit alone is a wall-clock limit: an anytime planner runs to it and its result is flagged."""
-    path = plan(slit, START, GOAL, planner="ompl:RRTstar", time_limit=0.05, seed=1)
-    assert path.stats.stopped_by == "time" and not path.stats.deterministic and path.stats.max_checks is None
+    try:
+        stats = plan(slit, START, GOAL, planner="ompl:RRTstar", time_limit=0.05, seed=1).stats
+    except NoPathError as exc:  # on a loaded machine 0.05 s may not be enough for any path: flagged all the same
+        stats = exc.stats
+    assert stats.stopped_by == "time" and not stats.deterministic and stats.max_checks is None
     quick = plan(slit, START, GOAL, planner="rrt_connect", time_limit=5.0, seed=1)
     assert quick.stats.stopped_by == "planner" and quick.stats.deterministic
 
