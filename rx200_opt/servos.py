@@ -241,13 +241,6 @@ def _table_arm_servos() -> tuple[JointServo, ...]:
     return tuple(joint_servo(j) for j in ARM_JOINTS)
 
 
-@lru_cache(maxsize=1)
-def _table_array(field: str) -> np.ndarray:
-    out = np.array([getattr(s, field) for s in _table_arm_servos()])
-    out.flags.writeable = False
-    return out
-
-
 def gripper_servo() -> JointServo:
     """The drive of the gripper (one XL430-W250)."""
     return joint_servo("gripper")
@@ -255,11 +248,9 @@ def gripper_servo() -> JointServo:
 
 def torque_limits() -> np.ndarray:
     """The arm joints' torque limits (5,) [N m], in joint order: the stall torques at 12 V."""
-    return _table_array("torque_limit").copy()
+    return np.array([s.torque_limit for s in arm_servos()])
 
 
 def stiffnesses(*, stiffness_scale: float = 1.0) -> np.ndarray:
     """The arm joints' position-loop stiffnesses (5,) [N m/rad], in joint order (estimates)."""
-    if stiffness_scale == 1.0 and not isinstance(stiffness_scale, bool):
-        return _table_array("stiffness").copy()
     return np.array([s.stiffness for s in arm_servos(stiffness_scale=stiffness_scale)])
