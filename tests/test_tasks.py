@@ -207,3 +207,11 @@ def test_a_planned_move_does_not_depend_on_the_machines_speed(robot, monkeypatch
     clock = iter(range(0, 10**9, 1000))  # every reading of the clock 1000 s after the last
     monkeypatch.setattr(budget.time, "perf_counter", lambda: float(next(clock)))
     np.testing.assert_array_equal(waypoints(), fast)
+
+
+@pytest.mark.parametrize("bad", [0, -5, 2.5, "many", True])
+def test_mover_refuses_a_bad_check_budget(robot, bad):
+    """A Mover with a check budget that is not a whole number >= 1 is an InputError naming max_checks."""
+    world = World(CollisionChecker(robot, Scene([])))
+    with pytest.raises(InputError, match="max_checks"):
+        Mover(world, max_checks=bad)

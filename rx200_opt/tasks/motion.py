@@ -17,6 +17,7 @@ import numpy as np
 from rx200_opt import ik
 from rx200_opt.errors import CollisionError, IKError, PlanningError, TaskError, TrajectoryError, task_error
 from rx200_opt.planning import plan
+from rx200_opt.planning.budget import as_max_checks
 from rx200_opt.sim.base import World
 from rx200_opt.timing import Limits, Trajectory, time_path
 from rx200_opt.timing.torques import torque_fractions
@@ -114,6 +115,7 @@ class Mover:
         if self.limits is None:
             self.limits = Limits.default(self.robot)
         self._rng = np.random.default_rng(self.seed)
+        self.max_checks = as_max_checks(self.max_checks)  # a bad budget is refused here, before anything moves
         if self.max_checks is None and self.time_limit is None:
             self.max_checks = MOVE_CHECKS
 
