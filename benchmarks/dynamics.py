@@ -301,11 +301,16 @@ def rest_tables(res: dict) -> list[str]:
             if k in ("c", "k"):
                 cells.append(f"{row['a'][w] / max(row[k][w], 1e-12):.0f}x")
         lines.append(f"| {wname} | {mass * 1e3:.0f} | {len(row['held'])} | " + " | ".join(cells) + " |")
-    lines += ["", "The calibration the calibrated column uses, fitted in each simulator (`dynamics.calibrate`, "
-              "compliance scale per joint: waist, shoulder, elbow, wrist_angle, wrist_rotate; the simulator's "
-              "true scale is its mass scale / stiffness scale on every joint, the arm's and the payload's apart "
-              "where they differ):", "",
-              "| simulator | fitted scale | true scale | fit residual [mrad] |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "The calibration the calibrated column uses, fitted in each simulator (`dynamics.calibrate`, "
+        "compliance scale per joint: waist, shoulder, elbow, wrist_angle, wrist_rotate; the simulator's "
+        "true scale is its mass scale / stiffness scale on every joint, the arm's and the payload's apart "
+        "where they differ):",
+        "",
+        "| simulator | fitted scale | true scale | fit residual [mrad] |",
+        "|---|---|---|---|",
+    ]
     for wname, ks, ms, ps in WORLDS:
         cal = res["calibrations"][wname]
         true = f"{ms / ks:.3f}" if ps == ms else f"{ms / ks:.3f} (arm), {ps / ks:.3f} (payload)"
@@ -417,7 +422,8 @@ def torque_tables(res: dict, tasks, seeds) -> list[str]:
     names = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
     lines = [
         "| task | timing | runs ok | motions (carrying) | motions over a limit | peak |torque| / limit: "
-        + ", ".join(names) + " | column riders: peak a_h / limit | motion time [s], median |",
+        + ", ".join(names)
+        + " | column riders: peak a_h / limit | motion time [s], median |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
@@ -429,7 +435,9 @@ def torque_tables(res: dict, tasks, seeds) -> list[str]:
             lines.append(
                 f"| {task} | {label} | {sum(r['success'] for r in rows)}/{len(rows)} | "
                 f"{sum(r['motions'] for r in rows)} ({sum(r['carrying'] for r in rows)}) | "
-                f"{sum(r['over'] for r in rows)} | " + ", ".join(f"{x:.2f}" for x in fr) + " | "
+                f"{sum(r['over'] for r in rows)} | "
+                + ", ".join(f"{x:.2f}" for x in fr)
+                + " | "
                 + (f"{max(cols):.2f}" if cols else "-")
                 + f" | {np.median([r['motion_time'] for r in rows]):.2f} |"
             )
@@ -444,7 +452,8 @@ def torque_tables(res: dict, tasks, seeds) -> list[str]:
         "checks), checked on a 1 ms grid with that payload:",
         "",
         "| task | carrying motions | timing | motions over a limit | peak |torque| / limit: "
-        + ", ".join(names) + " | their motion time [s] |",
+        + ", ".join(names)
+        + " | their motion time [s] |",
         "|---|---|---|---|---|---|",
     ]
     for task in tasks:

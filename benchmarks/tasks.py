@@ -166,8 +166,10 @@ def goals(runs: list[dict], goal5: int) -> list[str]:
     for tasks, name in (((1, 2, 3, 4), "tasks 1-4"), ((5,), "task 5")):
         rt = [r["sim_time"] / r["physics_wall"] for r in mj if r["task"] in tasks and r.get("physics_wall")]
         if rt:
-            out.append(f"| real-time factor, {name} (median / min over runs) | {_med(rt):.1f}x / {min(rt):.1f}x | "
-                       f">= 10x | {'yes' if min(rt) >= 10 else 'median only' if _med(rt) >= 10 else 'no'} |")
+            out.append(
+                f"| real-time factor, {name} (median / min over runs) | {_med(rt):.1f}x / {min(rt):.1f}x | "
+                f">= 10x | {'yes' if min(rt) >= 10 else 'median only' if _med(rt) >= 10 else 'no'} |"
+            )
     return out
 
 
@@ -305,7 +307,7 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     old = args.out.read_text() if args.out.exists() else ""
     if OPTIMISER_SECTION in old:  # benchmarks/timing_tasks.py's section stays
-        text += "\n" + old[old.index(OPTIMISER_SECTION):]
+        text += "\n" + old[old.index(OPTIMISER_SECTION) :]
     args.out.write_text(text)
 
 

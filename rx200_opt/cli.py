@@ -199,9 +199,7 @@ def add_task_options(p: argparse.ArgumentParser) -> None:
                    "SIGMA scaled by 3 deg / 3 mm (default: %(default)s)")  # fmt: skip
     p.add_argument("--yaw-noise", type=float, default=None, metavar="RAD",
                    help="detector yaw noise, standard deviation [rad] (overrides the scaled default)")  # fmt: skip
-    p.add_argument(
-        "--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)"
-    )
+    p.add_argument("--budget", type=float, default=None, help="time budget, motion + planning [s] (default: per task)")
     p.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco",
                    help="mujoco: servo-driven arm, force-limited gripper and free blocks in physics, the judge; "
                    "kinematic: the arm follows trajectories exactly, blocks move by rule "
