@@ -288,12 +288,13 @@ class Viewer:
             now = time.perf_counter()
             with self._lock:
                 if self._playing:
-                    t = self._time + (now - last) * self._speed
+                    t = min(self._time + (now - last) * self._speed, self._replay.duration)
+                    # The time first: a caller polling ``playing`` and ``time`` without the lock never
+                    # sees the timeline stopped short of its end.
+                    self._time = t
                     if t >= self._replay.duration:
-                        t = self._replay.duration
                         self._playing = False
                         self._play_button.label = "Play"
-                    self._time = t
                     self._show()
             last = now
 
