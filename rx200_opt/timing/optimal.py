@@ -796,6 +796,7 @@ def optimise(
     free = col.min_clearance >= margin and all(con.holds(SplineIterate(P, h, robot)) for con in constraints)
     if free:
         frees.append((N * h, P.copy(), h))
+    validation = _Validations(frees, seed, limits, checker, lower, upper, stats)
     cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
     keep_cuts: list[tuple[np.ndarray, np.ndarray]] = []
     for _ in range(MAX_ITERATIONS):
@@ -810,7 +811,15 @@ def optimise(
             continue
         P_new = P.copy()
         P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
-        h_new = max(float(x[prog.F * n]), _exact_time_scale(P_new, 0.0, limits))
+        h_qp = float(x[prog.F * n])
+        h_new = max(h_qp, _exact_time_scale(P_new, 0.0, limits))
+        if free and h - h_qp < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9) and N * h <= min(f[0] for f in frees):
+            # the programme's best step from this free iterate, the fastest so far, is within its
+            # limits and shortens the duration by less than the tolerance: converged if the iterate
+            # passes validation (the end would validate it first); else the iterations go on
+            if validation.attempt(len(frees) - 1) is not None:
+                stats["converged"] = "predicted"
+                break
         col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, wide, candidates, margin, step)
         free_new = col_new.min_clearance >= margin and all(
             con.holds(SplineIterate(P_new, h_new, robot)) for con in constraints
@@ -854,20 +863,16 @@ def optimise(
         raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations", stats)
     # the fastest free iterate; where it fails validation (a collision between the samples), the
     # next fastest ones (at most VALIDATION_TRIES in all)
-    frees.sort(key=lambda f: f[0])
-    error: OptimiserError | None = None
-    for k, (_, P, h) in enumerate(frees[:VALIDATION_TRIES]):
+    order = sorted(range(len(frees)), key=lambda i: frees[i][0])
+    traj = None
+    for k, i in enumerate(order[:VALIDATION_TRIES]):
         if k:
             stats["validation_retries"] = k
-        try:
-            traj = _validated(P, h, seed, limits, checker, lower, upper, stats)
-        except OptimiserError as exc:
-            error = error or exc
-            continue
-        break
-    else:
-        assert error is not None
-        raise error
+        traj = validation.attempt(i)
+        if traj is not None:
+            break
+    if traj is None:
+        raise validation.first_error(order[:VALIDATION_TRIES])
     for con in constraints:
         if isinstance(con, StraightToolLine):
             dev = con.deviation(robot, traj)
@@ -878,6 +883,31 @@ def optimise(
             if msg:
                 raise OptimiserError(msg, stats)
     return traj
+
+
+class _Validations:
+    """The free iterates' validations, each made at most once (when the optimiser converges, and at the end)."""
+
+    def __init__(self, frees: list[tuple[float, np.ndarray, float]], seed: Trajectory, limits: Limits, checker: Any,
+                 lower: np.ndarray, upper: np.ndarray, stats: dict[str, Any]) -> None:  # fmt: skip
+        self.frees, self.stats = frees, stats
+        self.args = (seed, limits, checker, lower, upper)
+        self.done: dict[int, Trajectory | OptimiserError] = {}
+
+    def attempt(self, i: int) -> Trajectory | None:
+        """The validated trajectory of free iterate ``i``, or None when it fails validation."""
+        if i not in self.done:
+            _, P, h = self.frees[i]
+            try:
+                self.done[i] = _validated(P, h, *self.args, self.stats)
+            except OptimiserError as exc:
+                self.done[i] = exc
+        out = self.done[i]
+        return out if isinstance(out, Trajectory) else None
+
+    def first_error(self, tried: list[int]) -> OptimiserError:
+        """The first validation error among the iterates tried (in order)."""
+        return next(e for i in tried if isinstance(e := self.done[i], OptimiserError))
 
 
 def _validated(P: np.ndarray, h: float, seed: Trajectory, limits: Limits, checker: Any, lower: np.ndarray,
