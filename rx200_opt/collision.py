@@ -126,6 +126,13 @@ def _bisection_order(n: int) -> np.ndarray:
     return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (k, 3) arrays (the products ``np.cross`` forms, without its axis handling)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=1)
+
+
 def _box(size: float) -> coal.Box:
     """A cube of edge ``size`` [m] with its local AABB computed (a fresh ``coal.Box`` has none yet)."""
     box = coal.Box(size, size, size)
@@ -331,6 +338,8 @@ class CollisionChecker:
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
         self._gd_pairs: tuple[frozenset[int], pin.GeometryData] | None = None  # clearances_at's (pairs, data)
+        #: clearances_at's views of a geometry data's results: id -> (data, pair indices, [(pair, result, moves)])
+        self._result_views: dict[int, tuple[pin.GeometryData, list[int], list[tuple[int, object, bool]]]] = {}
         for gd in (self._gd, self._gd_narrow):
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
@@ -808,7 +817,14 @@ class CollisionChecker:
                     gdp.activateCollisionPair(k)
                 self._gd_pairs = (key, gdp)
             gd = self._gd_pairs[1]
-        results = gd.distanceResults
+        # live views of the results (each row's call refills them), with whether each pair's second
+        # object moves (a static one's closest point adds nothing to the gradient: not read)
+        views = self._result_views.get(id(gd))
+        if views is None or views[0] is not gd or views[1] != idx_list:
+            results, moves = gd.distanceResults, self._geom_joint[self._pairs[idx, 1]] != 0
+            views = (gd, idx_list, [(k, results[k], bool(m)) for k, m in zip(idx_list, moves.tolist(), strict=True)])
+            self._result_views[id(gd)] = views
+        res = views[2]
         rows: list[int] = []
         pair_of: list[int] = []
         dist: list[float] = []
@@ -816,19 +832,19 @@ class CollisionChecker:
         p1: list[list[float]] = []
         p2: list[list[float]] = []
         J: list[np.ndarray] = []
-        res = [results[k] for k in idx_list]  # live views of the results: each row's call refills them
+        still = [0.0, 0.0, 0.0]
         for s, q in enumerate(Q):
             distances(model, data, gm, gd, q)
-            close = [(k, r, d) for k, r in zip(idx_list, res, strict=True) if (d := r.min_distance) < within]
+            close = [(k, r, m, d) for k, r, m in res if (d := r.min_distance) < within]
             if not close:
                 continue
-            for k, r, d in close:
+            for k, r, m, d in close:
                 rows.append(s)
                 pair_of.append(k)
                 dist.append(d)
                 normals.append(r.normal.tolist())  # copies: the next row overwrites the results
                 p1.append(r.getNearestPoint1().tolist())
-                p2.append(r.getNearestPoint2().tolist())
+                p2.append(r.getNearestPoint2().tolist() if m else still)
             J.append(np.array(jacobians(model, data, q)))
         if not rows:
             return empty
@@ -836,12 +852,12 @@ class CollisionChecker:
         pair = np.asarray(pair_of, dtype=np.intp)
         n = np.asarray(normals)
         # the Jacobian of each result's row: J holds one per row with a result, in row order
-        first = np.r_[True, row[1:] != row[:-1]]
+        first = np.concatenate(([True], row[1:] != row[:-1]))
         Jr = np.asarray(J)[np.cumsum(first) - 1]  # (k, 6, nq)
         Jv, Jw = Jr[:, :3], Jr[:, 3:]
         nv = np.einsum("ki,kij->kj", n, Jv)
-        ga = nv + np.einsum("ki,kij->kj", np.cross(np.asarray(p1), n), Jw)
-        gb = nv + np.einsum("ki,kij->kj", np.cross(np.asarray(p2), n), Jw)
+        ga = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p1), n), Jw)
+        gb = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p2), n), Jw)
         a, b = self._pairs[pair, 0], self._pairs[pair, 1]
         support = self._supports
         G = support[self._geom_joint[b]] * gb - support[self._geom_joint[a]] * ga

@@ -514,8 +514,6 @@ def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
     return max(r, 1e-6)
 
 
-
-
 @dataclass
 class _Collisions:
     """The collision samples of one iterate: rows of the programme and the smallest clearance."""
@@ -550,7 +548,7 @@ def _collision_rows(
     # distances at most ROWS_PER_SPAN near samples per span, colliding ones first
     order = np.lexsort((~colliding, spans[near]))
     near, colliding = near[order], colliding[order]
-    first = np.r_[True, spans[near][1:] != spans[near][:-1]]
+    first = np.concatenate(([True], spans[near][1:] != spans[near][:-1]))
     rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
     pick = rank < ROWS_PER_SPAN
     near, colliding = near[pick], colliding[pick]
@@ -587,7 +585,7 @@ def _collision_rows(
     key = sp * (int(idx.max()) + 1) + idx
     order = np.lexsort((d, key))
     order = order[live[order]]
-    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
     pick = order[first]
     return _Collisions(A[pick], b[pick], worst, m)
 

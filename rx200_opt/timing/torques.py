@@ -30,7 +30,14 @@ import numpy as np
 
 from rx200_opt.dynamics import GRAVITY, DynamicLimits, _check_torques
 from rx200_opt.errors import TrajectoryError
-from rx200_opt.timing.validation import LIMIT_TOLERANCE, Violation, _eval_intervals, _runs, sample_grid
+from rx200_opt.timing.validation import (
+    LIMIT_TOLERANCE,
+    MAX_SAMPLED_DURATION,
+    Violation,
+    _eval_intervals,
+    _runs,
+    sample_grid,
+)
 
 __all__ = ["DYNAMICS_SAMPLE_PERIOD", "DYNAMIC_KINDS", "TORQUE_MARGIN", "TORQUE_SAMPLING_ALLOWANCE", "torque_fractions"]
 
@@ -114,11 +121,17 @@ def _segments_dynamic_violations(
     spans) the per-segment calls cost more than the torques.
     """
     bounds = list(zip(starts, (*starts[1:], len(P)), strict=True))
-    samples = []
-    for a, b in bounds:
-        kl = knots[a : b + 1] - knots[a]
-        samples.append(_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b]))
-    Q, QD, QDD = (np.vstack([x[i] for x in samples]) for i in (1, 2, 3))
+    batch = _interval_samples(knots, P, V, A, J) if len(starts) == len(P) else None
+    if batch is not None:
+        # every segment one interval (the optimiser's spans): the same samples, all at once
+        sizes, (Q, QD, QDD) = batch
+    else:
+        samples = []
+        for a, b in bounds:
+            kl = knots[a : b + 1] - knots[a]
+            samples.append(_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b]))
+        sizes = [len(x[0]) for x in samples]
+        Q, QD, QDD = (np.vstack([x[i] for x in samples]) for i in (1, 2, 3))
     tau = dyn.torques(Q, QD, QDD)
     bad = np.any(np.abs(tau) > _sampled_limit(dyn) * (1.0 + LIMIT_TOLERANCE), axis=1)
     if dyn.column is not None:
@@ -127,12 +140,43 @@ def _segments_dynamic_violations(
     if not bad.any():
         return []
     out: list[Violation] = []
-    ends = np.cumsum([len(x[0]) for x in samples])
-    for (a, b), e, x in zip(bounds, ends, samples, strict=True):
-        if bad[e - len(x[0]) : e].any():
+    ends = np.cumsum(sizes)
+    for (a, b), e, m in zip(bounds, ends, sizes, strict=True):
+        if bad[e - m : e].any():
             kl = knots[a : b + 1] - knots[a]
             out += _dynamic_violations(kl, P[a:b], V[a:b], A[a:b], J[a:b], dyn, names, offset=float(knots[a]))
     return out
+
+
+def _interval_samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+    """:func:`_samples` of every interval taken as a segment of its own, in one evaluation: sizes (M,), (q, qd, qdd).
+
+    An interval of duration ``d`` is sampled at ``i * DYNAMICS_SAMPLE_PERIOD`` below ``d`` (the
+    values ``sample_grid`` gives) and at ``d``, its local time ``s`` the sample itself: the same
+    numbers as :func:`_samples` on the interval alone. None where a rounded grid value would pass
+    ``d`` (the caller then samples interval by interval).
+    """
+    d = np.diff(knots)
+    if not np.all(d <= MAX_SAMPLED_DURATION):
+        sample_grid(float(d.max()), DYNAMICS_SAMPLE_PERIOD)  # raises the TrajectoryError naming it
+    n_grid = np.maximum(np.ceil(d / DYNAMICS_SAMPLE_PERIOD).astype(np.int64), 1)
+    k = np.repeat(np.arange(len(d)), n_grid)
+    i = np.arange(k.size) - np.repeat(np.cumsum(n_grid) - n_grid, n_grid)
+    s = i * DYNAMICS_SAMPLE_PERIOD
+    last = np.cumsum(n_grid) - 1  # each interval's last grid sample: its end follows unless equal
+    if np.any(s[last] > d):
+        return None
+    end = s[last] != d
+    s = np.insert(s, last[end] + 1, d[end])
+    k = np.insert(k, last[end] + 1, np.flatnonzero(end))
+    sizes = n_grid + end
+    s = s[:, None]
+    q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
+    qd = V[k] + s * (A[k] + s * J[k] / 2)
+    qdd = A[k] + s * J[k]
+    return sizes, (q, qd, qdd)
 
 
 def _sampled_limit(dyn: DynamicLimits) -> np.ndarray:

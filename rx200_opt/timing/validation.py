@@ -279,7 +279,7 @@ def _check(
         out += _collision_violations(times, Qc, free, checker, offset, details)
         if certify and not out:
             # one pass over the whole trajectory (a segment's last sample is the next one's first)
-            keep = np.r_[True, np.diff(times) > 0.0]
+            keep = np.concatenate(([True], np.diff(times) > 0.0))
             for t0, t1, hits, why in _uncertified(checker, knots, P, V, A, J, times[keep], Qc[keep], vouched[keep]):
                 out.append(Violation("collision", t0 + offset, t1 + offset, "", hits, 0.0, why))
     found = _limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
