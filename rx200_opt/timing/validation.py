@@ -494,8 +494,19 @@ def _uncertified(
             return out + [(a, b, 0, why) for a, b in runs]
         slack *= 0.5
         windows = [_window(knots, P, V, A, J, a, b, 2.0 * slack / reach) for a, b in runs]
-        free = _are_free(checker, np.vstack([w[1][1:-1] for w in windows]))
+        # each new sample checked with the next level's twin first (free at the margin plus the
+        # slack is free at the margin): only the samples it does not vouch for get the checker
+        Qw = np.vstack([w[1] for w in windows])
+        vouched = _are_free(_TWINS.get(checker, margin + slack), Qw)
+        interior = np.ones(len(Qw), dtype=bool)
+        ends = np.cumsum([len(w[0]) for w in windows])
+        interior[ends - 1] = False
+        interior[np.concatenate(([0], ends[:-1]))] = False
+        free = vouched[interior]
         if not free.all():
+            free[~free] = _are_free(checker, Qw[interior][~free])
+        if not free.all():
+            vouched = None  # windows are dropped below: the twin is asked again for those left
             base = 0
             keep = []
             for w in windows:
