@@ -71,7 +71,11 @@ __all__ = [
 ]
 
 #: Span duration of the seed spline [s]: the seed's duration over this gives the number of spans.
-SPAN_TIME = 0.06
+#: (0.05 s rather than 0.06 s: more knots per second bring the uniform spline's timing closer to
+#: the time-optimal one on its shape; on the timing benchmark's paths the optimiser / TOPP-RA
+#: ratio on its own path fell from 1.045 to 1.044 in total, 1.085 to 1.081 at worst, for about
+#: the same compute time.)
+SPAN_TIME = 0.05
 #: Fewest and most spans.
 MIN_SPANS, MAX_SPANS = 6, 32
 #: Pairs closer than this [m] at a sample enter the programme as linearised distance constraints.
@@ -84,8 +88,12 @@ BUFFER = 0.0015
 SAMPLE_STEP = 0.012
 #: Near samples per span at which the pairs' distances are computed (one row per pair and span).
 ROWS_PER_SPAN = 2
-#: Limit rows used to at least this fraction of their bound at the iterate enter the programme
-#: at first (the others join when the solution breaks them).
+#: Velocity rows used to at least this fraction of their bound at the iterate enter the programme
+#: at first (the others join when the solution breaks them). Every acceleration and jerk row enters:
+#: screened like the velocity rows, they were nearly all the rows a solution broke (7,505 of
+#: 7,610 on the timing benchmark's paths, most of them near zero at the iterate: the control
+#: points' second and third differences change sign within a trust region), which took a second
+#: programme in 140 of 239 iterations; one larger programme costs less than two.
 LIMIT_SCREEN = 0.3
 #: Programmes solved per iteration at most (the first, then again with the limit rows it broke).
 LIMIT_SOLVES = 4
@@ -462,6 +470,8 @@ class _Programme:
         self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
         code = np.concatenate(order_of)  # order * 10 + joint, per row
         self._lim_order, self._lim_joint = code // 10, code % 10
+        #: The rows that always enter the programme: acceleration and jerk (see LIMIT_SCREEN).
+        self.unscreened = self._lim_order >= 2
         self._lim_h_row = self.lim_rows[self._lim_h]  # the row of each h entry
         self.n_limit_rows = base
 
@@ -668,9 +678,10 @@ def _step(
     P, h, N = it.P, it.h, it.N
     x_k = np.concatenate((P[3:N].reshape(-1), [h]))
     vals, d_lim, scale = prog.limit_rows(h)
-    # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
-    # rows the solution breaks join and the programme is solved again
+    # every acceleration and jerk row, and the velocity rows used to at least LIMIT_SCREEN of their
+    # bound here, enter at first; rows the solution breaks join and the programme is solved again
     use = (prog.limit_apply(vals, x_k) - d_lim) / scale >= LIMIT_SCREEN - 1.0
+    use |= prog.unscreened
     if prog.limit_use is not None:
         use |= prog.limit_use  # the rows an earlier programme needed (it saves most second solves)
     col_rows = [col.rows, *(c[0] for c in cuts)]
@@ -811,7 +822,8 @@ def optimise(
         P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
         h_qp = float(x[prog.F * n])
         h_new = max(h_qp, _exact_time_scale(P_new, 0.0, limits))
-        if free and h - h_qp < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9) and N * h <= min(f[0] for f in frees):
+        fastest = free and N * h <= min(f[0] for f in frees)
+        if fastest and 0.0 <= h - h_qp < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9):
             # the programme's best step from this free iterate, the fastest so far, is within its
             # limits and shortens the duration by less than the tolerance: converged if the iterate
             # passes validation (the end would validate it first); else the iterations go on
@@ -846,7 +858,9 @@ def optimise(
             keep_cuts = []
             if free:
                 frees.append((T_new, P.copy(), h))
-            if free and T - T_new < TOLERANCE * T:
+            # converged when the step shortened the duration by less than the tolerance; a free
+            # step that lengthened it (the programme traded duration for clearance) goes on
+            if free and 0.0 <= T - T_new < TOLERANCE * T:
                 break
             trust = min(TRUST_REGION, 1.5 * trust)
         else:
