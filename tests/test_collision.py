@@ -613,6 +613,41 @@ def test_clearances_at_is_clearances_row_by_row(robot):
         checker.clearances_at(np.full((2, 5), np.nan), 0.05)
 
 
+def test_clearances_at_follows_the_scene_and_the_pairs_asked(robot):
+    """clearances_at() after the scene changes (a block moved, one of a new size, an exclusion) and between pair sets.
+
+    Each answer is clearances() row by row at that moment: nothing kept from an earlier call (its
+    pairs, its geometry data) stands in for the new one.
+    """
+    from rx200_opt.scene import LARGE_BLOCK
+
+    scene = Scene([Block("a", (0.05, 0.25, 0.019)), Block("b", (0.15, 0.2, 0.019))])
+    checker = CollisionChecker(robot, scene)
+    rng = np.random.default_rng(11)
+    Q = rng.uniform(0.5 * robot.lower, 0.5 * robot.upper, size=(30, 5))
+    n_pairs = len(checker.checked_pairs())
+    odd, even = np.arange(1, n_pairs, 2), np.arange(0, n_pairs, 2)
+
+    def agrees(pairs):
+        d, _, idx, row = checker.clearances_at(Q, 0.08, pairs)
+        for s, q in enumerate(Q):
+            d1, _, idx1 = checker.clearances(q, 0.08, pairs)
+            order, order1 = np.argsort(idx[row == s]), np.argsort(idx1)
+            assert np.array_equal(idx[row == s][order], idx1[order1])
+            assert np.allclose(d[row == s][order], d1[order1], atol=1e-5)
+        return len(d)
+
+    found = [agrees(p) for p in (odd, even, odd, None)]
+    scene.move_block("a", (0.0, 0.22, 0.019))
+    found += [agrees(p) for p in (odd, None)]
+    scene.add_block(Block("big", (-0.1, 0.25, LARGE_BLOCK / 2), size=LARGE_BLOCK))  # a new size: the model grows
+    n_pairs = len(checker.checked_pairs())
+    found += [agrees(p) for p in (np.arange(1, n_pairs, 2), None)]
+    with checker.excluding("b"):
+        found += [agrees(p) for p in (np.arange(1, n_pairs, 2), None)]
+    assert all(f > 0 for f in found)
+
+
 def test_lever_arms_bound_how_far_any_pair_distance_moves(robot):
     """No checked pair's distance changes by more than sum |dq_j| * lever_arms_j, the carried block included."""
     from rx200_opt.scene import LARGE_BLOCK
