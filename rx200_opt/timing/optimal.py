@@ -71,11 +71,7 @@ __all__ = [
 ]
 
 #: Span duration of the seed spline [s]: the seed's duration over this gives the number of spans.
-#: (0.05 s rather than 0.06 s: more knots per second bring the uniform spline's timing closer to
-#: the time-optimal one on its shape; on the timing benchmark's paths the optimiser / TOPP-RA
-#: ratio on its own path fell from 1.045 to 1.044 in total, 1.085 to 1.081 at worst, for about
-#: the same compute time.)
-SPAN_TIME = 0.05
+SPAN_TIME = 0.06
 #: Fewest and most spans.
 MIN_SPANS, MAX_SPANS = 6, 32
 #: Pairs closer than this [m] at a sample enter the programme as linearised distance constraints.
@@ -88,12 +84,8 @@ BUFFER = 0.0015
 SAMPLE_STEP = 0.012
 #: Near samples per span at which the pairs' distances are computed (one row per pair and span).
 ROWS_PER_SPAN = 2
-#: Velocity rows used to at least this fraction of their bound at the iterate enter the programme
-#: at first (the others join when the solution breaks them). Every acceleration and jerk row enters:
-#: screened like the velocity rows, they were nearly all the rows a solution broke (7,505 of
-#: 7,610 on the timing benchmark's paths, most of them near zero at the iterate: the control
-#: points' second and third differences change sign within a trust region), which took a second
-#: programme in 140 of 239 iterations; one larger programme costs less than two.
+#: Limit rows used to at least this fraction of their bound at the iterate enter the programme
+#: at first (the others join when the solution breaks them).
 LIMIT_SCREEN = 0.3
 #: Programmes solved per iteration at most (the first, then again with the limit rows it broke).
 LIMIT_SOLVES = 4
@@ -470,8 +462,6 @@ class _Programme:
         self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
         code = np.concatenate(order_of)  # order * 10 + joint, per row
         self._lim_order, self._lim_joint = code // 10, code % 10
-        #: The rows that always enter the programme: acceleration and jerk (see LIMIT_SCREEN).
-        self.unscreened = self._lim_order >= 2
         self._lim_h_row = self.lim_rows[self._lim_h]  # the row of each h entry
         self.n_limit_rows = base
 
@@ -678,10 +668,9 @@ def _step(
     P, h, N = it.P, it.h, it.N
     x_k = np.concatenate((P[3:N].reshape(-1), [h]))
     vals, d_lim, scale = prog.limit_rows(h)
-    # every acceleration and jerk row, and the velocity rows used to at least LIMIT_SCREEN of their
-    # bound here, enter at first; rows the solution breaks join and the programme is solved again
+    # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
+    # rows the solution breaks join and the programme is solved again
     use = (prog.limit_apply(vals, x_k) - d_lim) / scale >= LIMIT_SCREEN - 1.0
-    use |= prog.unscreened
     if prog.limit_use is not None:
         use |= prog.limit_use  # the rows an earlier programme needed (it saves most second solves)
     col_rows = [col.rows, *(c[0] for c in cuts)]
