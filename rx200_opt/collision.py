@@ -338,8 +338,9 @@ class CollisionChecker:
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
         self._gd_pairs: tuple[frozenset[int], pin.GeometryData] | None = None  # clearances_at's (pairs, data)
-        #: clearances_at's views of a geometry data's results: id -> (data, pair indices, [(pair, result, moves)])
-        self._result_views: dict[int, tuple[pin.GeometryData, list[int], list[tuple[int, object, bool]]]] = {}
+        #: clearances_at's views of its two geometry datas' results (all pairs: True; a pair set: False) ->
+        #: (data, pair indices, [(pair, result, moves)]); one entry per role, so a remade data is not kept alive
+        self._result_views: dict[bool, tuple[pin.GeometryData, list[int], list[tuple[int, object, bool]]]] = {}
         for gd in (self._gd, self._gd_narrow):
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
@@ -819,11 +820,11 @@ class CollisionChecker:
             gd = self._gd_pairs[1]
         # live views of the results (each row's call refills them), with whether each pair's second
         # object moves (a static one's closest point adds nothing to the gradient: not read)
-        views = self._result_views.get(id(gd))
+        views = self._result_views.get(pairs is None)
         if views is None or views[0] is not gd or views[1] != idx_list:
             results, moves = gd.distanceResults, self._geom_joint[self._pairs[idx, 1]] != 0
             views = (gd, idx_list, [(k, results[k], bool(m)) for k, m in zip(idx_list, moves.tolist(), strict=True)])
-            self._result_views[id(gd)] = views
+            self._result_views[pairs is None] = views
         res = views[2]
         rows: list[int] = []
         pair_of: list[int] = []
