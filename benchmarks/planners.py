@@ -194,8 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{res['elapsed']:.0f} s of this invocation ({res['ran']} cells run, {res['skipped']} resumed) on "
         f"{args.workers} {args.executor} worker(s), {cpu_info()}, {os.cpu_count()} cores (load average "
         f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end, the sweep's own workers included). Every motion "
-        "is checked every "
-        "0.005 rad through the project's batched motion check, OMPL's planners included (a Python "
+        "is checked every 0.005 rad through the project's batched motion check, OMPL's planners included (a Python "
         "`MotionValidator`); `ompl:RRTConnect_per_state` is OMPL's own validator calling the checker "
         "state by state. OMPL's planners run end to end in OMPL (PRM answers its queries itself) and "
         "their paths go through OMPL's `PathSimplifier`; the project's are smoothed by its own smoothing.",
