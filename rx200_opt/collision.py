@@ -14,6 +14,11 @@ z = 0 and one box per block. Queries take the fastest path measured here (LIBRAR
   through Pinocchio's callback and pair list, and stops at the first collision. Before this split
   one sweep-and-prune manager re-sorted every object per configuration, static blocks included:
   about twice the time at 20-30 blocks (the same verdicts);
+- a batch of 8 or more configurations on one thread (:meth:`CollisionChecker.are_free`: the
+  optimiser's samples, trajectory validation) is screened first in one compiled call
+  (:mod:`rx200_opt.separation`: the arm's forward kinematics and separating-axis lower bounds on
+  every active pair's distance); coal checks only the configurations the screen does not clear,
+  so the verdicts are coal's (about 1 us a configuration against about 3 us);
 - an edge stops at its first collision, ends and midpoints first; with ``n_threads > 1`` batches
   and edges go to Pinocchio's ``computeCollisionsInParallel`` over a pool of tree broadphase
   managers (one dynamic AABB tree per joint subtree);
@@ -48,6 +53,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import coal
 import numpy as np
@@ -148,8 +154,9 @@ _NAIVE_UP_TO = 48
 #: Most samples :meth:`CollisionChecker.edge_is_free` checks on one edge (a finer resolution is refused).
 MAX_EDGE_SAMPLES = 10_000_000
 
-#: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row.
-_NUMPY_LIMITS_FROM = 32
+#: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row, and
+#: screens the rows with :mod:`rx200_opt.separation` before coal checks the rest.
+_SCREEN_FROM = 8
 
 
 def _per_thread(method: Callable) -> Callable:
@@ -234,6 +241,7 @@ class CollisionChecker:
         self._build_robot_geometry(allowed)
         self._stamp: tuple[int, int, frozenset[str]] | None = None
         self._arms: tuple[tuple, np.ndarray] | None = None  # lever_arms() at a stamp
+        self._bounds_screen: tuple[tuple, Any] | None = None  # _pair_bounds() at a stamp
         self._rebuild_data()
         self._sync()
 
@@ -618,13 +626,16 @@ class CollisionChecker:
             # trees update the static blocks per configuration (benchmarks/results/collision.md);
             # the limits test per row also rejects NaN (with an InputError) without a numpy pass.
             in_limits, collides = self._in_limits, self._collides
-            if n < _NUMPY_LIMITS_FROM:
+            if n < _SCREEN_FROM:
                 return np.fromiter((in_limits(q) and not collides(q) for q in Q), dtype=bool, count=n)
-            # long batches (trajectory validation): one numpy pass over the limits is cheaper
+            # longer batches (the optimiser's samples, trajectory validation): one numpy pass over the
+            # limits, then the separating-axis screen of every row in one compiled call; coal checks
+            # only the rows the screen does not clear
             if not np.all(np.isfinite(Q)):
                 as_configurations(Q, self._nq, "Q")  # raises, naming the entry
             ok = np.all((Q >= self._lower_arr) & (Q <= self._upper_arr), axis=1)
             idx = np.flatnonzero(ok)
+            idx = idx[~self._pair_bounds().certainly_free(Q[idx], self.margin)]
             ok[idx] = np.fromiter((not collides(q) for q in Q[idx]), dtype=bool, count=idx.size)
             return ok
         if not np.all(np.isfinite(Q)):
@@ -642,6 +653,17 @@ class CollisionChecker:
         scene = self.scene
         if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
             self._sync()
+
+    def _pair_bounds(self) -> Any:
+        """The separating-axis screen (:class:`rx200_opt.separation.PairBounds`) of the active pairs as they are now."""
+        key = (self._stamp, self._gm.ngeoms)
+        cached = self._bounds_screen
+        if cached is None or cached[0] != key:
+            from rx200_opt.separation import PairBounds  # numba, on first use
+
+            cached = (key, PairBounds(self._model, self._gm, self._pairs[self._active]))
+            self._bounds_screen = cached
+        return cached[1]
 
     @_per_thread
     def edge_is_free(self, q0: npt.ArrayLike, q1: npt.ArrayLike, resolution: float = 0.01) -> bool:

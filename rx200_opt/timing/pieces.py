@@ -7,7 +7,7 @@ dozen such segments per path, each a few hundred small array operations; in nump
 them costs a microsecond of call overhead, several milliseconds per path in all. These loops are
 compiled with numba instead (``cache=True``: once per machine, kept in ``__pycache__`` or numba's
 user cache; where neither is writable, in a per-user directory under the temp directory, or not
-cached at all, with one warning saying which: see :func:`_jit_options`). No
+cached at all, with one warning saying which: see :func:`rx200_opt._jit.jit_options`). No
 library computes them: ruckig gives the phases but neither the union of its joints' phase
 boundaries nor samples spaced by joint motion.
 
@@ -19,70 +19,16 @@ plain numpy evaluations of the same formulas).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-import warnings
 
 import numba
 import numpy as np
 
+from rx200_opt._jit import jit_options
+
 __all__ = ["intervals", "positions", "screen_segment"]
 
 
-def _cache_probe() -> None:  # pragma: no cover - never called: its source file is what numba locates
-    pass
-
-
-def _can_cache() -> bool:
-    """Whether numba finds a writable cache for functions of this file (the check ``cache=True`` makes)."""
-    try:
-        numba.njit(cache=True)(_cache_probe)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return False
-    return True
-
-
-def _jit_options() -> dict:
-    """Numba's caching for the kernels: ``cache=True`` wherever numba can cache.
-
-    numba caches in the package's ``__pycache__``, or in its user cache (``NUMBA_CACHE_DIR`` or
-    ``~/.cache/numba``); when none is writable (a read-only install on a locked-down machine)
-    ``cache=True`` fails at import. Then the cache goes to ``rx200_opt-numba-<user id>`` under the temp
-    directory (created private to the user, and used only if the user owns it); failing that, the
-    kernels are compiled without a cache, in every process. Either fallback is said once, as a
-    ``RuntimeWarning``.
-    """
-    if _can_cache():
-        return {"cache": True}
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    previous = numba.config.CACHE_DIR
-    try:
-        directory = os.path.join(tempfile.gettempdir(), f"rx200_opt-numba-{uid}")  # OSError: no temp dir
-        os.makedirs(directory, mode=0o700, exist_ok=True)
-        if hasattr(os, "getuid") and os.stat(directory).st_uid != uid:
-            raise OSError(f"{directory} belongs to another user")
-        numba.config.CACHE_DIR = directory
-        if _can_cache():
-            warnings.warn(
-                f"rx200_opt: no writable numba cache next to the package or in the user's cache; the compiled "
-                f"timing kernels are cached in {directory} (set NUMBA_CACHE_DIR to choose another place)",
-                RuntimeWarning,
-                stacklevel=2,
-            )
-            return {"cache": True}
-    except OSError:
-        pass
-    numba.config.CACHE_DIR = previous
-    warnings.warn(
-        "rx200_opt: no writable numba cache directory (package, user cache, temp directory); the timing kernels "
-        "are compiled without a cache, once per process (set NUMBA_CACHE_DIR to a writable directory to keep them)",
-        RuntimeWarning,
-        stacklevel=2,
-    )
-    return {"cache": False}
-
-
-_jit = numba.njit(**_jit_options(), error_model="numpy", nogil=True)
+_jit = numba.njit(**jit_options(), error_model="numpy", nogil=True)
 
 
 @_jit

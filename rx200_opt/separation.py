@@ -1,0 +1,291 @@
+"""Separating-axis lower bounds on the checked pairs' distances, for many configurations in one call.
+
+:class:`~rx200_opt.collision.CollisionChecker` asks coal, through Pinocchio, one configuration at a
+time: four calls into C++ of about 3 us together, most of it the calls themselves. Batches (the
+optimiser's collision samples, trajectory validation) screen their configurations here first, in
+one compiled call: the arm's forward kinematics, then for every active pair of convex shapes
+(boxes and cylinders) a lower bound on their distance. Only a configuration where some pair's
+bound does not clear the margin goes on to coal, which keeps the last word; a configuration
+cleared here is one coal would clear too.
+
+The bound: for any unit direction ``u`` the two shapes' extents along ``u`` are intervals, and the
+gap between the intervals, ``|u . (c_b - c_a)| - r_a(u) - r_b(u)`` (centres ``c``, support radii
+``r``: ``sum_i e_i |R_i . u|`` for a box of half sides ``e``, ``l |a . u| + rho sqrt(1 - (a . u)^2)``
+for a cylinder of axis ``a``, half length ``l`` and radius ``rho``), is at most their distance, since
+``|u . (x - y)| <= |x - y|``. The directions tried are the centres' difference (after a bounding
+sphere test) and each shape's face normals (a box) or axis (a cylinder): exact for the board (a
+large box, its normal), close for well separated pairs, and conservative everywhere. A cushion of
+:data:`CUSHION` beyond the margin leaves coal's own tolerances out of the verdict.
+
+No library does this: coal and Pinocchio check one configuration per call (Pinocchio's parallel
+pool updates every static object's tree per configuration, slower here), and the screen needs only
+these two shapes' support functions. It is compiled with numba (:mod:`rx200_opt._jit`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import coal
+import numba
+import numpy as np
+import pinocchio as pin
+
+from rx200_opt._jit import jit_options
+
+__all__ = ["CUSHION", "PairBounds"]
+
+#: Clearance beyond the margin [m] a pair's bound must show to clear it without coal (coal's
+#: distance tolerances are far below it).
+CUSHION = 1e-5
+
+#: Consecutive configurations of a batch screened together against the objects on the universe.
+CHUNK = 16
+
+_BOX, _CYLINDER, _OTHER = 0, 1, 2
+
+
+def _jit(fn=None, **extra):  # a decorator with or without options
+    options = {**jit_options(), "error_model": "numpy", "nogil": True, **extra}
+    return numba.njit(**options)(fn) if fn is not None else numba.njit(**options)
+
+
+@_jit(inline="always")
+def _radius(kind: int, R: np.ndarray, e: np.ndarray, ux: float, uy: float, uz: float) -> float:
+    """Half the extent along the unit direction u of a box (half sides e) or a cylinder (radius e0, half length e1)."""
+    if kind == 0:
+        return (
+            e[0] * abs(R[0, 0] * ux + R[1, 0] * uy + R[2, 0] * uz)
+            + e[1] * abs(R[0, 1] * ux + R[1, 1] * uy + R[2, 1] * uz)
+            + e[2] * abs(R[0, 2] * ux + R[1, 2] * uy + R[2, 2] * uz)
+        )
+    c = R[0, 2] * ux + R[1, 2] * uy + R[2, 2] * uz
+    return e[1] * abs(c) + e[0] * math.sqrt(max(0.0, 1.0 - c * c))
+
+
+@_jit(inline="always")
+def _gap(ka: int, Ra: np.ndarray, ea: np.ndarray, kb: int, Rb: np.ndarray, eb: np.ndarray,
+         d: np.ndarray, ux: float, uy: float, uz: float) -> float:  # fmt: skip
+    """The gap between the two objects' extents along the unit direction u (centres d apart)."""
+    return abs(ux * d[0] + uy * d[1] + uz * d[2]) - _radius(ka, Ra, ea, ux, uy, uz) - _radius(kb, Rb, eb, ux, uy, uz)
+
+
+@_jit(inline="always")
+def _beyond_face(R: np.ndarray, e: np.ndarray, d: np.ndarray) -> tuple[float, int]:
+    """How far, and beyond which face normal, the point d (from the box's centre) lies outside a box (half sides e)."""
+    best, bi = -1e300, 0
+    for i in range(3):
+        v = abs(R[0, i] * d[0] + R[1, i] * d[1] + R[2, i] * d[2]) - e[i]
+        if v > best:
+            best, bi = v, i
+    return best, bi
+
+
+@_jit(inline="always")
+def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: np.ndarray, eb: np.ndarray,
+            rho_b: float, d: np.ndarray, threshold: float) -> bool:  # fmt: skip
+    """Whether some tried direction separates the two objects (centres d apart) by more than ``threshold``.
+
+    First the face normal of each box that the other's centre lies farthest beyond (the separating
+    face when there is one: the board's top, a block's side), then every face normal or axis, then
+    the centres' difference.
+    """
+    if kb == 0:
+        out, i = _beyond_face(Rb, eb, d)
+        if out - rho_a > threshold:  # a's bounding sphere beyond b's face
+            return True
+        if _gap(ka, Ra, ea, kb, Rb, eb, d, Rb[0, i], Rb[1, i], Rb[2, i]) > threshold:
+            return True
+    if ka == 0:
+        out, i = _beyond_face(Ra, ea, d)
+        if out - rho_b > threshold:
+            return True
+        if _gap(ka, Ra, ea, kb, Rb, eb, d, Ra[0, i], Ra[1, i], Ra[2, i]) > threshold:
+            return True
+    for i in range(0 if ka == 0 else 2, 3):  # a box's three face normals, a cylinder's axis
+        if _gap(ka, Ra, ea, kb, Rb, eb, d, Ra[0, i], Ra[1, i], Ra[2, i]) > threshold:
+            return True
+    for i in range(0 if kb == 0 else 2, 3):
+        if _gap(ka, Ra, ea, kb, Rb, eb, d, Rb[0, i], Rb[1, i], Rb[2, i]) > threshold:
+            return True
+    n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    return n > 1e-12 and _gap(ka, Ra, ea, kb, Rb, eb, d, d[0] / n, d[1] / n, d[2] / n) > threshold
+
+
+@_jit
+def _certainly_free(Q: np.ndarray, parent: np.ndarray, jR: np.ndarray, jp: np.ndarray, axis: np.ndarray,
+                    gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
+                    rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
+                    chunk: int) -> np.ndarray:  # fmt: skip
+    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
+    out = np.zeros(S, dtype=np.bool_)
+    oR = np.zeros((nj, 3, 3))
+    op = np.zeros((nj, 3))
+    for i in range(3):
+        oR[0, i, i] = 1.0
+    # every object's placement at the chunk's samples (the ones on the universe once, in row 0)
+    WR = np.empty((chunk, G, 3, 3))
+    WP = np.empty((chunk, G, 3))
+    for g in range(G):
+        if gjoint[g] == 0:
+            WR[0, g] = gR[g]
+            WP[0, g] = gp[g]
+    Rq = np.zeros((3, 3))
+    M = np.zeros((3, 3))
+    lo = np.empty((G, 3))
+    hi = np.empty((G, 3))
+    live = np.empty(P, dtype=np.int64)
+    d = np.empty(3)
+    for c0 in range(0, S, chunk):
+        c1 = min(S, c0 + chunk)
+        for s in range(c0, c1):
+            r = s - c0
+            for j in range(1, nj):
+                # oM_j = oM_parent * placement_j * Rot(axis_j, q_j) (Rodrigues)
+                q = Q[s, j - 1]
+                c, sn = math.cos(q), math.sin(q)
+                x, y, z = axis[j, 0], axis[j, 1], axis[j, 2]
+                t = 1.0 - c
+                Rq[0, 0], Rq[0, 1], Rq[0, 2] = c + x * x * t, x * y * t - z * sn, x * z * t + y * sn
+                Rq[1, 0], Rq[1, 1], Rq[1, 2] = y * x * t + z * sn, c + y * y * t, y * z * t - x * sn
+                Rq[2, 0], Rq[2, 1], Rq[2, 2] = z * x * t - y * sn, z * y * t + x * sn, c + z * z * t
+                par = parent[j]
+                for a in range(3):
+                    for b in range(3):
+                        M[a, b] = (
+                            oR[par, a, 0] * jR[j, 0, b] + oR[par, a, 1] * jR[j, 1, b] + oR[par, a, 2] * jR[j, 2, b]
+                        )
+                    op[j, a] = (
+                        op[par, a] + oR[par, a, 0] * jp[j, 0] + oR[par, a, 1] * jp[j, 1] + oR[par, a, 2] * jp[j, 2]
+                    )
+                for a in range(3):
+                    for b in range(3):
+                        oR[j, a, b] = M[a, 0] * Rq[0, b] + M[a, 1] * Rq[1, b] + M[a, 2] * Rq[2, b]
+            for g in range(G):
+                jg = gjoint[g]
+                if jg == 0:
+                    continue
+                for a in range(3):
+                    for b in range(3):
+                        WR[r, g, a, b] = (
+                            oR[jg, a, 0] * gR[g, 0, b] + oR[jg, a, 1] * gR[g, 1, b] + oR[jg, a, 2] * gR[g, 2, b]
+                        )
+                    WP[r, g, a] = (
+                        op[jg, a] + oR[jg, a, 0] * gp[g, 0] + oR[jg, a, 1] * gp[g, 1] + oR[jg, a, 2] * gp[g, 2]
+                    )
+        # a pair with an object on the universe whose other object's centres over the chunk (their
+        # bounding box) stay beyond both bounding spheres is clear at every sample of the chunk
+        for g in range(G):
+            if gjoint[g] != 0:
+                for a in range(3):
+                    lo[g, a], hi[g, a] = WP[0, g, a], WP[0, g, a]
+                    for r in range(1, c1 - c0):
+                        v = WP[r, g, a]
+                        lo[g, a] = min(lo[g, a], v)
+                        hi[g, a] = max(hi[g, a], v)
+        m = 0
+        for k in range(P):
+            a, b = pa[k], pb[k]
+            if gjoint[b] == 0 and gjoint[a] != 0:
+                dd = 0.0
+                for i in range(3):
+                    v = max(lo[a, i] - gp[b, i], 0.0, gp[b, i] - hi[a, i])
+                    dd += v * v
+                reach = rho[a] + rho[b] + threshold
+                if dd > reach * reach:
+                    continue
+            live[m] = k
+            m += 1
+        for s in range(c0, c1):
+            r = s - c0
+            free = True
+            for i in range(m):
+                k = live[i]
+                a, b = pa[k], pb[k]
+                ra = r if gjoint[a] != 0 else 0
+                rb = r if gjoint[b] != 0 else 0
+                for i3 in range(3):
+                    d[i3] = WP[rb, b, i3] - WP[ra, a, i3]
+                reach = rho[a] + rho[b] + threshold
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > reach * reach:
+                    continue
+                if (
+                    kind[a] == 2
+                    or kind[b] == 2
+                    or not _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
+                ):
+                    free = False
+                    break
+            out[s] = free
+    return out
+
+
+class PairBounds:
+    """The screen of one geometry model's active pairs (see the module docstring).
+
+    Args:
+        model: Pinocchio's model of the arm; every joint a one-degree-of-freedom revolute one.
+        geometry: The geometry model (its objects' shapes, joints and placements as they are now).
+        pairs: The pairs to bound (P, 2), indices of ``geometry``'s objects.
+
+    Attributes:
+        supported: False when the model has a joint other than a revolute one (then nothing is
+            cleared and every configuration goes to coal).
+    """
+
+    def __init__(self, model: pin.Model, geometry: pin.GeometryModel, pairs: np.ndarray) -> None:
+        nj = model.njoints
+        self.supported = model.nq == model.nv == nj - 1
+        self._parent = np.array(model.parents, dtype=np.int64)
+        self._jR = np.array([model.jointPlacements[j].rotation for j in range(nj)], dtype=np.float64)
+        self._jp = np.array([model.jointPlacements[j].translation for j in range(nj)], dtype=np.float64)
+        self._axis = np.zeros((nj, 3))
+        if self.supported:
+            data = model.createData()
+            for j in range(1, nj):
+                q = np.zeros(model.nq)
+                q[model.joints[j].idx_q] = 1.0
+                pin.forwardKinematics(model, data, q)
+                local = model.jointPlacements[j].inverse() * data.liMi[j]
+                w = pin.log3(local.rotation)
+                # a revolute joint: a pure rotation of 1 rad about its axis
+                if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
+                    self.supported = False
+                    break
+                self._axis[j] = w / np.linalg.norm(w)
+        objects = geometry.geometryObjects
+        G = len(objects)
+        self._gjoint = np.array([o.parentJoint for o in objects], dtype=np.int64)
+        self._gR = np.array([o.placement.rotation for o in objects], dtype=np.float64).reshape(G, 3, 3)
+        self._gp = np.array([o.placement.translation for o in objects], dtype=np.float64).reshape(G, 3)
+        self._kind = np.full(G, _OTHER, dtype=np.int64)
+        self._ext = np.zeros((G, 3))
+        self._rho = np.zeros(G)
+        for g, o in enumerate(objects):
+            shape: Any = o.geometry
+            if isinstance(shape, coal.Box):
+                e = np.asarray(shape.halfSide, dtype=np.float64)
+                self._kind[g], self._ext[g], self._rho[g] = _BOX, e, float(np.linalg.norm(e))
+            elif isinstance(shape, coal.Cylinder):
+                r, h = float(shape.radius), float(shape.halfLength)
+                self._kind[g], self._ext[g], self._rho[g] = _CYLINDER, (r, h, 0.0), math.hypot(r, h)
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2).copy()
+        # the object on the universe second in its pairs (the kernel's chunks screen such pairs)
+        swap = (self._gjoint[pairs[:, 0]] == 0) & (self._gjoint[pairs[:, 1]] != 0)
+        pairs[swap] = pairs[swap][:, ::-1]
+        self._pa = np.ascontiguousarray(pairs[:, 0])
+        self._pb = np.ascontiguousarray(pairs[:, 1])
+
+    def certainly_free(self, Q: np.ndarray, margin: float) -> np.ndarray:
+        """Which configurations (S, nq) [rad] every pair's bound clears by more than ``margin`` + :data:`CUSHION`.
+
+        The rest (False) are unknown here: coal decides them.
+        """
+        if not self.supported or Q.shape[0] == 0:
+            return np.zeros(Q.shape[0], dtype=bool)
+        return _certainly_free(
+            np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._jR, self._jp, self._axis,
+            self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,
+            float(margin) + CUSHION, CHUNK,
+        )  # fmt: skip

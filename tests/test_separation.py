@@ -1,0 +1,79 @@
+"""The separating-axis screen: it clears only configurations coal's distances clear, and batches stay exact."""
+
+import numpy as np
+import pytest
+
+from rx200_opt import Block, CollisionChecker, Scene
+from rx200_opt.scene import SMALL_BLOCK
+from rx200_opt.separation import CUSHION, PairBounds
+
+
+def _scene(seed: int) -> Scene:
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for i in range(12):
+        size = SMALL_BLOCK if i % 3 == 0 else 0.038
+        z = size / 2 + (0.038 if i % 4 == 1 else 0.0)  # some stacked in the air: a box not on the board
+        blocks.append(Block(f"b{i}", (rng.uniform(-0.3, 0.3), rng.uniform(0.08, 0.38), z), rng.uniform(-3, 3), size))
+    return Scene(blocks)
+
+
+def _screen(checker: CollisionChecker) -> PairBounds:
+    checker._fresh()
+    return PairBounds(checker._model, checker._gm, checker._pairs[checker._active])
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.005, 0.035])
+def test_cleared_configurations_are_farther_than_the_margin(robot, margin):
+    """Every configuration the screen clears has every checked pair farther apart than the margin (coal's distance)."""
+    scene = _scene(1)
+    checker = CollisionChecker(robot, scene, margin=margin)
+    Q = robot.random_configurations(400, rng=2)
+    cleared = _screen(checker).certainly_free(Q, margin)
+    assert cleared.any() and not cleared.all()
+    for q in Q[cleared]:
+        assert checker.distance(q) > margin + 0.5 * CUSHION
+
+
+def test_carried_block_and_exclusions(robot):
+    """With a carried block and an excluded one the screen still clears only what coal's distances clear."""
+    scene = _scene(4)
+    q_hold = np.array([0.0, -0.3, 0.2, 1.2, 0.0])
+    scene.add_block(Block("held", (0.0, 0.2, 0.019)))
+    scene.attach("held", np.eye(4))
+    checker = CollisionChecker(robot, scene, margin=0.005)
+    checker.set_excluded(["b3"])
+    Q = np.vstack([q_hold, robot.random_configurations(300, rng=5)])
+    cleared = _screen(checker).certainly_free(Q, checker.margin)
+    assert cleared.any()
+    for q in Q[cleared]:
+        assert checker.distance(q) > checker.margin
+
+
+def test_batches_equal_single_checks_as_the_scene_changes(robot):
+    """are_free (screened) equals is_free (coal alone) row by row, before and after blocks move, attach and leave."""
+    scene = _scene(7)
+    checker = CollisionChecker(robot, scene, margin=0.005)
+    Q = robot.random_configurations(300, rng=8)
+    for step in range(4):
+        if step == 1:
+            scene.move_block("b0", (0.0, 0.25, 0.019), 0.3)
+        elif step == 2:
+            scene.attach("b1", np.eye(4))
+        elif step == 3:
+            scene.remove_block("b2")
+        batch = checker.are_free(Q)
+        np.testing.assert_array_equal(batch, [checker.is_free(q) for q in Q])
+        assert 0.05 < batch.mean() < 0.95
+
+
+def test_clears_the_open_air_not_a_contact(robot):
+    """Home, high above an empty board, is cleared; the gripper pressed into the board is not."""
+    checker = CollisionChecker(robot, Scene(), margin=0.005)
+    screen = _screen(checker)
+    home = np.zeros(5)
+    assert checker.is_free(home)
+    assert screen.certainly_free(home[None], checker.margin).all()
+    down = np.array([0.0, 1.2, 0.9, 1.2, 0.0])  # reaching through the board
+    assert not checker.is_free(down)
+    assert not screen.certainly_free(down[None], checker.margin).any()
