@@ -114,10 +114,11 @@ def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: 
 
 
 @_jit
-def _certainly_free(Q: np.ndarray, parent: np.ndarray, jR: np.ndarray, jp: np.ndarray, axis: np.ndarray,
+def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                     gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
                     rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
                     chunk: int) -> np.ndarray:  # fmt: skip
+    """Which samples (S,) every pair clears by more than ``threshold``."""
     S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
     out = np.zeros(S, dtype=np.bool_)
     oR = np.zeros((nj, 3, 3))
@@ -131,7 +132,6 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, jR: np.ndarray, jp: np.nd
         if gjoint[g] == 0:
             WR[0, g] = gR[g]
             WP[0, g] = gp[g]
-    Rq = np.zeros((3, 3))
     M = np.zeros((3, 3))
     lo = np.empty((G, 3))
     hi = np.empty((G, 3))
@@ -142,26 +142,20 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, jR: np.ndarray, jp: np.nd
         for s in range(c0, c1):
             r = s - c0
             for j in range(1, nj):
-                # oM_j = oM_parent * placement_j * Rot(axis_j, q_j) (Rodrigues)
+                # oM_j = oM_parent * placement_j * Rot(axis_j, q_j), with placement_j's rotation times
+                # Rodrigues' formula precomputed: R_j Rot = K0 + sin q K1 + (1 - cos q) K2
                 q = Q[s, j - 1]
-                c, sn = math.cos(q), math.sin(q)
-                x, y, z = axis[j, 0], axis[j, 1], axis[j, 2]
-                t = 1.0 - c
-                Rq[0, 0], Rq[0, 1], Rq[0, 2] = c + x * x * t, x * y * t - z * sn, x * z * t + y * sn
-                Rq[1, 0], Rq[1, 1], Rq[1, 2] = y * x * t + z * sn, c + y * y * t, y * z * t - x * sn
-                Rq[2, 0], Rq[2, 1], Rq[2, 2] = z * x * t - y * sn, z * y * t + x * sn, c + z * z * t
+                sn, t = math.sin(q), 1.0 - math.cos(q)
                 par = parent[j]
                 for a in range(3):
                     for b in range(3):
-                        M[a, b] = (
-                            oR[par, a, 0] * jR[j, 0, b] + oR[par, a, 1] * jR[j, 1, b] + oR[par, a, 2] * jR[j, 2, b]
-                        )
+                        M[a, b] = K[j, 0, a, b] + sn * K[j, 1, a, b] + t * K[j, 2, a, b]
+                for a in range(3):
                     op[j, a] = (
                         op[par, a] + oR[par, a, 0] * jp[j, 0] + oR[par, a, 1] * jp[j, 1] + oR[par, a, 2] * jp[j, 2]
                     )
-                for a in range(3):
                     for b in range(3):
-                        oR[j, a, b] = M[a, 0] * Rq[0, b] + M[a, 1] * Rq[1, b] + M[a, 2] * Rq[2, b]
+                        oR[j, a, b] = oR[par, a, 0] * M[0, b] + oR[par, a, 1] * M[1, b] + oR[par, a, 2] * M[2, b]
             for g in range(G):
                 jg = gjoint[g]
                 if jg == 0:
@@ -254,6 +248,12 @@ class PairBounds:
                     self.supported = False
                     break
                 self._axis[j] = w / np.linalg.norm(w)
+        # each joint's placement rotation times Rodrigues' terms: R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
+        self._K = np.zeros((nj, 3, 3, 3))
+        for j in range(nj):
+            w = self._axis[j]
+            W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+            self._K[j] = (self._jR[j], self._jR[j] @ W, self._jR[j] @ W @ W)
         objects = geometry.geometryObjects
         G = len(objects)
         self._gjoint = np.array([o.parentJoint for o in objects], dtype=np.int64)
@@ -285,7 +285,7 @@ class PairBounds:
         if not self.supported or Q.shape[0] == 0:
             return np.zeros(Q.shape[0], dtype=bool)
         return _certainly_free(
-            np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._jR, self._jp, self._axis,
+            np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._K, self._jp,
             self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,
             float(margin) + CUSHION, CHUNK,
         )  # fmt: skip

@@ -25,9 +25,11 @@ the goal rests. Each iteration solves one quadratic programme (sequential convex
   it is rejected.
 
 The seed is the planner's path timed through its waypoints (the blended timing), fitted by least
-squares. An iterate counts as collision-free when every sample along it clears the margin; the
-fastest such iterate is rescaled in time so that the limits hold exactly (the programme's solver
-tolerance aside), converted exactly to a :class:`~rx200_opt.timing.trajectory.Trajectory`
+squares. Each new iterate takes the shortest span its control points allow (the programme's own
+``h`` is longer where the tangents lie below ``h^2`` and ``h^3``). An iterate counts as
+collision-free when every sample along it clears the margin; the fastest such iterate is rescaled
+in time so that the spline meets the limits exactly (its velocity's true maximum per span, not the
+hull's bound; the programme's solver tolerance aside), converted exactly to a :class:`~rx200_opt.timing.trajectory.Trajectory`
 (piecewise constant jerk) and validated with ``certify=True`` (the motion between the
 validator's samples proven free too). Whatever fails raises :class:`OptimiserError`; the caller
 (:func:`~rx200_opt.timing.methods.time_path`) then falls back to the blended timing and says so in
@@ -84,8 +86,8 @@ BUFFER = 0.0015
 SAMPLE_STEP = 0.012
 #: Near samples per span at which the pairs' distances are computed (one row per pair and span).
 ROWS_PER_SPAN = 2
-#: Limit rows used to at least this fraction of their bound at the iterate enter the programme
-#: at first (the others join when the solution breaks them).
+#: Velocity rows used to at least this fraction of their bound at the iterate enter the programme
+#: at first (the others join when the solution breaks them); every acceleration and jerk row enters.
 LIMIT_SCREEN = 0.3
 #: Programmes solved per iteration at most (the first, then again with the limit rows it broke).
 LIMIT_SOLVES = 4
@@ -514,6 +516,30 @@ def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
     return max(r, 1e-6)
 
 
+def _tight_time_scale(P: np.ndarray, limits: Limits) -> float:
+    """The smallest span duration at which the spline itself meets every limit: its velocity's true maximum.
+
+    :func:`_exact_time_scale` bounds the velocity by its control points (the hull); on span ``i``
+    the velocity times ``h`` is the quadratic ``(1-u)^2/2 d_i + (1/2 + u - u^2) d_{i+1} + u^2/2 d_{i+2}``
+    of the control-point differences ``d``, largest at a span's end or where its derivative
+    ``(d_{i+1} - d_i) + u (d_i - 2 d_{i+1} + d_{i+2})`` vanishes inside. The acceleration (at the
+    knots) and the jerk (per span) bounds are exact already.
+    """
+    d = np.diff(P, axis=0)  # (N+2, n)
+    d0, d1, d2 = d[:-2], d[1:-1], d[2:]
+    curv = d0 - 2.0 * d1 + d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(np.abs(curv) > 1e-15, (d0 - d1) / curv, 0.0)
+    u = np.clip(u, 0.0, 1.0)
+    inner = 0.5 * (1.0 - u) ** 2 * d0 + (0.5 + u - u * u) * d1 + 0.5 * u * u * d2
+    vmax = np.maximum(np.maximum(np.abs(0.5 * (d0 + d1)), np.abs(0.5 * (d1 + d2))), np.abs(inner)).max(axis=0)
+    r = float(np.max(vmax / limits.velocity))
+    for order, L, p in ((2, limits.acceleration, 2.0), (3, limits.jerk, 3.0)):
+        Dk = np.abs(np.diff(P, n=order, axis=0)).max(axis=0)
+        r = max(r, float(np.max(Dk / L)) ** (1.0 / p))
+    return max(r, 1e-6)
+
+
 @dataclass
 class _Collisions:
     """The collision samples of one iterate: rows of the programme and the smallest clearance."""
@@ -668,9 +694,12 @@ def _step(
     P, h, N = it.P, it.h, it.N
     x_k = np.concatenate((P[3:N].reshape(-1), [h]))
     vals, d_lim, scale = prog.limit_rows(h)
-    # only the limit rows used to at least LIMIT_SCREEN of their bound here enter at first;
-    # rows the solution breaks join and the programme is solved again
-    use = (prog.limit_apply(vals, x_k) - d_lim) / scale >= LIMIT_SCREEN - 1.0
+    # every acceleration and jerk row enters (the solutions broke them most: their second and third
+    # differences change sign within a trust region), and the velocity rows used to at least
+    # LIMIT_SCREEN of their bound here; rows the solution breaks join and the programme is solved
+    # again. A solution that meets every row is the full programme's optimum, so the screen changes
+    # only how many programmes are solved
+    use = ((prog.limit_apply(vals, x_k) - d_lim) / scale >= LIMIT_SCREEN - 1.0) | (prog._lim_order >= 2)
     if prog.limit_use is not None:
         use |= prog.limit_use  # the rows an earlier programme needed (it saves most second solves)
     col_rows = [col.rows, *(c[0] for c in cuts)]
@@ -810,11 +839,13 @@ def optimise(
         P_new = P.copy()
         P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
         h_qp = float(x[prog.F * n])
-        h_new = max(h_qp, _exact_time_scale(P_new, 0.0, limits))
+        # the new shape at the shortest span its control points allow: the programme's own h is
+        # longer where its tangents of h^2 and h^3 lie below them (the inner approximation)
+        h_new = _exact_time_scale(P_new, 0.0, limits)
         fastest = free and N * h <= min(f[0] for f in frees)
-        if fastest and 0.0 <= h - h_qp < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9):
-            # the programme's best step from this free iterate, the fastest so far, is within its
-            # limits and shortens the duration by less than the tolerance: converged if the iterate
+        if fastest and 0.0 <= h - h_new < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9):
+            # the programme's best step from this free iterate, the fastest so far, shortens the
+            # duration by less than the tolerance (rescaled): converged if the iterate
             # passes validation (the end would validate it first); else the iterations go on
             if validation.attempt(len(frees) - 1) is not None:
                 stats["converged"] = "predicted"
@@ -830,7 +861,7 @@ def optimise(
             if col_new.rows.shape[0]:
                 cuts.append((col_new.rows, col_new.rhs))
             P_half = 0.5 * (P + P_new)
-            h_half = max(0.5 * (h + h_new), _exact_time_scale(P_half, 0.0, limits))
+            h_half = _exact_time_scale(P_half, 0.0, limits)
             col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, wide, candidates, margin, step)
             free_half = col_half.min_clearance >= margin and all(
                 con.holds(SplineIterate(P_half, h_half, robot)) for con in constraints
@@ -914,7 +945,7 @@ class _Validations:
 def _validated(P: np.ndarray, h: float, seed: Trajectory, limits: Limits, checker: Any, lower: np.ndarray,
                upper: np.ndarray, stats: dict[str, Any]) -> Trajectory:  # fmt: skip
     """The iterate's trajectory, its time scaled to the limits and the torques, validated (or OptimiserError)."""
-    h = max(h, _exact_time_scale(P, h, limits) * (1.0 + 1e-12))
+    h = _tight_time_scale(P, limits) * (1.0 + 1e-12)
     traj = _to_trajectory(P, h, seed, stats)
     dyn = getattr(limits, "dynamics", None)
     if dyn is not None:
