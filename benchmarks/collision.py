@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rx200_opt import Block, CollisionChecker, Robot, Scene
+from rx200_opt import Block, CollisionChecker, Robot, Scene, collision
 from rx200_opt.reference import ReportCylinderModel
 
 RESULTS = Path(__file__).resolve().parent / "results" / "collision.md"
@@ -55,11 +55,10 @@ def random_scene(n: int, seed: int) -> Scene:
 
 
 def per_config_us(fn, n: int, repeats: int) -> tuple[float, float]:
-    """Best of `repeats` runs of fn(), divided by n configurations: (wall time, CPU time) [us].
+    """Median of `repeats` runs of fn(), divided by n configurations: (wall time, CPU time) [us].
 
-    The best run is the one least disturbed by other processes; the CPU time (``process_time``,
-    every thread of this process) leaves out the time the scheduler gave to other jobs on a shared
-    machine, the wall time is what a caller waits.
+    The CPU time (``process_time``, every thread of this process) leaves out the time the scheduler
+    gave to other jobs on a shared machine, the wall time is what a caller waits.
     """
     wall, cpu = [], []
     for _ in range(repeats):
@@ -67,11 +66,11 @@ def per_config_us(fn, n: int, repeats: int) -> tuple[float, float]:
         fn()
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-    return float(np.min(wall)) / n * 1e6, float(np.min(cpu)) / n * 1e6
+    return float(np.median(wall)) / n * 1e6, float(np.median(cpu)) / n * 1e6
 
 
 def side_by_side(fns: dict, n: int, repeats: int) -> dict:
-    """Best of `repeats` runs of each fn, the runs interleaved (a, b, a, b, ...): {key: (wall, CPU)} [us].
+    """Median of `repeats` runs of each fn, the runs interleaved (a, b, a, b, ...): {key: (wall, CPU)} [us].
 
     Interleaving exposes every method to the same bursts of other jobs on a shared machine, so their
     ratios hold even when the absolute times drift.
@@ -84,7 +83,21 @@ def side_by_side(fns: dict, n: int, repeats: int) -> dict:
             fn()
             wall[key].append(time.perf_counter() - t0)
             cpu[key].append(time.process_time() - c0)
-    return {key: (min(wall[key]) / n * 1e6, min(cpu[key]) / n * 1e6) for key in fns}
+    return {key: (float(np.median(wall[key])) / n * 1e6, float(np.median(cpu[key])) / n * 1e6) for key in fns}
+
+
+def without_screen(fn):
+    """fn run with the checker's separating-axis screen off (every batch row goes to coal), as before it."""
+
+    def run():
+        previous = collision._SCREEN_FROM
+        collision._SCREEN_FROM = 1 << 62
+        try:
+            return fn()
+        finally:
+            collision._SCREEN_FROM = previous
+
+    return run
 
 
 def previous_checker(robot: Robot, scene: Scene) -> CollisionChecker:
@@ -131,7 +144,11 @@ def timed_scene(robot: Robot, Q: np.ndarray, scene: Scene, repeats: int) -> dict
     Qf = Q[free]
     out = {"blocks": len(scene.blocks), "free": free.mean()}
     for key, rows in (("all", Q), ("free", Qf)):
-        fns = {"prev": lambda rows=rows: previous.are_free(rows), "cur": lambda rows=rows: current.are_free(rows)}
+        fns = {
+            "prev": without_screen(lambda rows=rows: previous.are_free(rows)),
+            "cur": without_screen(lambda rows=rows: current.are_free(rows)),
+            "screened": lambda rows=rows: current.are_free(rows),
+        }
         for which, (_, cpu) in side_by_side(fns, len(rows), repeats).items():
             out[f"{which}_{key}"] = cpu
     return out
@@ -164,13 +181,16 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
     for key, (fn, n, repeats) in timed.items():
         out[key], out[key + "_cpu"] = per_config_us(fn, n, repeats)
     # the project's one-thread methods and the previous broadphase's, interleaved
+    # (the previous broadphase against the current one without the screen; the screen on and off)
     paired = {
         "single": lambda: [checker.is_free(q) for q in Q],
         "prev_single": lambda: [previous.is_free(q) for q in Q],
         "batch1": lambda: checker.are_free(Q),
-        "prev_batch1": lambda: previous.are_free(Q),
+        "coal_batch1": without_screen(lambda: checker.are_free(Q)),
+        "prev_batch1": without_screen(lambda: previous.are_free(Q)),
         "chunks": lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)],
-        "prev_chunks": lambda: [previous.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)],
+        "coal_chunks": without_screen(lambda: [checker.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)]),
+        "prev_chunks": without_screen(lambda: [previous.are_free(Q[i : i + 16]) for i in range(0, len(Q), 16)]),
     }
     for key, (wall, cpu) in side_by_side(paired, len(Q), args.repeats).items():
         out[key], out[key + "_cpu"] = wall, cpu
@@ -178,6 +198,8 @@ def measure(robot: Robot, Q: np.ndarray, Qs: np.ndarray, n_blocks: int, args: ar
     single = np.array([checker.is_free(q) for q in Q])
     if not (np.array_equal(free, checker2.are_free(Q)) and np.array_equal(free, single)):
         raise RuntimeError("batched and single answers differ")
+    if not np.array_equal(free, without_screen(lambda: checker.are_free(Q))()):
+        raise RuntimeError("screened and unscreened answers differ")
     if not np.array_equal(free, previous.are_free(Q)):
         raise RuntimeError("previous and current broadphase answers differ")
     if not np.array_equal(~free | ~checker.robot.within_limits(Q), np.array(narrowphase())):
@@ -222,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=2000, help="configurations per scene (default 2000)")
     parser.add_argument("--n-single", type=int, default=300, help="configurations for the report's single loop")
-    parser.add_argument("--repeats", type=int, default=15, help="runs per project cell; the best is kept")
+    parser.add_argument("--repeats", type=int, default=15, help="runs per project cell; the median is kept")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
@@ -274,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         f"`python benchmarks/collision.py --n {args.n} --seed {args.seed}` on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}, pin {pin.__version__}; one run, "
         f"{args.n} random in-limit configurations (the report's single loop: {args.n_single}), "
-        f"best of {args.repeats} runs (the report's: 3). Load average before / after: {load0} / "
+        f"median of {args.repeats} runs (the report's: 3). Load average before / after: {load0} / "
         f"{os.getloadavg()[0]:.2f}: other jobs share the machine, so the CPU time this process used is "
         f"given beside the wall time. Microseconds per configuration. Margin {margin} m on every pair "
         "(the report's d_s).",
@@ -289,8 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         *table(""),
         "",
         "Previous broadphase (one sweep-and-prune manager, every object updated per configuration) against "
-        "the current one (moving and static managers), CPU time per configuration, runs interleaved, same "
-        "verdicts (checked in the run); the ratio is previous / current:",
+        "the current one (moving and static managers), both without the separating-axis screen (below), CPU "
+        "time per configuration, runs interleaved, same verdicts (checked in the run); the ratio is previous "
+        "/ current:",
         "",
         "| blocks | single: previous / current | ratio | batched, 1 thread: previous / current | ratio "
         "| batches of 16: previous / current | ratio |",
@@ -298,16 +321,16 @@ def main(argv: list[str] | None = None) -> int:
         *(
             f"| {r['blocks']} | "
             + " | ".join(
-                f"{r[f'prev_{c}_cpu']:.2f} / {r[f'{c}_cpu']:.2f} | {r[f'prev_{c}_cpu'] / r[f'{c}_cpu']:.2f}x"
-                for c in ("single", "batch1", "chunks")
+                f"{r[f'prev_{c}_cpu']:.2f} / {r[f'{k}_cpu']:.2f} | {r[f'prev_{c}_cpu'] / r[f'{k}_cpu']:.2f}x"
+                for c, k in (("single", "single"), ("batch1", "coal_batch1"), ("chunks", "coal_chunks"))
             )
             + " |"
             for r in rows
         ),
         "",
         f"The planner-benchmark scenes (`benchmarks/scenes/*.json`), `are_free` on one batch, CPU time per "
-        f"configuration, previous / current broadphase (runs interleaved), over the {args.n} random "
-        "configurations and over "
+        f"configuration, previous / current broadphase (both without the screen; runs interleaved), over the "
+        f"{args.n} random configurations and over "
         "the free ones only (the trajectory validator's configurations are mostly free):",
         "",
         "| scene | blocks | free | all: previous / current | ratio | free only: previous / current | ratio |",
@@ -316,6 +339,33 @@ def main(argv: list[str] | None = None) -> int:
             f"| {r['name']} | {r['blocks']} | {r['free']:.0%} | {r['prev_all']:.2f} / {r['cur_all']:.2f} | "
             f"{r['prev_all'] / r['cur_all']:.2f}x | {r['prev_free']:.2f} / {r['cur_free']:.2f} | "
             f"{r['prev_free'] / r['cur_free']:.2f}x |"
+            for r in scenes
+        ),
+        "",
+        "The separating-axis screen (`rx200_opt.separation`: batches of 32 or more rows are screened in one "
+        "compiled call, coal checks only the rows it does not clear), on and off on the same checker, CPU time "
+        "per configuration, runs interleaved, the same verdicts (checked in the run); the ratio is off / on. "
+        "Random configurations collide often (see the free share), and a colliding row always goes to coal; "
+        "the planner-benchmark scenes' free rows are what trajectory validation and the optimiser mostly ask:",
+        "",
+        "| blocks | free | batched, 1 thread: off / on | ratio | batches of 16: off / on | ratio |",
+        "|---:|---:|---:|---:|---:|---:|",
+        *(
+            f"| {r['blocks']} | {r['free']:.0%} | "
+            + " | ".join(
+                f"{r[f'coal_{c}_cpu']:.2f} / {r[f'{c}_cpu']:.2f} | {r[f'coal_{c}_cpu'] / r[f'{c}_cpu']:.2f}x"
+                for c in ("batch1", "chunks")
+            )
+            + " |"
+            for r in rows
+        ),
+        "",
+        "| scene | blocks | all: off / on | ratio | free only: off / on | ratio |",
+        "|---|---:|---:|---:|---:|---:|",
+        *(
+            f"| {r['name']} | {r['blocks']} | {r['cur_all']:.2f} / {r['screened_all']:.2f} | "
+            f"{r['cur_all'] / r['screened_all']:.2f}x | {r['cur_free']:.2f} / {r['screened_free']:.2f} | "
+            f"{r['cur_free'] / r['screened_free']:.2f}x |"
             for r in scenes
         ),
         "",

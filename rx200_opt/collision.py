@@ -14,7 +14,7 @@ z = 0 and one box per block. Queries take the fastest path measured here (LIBRAR
   through Pinocchio's callback and pair list, and stops at the first collision. Before this split
   one sweep-and-prune manager re-sorted every object per configuration, static blocks included:
   about twice the time at 20-30 blocks (the same verdicts);
-- a batch of 8 or more configurations on one thread (:meth:`CollisionChecker.are_free`: the
+- a batch of 32 or more configurations on one thread (:meth:`CollisionChecker.are_free`: the
   optimiser's samples, trajectory validation) is screened first in one compiled call
   (:mod:`rx200_opt.separation`: the arm's forward kinematics and separating-axis lower bounds on
   every active pair's distance); coal checks only the configurations the screen does not clear,
@@ -155,8 +155,10 @@ _NAIVE_UP_TO = 48
 MAX_EDGE_SAMPLES = 10_000_000
 
 #: From this batch size on, ``are_free`` tests the joint limits in one numpy pass, not per row, and
-#: screens the rows with :mod:`rx200_opt.separation` before coal checks the rest.
-_SCREEN_FROM = 8
+#: screens the rows with :mod:`rx200_opt.separation` before coal checks the rest (smaller batches,
+#: such as the planners' first motion-check steps, cost more screened: the call's own overhead;
+#: benchmarks/results/collision.md).
+_SCREEN_FROM = 32
 
 
 def _per_thread(method: Callable) -> Callable:
