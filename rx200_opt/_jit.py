@@ -1,7 +1,9 @@
 """Numba's options for the package's compiled kernels, decided once per process.
 
-The kernels (:mod:`rx200_opt.timing.pieces`, :mod:`rx200_opt.separation`) are compiled with
-``cache=True`` where numba can cache; :func:`jit_options` finds out once and says a fallback once.
+The kernels (:mod:`rx200_opt.timing.pieces`, :mod:`rx200_opt.separation`) are compiled by
+:func:`kernel`: no Python objects, numpy's error model (no exceptions on a division), the GIL
+released, and ``cache=True`` where numba can cache (:func:`jit_options` finds out once and says a
+fallback once).
 """
 
 from __future__ import annotations
@@ -10,10 +12,12 @@ import functools
 import os
 import tempfile
 import warnings
+from collections.abc import Callable
+from typing import Any
 
 import numba
 
-__all__ = ["jit_options"]
+__all__ = ["jit_options", "kernel"]
 
 
 def _cache_probe() -> None:  # pragma: no cover - never called: its source file is what numba locates
@@ -68,3 +72,9 @@ def jit_options() -> dict:
         stacklevel=2,
     )
     return {"cache": False}
+
+
+def kernel(fn: Callable | None = None, **options: Any) -> Any:
+    """Compile ``fn`` as one of the package's kernels; ``@kernel`` or ``@kernel(inline="always")``."""
+    decorator = numba.njit(**jit_options(), error_model="numpy", nogil=True, **options)
+    return decorator(fn) if fn is not None else decorator

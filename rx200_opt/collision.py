@@ -658,12 +658,11 @@ class CollisionChecker:
 
     def _pair_bounds(self) -> Any:
         """The separating-axis screen (:class:`rx200_opt.separation.PairBounds`) of the active pairs as they are now."""
-        key = (self._stamp, self._gm.ngeoms)
         cached = self._bounds_screen
-        if cached is None or cached[0] != key:
+        if cached is None or cached[0] != self._stamp:  # a new geometry model comes with a new stamp too
             from rx200_opt.separation import PairBounds  # numba, on first use
 
-            cached = (key, PairBounds(self._model, self._gm, self._pairs[self._active]))
+            cached = (self._stamp, PairBounds(self._model, self._gm, self._pairs[self._active]))
             self._bounds_screen = cached
         return cached[1]
 

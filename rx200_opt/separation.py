@@ -28,11 +28,10 @@ import math
 from typing import Any
 
 import coal
-import numba
 import numpy as np
 import pinocchio as pin
 
-from rx200_opt._jit import jit_options
+from rx200_opt._jit import kernel as _jit
 
 __all__ = ["CUSHION", "PairBounds"]
 
@@ -46,15 +45,10 @@ CHUNK = 16
 _BOX, _CYLINDER, _OTHER = 0, 1, 2
 
 
-def _jit(fn=None, **extra):  # a decorator with or without options
-    options = {**jit_options(), "error_model": "numpy", "nogil": True, **extra}
-    return numba.njit(**options)(fn) if fn is not None else numba.njit(**options)
-
-
 @_jit(inline="always")
 def _radius(kind: int, R: np.ndarray, e: np.ndarray, ux: float, uy: float, uz: float) -> float:
     """Half the extent along the unit direction u of a box (half sides e) or a cylinder (radius e0, half length e1)."""
-    if kind == 0:
+    if kind == _BOX:
         return (
             e[0] * abs(R[0, 0] * ux + R[1, 0] * uy + R[2, 0] * uz)
             + e[1] * abs(R[0, 1] * ux + R[1, 1] * uy + R[2, 1] * uz)
@@ -91,22 +85,22 @@ def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: 
     face when there is one: the board's top, a block's side), then every face normal or axis, then
     the centres' difference.
     """
-    if kb == 0:
+    if kb == _BOX:
         out, i = _beyond_face(Rb, eb, d)
         if out - rho_a > threshold:  # a's bounding sphere beyond b's face
             return True
         if _gap(ka, Ra, ea, kb, Rb, eb, d, Rb[0, i], Rb[1, i], Rb[2, i]) > threshold:
             return True
-    if ka == 0:
+    if ka == _BOX:
         out, i = _beyond_face(Ra, ea, d)
         if out - rho_b > threshold:
             return True
         if _gap(ka, Ra, ea, kb, Rb, eb, d, Ra[0, i], Ra[1, i], Ra[2, i]) > threshold:
             return True
-    for i in range(0 if ka == 0 else 2, 3):  # a box's three face normals, a cylinder's axis
+    for i in range(0 if ka == _BOX else 2, 3):  # a box's three face normals, a cylinder's axis
         if _gap(ka, Ra, ea, kb, Rb, eb, d, Ra[0, i], Ra[1, i], Ra[2, i]) > threshold:
             return True
-    for i in range(0 if kb == 0 else 2, 3):
+    for i in range(0 if kb == _BOX else 2, 3):
         if _gap(ka, Ra, ea, kb, Rb, eb, d, Rb[0, i], Rb[1, i], Rb[2, i]) > threshold:
             return True
     n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
@@ -205,8 +199,8 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.nda
                 if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > reach * reach:
                     continue
                 if (
-                    kind[a] == 2
-                    or kind[b] == 2
+                    kind[a] == _OTHER
+                    or kind[b] == _OTHER
                     or not _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
                 ):
                     free = False
@@ -232,28 +226,25 @@ class PairBounds:
         nj = model.njoints
         self.supported = model.nq == model.nv == nj - 1
         self._parent = np.array(model.parents, dtype=np.int64)
-        self._jR = np.array([model.jointPlacements[j].rotation for j in range(nj)], dtype=np.float64)
         self._jp = np.array([model.jointPlacements[j].translation for j in range(nj)], dtype=np.float64)
-        self._axis = np.zeros((nj, 3))
-        if self.supported:
-            data = model.createData()
-            for j in range(1, nj):
-                q = np.zeros(model.nq)
-                q[model.joints[j].idx_q] = 1.0
-                pin.forwardKinematics(model, data, q)
-                local = model.jointPlacements[j].inverse() * data.liMi[j]
-                w = pin.log3(local.rotation)
-                # a revolute joint: a pure rotation of 1 rad about its axis
-                if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
-                    self.supported = False
-                    break
-                self._axis[j] = w / np.linalg.norm(w)
-        # each joint's placement rotation times Rodrigues' terms: R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
+        # each joint's placement rotation R times Rodrigues' terms of its axis w (W = [w]x):
+        # R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
         self._K = np.zeros((nj, 3, 3, 3))
-        for j in range(nj):
-            w = self._axis[j]
+        data = model.createData()
+        for j in range(1, nj if self.supported else 1):
+            q = np.zeros(model.nq)
+            q[model.joints[j].idx_q] = 1.0
+            pin.forwardKinematics(model, data, q)
+            local = model.jointPlacements[j].inverse() * data.liMi[j]
+            w = pin.log3(local.rotation)
+            # a revolute joint: a pure rotation of 1 rad about its axis
+            if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
+                self.supported = False
+                break
+            w = w / np.linalg.norm(w)
+            R = model.jointPlacements[j].rotation
             W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-            self._K[j] = (self._jR[j], self._jR[j] @ W, self._jR[j] @ W @ W)
+            self._K[j] = (R, R @ W, R @ W @ W)
         objects = geometry.geometryObjects
         G = len(objects)
         self._gjoint = np.array([o.parentJoint for o in objects], dtype=np.int64)

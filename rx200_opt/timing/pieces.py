@@ -20,15 +20,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from rx200_opt._jit import jit_options
+from rx200_opt._jit import kernel as _jit
 
 __all__ = ["intervals", "positions", "screen_segment"]
-
-
-_jit = numba.njit(**jit_options(), error_model="numpy", nogil=True)
 
 
 @_jit
