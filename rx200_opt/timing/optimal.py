@@ -507,10 +507,16 @@ class _Programme:
         return cache[slack]
 
 
-def _exact_time_scale(P: np.ndarray, h: float, limits: Limits) -> float:
-    """The smallest span duration >= 0 at which the control points meet every limit exactly."""
-    r = 0.0
-    for order, L, p in ((1, limits.velocity, 1.0), (2, limits.acceleration, 2.0), (3, limits.jerk, 3.0)):
+def _exact_time_scale(P: np.ndarray, h: float, limits: Limits, velocity: float | None = None) -> float:
+    """The smallest span duration >= 0 at which the control points meet every limit exactly.
+
+    ``velocity``: the velocity's part [s] when given (:func:`_tight_time_scale`), else the control
+    points' bound ``max |P_{k+1} - P_k| / v``.
+    """
+    if velocity is None:
+        velocity = float(np.max(np.abs(np.diff(P, axis=0)).max(axis=0) / limits.velocity))
+    r = velocity
+    for order, L, p in ((2, limits.acceleration, 2.0), (3, limits.jerk, 3.0)):
         Dk = np.abs(np.diff(P, n=order, axis=0)).max(axis=0)
         r = max(r, float(np.max(Dk / L)) ** (1.0 / p))
     return max(r, 1e-6)
@@ -533,11 +539,7 @@ def _tight_time_scale(P: np.ndarray, limits: Limits) -> float:
     u = np.clip(u, 0.0, 1.0)
     inner = 0.5 * (1.0 - u) ** 2 * d0 + (0.5 + u - u * u) * d1 + 0.5 * u * u * d2
     vmax = np.maximum(np.maximum(np.abs(0.5 * (d0 + d1)), np.abs(0.5 * (d1 + d2))), np.abs(inner)).max(axis=0)
-    r = float(np.max(vmax / limits.velocity))
-    for order, L, p in ((2, limits.acceleration, 2.0), (3, limits.jerk, 3.0)):
-        Dk = np.abs(np.diff(P, n=order, axis=0)).max(axis=0)
-        r = max(r, float(np.max(Dk / L)) ** (1.0 / p))
-    return max(r, 1e-6)
+    return _exact_time_scale(P, 0.0, limits, velocity=float(np.max(vmax / limits.velocity)))
 
 
 @dataclass
