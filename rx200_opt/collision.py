@@ -347,10 +347,9 @@ class CollisionChecker:
         self._supports = supports
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
-        self._gd_pairs: tuple[frozenset[int], pin.GeometryData] | None = None  # clearances_at's (pairs, data)
-        #: clearances_at's views of its two geometry datas' results (all pairs: True; a pair set: False) ->
-        #: (data, pair indices, [(pair, result, moves)]); one entry per role, so a remade data is not kept alive
-        self._result_views: dict[bool, tuple[pin.GeometryData, list[int], list[tuple[int, object, bool]]]] = {}
+        #: clearances_at's geometry data, made on first use: (data, [its active pairs], per pair its live
+        #: result view (each computation refills it) and whether its second object moves)
+        self._distance_data: tuple[pin.GeometryData, list[set[int]], list[tuple[Any, bool]]] | None = None
         for gd in (self._gd, self._gd_narrow):
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
@@ -649,6 +648,20 @@ class CollisionChecker:
             ok[idx] = ~np.asarray(hit, dtype=bool)
         return ok
 
+    @_per_thread
+    def may_be_within(self, Q: npt.ArrayLike, within: float) -> np.ndarray:
+        """Which rows of ``Q`` (S, 5) [rad] may have a checked pair closer than ``within`` [m]; (S,) bool.
+
+        A False row certainly has none: the separating-axis bounds of :mod:`rx200_opt.separation`
+        put every pair beyond ``within``. The True rows are the others, the rows with such a pair
+        and a few more (coal's distances, :meth:`clearances_at`, tell them apart). Joint limits are
+        not part of it. For the optimiser's samples, most of which are far from everything.
+        """
+        Q, _ = as_configurations(Q, self._nq, "Q")
+        within = as_scalar(within, "within", unit="m")
+        self._fresh()
+        return ~self._pair_bounds().certainly_free(Q, within)
+
     def _fresh(self) -> None:
         """Sync with the scene when it (or the exclusions) changed since the last query."""
         stamp = self._stamp
@@ -804,6 +817,11 @@ class CollisionChecker:
         of a pair is ``n . (v_b - v_a)`` summed that way from the two closest points. For the
         trajectory optimiser, which asks at dozens of samples per iteration.
 
+        With every pair (``pairs`` None), coal computes at each row only the pairs that the
+        separating-axis bounds (:mod:`rx200_opt.separation`) do not put beyond ``within``: the
+        others are farther than that, so the results are the same (about 3 of a hundred pairs at a
+        sample near an obstacle).
+
         Args:
             Q: Configurations (S, 5) [rad].
             within: Report the pairs whose signed distance is below this [m].
@@ -828,27 +846,24 @@ class CollisionChecker:
             return empty
         model, data, gm = self._model, self._data, self._gm
         distances, jacobians = pin.computeDistances, pin.computeJointJacobians
-        idx_list = idx.tolist()
+        # a geometry data whose active pairs are the ones to compute at a row: one call computes them
+        # all, and only them; with live views of its results (each row's call refills them) and whether
+        # each pair's second object moves (a static one's closest point adds nothing to the gradient)
+        if self._distance_data is None:
+            gdp = gm.createData()
+            gdp.deactivateAllCollisionPairs()
+            results, moves = gdp.distanceResults, (self._geom_joint[self._pairs[:, 1]] != 0).tolist()
+            self._distance_data = (gdp, [set()], [(results[k], m) for k, m in enumerate(moves)])
+        gd, on, view = self._distance_data
         if pairs is None:
-            gd = self._gd_narrow
+            # per row, the pairs the bounds do not clear (by row), as runs of rows with the same pairs
+            rows_f, k_f = self._pair_bounds().uncleared(Q, within)
+            todo = np.flatnonzero(np.bincount(rows_f, minlength=Q.shape[0]))
+            cuts = np.searchsorted(rows_f, todo).tolist() + [rows_f.size]
+            flagged = idx[k_f].tolist()
+            plan = [(int(s), flagged[cuts[i] : cuts[i + 1]]) for i, s in enumerate(todo.tolist())]
         else:
-            # a geometry data with only these pairs active: one call computes them all at a row
-            key = frozenset(idx_list)
-            if self._gd_pairs is None or self._gd_pairs[0] != key:
-                gdp = self._gd_pairs[1] if self._gd_pairs is not None else gm.createData()
-                gdp.deactivateAllCollisionPairs()
-                for k in idx_list:
-                    gdp.activateCollisionPair(k)
-                self._gd_pairs = (key, gdp)
-            gd = self._gd_pairs[1]
-        # live views of the results (each row's call refills them), with whether each pair's second
-        # object moves (a static one's closest point adds nothing to the gradient: not read)
-        views = self._result_views.get(pairs is None)
-        if views is None or views[0] is not gd or views[1] != idx_list:
-            results, moves = gd.distanceResults, self._geom_joint[self._pairs[idx, 1]] != 0
-            views = (gd, idx_list, [(k, results[k], bool(m)) for k, m in zip(idx_list, moves.tolist(), strict=True)])
-            self._result_views[pairs is None] = views
-        res = views[2]
+            plan = [(s, idx.tolist()) for s in range(Q.shape[0])]
         rows: list[int] = []
         pair_of: list[int] = []
         dist: list[float] = []
@@ -857,12 +872,23 @@ class CollisionChecker:
         p2: list[list[float]] = []
         J: list[np.ndarray] = []
         still = [0.0, 0.0, 0.0]
-        for s, q in enumerate(Q):
+        current = on[0]
+        previous: list[int] | None = None
+        for s, ks in plan:
+            if ks != previous:
+                wanted = set(ks)
+                for k in current - wanted:
+                    gd.deactivateCollisionPair(k)
+                for k in wanted - current:
+                    gd.activateCollisionPair(k)
+                current, previous = wanted, ks
+            q = Q[s]
             distances(model, data, gm, gd, q)
-            close = [(k, r, m, d) for k, r, m in res if (d := r.min_distance) < within]
+            close = [(k, *view[k]) for k in ks if view[k][0].min_distance < within]
             if not close:
                 continue
-            for k, r, m, d in close:
+            for k, r, m in close:
+                d = r.min_distance
                 rows.append(s)
                 pair_of.append(k)
                 dist.append(d)
@@ -870,6 +896,7 @@ class CollisionChecker:
                 p1.append(r.getNearestPoint1().tolist())
                 p2.append(r.getNearestPoint2().tolist() if m else still)
             J.append(np.array(jacobians(model, data, q)))
+        on[0] = current
         if not rows:
             return empty
         row = np.asarray(rows, dtype=np.intp)

@@ -108,13 +108,18 @@ def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: 
 
 
 @_jit
-def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
-                    gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
-                    rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
-                    chunk: int) -> np.ndarray:  # fmt: skip
-    """Which samples (S,) every pair clears by more than ``threshold``."""
+def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+               gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
+               rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float, chunk: int,
+               first: bool) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs (sum count,))``.
+
+    ``first``: stop at a sample's first such pair (its count is then 0 or 1).
+    """
     S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
-    out = np.zeros(S, dtype=np.bool_)
+    count = np.zeros(S, dtype=np.int64)
+    found = np.empty(max(16, 4 * S), dtype=np.int64)
+    nf = 0
     oR = np.zeros((nj, 3, 3))
     op = np.zeros((nj, 3))
     for i in range(3):
@@ -187,7 +192,6 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.nda
             m += 1
         for s in range(c0, c1):
             r = s - c0
-            free = True
             for i in range(m):
                 k = live[i]
                 a, b = pa[k], pb[k]
@@ -199,14 +203,21 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.nda
                 if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > reach * reach:
                     continue
                 if (
-                    kind[a] == _OTHER
-                    or kind[b] == _OTHER
-                    or not _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
+                    kind[a] != _OTHER
+                    and kind[b] != _OTHER
+                    and _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
                 ):
-                    free = False
+                    continue
+                if nf == found.shape[0]:
+                    grown = np.empty(2 * nf, dtype=np.int64)
+                    grown[:nf] = found
+                    found = grown
+                found[nf] = k
+                nf += 1
+                count[s] += 1
+                if first:
                     break
-            out[s] = free
-    return out
+    return count, found[:nf].copy()
 
 
 class PairBounds:
@@ -268,6 +279,13 @@ class PairBounds:
         self._pa = np.ascontiguousarray(pairs[:, 0])
         self._pb = np.ascontiguousarray(pairs[:, 1])
 
+    def _screen(self, Q: np.ndarray, threshold: float, first: bool) -> tuple[np.ndarray, np.ndarray]:
+        return _uncleared(
+            np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._K, self._jp,
+            self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,
+            float(threshold) + CUSHION, CHUNK, first,
+        )  # fmt: skip
+
     def certainly_free(self, Q: np.ndarray, margin: float) -> np.ndarray:
         """Which configurations (S, nq) [rad] every pair's bound clears by more than ``margin`` + :data:`CUSHION`.
 
@@ -275,8 +293,22 @@ class PairBounds:
         """
         if not self.supported or Q.shape[0] == 0:
             return np.zeros(Q.shape[0], dtype=bool)
-        return _certainly_free(
-            np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._K, self._jp,
-            self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,
-            float(margin) + CUSHION, CHUNK,
-        )  # fmt: skip
+        return self._screen(Q, margin, True)[0] == 0
+
+    def uncleared(self, Q: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs at each configuration of ``Q`` (S, nq) [rad] whose bound does not clear ``within`` + :data:`CUSHION`.
+
+        Every pair closer than ``within`` is among them (and some farther ones): the pairs coal has
+        to compute for the distances below ``within``.
+
+        Returns:
+            ``(row, pair)``: the configuration (k,) and the pair (k,), an index into ``pairs``; by row.
+            Every pair at every row when the model is not supported.
+        """
+        S, P = Q.shape[0], self._pa.shape[0]
+        if not self.supported:
+            return np.repeat(np.arange(S), P), np.tile(np.arange(P), S)
+        if S == 0:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        count, pairs = self._screen(Q, within, False)
+        return np.repeat(np.arange(S), count), pairs

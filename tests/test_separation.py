@@ -77,3 +77,30 @@ def test_clears_the_open_air_not_a_contact(robot):
     down = np.array([0.0, 1.2, 0.9, 1.2, 0.0])  # reaching through the board
     assert not checker.is_free(down)
     assert not screen.certainly_free(down[None], checker.margin).any()
+
+
+@pytest.mark.parametrize("within", [0.0, 0.03, 0.08])
+def test_uncleared_pairs_hold_every_pair_closer_than_asked(robot, within):
+    """uncleared() lists, at each row, every pair coal finds closer than ``within``; may_be_within() every such row.
+
+    With a carried block and an excluded one; the lists are a superset (the bounds are conservative)
+    and leave out most pairs (they are useful).
+    """
+    scene = _scene(9)
+    scene.add_block(Block("held", (0.0, 0.2, 0.019)))
+    scene.attach("held", np.eye(4))
+    checker = CollisionChecker(robot, scene, margin=0.005)
+    checker.set_excluded(["b5"])
+    Q = robot.random_configurations(300, rng=10)
+    row, pair = _screen(checker).uncleared(Q, within)
+    assert np.all(np.diff(row) >= 0)
+    active = np.flatnonzero(checker._active)
+    near_rows = checker.may_be_within(Q, within)
+    flagged = 0
+    for s, q in enumerate(Q):
+        _, _, idx = checker.clearances(q, within)  # coal, every active pair
+        listed_here = set(active[pair[row == s]].tolist())
+        assert set(idx.tolist()) <= listed_here
+        assert near_rows[s] == bool(listed_here)
+        flagged += bool(idx.size)
+    assert flagged > 0 and len(pair) < 0.25 * len(Q) * len(active)

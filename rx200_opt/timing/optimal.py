@@ -54,7 +54,7 @@ from rx200_opt.timing import bspline
 from rx200_opt.timing.limits import Limits, _with_bounds
 from rx200_opt.timing.torques import DYNAMIC_KINDS, _time_scale
 from rx200_opt.timing.trajectory import Trajectory
-from rx200_opt.timing.validation import _TWINS, validate
+from rx200_opt.timing.validation import validate
 
 if TYPE_CHECKING:
     from rx200_opt.collision import CollisionChecker
@@ -552,24 +552,23 @@ class _Collisions:
     n_near: int
 
 
-def _collision_rows(
-    it: SplineIterate, checker: Any, wide: Any, candidates: set[int], margin: float, step: float
-) -> _Collisions:
+def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float) -> _Collisions:
     """Linearised distance rows at the samples of an iterate, and whether the samples are free.
 
-    The samples are screened twice with broadphase checks: with the activation distance as margin
-    (a twin checker: which samples have a pair within :data:`ACTIVATION`) and with the checker
-    itself (which samples collide). At the picked samples only the candidate pairs are computed (the
-    pairs found near so far), all samples in one :meth:`~rx200_opt.collision.CollisionChecker.clearances_at`
-    call; every pair (narrowphase, about 0.15 ms) only where the candidates do not account for what
-    the screens saw (:func:`_distances`), and those pairs join the candidates. The rows are built for
-    every result at once and reduced to the closest sample of each pair and span.
+    The samples near something (a pair the separating-axis bounds do not put beyond the activation
+    distance, :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`) are checked with the
+    checker (which collide). At most :data:`ROWS_PER_SPAN` of them per span, colliding ones first,
+    get the distances of their pairs within the activation distance in one
+    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call (coal computes only the pairs
+    the bounds do not clear). The rows are built for every result at once and reduced to the
+    closest sample of each pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
+    activation = _activation(margin)
     spans, u = it.sample_times(step)
     Q = it.positions(spans, u)
-    near = np.flatnonzero(~wide.are_free(Q))
+    near = np.flatnonzero(checker.may_be_within(Q, activation))
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
@@ -580,7 +579,7 @@ def _collision_rows(
     rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
     pick = rank < ROWS_PER_SPAN
     near, colliding = near[pick], colliding[pick]
-    d, G, idx, smp = _distances(checker, Q[near], colliding, candidates, margin)
+    d, G, idx, smp = checker.clearances_at(Q[near], activation)
     m = near.size
     closest = np.full(m, math.inf)
     np.minimum.at(closest, smp, d)
@@ -618,46 +617,10 @@ def _collision_rows(
     return _Collisions(A[pick], b[pick], worst, m)
 
 
-def _distances(
-    checker: Any, Q: np.ndarray, colliding: np.ndarray, candidates: set[int], margin: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The pairs within :data:`ACTIVATION` at the samples ``Q`` (m, n): ``(d, G, idx, sample)``.
 
-    The candidate pairs (those found near so far) at every sample, in one call. Where they do not
-    account for what the screens saw (no candidate near, or a collision no candidate shows), every
-    pair at the first such sample; its pairs join the candidates and the other such samples are
-    computed again with them, round after round (every pair at all of them once a round adds none).
-    """
-    m = Q.shape[0]
-    parts = []
-    todo = np.arange(m)
-    while todo.size:
-        cand = np.fromiter(sorted(candidates), dtype=np.intp, count=len(candidates))
-        d, G, idx, smp = checker.clearances_at(Q[todo], ACTIVATION, cand)
-        closest = np.full(todo.size, math.inf)
-        np.minimum.at(closest, smp, d)
-        bad = ~np.isfinite(closest) | (colliding[todo] & (closest >= margin))
-        ok = ~bad[smp]
-        parts.append((d[ok], G[ok], idx[ok], todo[smp[ok]]))
-        todo = todo[bad]
-        if not todo.size:
-            break
-        d, G, idx, _ = checker.clearances_at(Q[todo[:1]], ACTIVATION)
-        parts.append((d, G, idx, np.full(d.size, todo[0])))
-        before = len(candidates)
-        candidates.update(idx.tolist())
-        todo = todo[1:]
-        if len(candidates) == before and todo.size:
-            d, G, idx, smp = checker.clearances_at(Q[todo], ACTIVATION)
-            candidates.update(idx.tolist())
-            parts.append((d, G, idx, todo[smp]))
-            break
-    return (
-        np.concatenate([p[0] for p in parts]),
-        np.vstack([p[1] for p in parts]),
-        np.concatenate([p[2] for p in parts]),
-        np.concatenate([p[3] for p in parts]),
-    )
+def _activation(margin: float) -> float:
+    """The distance [m] within which a pair enters the programme: :data:`ACTIVATION`, and beyond a wide margin."""
+    return max(ACTIVATION, margin + BUFFER + 0.5 * ACTIVATION)
 
 
 def _solve(H: Any, g: np.ndarray, G: Any, lo: np.ndarray, hi: np.ndarray, A: Any, b: np.ndarray | None,
@@ -814,14 +777,12 @@ def optimise(
     h = max(T_seed / N, _exact_time_scale(P, 0.0, limits))
     smooth0 = float(np.sum(np.diff(P, n=2, axis=0) ** 2))
     prog = _Programme(N, n, q0, q1, limits, smooth0, T_seed)
-    wide = _TWINS.get(checker, ACTIVATION) if checker is not None else None  # broadphase screening
     margin = float(checker.margin) if checker is not None else 0.0
-    candidates: set[int] = set()
     trust = TRUST_REGION
     frees: list[tuple[float, np.ndarray, float]] = []  # (duration, P, h) of the free iterates
     stats: dict[str, Any] = {"spans": N, "seed_duration": T_seed, "iterations": 0, "qp_failures": 0}
     step = SAMPLE_STEP
-    col = _collision_rows(SplineIterate(P, h, robot), checker, wide, candidates, margin, step)
+    col = _collision_rows(SplineIterate(P, h, robot), checker, margin, step)
     free = col.min_clearance >= margin and all(con.holds(SplineIterate(P, h, robot)) for con in constraints)
     if free:
         frees.append((N * h, P.copy(), h))
@@ -852,7 +813,7 @@ def optimise(
             if validation.attempt(len(frees) - 1) is not None:
                 stats["converged"] = "predicted"
                 break
-        col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, wide, candidates, margin, step)
+        col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, margin, step)
         free_new = col_new.min_clearance >= margin and all(
             con.holds(SplineIterate(P_new, h_new, robot)) for con in constraints
         )
@@ -864,7 +825,7 @@ def optimise(
                 cuts.append((col_new.rows, col_new.rhs))
             P_half = 0.5 * (P + P_new)
             h_half = _exact_time_scale(P_half, 0.0, limits)
-            col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, wide, candidates, margin, step)
+            col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, margin, step)
             free_half = col_half.min_clearance >= margin and all(
                 con.holds(SplineIterate(P_half, h_half, robot)) for con in constraints
             )
