@@ -859,7 +859,7 @@ class CollisionChecker:
             # per row, the pairs the bounds do not clear (by row), as runs of rows with the same pairs
             rows_f, k_f = self._pair_bounds().uncleared(Q, within)
             todo = np.flatnonzero(np.bincount(rows_f, minlength=Q.shape[0]))
-            cuts = np.searchsorted(rows_f, todo).tolist() + [rows_f.size]
+            cuts = [*np.searchsorted(rows_f, todo).tolist(), rows_f.size]
             flagged = idx[k_f].tolist()
             plan = [(int(s), flagged[cuts[i] : cuts[i + 1]]) for i, s in enumerate(todo.tolist())]
         else:

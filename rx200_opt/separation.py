@@ -296,7 +296,7 @@ class PairBounds:
         return self._screen(Q, margin, True)[0] == 0
 
     def uncleared(self, Q: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
-        """The pairs at each configuration of ``Q`` (S, nq) [rad] whose bound does not clear ``within`` + :data:`CUSHION`.
+        """The pairs at each configuration of ``Q`` (S, nq) [rad] whose bound does not clear ``within`` + CUSHION.
 
         Every pair closer than ``within`` is among them (and some farther ones): the pairs coal has
         to compute for the distances below ``within``.

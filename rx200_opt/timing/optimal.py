@@ -617,7 +617,6 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     return _Collisions(A[pick], b[pick], worst, m)
 
 
-
 def _activation(margin: float) -> float:
     """The distance [m] within which a pair enters the programme: :data:`ACTIVATION`, and beyond a wide margin."""
     return max(ACTIVATION, margin + BUFFER + 0.5 * ACTIVATION)
