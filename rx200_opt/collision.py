@@ -806,7 +806,7 @@ class CollisionChecker:
 
     @_per_thread
     def clearances_at(
-        self, Q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None
+        self, Q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None, groups: npt.ArrayLike | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`clearances` at every row of ``Q`` (S, 5) [rad] in one call, the rows' results concatenated.
 
@@ -827,6 +827,10 @@ class CollisionChecker:
             within: Report the pairs whose signed distance is below this [m].
             pairs: Pair indices to compute at every row (as :meth:`clearances`); None for every
                 active pair.
+            groups: A label (S,) of integers per row, or None. Given, only the closest row of each
+                pair within a group is returned (the earliest on a tie): one linearised
+                constraint per pair and span of a trajectory, without reading the others' closest
+                points.
 
         Returns:
             ``(d, G, idx, row)``: distances (k,) [m], gradients (k, 5) [m/rad], the pairs' indices
@@ -834,6 +838,12 @@ class CollisionChecker:
         """
         Q, _ = as_configurations(Q, self._nq, "Q")
         within = as_scalar(within, "within", unit="m")
+        if groups is not None:
+            groups = np.asarray(groups)
+            if groups.shape != (Q.shape[0],) or groups.dtype.kind not in "iu":
+                raise InputError(f"groups must be ({Q.shape[0]},) integers, one per row of Q; got {groups.shape} "
+                                 f"of {groups.dtype}")  # fmt: skip
+            group_of = groups.tolist()
         self._sync()
         if pairs is None:
             idx = np.flatnonzero(self._active)
@@ -870,7 +880,9 @@ class CollisionChecker:
         normals: list[list[float]] = []
         p1: list[list[float]] = []
         p2: list[list[float]] = []
+        jac_of: list[int] = []  # each result's Jacobian in J
         J: list[np.ndarray] = []
+        best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
         still = [0.0, 0.0, 0.0]
         current = on[0]
         previous: list[int] | None = None
@@ -887,32 +899,44 @@ class CollisionChecker:
             close = [(k, *view[k]) for k in ks if view[k][0].min_distance < within]
             if not close:
                 continue
+            jac = -1
             for k, r, m in close:
                 d = r.min_distance
-                rows.append(s)
-                pair_of.append(k)
-                dist.append(d)
-                normals.append(r.normal.tolist())  # copies: the next row overwrites the results
-                p1.append(r.getNearestPoint1().tolist())
-                p2.append(r.getNearestPoint2().tolist() if m else still)
-            J.append(np.array(jacobians(model, data, q)))
+                if groups is None:
+                    i = len(rows)
+                else:
+                    i = best.setdefault((group_of[s], k), len(rows))
+                    if i < len(rows) and dist[i] <= d:
+                        continue  # a row of this group is as close for this pair
+                if jac < 0:
+                    jac = len(J)
+                    J.append(np.array(jacobians(model, data, q)))
+                # copies: the next row overwrites the results
+                entry = (s, k, d, r.normal.tolist(), r.getNearestPoint1().tolist(),
+                         r.getNearestPoint2().tolist() if m else still, jac)  # fmt: skip
+                if i == len(rows):
+                    for lst, v in zip((rows, pair_of, dist, normals, p1, p2, jac_of), entry, strict=True):
+                        lst.append(v)
+                else:
+                    for lst, v in zip((rows, pair_of, dist, normals, p1, p2, jac_of), entry, strict=True):
+                        lst[i] = v
         on[0] = current
         if not rows:
             return empty
         row = np.asarray(rows, dtype=np.intp)
-        pair = np.asarray(pair_of, dtype=np.intp)
-        n = np.asarray(normals)
-        # the Jacobian of each result's row: J holds one per row with a result, in row order
-        first = np.concatenate(([True], row[1:] != row[:-1]))
-        Jr = np.asarray(J)[np.cumsum(first) - 1]  # (k, 6, nq)
+        by_row = np.argsort(row, kind="stable") if groups is not None else slice(None)
+        row = row[by_row]
+        pair = np.asarray(pair_of, dtype=np.intp)[by_row]
+        n = np.asarray(normals)[by_row]
+        Jr = np.asarray(J)[np.asarray(jac_of)[by_row]]  # (k, 6, nq)
         Jv, Jw = Jr[:, :3], Jr[:, 3:]
         nv = np.einsum("ki,kij->kj", n, Jv)
-        ga = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p1), n), Jw)
-        gb = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p2), n), Jw)
+        ga = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p1)[by_row], n), Jw)
+        gb = nv + np.einsum("ki,kij->kj", _cross(np.asarray(p2)[by_row], n), Jw)
         a, b = self._pairs[pair, 0], self._pairs[pair, 1]
         support = self._supports
         G = support[self._geom_joint[b]] * gb - support[self._geom_joint[a]] * ga
-        return np.asarray(dist), G, pair, row
+        return np.asarray(dist)[by_row], G, pair, row
 
     @_per_thread
     def lever_arms(self) -> np.ndarray:

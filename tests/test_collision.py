@@ -613,6 +613,30 @@ def test_clearances_at_is_clearances_row_by_row(robot):
         checker.clearances_at(np.full((2, 5), np.nan), 0.05)
 
 
+def test_clearances_at_groups_keep_each_pairs_closest_row(robot):
+    """clearances_at(groups=...): per group and pair the closest row of the ungrouped answer, its gradient the same."""
+    scene = Scene([Block("a", (0.05, 0.25, 0.019), yaw=0.4), Block("b", (0.15, 0.2, 0.019), yaw=0.9)])
+    checker = CollisionChecker(robot, scene)
+    rng = np.random.default_rng(6)
+    Q = rng.uniform(0.6 * robot.lower, 0.6 * robot.upper, size=(90, 5))
+    groups = np.arange(90) // 7
+    d, G, idx, row = checker.clearances_at(Q, 0.05)
+    dg, Gg, idxg, rowg = checker.clearances_at(Q, 0.05, groups=groups)
+    assert np.all(np.diff(rowg) >= 0)
+    expected = {}
+    for k in range(len(d)):
+        key = (int(groups[row[k]]), int(idx[k]))
+        if key not in expected or d[k] < d[expected[key]]:
+            expected[key] = k
+    assert len(dg) == len(expected) < len(d)
+    for k in range(len(dg)):
+        e = expected[(int(groups[rowg[k]]), int(idxg[k]))]
+        assert rowg[k] == row[e]
+        assert dg[k] == pytest.approx(d[e], abs=1e-6) and np.allclose(Gg[k], G[e], atol=1e-4)  # GJK warm starts
+    with pytest.raises(InputError, match="groups"):
+        checker.clearances_at(Q, 0.05, groups=groups[:-1])
+
+
 def test_clearances_at_follows_the_scene_and_the_pairs_asked(robot):
     """clearances_at() after the scene changes (a block moved, one of a new size, an exclusion) and between pair sets.
 

@@ -560,8 +560,8 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     checker (which collide). At most :data:`ROWS_PER_SPAN` of them per span, colliding ones first,
     get the distances of their pairs within the activation distance in one
     :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call (coal computes only the pairs
-    the bounds do not clear). The rows are built for every result at once and reduced to the
-    closest sample of each pair and span.
+    the bounds do not clear), which keeps the closest sample of each pair and span. The rows are
+    built for every result at once.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -579,7 +579,7 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
     pick = rank < ROWS_PER_SPAN
     near, colliding = near[pick], colliding[pick]
-    d, G, idx, smp = checker.clearances_at(Q[near], activation)
+    d, G, idx, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
     m = near.size
     closest = np.full(m, math.inf)
     np.minimum.at(closest, smp, d)
@@ -608,12 +608,9 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     cols = (ctrl[k_idx, r_idx] - 3)[:, None] * n + np.arange(n)[None, :]
     A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
     live = np.abs(A).sum(axis=1) > 1e-9
-    # one row per pair and span: its closest sample
-    key = sp * (int(idx.max()) + 1) + idx
-    order = np.lexsort((d, key))
-    order = order[live[order]]
-    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
-    pick = order[first]
+    # one row per pair and span (its closest sample), by span and pair; none on fixed points only
+    order = np.argsort(sp * (int(idx.max()) + 1) + idx, kind="stable")
+    pick = order[live[order]]
     return _Collisions(A[pick], b[pick], worst, m)
 
 
