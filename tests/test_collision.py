@@ -620,7 +620,8 @@ def test_clearances_at_groups_keep_each_pairs_closest_row(robot):
     rng = np.random.default_rng(6)
     Q = rng.uniform(0.6 * robot.lower, 0.6 * robot.upper, size=(90, 5))
     groups = np.arange(90) // 7
-    d, G, idx, row = checker.clearances_at(Q, 0.05)
+    # two checkers with the same history: coal's distances start from the last call's (GJK warm starts)
+    d, G, idx, row = CollisionChecker(robot, scene).clearances_at(Q, 0.05)
     dg, Gg, idxg, rowg = checker.clearances_at(Q, 0.05, groups=groups)
     assert np.all(np.diff(rowg) >= 0)
     expected = {}
@@ -632,7 +633,7 @@ def test_clearances_at_groups_keep_each_pairs_closest_row(robot):
     for k in range(len(dg)):
         e = expected[(int(groups[rowg[k]]), int(idxg[k]))]
         assert rowg[k] == row[e]
-        assert dg[k] == pytest.approx(d[e], abs=1e-6) and np.allclose(Gg[k], G[e], atol=1e-4)  # GJK warm starts
+        assert dg[k] == d[e] and np.array_equal(Gg[k], G[e])
     with pytest.raises(InputError, match="groups"):
         checker.clearances_at(Q, 0.05, groups=groups[:-1])
 
