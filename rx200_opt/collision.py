@@ -874,13 +874,8 @@ class CollisionChecker:
             plan = [(int(s), flagged[cuts[i] : cuts[i + 1]]) for i, s in enumerate(todo.tolist())]
         else:
             plan = [(s, idx.tolist()) for s in range(Q.shape[0])]
-        rows: list[int] = []
-        pair_of: list[int] = []
-        dist: list[float] = []
-        normals: list[list[float]] = []
-        p1: list[list[float]] = []
-        p2: list[list[float]] = []
-        jac_of: list[int] = []  # each result's Jacobian in J
+        # per result: (row, pair, distance, normal, closest point 1, closest point 2, its Jacobian in J)
+        found: list[tuple[int, int, float, list[float], list[float], list[float], int]] = []
         J: list[np.ndarray] = []
         best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
         still = [0.0, 0.0, 0.0]
@@ -902,11 +897,10 @@ class CollisionChecker:
             jac = -1
             for k, r, m in close:
                 d = r.min_distance
-                if groups is None:
-                    i = len(rows)
-                else:
-                    i = best.setdefault((group_of[s], k), len(rows))
-                    if i < len(rows) and dist[i] <= d:
+                i = len(found)
+                if groups is not None:
+                    i = best.setdefault((group_of[s], k), i)
+                    if i < len(found) and found[i][2] <= d:
                         continue  # a row of this group is as close for this pair
                 if jac < 0:
                     jac = len(J)
@@ -914,15 +908,14 @@ class CollisionChecker:
                 # copies: the next row overwrites the results
                 entry = (s, k, d, r.normal.tolist(), r.getNearestPoint1().tolist(),
                          r.getNearestPoint2().tolist() if m else still, jac)  # fmt: skip
-                if i == len(rows):
-                    for lst, v in zip((rows, pair_of, dist, normals, p1, p2, jac_of), entry, strict=True):
-                        lst.append(v)
+                if i == len(found):
+                    found.append(entry)
                 else:
-                    for lst, v in zip((rows, pair_of, dist, normals, p1, p2, jac_of), entry, strict=True):
-                        lst[i] = v
+                    found[i] = entry
         on[0] = current
-        if not rows:
+        if not found:
             return empty
+        rows, pair_of, dist, normals, p1, p2, jac_of = zip(*found, strict=True)
         row = np.asarray(rows, dtype=np.intp)
         by_row = np.argsort(row, kind="stable") if groups is not None else slice(None)
         row = row[by_row]

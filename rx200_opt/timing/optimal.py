@@ -41,6 +41,7 @@ The quadratic programmes are solved with PIQP's sparse proximal interior-point s
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -392,6 +393,59 @@ def _fit(seed: Trajectory, N: int) -> np.ndarray:
     return np.vstack((np.tile(q0, (3, 1)), X, np.tile(q1, (3, 1))))
 
 
+@dataclass(frozen=True)
+class _LimitPattern:
+    """The limit rows' sparsity for ``N`` spans and ``n`` joints (the same for every path of that size)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray  # the entries on the control points (the h column's are set per programme)
+    h: np.ndarray  # the entries in the h column
+    h_row: np.ndarray  # the row of each of those
+    order: np.ndarray  # each row's order of difference (1, 2, 3)
+    joint: np.ndarray  # each row's joint
+    n_rows: int
+
+
+@functools.lru_cache(maxsize=64)
+def _limit_pattern(N: int, n: int) -> _LimitPattern:
+    """Rows ``+-(DS[k] . x_j) - alpha_j h`` of orders 1-3, by order, sign (+ then -), joint and difference ``k``."""
+    F = N - 3
+    nx = F * n + 1
+    S = np.zeros((N + 3, F))
+    S[3:N] = np.eye(F)
+    rows, cols, vals, hcol_joint, order_of = [], [], [], [], []
+    base = 0
+    for order in (1, 2, 3):
+        DS = bspline.difference(order, N + 3) @ S
+        DS = DS[np.abs(DS).sum(axis=1) > 0]  # rows that involve a free point
+        r = DS.shape[0]
+        k, m = np.nonzero(DS)  # (row of DS, free point)
+        for sign, off in ((1.0, 0), (-1.0, n)):
+            for j in range(n):
+                row0 = base + (off + j) * r
+                rows.append(row0 + k)
+                cols.append(m * n + j)
+                vals.append(sign * DS[k, m])
+                hcol_joint.append(np.full(k.size, -1))
+                rows.append(row0 + np.arange(r))
+                cols.append(np.full(r, nx - 1))
+                vals.append(np.zeros(r))
+                hcol_joint.append(np.full(r, j))
+                order_of.append(np.full(r, order * 10 + j))
+        base += 2 * r * n
+    rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
+    idx = np.lexsort((cols_a, rows_a))
+    hj = np.concatenate(hcol_joint)[idx]
+    h = np.flatnonzero(hj >= 0)
+    code = np.concatenate(order_of)  # order * 10 + joint, per row
+    out = _LimitPattern(rows_a[idx], cols_a[idx], np.concatenate(vals)[idx], h, rows_a[idx][h], code // 10,
+                        code % 10, base)  # fmt: skip
+    for a in (out.rows, out.cols, out.vals, out.h, out.h_row, out.order, out.joint):
+        a.setflags(write=False)
+    return out
+
+
 class _Programme:
     """The fixed parts of the quadratic programme for ``N`` spans and ``n`` joints."""
 
@@ -433,39 +487,16 @@ class _Programme:
 
     def _limit_pattern(self) -> None:
         """The fixed sparsity of the limit rows (CSR), and which entries hold ``-alpha_j`` (the h column)."""
-        n = self.n
-        rows, cols, vals, hcol_joint, rhs_c, order_of = [], [], [], [], [], []
-        base = 0
-        for order in (1, 2, 3):
-            DS, Dc = self.D[order]
-            r = DS.shape[0]
-            k, m = np.nonzero(DS)  # (row of DS, free point)
-            for sign, off in ((1.0, 0), (-1.0, n)):
-                for j in range(n):
-                    row0 = base + (off + j) * r
-                    rows.append(row0 + k)
-                    cols.append(m * n + j)
-                    vals.append(sign * DS[k, m])
-                    hcol_joint.append(np.full(k.size, -1))
-                    rows.append(row0 + np.arange(r))
-                    cols.append(np.full(r, self.nx - 1))
-                    vals.append(np.zeros(r))
-                    hcol_joint.append(np.full(r, j))
-                    rhs_c.append(sign * Dc[:, j])
-                    order_of.append(np.full(r, order * 10 + j))
-            base += 2 * r * n
-        rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
-        order = np.lexsort((cols_a, rows_a))
+        pattern = _limit_pattern(self.N, self.n)
         #: Row and column of each entry of the limit rows (a fixed pattern; values from limit_rows).
-        self.lim_rows, self.lim_cols = rows_a[order], cols_a[order]
-        self._lim_vals = np.concatenate(vals)[order]
-        hj = np.concatenate(hcol_joint)[order]
-        self._lim_h = np.flatnonzero(hj >= 0)  # entries in the h column
-        self._lim_rhs_c = np.concatenate(rhs_c)  # the fixed points' part, per row (sign applied)
-        code = np.concatenate(order_of)  # order * 10 + joint, per row
-        self._lim_order, self._lim_joint = code // 10, code % 10
-        self._lim_h_row = self.lim_rows[self._lim_h]  # the row of each h entry
-        self.n_limit_rows = base
+        self.lim_rows, self.lim_cols = pattern.rows, pattern.cols
+        self._lim_vals, self._lim_h, self._lim_h_row = pattern.vals, pattern.h, pattern.h_row
+        self._lim_order, self._lim_joint = pattern.order, pattern.joint
+        self.n_limit_rows = pattern.n_rows
+        # the fixed points' part, per row (sign applied): rows by order, sign, joint, difference
+        self._lim_rhs_c = np.concatenate(
+            [np.concatenate((Dc.T.reshape(-1), -Dc.T.reshape(-1))) for _, Dc in (self.D[o] for o in (1, 2, 3))]
+        )
 
     def limit_rows(self, h_k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows ``C x <= d`` of the velocity, acceleration and jerk limits, tangents at ``h_k``.
@@ -619,6 +650,15 @@ def _activation(margin: float) -> float:
     return max(ACTIVATION, margin + BUFFER + 0.5 * ACTIVATION)
 
 
+def _csc(vals: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]) -> Any:
+    """The scipy CSC matrix of distinct entries ``(rows, cols) = vals``, built from its columns' order directly."""
+    from scipy import sparse
+
+    idx = np.lexsort((rows, cols))
+    indptr = np.searchsorted(cols[idx], np.arange(shape[1] + 1))
+    return sparse.csc_matrix((vals[idx], rows[idx].astype(np.int32), indptr.astype(np.int32)), shape=shape)
+
+
 def _solve(H: Any, g: np.ndarray, G: Any, lo: np.ndarray, hi: np.ndarray, A: Any, b: np.ndarray | None,
            lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:  # fmt: skip
     """Minimise ``x^T H x / 2 + g^T x`` s.t. ``lo <= G x <= hi``, ``A x = b``, ``lb <= x <= ub`` (PIQP, sparse).
@@ -703,12 +743,11 @@ def _step(
         nu = int(use.sum())
         row_of = np.cumsum(use) - 1  # the used limit rows, renumbered
         sel = use[prog.lim_rows]
-        G = sparse.csc_matrix(
-            (
-                np.concatenate((vals[sel], E[er, ec])),
-                (np.concatenate((row_of[prog.lim_rows[sel]], nu + er)), np.concatenate((prog.lim_cols[sel], ec))),
-            ),
-            shape=(nu + E.shape[0], nxp),
+        G = _csc(
+            np.concatenate((vals[sel], E[er, ec])),
+            np.concatenate((row_of[prog.lim_rows[sel]], nu + er)),
+            np.concatenate((prog.lim_cols[sel], ec)),
+            (nu + E.shape[0], nxp),
         )
         lo_all = np.concatenate((np.full(nu, -np.inf), E_lo))
         hi_all = np.concatenate((d_lim[use], E_hi))
