@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -148,6 +149,20 @@ def payload_model(robot: Robot, payload: Payload | float = 0.0) -> pin.Model:
             cache.clear()
         model = cache[key] = _payload_model(robot.model, robot.frame_id(TOOL_FRAME), key)
     return model
+
+
+def _batch_rnea(robot: Robot, payload: Payload | float) -> Any:
+    """The compiled batch RNEA (:class:`rx200_opt.rnea.BatchRNEA`) of :func:`payload_model`, cached with it."""
+    model = payload_model(robot, payload)
+    cache = robot.__dict__.setdefault("_payload_rnea", {})
+    batch = cache.get(id(model))
+    if batch is None or batch.model is not model:
+        from rx200_opt.rnea import BatchRNEA  # numba, on first use
+
+        if len(cache) >= _CACHE_SIZE:
+            cache.clear()
+        batch = cache[id(model)] = BatchRNEA(model)
+    return batch
 
 
 def _one(robot: Robot, q: npt.ArrayLike, name: str) -> np.ndarray:
@@ -459,7 +474,8 @@ def inverse_dynamics(
     """Rigid-body joint torques [N m] along a motion, with ``payload`` fixed in the gripper (RNEA).
 
     ``tau = M(q) qdd + C(q, qd) qd + g(q)`` of the arm and payload, by Pinocchio's recursive
-    Newton-Euler algorithm (``pin.rnea``); the servos' own rotor inertia, back-EMF and friction are
+    Newton-Euler algorithm (``pin.rnea``'s, compiled over every sample at once:
+    :mod:`rx200_opt.rnea`); the servos' own rotor inertia, back-EMF and friction are
     not included (:meth:`DynamicLimits.torques` adds them).
 
     Args:
@@ -480,9 +496,7 @@ def inverse_dynamics(
     QDD, _ = _batch(robot, qdd, "qdd")
     if not (Q.shape == QD.shape == QDD.shape):
         raise InputError(f"q, qd and qdd must have the same shape, got {Q.shape}, {QD.shape} and {QDD.shape}")
-    model = payload_model(robot, payload)
-    data = model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(Q, QD, QDD, strict=True)])
+    tau = _batch_rnea(robot, payload)(Q, QD, QDD)
     return tau if batch else tau[0]
 
 
@@ -630,10 +644,9 @@ class DynamicLimits:
         gravity and friction stay, back-EMF grows with speed, inertial and Coriolis torques with its
         square.
         """
-        model = self._model()
-        data = model.createData()
-        G = np.array([pin.computeGeneralizedGravity(model, data, q) for q in Q])
-        dyn = np.array([pin.rnea(model, data, q, qd, qdd) for q, qd, qdd in zip(Q, QD, QDD, strict=True)]) - G
+        rnea = _batch_rnea(self.robot, self.payload)
+        G = rnea(Q, np.zeros_like(QD), np.zeros_like(QDD))
+        dyn = rnea(Q, QD, QDD) - G
         return G + self.friction * np.sign(QD), self.damping * QD, dyn + self.armature * QDD
 
     def rider_acceleration(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:

@@ -182,3 +182,38 @@ def test_press_offset_makes_the_springs_push_the_point_straight_down():
     np.testing.assert_allclose(k * dynamics.press_offset(ROBOT, q, force, point=point), -force * dz, atol=1e-6)
     with pytest.raises(InputError):
         dynamics.press_offset(ROBOT, q, -1.0)
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.15, dynamics.Payload.box(0.038, 700.0, (0.01, 0.0, 0.02))])
+def test_batched_inverse_dynamics_is_pinocchios_rnea_sample_by_sample(payload):
+    """inverse_dynamics() (compiled, all samples at once) equals pin.rnea per sample, with payloads; one sample too."""
+    robot = Robot()
+    rng = np.random.default_rng(4)
+    Q = rng.uniform(robot.lower, robot.upper, size=(120, 5))
+    QD, QDD = rng.uniform(-4, 4, size=(120, 5)), rng.uniform(-30, 30, size=(120, 5))
+    model = dynamics.payload_model(robot, payload)
+    data = model.createData()
+    expected = np.array([pin.rnea(model, data, q, qd, qdd) for q, qd, qdd in zip(Q, QD, QDD, strict=True)])
+    got = dynamics.inverse_dynamics(robot, Q, QD, QDD, payload)
+    assert got.shape == (120, 5)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dynamics.inverse_dynamics(robot, Q[7], QD[7], QDD[7], payload), expected[7], atol=1e-12)
+    # gravity alone: Pinocchio's own generalised gravity
+    G = dynamics.inverse_dynamics(robot, Q, 0 * QD, 0 * QDD, payload)
+    np.testing.assert_allclose(G, [pin.computeGeneralizedGravity(model, data, q) for q in Q], atol=1e-12)
+
+
+def test_batch_rnea_falls_back_on_a_model_it_does_not_handle():
+    """A model with a free-floating base is not a revolute chain: BatchRNEA says so and loops over pin.rnea."""
+    from rx200_opt.rnea import BatchRNEA
+
+    model = pin.buildSampleModelHumanoidRandom()
+    batch = BatchRNEA(model)
+    assert not batch.supported
+    data = model.createData()
+    rng = np.random.default_rng(2)
+    Q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) for _ in range(4)])
+    V, A = rng.normal(size=(4, model.nv)), rng.normal(size=(4, model.nv))
+    np.testing.assert_allclose(
+        batch(Q, V, A), [pin.rnea(model, data, q, v, a) for q, v, a in zip(Q, V, A, strict=True)]
+    )

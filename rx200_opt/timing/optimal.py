@@ -74,7 +74,7 @@ __all__ = [
 ]
 
 #: Span duration of the seed spline [s]: the seed's duration over this gives the number of spans.
-SPAN_TIME = 0.06
+SPAN_TIME = 0.05
 #: Fewest and most spans.
 MIN_SPANS, MAX_SPANS = 6, 32
 #: Pairs closer than this [m] at a sample enter the programme as linearised distance constraints.

@@ -1,0 +1,168 @@
+"""Inverse dynamics of many samples in one call: the recursive Newton-Euler algorithm, compiled.
+
+The timing stage checks the servos' torques every 10 ms of every segment it tries, and validation
+checks them again (:mod:`rx200_opt.timing.torques`): tens of thousands of samples per path. Pinocchio's
+``pin.rnea`` computes one sample per call, about 1.6 us, and the Python loop around it and the
+per-call set-up cost as much again. :class:`BatchRNEA` takes the model's revolute chain, its
+inertias and gravity once, and runs the same recursion over every sample in one compiled (numba)
+call, in Pinocchio's conventions (spatial vectors linear part first, each body's quantities in its
+joint's frame, the base accelerating at minus gravity). Its torques equal ``pin.rnea``'s to
+rounding (``tests/test_dynamics.py`` checks it on random motions with payloads).
+
+No library does this: Pinocchio's Python API evaluates one configuration per call (its batched
+and code-generated variants are not in the PyPI wheel), and MuJoCo's inverse dynamics works on its
+own model of the arm, not on the URDF's model with the payload that the checks use.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from rx200_opt._jit import kernel as _jit
+
+__all__ = ["BatchRNEA"]
+
+
+@_jit
+def _rnea(Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+          axis: np.ndarray, mass: np.ndarray, com: np.ndarray, inertia: np.ndarray,
+          gravity: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Joint torques (S, nv) of the samples (S, nq): velocities and accelerations forwards, forces backwards."""
+    S, nj = Q.shape[0], parent.shape[0]
+    tau = np.zeros((S, nj - 1))
+    R = np.zeros((nj, 3, 3))  # each joint's rotation to its parent's frame
+    v = np.zeros((nj, 6))  # spatial velocity (linear, angular) in the joint's frame
+    a = np.zeros((nj, 6))
+    f = np.zeros((nj, 6))  # spatial force (force, moment) in the joint's frame
+    h = np.empty(6)  # I v
+    g = np.empty(6)  # I a
+    for s in range(S):
+        # the base accelerates at minus gravity (so every body feels its weight)
+        for i in range(3):
+            v[0, i] = 0.0
+            v[0, 3 + i] = 0.0
+            a[0, i] = -gravity[i]
+            a[0, 3 + i] = 0.0
+        for j in range(1, nj):
+            q, qd, qdd = Q[s, j - 1], QD[s, j - 1], QDD[s, j - 1]
+            sn, c1 = math.sin(q), 1.0 - math.cos(q)
+            for r in range(3):
+                for cc in range(3):
+                    R[j, r, cc] = K[j, 0, r, cc] + sn * K[j, 1, r, cc] + c1 * K[j, 2, r, cc]
+            p = jp[j]
+            par = parent[j]
+            w = axis[j]
+            # v_j = X^-1 v_parent + S qd, X = (R, p): angular R^T w_p, linear R^T (v_p + w_p x p)
+            for src, dst in ((v, v), (a, a)):
+                lx = src[par, 0] + src[par, 4] * p[2] - src[par, 5] * p[1]
+                ly = src[par, 1] + src[par, 5] * p[0] - src[par, 3] * p[2]
+                lz = src[par, 2] + src[par, 3] * p[1] - src[par, 4] * p[0]
+                for i in range(3):
+                    dst[j, i] = R[j, 0, i] * lx + R[j, 1, i] * ly + R[j, 2, i] * lz
+                    dst[j, 3 + i] = R[j, 0, i] * src[par, 3] + R[j, 1, i] * src[par, 4] + R[j, 2, i] * src[par, 5]
+            # a_j += S qdd + v_j x (S qd): the motion cross product with (0, w qd)
+            vl0, vl1, vl2, wx, wy, wz = v[j, 0], v[j, 1], v[j, 2], v[j, 3], v[j, 4], v[j, 5]
+            sx, sy, sz = w[0] * qd, w[1] * qd, w[2] * qd
+            a[j, 0] += vl1 * sz - vl2 * sy
+            a[j, 1] += vl2 * sx - vl0 * sz
+            a[j, 2] += vl0 * sy - vl1 * sx
+            a[j, 3] += wy * sz - wz * sy + w[0] * qdd
+            a[j, 4] += wz * sx - wx * sz + w[1] * qdd
+            a[j, 5] += wx * sy - wy * sx + w[2] * qdd
+            for i in range(3):
+                v[j, 3 + i] += w[i] * qd
+            # f_j = I a_j + v_j x* (I v_j), I: mass m, centre of mass c, rotational inertia Ic about c
+            m, c = mass[j], com[j]
+            for dst, src in ((h, v), (g, a)):
+                sl0 = src[j, 0] - (c[1] * src[j, 5] - c[2] * src[j, 4])
+                sl1 = src[j, 1] - (c[2] * src[j, 3] - c[0] * src[j, 5])
+                sl2 = src[j, 2] - (c[0] * src[j, 4] - c[1] * src[j, 3])
+                dst[0], dst[1], dst[2] = m * sl0, m * sl1, m * sl2
+                for i in range(3):
+                    dst[3 + i] = (
+                        inertia[j, i, 0] * src[j, 3] + inertia[j, i, 1] * src[j, 4] + inertia[j, i, 2] * src[j, 5]
+                    )
+                dst[3] += c[1] * dst[2] - c[2] * dst[1]
+                dst[4] += c[2] * dst[0] - c[0] * dst[2]
+                dst[5] += c[0] * dst[1] - c[1] * dst[0]
+            vl0, vl1, vl2, wx, wy, wz = v[j, 0], v[j, 1], v[j, 2], v[j, 3], v[j, 4], v[j, 5]
+            f[j, 0] = g[0] + wy * h[2] - wz * h[1]
+            f[j, 1] = g[1] + wz * h[0] - wx * h[2]
+            f[j, 2] = g[2] + wx * h[1] - wy * h[0]
+            f[j, 3] = g[3] + wy * h[5] - wz * h[4] + vl1 * h[2] - vl2 * h[1]
+            f[j, 4] = g[4] + wz * h[3] - wx * h[5] + vl2 * h[0] - vl0 * h[2]
+            f[j, 5] = g[5] + wx * h[4] - wy * h[3] + vl0 * h[1] - vl1 * h[0]
+        for j in range(nj - 1, 0, -1):
+            w = axis[j]
+            tau[s, j - 1] = w[0] * f[j, 3] + w[1] * f[j, 4] + w[2] * f[j, 5]
+            par = parent[j]
+            if par > 0:
+                # to the parent's frame: force R f, moment R n + p x (R f)
+                p = jp[j]
+                fx = R[j, 0, 0] * f[j, 0] + R[j, 0, 1] * f[j, 1] + R[j, 0, 2] * f[j, 2]
+                fy = R[j, 1, 0] * f[j, 0] + R[j, 1, 1] * f[j, 1] + R[j, 1, 2] * f[j, 2]
+                fz = R[j, 2, 0] * f[j, 0] + R[j, 2, 1] * f[j, 1] + R[j, 2, 2] * f[j, 2]
+                for i in range(3):
+                    f[par, 3 + i] += R[j, i, 0] * f[j, 3] + R[j, i, 1] * f[j, 4] + R[j, i, 2] * f[j, 5]
+                f[par, 0] += fx
+                f[par, 1] += fy
+                f[par, 2] += fz
+                f[par, 3] += p[1] * fz - p[2] * fy
+                f[par, 4] += p[2] * fx - p[0] * fz
+                f[par, 5] += p[0] * fy - p[1] * fx
+    return tau
+
+
+class BatchRNEA:
+    """``pin.rnea`` of one model over many samples in one compiled call (see the module docstring).
+
+    Args:
+        model: A Pinocchio model whose joints are all one-degree-of-freedom revolute ones (any axis),
+            as the arm's (with or without a payload, :func:`~rx200_opt.dynamics.payload_model`).
+
+    Attributes:
+        supported: False for any other model: :meth:`__call__` then loops over ``pin.rnea``.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        nj = model.njoints
+        self.supported = model.nq == model.nv == nj - 1
+        self._parent = np.array(model.parents, dtype=np.int64)
+        self._jp = np.array([model.jointPlacements[j].translation for j in range(nj)], dtype=np.float64)
+        self._K = np.zeros((nj, 3, 3, 3))
+        self._axis = np.zeros((nj, 3))
+        data = model.createData()
+        for j in range(1, nj if self.supported else 1):
+            q = np.zeros(model.nq)
+            q[model.joints[j].idx_q] = 1.0
+            pin.forwardKinematics(model, data, q)
+            local = model.jointPlacements[j].inverse() * data.liMi[j]
+            w = pin.log3(local.rotation)
+            if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
+                self.supported = False  # not a revolute joint: a pure rotation of 1 rad about its axis
+                break
+            w = w / np.linalg.norm(w)
+            R = model.jointPlacements[j].rotation
+            W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+            self._K[j] = (R, R @ W, R @ W @ W)  # R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
+            self._axis[j] = w
+        self._mass = np.array([model.inertias[j].mass for j in range(nj)], dtype=np.float64)
+        self._com = np.array([model.inertias[j].lever for j in range(nj)], dtype=np.float64).reshape(nj, 3)
+        self._inertia = np.array([model.inertias[j].inertia for j in range(nj)], dtype=np.float64).reshape(nj, 3, 3)
+        self._gravity = np.array(model.gravity.linear, dtype=np.float64)
+        self._data = data
+
+    def __call__(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
+        """Joint torques (S, nv) [N m] at the samples ``Q``, ``QD``, ``QDD`` (S, nq) [rad, rad/s, rad/s^2]."""
+        if not self.supported:
+            m, d = self.model, self._data
+            return np.array([pin.rnea(m, d, a, b, c) for a, b, c in zip(Q, QD, QDD, strict=True)]).reshape(-1, m.nv)
+        return _rnea(
+            np.ascontiguousarray(Q, dtype=np.float64), np.ascontiguousarray(QD, dtype=np.float64),
+            np.ascontiguousarray(QDD, dtype=np.float64), self._parent, self._K, self._jp, self._axis, self._mass,
+            self._com, self._inertia, self._gravity,
+        )  # fmt: skip
