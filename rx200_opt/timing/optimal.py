@@ -100,8 +100,8 @@ LINE_SEARCH = True
 REJECT_SHRINK = 0.5
 #: Iterations at most.
 MAX_ITERATIONS = 6
-#: Stop when an iteration shortens the duration by less than this fraction.
-TOLERANCE = 2e-3
+#: Stop when an iteration changes the duration by less than this fraction.
+TOLERANCE = 5e-3
 #: Weight of the smoothness term, relative to the seed's duration.
 SMOOTHNESS = 0.002
 #: Weight of the proximal term [s / rad^2].
@@ -876,9 +876,10 @@ def optimise(
             keep_cuts = []
             if free:
                 frees.append((T_new, P.copy(), h))
-            # converged when the step shortened the duration by less than the tolerance; a free
-            # step that lengthened it (the programme traded duration for clearance) goes on
-            if free and 0.0 <= T - T_new < TOLERANCE * T:
+            # converged when the step changed the duration by less than the tolerance (either way:
+            # a programme whose optimum is the iterate returns it, up to its solver's tolerance); a
+            # free step that lengthened it more (it traded duration for clearance) goes on
+            if free and abs(T - T_new) < TOLERANCE * T:
                 break
             trust = min(TRUST_REGION, 1.5 * trust)
         else:
