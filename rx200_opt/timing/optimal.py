@@ -74,7 +74,7 @@ __all__ = [
 ]
 
 #: Span duration of the seed spline [s]: the seed's duration over this gives the number of spans.
-SPAN_TIME = 0.05
+SPAN_TIME = 0.06
 #: Fewest and most spans.
 MIN_SPANS, MAX_SPANS = 6, 32
 #: Pairs closer than this [m] at a sample enter the programme as linearised distance constraints.
@@ -114,6 +114,10 @@ QP_TOLERANCE = 1e-7
 QP_GAP = False
 #: Free iterates tried, fastest first, until one passes validation.
 VALIDATION_TRIES = 3
+#: Iterations more from the fastest free iterate when validation finds it colliding between the
+#: samples, with samples this fraction of SAMPLE_STEP apart (finer than the validation's) and
+#: this trust region [rad].
+REPAIR_ITERATIONS, REPAIR_STEP, REPAIR_TRUST_REGION = 2, 1.0 / 3.0, 0.0625
 #: Weight of the collision slack [s / m].
 SLACK_WEIGHT = 1e3
 
@@ -123,11 +127,14 @@ class OptimiserError(TrajectoryError):
 
     Attributes:
         stats: The optimiser's statistics up to the failure (iterations, programmes solved).
+        kind: The kind of the validation violation an iterate failed on ("collision", "torque", ...),
+            or None.
     """
 
-    def __init__(self, message: str, stats: dict[str, Any] | None = None) -> None:
+    def __init__(self, message: str, stats: dict[str, Any] | None = None, kind: str | None = None) -> None:
         super().__init__(message)
         self.stats = dict(stats or {})
+        self.kind = kind
 
 
 @dataclass
@@ -591,8 +598,9 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     checker (which collide). At most :data:`ROWS_PER_SPAN` of them per span, colliding ones first,
     get the distances of their pairs within the activation distance in one
     :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call (coal computes only the pairs
-    the bounds do not clear), which keeps the closest sample of each pair and span. The rows are
-    built for every result at once.
+    the bounds do not clear), which keeps the closest sample of each pair and span; a sample with
+    none that close (the bounds are conservative) gives its place to the span's next near sample,
+    in a further call. The rows are built for every result at once, one per pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -603,23 +611,39 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
-    # distances at most ROWS_PER_SPAN near samples per span, colliding ones first
+    # distances at most ROWS_PER_SPAN near samples per span, colliding ones first, in sample order
     order = np.lexsort((~colliding, spans[near]))
     near, colliding = near[order], colliding[order]
-    first = np.concatenate(([True], spans[near][1:] != spans[near][:-1]))
-    rank = np.arange(len(near)) - np.maximum.accumulate(np.where(first, np.arange(len(near)), 0))
-    pick = rank < ROWS_PER_SPAN
-    near, colliding = near[pick], colliding[pick]
-    d, G, idx, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
-    m = near.size
-    closest = np.full(m, math.inf)
+    span_of = spans[near]
+    tried = np.zeros(near.size, dtype=bool)
+    todo = _first_per_span(span_of, np.ones(near.size, dtype=bool), np.full(it.N, ROWS_PER_SPAN))
+    parts = []
+    while todo.any():
+        ask = np.flatnonzero(todo)
+        d, G, idx, smp = checker.clearances_at(Q[near[ask]], activation, groups=span_of[ask])
+        parts.append((d, G, idx, ask[smp]))
+        tried[ask] = True
+        # a sample the bounds could not clear that has no pair within the activation distance
+        # gives its place to the span's next near sample
+        empty = np.ones(ask.size, dtype=bool)
+        empty[smp] = False
+        if not empty.any():
+            break
+        todo = _first_per_span(span_of, ~tried, np.bincount(span_of[ask[empty]], minlength=it.N))
+    d = np.concatenate([p[0] for p in parts])
+    G = np.vstack([p[1] for p in parts])
+    idx = np.concatenate([p[2] for p in parts])
+    smp = np.concatenate([p[3] for p in parts])  # into near
+    m = int(tried.sum())
+    closest = np.full(near.size, math.inf)
     np.minimum.at(closest, smp, d)
     # the smallest clearance at the samples: a colliding sample counts below the margin
     has = np.isfinite(closest)
     worst = min(
-        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding], initial=math.inf)),
+        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding & tried],
+                     initial=math.inf)),
         float(np.min(np.maximum(closest, margin)[~colliding & has], initial=math.inf)),
-    )
+    )  # fmt: skip
     if d.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, m)
     # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
@@ -639,10 +663,26 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     cols = (ctrl[k_idx, r_idx] - 3)[:, None] * n + np.arange(n)[None, :]
     A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
     live = np.abs(A).sum(axis=1) > 1e-9
-    # one row per pair and span (its closest sample), by span and pair; none on fixed points only
-    order = np.argsort(sp * (int(idx.max()) + 1) + idx, kind="stable")
-    pick = order[live[order]]
+    # one row per pair and span: its closest sample (not on fixed points only), by span and pair
+    key = sp * (int(idx.max()) + 1) + idx
+    order = np.lexsort((d, key))
+    order = order[live[order]]
+    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
+    pick = order[first]
     return _Collisions(A[pick], b[pick], worst, m)
+
+
+def _first_per_span(span_of: np.ndarray, allowed: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """The first ``count[span]`` allowed entries of each span (``span_of`` sorted), as a mask."""
+    k = np.flatnonzero(allowed)
+    if k.size == 0:
+        return np.zeros(span_of.size, dtype=bool)
+    s = span_of[k]
+    start = np.concatenate(([True], s[1:] != s[:-1]))
+    rank = np.arange(k.size) - np.maximum.accumulate(np.where(start, np.arange(k.size), 0))
+    out = np.zeros(span_of.size, dtype=bool)
+    out[k[rank < count[s]]] = True
+    return out
 
 
 def _activation(margin: float) -> float:
@@ -824,72 +864,89 @@ def optimise(
     validation = _Validations(frees, seed, limits, checker, lower, upper, stats)
     cuts: list[tuple[np.ndarray, np.ndarray]] = []  # rows linearised at rejected iterates
     keep_cuts: list[tuple[np.ndarray, np.ndarray]] = []
-    for _ in range(MAX_ITERATIONS):
-        stats["iterations"] += 1
-        it = SplineIterate(P, h, robot)
-        x = _step(prog, it, col, cuts, constraints, limits, lower, upper, trust, stats)
-        if x is None:
-            stats["qp_failures"] += 1
-            trust *= 0.5
-            if trust < MIN_TRUST_REGION:
-                break
-            continue
-        P_new = P.copy()
-        P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
-        h_qp = float(x[prog.F * n])
-        # the new shape at the shortest span its control points allow: the programme's own h is
-        # longer where its tangents of h^2 and h^3 lie below them (the inner approximation)
-        h_new = _exact_time_scale(P_new, 0.0, limits)
-        fastest = free and N * h <= min(f[0] for f in frees)
-        if fastest and 0.0 <= h - h_new < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9):
-            # the programme's best step from this free iterate, the fastest so far, shortens the
-            # duration by less than the tolerance (rescaled): converged if the iterate
-            # passes validation (the end would validate it first); else the iterations go on
-            if validation.attempt(len(frees) - 1) is not None:
-                stats["converged"] = "predicted"
-                break
-        col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, margin, step)
-        free_new = col_new.min_clearance >= margin and all(
-            con.holds(SplineIterate(P_new, h_new, robot)) for con in constraints
-        )
-        T, T_new = N * h, N * h_new
-        stats.setdefault("trace", []).append((round(T_new, 4), free_new, round(trust, 3)))
-        if free and not free_new and LINE_SEARCH:
-            # the step collides: half of it (within the same linearised limits), checked, instead
-            if col_new.rows.shape[0]:
-                cuts.append((col_new.rows, col_new.rhs))
-            P_half = 0.5 * (P + P_new)
-            h_half = _exact_time_scale(P_half, 0.0, limits)
-            col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, margin, step)
-            free_half = col_half.min_clearance >= margin and all(
-                con.holds(SplineIterate(P_half, h_half, robot)) for con in constraints
+
+    def iterate(budget: int) -> None:
+        nonlocal P, h, col, free, cuts, keep_cuts, trust
+        for _ in range(budget):
+            stats["iterations"] += 1
+            it = SplineIterate(P, h, robot)
+            x = _step(prog, it, col, cuts, constraints, limits, lower, upper, trust, stats)
+            if x is None:
+                stats["qp_failures"] += 1
+                trust *= 0.5
+                if trust < MIN_TRUST_REGION:
+                    return
+                continue
+            P_new = P.copy()
+            P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
+            h_qp = float(x[prog.F * n])
+            # the new shape at the shortest span its control points allow: the programme's own h is
+            # longer where its tangents of h^2 and h^3 lie below them (the inner approximation)
+            h_new = _exact_time_scale(P_new, 0.0, limits)
+            fastest = free and N * h <= min(f[0] for f in frees)
+            if fastest and 0.0 <= h - h_new < TOLERANCE * h and h_new <= h_qp * (1.0 + 1e-9):
+                # the programme's best step from this free iterate, the fastest so far, shortens the
+                # duration by less than the tolerance (rescaled): converged if the iterate
+                # passes validation (the end would validate it first); else the iterations go on
+                if validation.attempt(len(frees) - 1) is not None:
+                    stats["converged"] = "predicted"
+                    break
+            col_new = _collision_rows(SplineIterate(P_new, h_new, robot), checker, margin, step)
+            free_new = col_new.min_clearance >= margin and all(
+                con.holds(SplineIterate(P_new, h_new, robot)) for con in constraints
             )
-            stats["trace"].append((round(N * h_half, 4), free_half, round(0.5 * trust, 3)))
-            if free_half and N * h_half < T:
-                P_new, h_new, col_new, free_new, T_new = P_half, h_half, col_half, True, N * h_half
-                trust /= 1.5  # unchanged after the growth below
-                keep_cuts = cuts
-        if free_new or not free:
-            # accepted: a free iterate, or any while none has been free yet
-            P, h, col, free = P_new, h_new, col_new, free_new
-            cuts = keep_cuts
-            keep_cuts = []
-            if free:
-                frees.append((T_new, P.copy(), h))
-            # converged when the step changed the duration by less than the tolerance (either way:
-            # a programme whose optimum is the iterate returns it, up to its solver's tolerance); a
-            # free step that lengthened it more (it traded duration for clearance) goes on
-            if free and abs(T - T_new) < TOLERANCE * T:
-                break
-            trust = min(TRUST_REGION, 1.5 * trust)
-        else:
-            # rejected: it collides where the linearisation at this iterate did not see; its own
-            # linearisation joins the programme as cuts and the step shrinks
-            if col_new.rows.shape[0] and not LINE_SEARCH:
-                cuts.append((col_new.rows, col_new.rhs))
-            trust *= REJECT_SHRINK
-            if trust < MIN_TRUST_REGION:
-                break
+            T, T_new = N * h, N * h_new
+            stats.setdefault("trace", []).append((round(T_new, 4), free_new, round(trust, 3)))
+            if free and not free_new and LINE_SEARCH:
+                # the step collides: half of it (within the same linearised limits), checked, instead
+                if col_new.rows.shape[0]:
+                    cuts.append((col_new.rows, col_new.rhs))
+                P_half = 0.5 * (P + P_new)
+                h_half = _exact_time_scale(P_half, 0.0, limits)
+                col_half = _collision_rows(SplineIterate(P_half, h_half, robot), checker, margin, step)
+                free_half = col_half.min_clearance >= margin and all(
+                    con.holds(SplineIterate(P_half, h_half, robot)) for con in constraints
+                )
+                stats["trace"].append((round(N * h_half, 4), free_half, round(0.5 * trust, 3)))
+                if free_half and N * h_half < T:
+                    P_new, h_new, col_new, free_new, T_new = P_half, h_half, col_half, True, N * h_half
+                    trust /= 1.5  # unchanged after the growth below
+                    keep_cuts = cuts
+            if free_new or not free:
+                # accepted: a free iterate, or any while none has been free yet
+                P, h, col, free = P_new, h_new, col_new, free_new
+                cuts = keep_cuts
+                keep_cuts = []
+                if free:
+                    frees.append((T_new, P.copy(), h))
+                # converged when the step changed the duration by less than the tolerance (either way:
+                # a programme whose optimum is the iterate returns it, up to its solver's tolerance); a
+                # free step that lengthened it more (it traded duration for clearance) goes on
+                if free and abs(T - T_new) < TOLERANCE * T:
+                    break
+                trust = min(TRUST_REGION, 1.5 * trust)
+            else:
+                # rejected: it collides where the linearisation at this iterate did not see; its own
+                # linearisation joins the programme as cuts and the step shrinks
+                if col_new.rows.shape[0] and not LINE_SEARCH:
+                    cuts.append((col_new.rows, col_new.rhs))
+                trust *= REJECT_SHRINK
+                if trust < MIN_TRUST_REGION:
+                    break
+
+    iterate(MAX_ITERATIONS)
+    if frees and REPAIR_ITERATIONS:
+        # the fastest free iterate collides between the samples (validation found it): the
+        # iterations go on from it with samples finer than the validation's, a few more times
+        best = min(range(len(frees)), key=lambda i: frees[i][0])
+        if validation.attempt(best) is None and validation.failed_on_collision(best):
+            stats["repaired"] = True
+            _, P, h = frees[best]
+            P, step = P.copy(), SAMPLE_STEP * REPAIR_STEP
+            col = _collision_rows(SplineIterate(P, h, robot), checker, margin, step)
+            free = col.min_clearance >= margin and all(con.holds(SplineIterate(P, h, robot)) for con in constraints)
+            cuts, keep_cuts, trust = [], [], REPAIR_TRUST_REGION
+            iterate(REPAIR_ITERATIONS)
     if not frees:
         raise OptimiserError(f"no collision-free iterate in {stats['iterations']} iterations", stats)
     # the fastest free iterate; where it fails validation (a collision between the samples), the
@@ -936,6 +993,11 @@ class _Validations:
         out = self.done[i]
         return out if isinstance(out, Trajectory) else None
 
+    def failed_on_collision(self, i: int) -> bool:
+        """Whether free iterate ``i`` failed validation on a collision (between the optimiser's samples)."""
+        out = self.done.get(i)
+        return isinstance(out, OptimiserError) and out.kind == "collision"
+
     def first_error(self, tried: list[int]) -> OptimiserError:
         """The first validation error among the iterates tried (in order)."""
         return next(e for i in tried if isinstance(e := self.done[i], OptimiserError))
@@ -965,7 +1027,8 @@ def _validated(P: np.ndarray, h: float, seed: Trajectory, limits: Limits, checke
         traj = _to_trajectory(P, h, seed, stats)
         report = validate(traj, checker, _bounded(limits, lower, upper), certify=True)
     if not report.ok:
-        raise OptimiserError(f"the iterate fails validation: {report.violations[0]}", stats)
+        v = report.violations[0]
+        raise OptimiserError(f"the iterate fails validation: {v}", stats, v.kind)
     return traj
 
 
