@@ -818,7 +818,9 @@ def optimise(
         seed: The seed: the planner's path timed rest to rest (it starts and ends at rest at the
             path's ends); its waypoints are the path's.
         limits: The kinematic limits.
-        checker: The collision checker, with :meth:`~rx200_opt.collision.CollisionChecker.clearances`.
+        checker: The collision checker, with the distance queries
+            :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` and
+            :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`.
         lower: Lower joint limits (n,) [rad].
         upper: Upper joint limits (n,) [rad].
         constraints: Task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`, any
@@ -832,8 +834,8 @@ def optimise(
     Raises:
         OptimiserError: No valid trajectory was found (the reason in the message).
     """
-    if checker is not None and not hasattr(checker, "clearances"):
-        raise OptimiserError("the checker has no distance queries (clearances)")
+    if checker is not None and not all(hasattr(checker, a) for a in ("clearances_at", "may_be_within")):
+        raise OptimiserError("the checker has no distance queries (clearances_at, may_be_within)")
     if robot is None:
         robot = checker.robot if checker is not None else Robot()
     W = seed.waypoints
