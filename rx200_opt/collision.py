@@ -806,7 +806,11 @@ class CollisionChecker:
 
     @_per_thread
     def clearances_at(
-        self, Q: npt.ArrayLike, within: float, pairs: npt.ArrayLike | None = None, groups: npt.ArrayLike | None = None
+        self,
+        Q: npt.ArrayLike,
+        within: float,
+        pairs: npt.ArrayLike | None = None,
+        groups: npt.ArrayLike | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`clearances` at every row of ``Q`` (S, 5) [rad] in one call, the rows' results concatenated.
 

@@ -598,9 +598,11 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     checker (which collide). At most :data:`ROWS_PER_SPAN` of them per span, colliding ones first,
     get the distances of their pairs within the activation distance in one
     :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call (coal computes only the pairs
-    the bounds do not clear), which keeps the closest sample of each pair and span; a sample with
-    none that close (the bounds are conservative) gives its place to the span's next near sample,
-    in a further call. The rows are built for every result at once, one per pair and span.
+    the bounds do not clear), which keeps the closest sample of each pair and span. A span whose
+    picked samples are not :data:`ROWS_PER_SPAN` closest ones of some pair (a sample the bounds
+    could not clear may have no pair that close, or one sample may be the closest for every pair)
+    gets the distances at all its other near samples in one more call. The rows are built for every
+    result at once, one per pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -618,22 +620,27 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     tried = np.zeros(near.size, dtype=bool)
     todo = _first_per_span(span_of, np.ones(near.size, dtype=bool), np.full(it.N, ROWS_PER_SPAN))
     parts = []
-    while todo.any():
+    while True:
         ask = np.flatnonzero(todo)
         d, G, idx, smp = checker.clearances_at(Q[near[ask]], activation, groups=span_of[ask])
         parts.append((d, G, idx, ask[smp]))
         tried[ask] = True
-        # a sample the bounds could not clear that has no pair within the activation distance
-        # gives its place to the span's next near sample
-        empty = np.ones(ask.size, dtype=bool)
-        empty[smp] = False
-        if not empty.any():
+        d = np.concatenate([p[0] for p in parts])
+        smp = np.concatenate([p[3] for p in parts])  # into near
+        idx = np.concatenate([p[2] for p in parts])
+        # a span whose picked samples are not ROWS_PER_SPAN closest ones of some pair (a sample the
+        # bounds could not clear may have no pair within the activation distance, or its pairs may
+        # be closest at one sample) asks all its other near samples too
+        keep = _closest_per_key(span_of[smp] * (int(idx.max(initial=0)) + 1) + idx, d)
+        holds = np.zeros(near.size, dtype=bool)
+        holds[smp[keep]] = True
+        if len(parts) == 2:
             break
-        todo = _first_per_span(span_of, ~tried, np.bincount(span_of[ask[empty]], minlength=it.N))
-    d = np.concatenate([p[0] for p in parts])
+        short = np.bincount(span_of[holds], minlength=it.N) < ROWS_PER_SPAN
+        todo = ~tried & short[span_of]  # every other near sample of such a span, in one more call
+        if not todo.any():
+            break
     G = np.vstack([p[1] for p in parts])
-    idx = np.concatenate([p[2] for p in parts])
-    smp = np.concatenate([p[3] for p in parts])  # into near
     m = int(tried.sum())
     closest = np.full(near.size, math.inf)
     np.minimum.at(closest, smp, d)
@@ -664,12 +671,16 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
     live = np.abs(A).sum(axis=1) > 1e-9
     # one row per pair and span: its closest sample (not on fixed points only), by span and pair
-    key = sp * (int(idx.max()) + 1) + idx
-    order = np.lexsort((d, key))
-    order = order[live[order]]
-    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
-    pick = order[first]
+    order = np.flatnonzero(live)
+    pick = order[_closest_per_key((sp * (int(idx.max()) + 1) + idx)[order], d[order])]
     return _Collisions(A[pick], b[pick], worst, m)
+
+
+def _closest_per_key(key: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The index of the smallest ``d`` of each ``key`` (the first on a tie), ordered by key."""
+    order = np.lexsort((d, key))
+    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
+    return order[first]
 
 
 def _first_per_span(span_of: np.ndarray, allowed: np.ndarray, count: np.ndarray) -> np.ndarray:
