@@ -153,3 +153,36 @@ def test_straight_tool_line_keeps_the_tool_on_the_line(robot, limits):
     assert validate(traj, checker, limits).ok
     if "fallback" not in traj.stats:
         assert line.deviation(robot, traj) <= 0.0005
+
+
+def test_a_collision_validation_finds_makes_the_optimiser_go_on_from_that_iterate(robot, limits, between, monkeypatch):
+    """Validation rejecting the fastest free iterate for a collision: two more iterations from it, then a valid result.
+
+    The first validation is made to report a collision between the samples (as it does where the
+    optimiser's samples miss a graze); the optimiser then iterates on from that iterate with finer
+    samples and still returns a trajectory that validate(certify=True) accepts. (No stop on the
+    programme's prediction here, so that the first validation is the end's, of the fastest iterate.)
+    """
+    from rx200_opt.timing import optimal
+
+    checker, path = between
+    monkeypatch.setattr(optimal, "TOLERANCE", 0.0)
+    calls = []
+    real = optimal._validated
+
+    def first_fails(P, h, *args):
+        calls.append(h)
+        if len(calls) == 1:
+            raise optimal.OptimiserError("the iterate fails validation: collision (made up)", {}, "collision")
+        return real(P, h, *args)
+
+    plain = time_path(path, limits, "optimal", checker)
+    monkeypatch.setattr(optimal, "_validated", first_fails)
+    traj = time_path(path, limits, "optimal", checker)
+    assert traj.method == "optimal" and traj.stats.get("repaired") is True
+    assert plain.stats["iterations"] < traj.stats["iterations"] <= plain.stats["iterations"] + optimal.REPAIR_ITERATIONS
+    assert validate(traj, checker, limits, certify=True).ok
+    monkeypatch.setattr(optimal, "REPAIR_ITERATIONS", 0)
+    calls.clear()
+    without = time_path(path, limits, "optimal", checker)
+    assert "repaired" not in without.stats and without.stats["iterations"] == plain.stats["iterations"]
