@@ -585,6 +585,16 @@ def sensitivity(robot: Robot, swap: list[PathResult]) -> list[str]:
     return lines
 
 
+def _options(args: argparse.Namespace) -> str:
+    """The command line's options that differ from the defaults, as they would be typed."""
+    defaults = {"repeats": 10, "per_scene": 4, "seed": 0}
+    out = [f" --{k.replace('_', '-')} {getattr(args, k)}" for k, v in defaults.items() if getattr(args, k) != v]
+    if args.out != RESULTS / "timing.md":
+        root = RESULTS.parent.parent
+        out.append(f" --out {args.out.relative_to(root) if args.out.is_relative_to(root) else args.out}")
+    return "".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=10, help="compute-time runs per path and method (>= 10)")
@@ -662,7 +672,8 @@ def main(argv: list[str] | None = None) -> int:
         f"3.14 rad/s; shoulder 1 rad/s as published); acceleration = velocity / {ACCELERATION_TIME} s and jerk = "
         f"acceleration / {JERK_TIME} s are **estimates** (the SDK's default accel_time, a ramp a sixth of it): see the "
         "sensitivity table. Torques (no payload) are checked by `validate()` as the defaults do.",
-        "Produced by `python benchmarks/timing.py`; every number below comes from this one run. Every path is listed; "
+        f"Produced by `python benchmarks/timing.py{_options(args)}` (planner problems, swap-mission and task "
+        f"plans from seed {args.seed}); every number below comes from this one run. Every path is listed; "
         "totals and worst cases include all of them. Each trajectory is re-checked by the benchmark's own check "
         f"(positions every {CHECK_PERIOD * 1e3:g} ms, collisions where no joint moves more than {CHECK_STEP} rad "
         "between samples with a checker built here, velocities and accelerations by finite differences), not by "
