@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from rx200_opt._jit import kernel as _jit
+from rx200_opt.chain import revolute_chain
 
 __all__ = ["BatchRNEA"]
 
@@ -130,31 +131,14 @@ class BatchRNEA:
     def __init__(self, model: pin.Model) -> None:
         self.model = model
         nj = model.njoints
-        self.supported = model.nq == model.nv == nj - 1
-        self._parent = np.array(model.parents, dtype=np.int64)
-        self._jp = np.array([model.jointPlacements[j].translation for j in range(nj)], dtype=np.float64)
-        self._K = np.zeros((nj, 3, 3, 3))
-        self._axis = np.zeros((nj, 3))
-        data = model.createData()
-        for j in range(1, nj if self.supported else 1):
-            q = np.zeros(model.nq)
-            q[model.joints[j].idx_q] = 1.0
-            pin.forwardKinematics(model, data, q)
-            local = model.jointPlacements[j].inverse() * data.liMi[j]
-            w = pin.log3(local.rotation)
-            if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
-                self.supported = False  # not a revolute joint: a pure rotation of 1 rad about its axis
-                break
-            w = w / np.linalg.norm(w)
-            R = model.jointPlacements[j].rotation
-            W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-            self._K[j] = (R, R @ W, R @ W @ W)  # R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
-            self._axis[j] = w
+        chain = revolute_chain(model)
+        self.supported = chain.supported
+        self._parent, self._jp, self._K, self._axis = chain.parent, chain.placement, chain.K, chain.axis
         self._mass = np.array([model.inertias[j].mass for j in range(nj)], dtype=np.float64)
         self._com = np.array([model.inertias[j].lever for j in range(nj)], dtype=np.float64).reshape(nj, 3)
         self._inertia = np.array([model.inertias[j].inertia for j in range(nj)], dtype=np.float64).reshape(nj, 3, 3)
         self._gravity = np.array(model.gravity.linear, dtype=np.float64)
-        self._data = data
+        self._data = model.createData()  # for the loop over pin.rnea of a model the kernel does not handle
 
     def __call__(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
         """Joint torques (S, nv) [N m] at the samples ``Q``, ``QD``, ``QDD`` (S, nq) [rad, rad/s, rad/s^2]."""

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from rx200_opt._jit import kernel as _jit
+from rx200_opt.chain import revolute_chain
 
 __all__ = ["CUSHION", "PairBounds"]
 
@@ -234,28 +235,9 @@ class PairBounds:
     """
 
     def __init__(self, model: pin.Model, geometry: pin.GeometryModel, pairs: np.ndarray) -> None:
-        nj = model.njoints
-        self.supported = model.nq == model.nv == nj - 1
-        self._parent = np.array(model.parents, dtype=np.int64)
-        self._jp = np.array([model.jointPlacements[j].translation for j in range(nj)], dtype=np.float64)
-        # each joint's placement rotation R times Rodrigues' terms of its axis w (W = [w]x):
-        # R Rot(w, q) = R + sin q R W + (1 - cos q) R W^2
-        self._K = np.zeros((nj, 3, 3, 3))
-        data = model.createData()
-        for j in range(1, nj if self.supported else 1):
-            q = np.zeros(model.nq)
-            q[model.joints[j].idx_q] = 1.0
-            pin.forwardKinematics(model, data, q)
-            local = model.jointPlacements[j].inverse() * data.liMi[j]
-            w = pin.log3(local.rotation)
-            # a revolute joint: a pure rotation of 1 rad about its axis
-            if np.linalg.norm(local.translation) > 1e-12 or abs(np.linalg.norm(w) - 1.0) > 1e-9:
-                self.supported = False
-                break
-            w = w / np.linalg.norm(w)
-            R = model.jointPlacements[j].rotation
-            W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-            self._K[j] = (R, R @ W, R @ W @ W)
+        chain = revolute_chain(model)
+        self.supported = chain.supported
+        self._parent, self._jp, self._K = chain.parent, chain.placement, chain.K
         objects = geometry.geometryObjects
         G = len(objects)
         self._gjoint = np.array([o.parentJoint for o in objects], dtype=np.int64)
