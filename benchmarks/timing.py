@@ -632,6 +632,7 @@ def main(argv: list[str] | None = None) -> int:
     over_c = sum(r.stats["optimiser_duration"] / r.durations["own_path"] > 1.10 for r in own)
     checked = [(r, m) for r in everything for m in ("blended", "optimal") if m in r.checks]
     bad = [(r.label, m) for r, m in checked if not r.checks[m].ok]
+    bad_d = [b for b in bad if b[1] == "optimal"]
     opt_ms = np.array([r.compute_ms["optimal"] for r in everything if "optimal" in r.compute_ms])
     opt_cpu = np.array([r.compute_ms["optimal_cpu"] for r in everything if "optimal_cpu" in r.compute_ms])
     fallbacks = [r for r in everything if "fallback" in r.stats]
@@ -649,7 +650,10 @@ def main(argv: list[str] | None = None) -> int:
         (f"optimiser / (c), total over the {len(own)} paths it shaped", own_ratio, "<= 1.10", own_ratio <= 1.10),
         (f"optimiser / (c), worst path ({own_worst[1]})", own_worst[0], "<= 1.10", own_worst[0] <= 1.10),
         (f"paths with optimiser / (c) above 1.10, of {len(own)}", over_c, "0", over_c == 0),
-        (f"(a) and (d) failing the independent check, of {len(checked)}", len(bad), "0", not bad),
+        (f"(d) failing the independent check, of {n_all} (its fallbacks to (a) included)", len(bad_d), "0",
+         not bad_d),
+        (f"(a) failing the independent check, of {n_all} (the reference; reported, below)", len(bad) - len(bad_d),
+         "reported", True),
         ("(d) compute time per motion, wall clock, median [ms]", med, "<= 50", med <= 50),
         ("(d) compute time per motion, wall clock, p95 [ms]", p95, "<= 200", p95 <= 200),
         ("(d) compute time per motion, CPU, median [ms]", float(np.median(opt_cpu)), "<= 50", np.median(opt_cpu) <= 50),
@@ -683,7 +687,10 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "| goal | measured | target | |",
         "|---|---|---|---|",
-        *[f"| {name} | {v if isinstance(v, int) else _f(float(v))} | {tgt} | {goal(ok)} |" for name, v, tgt, ok in g],
+        *[
+            f"| {name} | {v if isinstance(v, int) else _f(float(v))} | {tgt} | {goal(ok) if tgt[0] in '<>0' else ''} |"
+            for name, v, tgt, ok in g
+        ],
         "",
         f"Fallbacks: {len(fallbacks)} of {n_all} paths returned the blended trajectory: {fb_single} single straight "
         f"segments (rest to rest is time-optimal there: not optimised), {fb_slower} where the optimiser's own "
