@@ -31,7 +31,9 @@ collision-free when every sample along it clears the margin; the fastest such it
 in time so that the spline meets the limits exactly (its velocity's true maximum per span, not the
 hull's bound; the programme's solver tolerance aside), converted exactly to a
 :class:`~rx200_opt.timing.trajectory.Trajectory` (piecewise constant jerk) and validated with
-``certify=True`` (the motion between the validator's samples proven free too). Whatever fails
+``certify=True`` (the motion between the validator's samples proven free too). Where validation
+finds it colliding between the optimiser's samples, the iterations go on from it with finer
+samples (:data:`REPAIR_ITERATIONS`), and the fastest free iterates are tried in turn. Whatever fails
 raises :class:`OptimiserError`; the caller (:func:`~rx200_opt.timing.methods.time_path`) then
 falls back to the blended timing and says so in the trajectory's ``stats``.
 
