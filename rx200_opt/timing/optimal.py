@@ -619,30 +619,26 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     order = np.lexsort((~colliding, spans[near]))
     near, colliding = near[order], colliding[order]
     span_of = spans[near]
-    tried = np.zeros(near.size, dtype=bool)
-    todo = _first_per_span(span_of, np.ones(near.size, dtype=bool), np.full(it.N, ROWS_PER_SPAN))
-    parts = []
-    while True:
-        ask = np.flatnonzero(todo)
-        d, G, idx, smp = checker.clearances_at(Q[near[ask]], activation, groups=span_of[ask])
-        parts.append((d, G, idx, ask[smp]))
-        tried[ask] = True
-        d = np.concatenate([p[0] for p in parts])
-        smp = np.concatenate([p[3] for p in parts])  # into near
-        idx = np.concatenate([p[2] for p in parts])
-        # a span whose picked samples are not ROWS_PER_SPAN closest ones of some pair (a sample the
-        # bounds could not clear may have no pair within the activation distance, or its pairs may
-        # be closest at one sample) asks all its other near samples too
-        keep = _closest_per_key(span_of[smp] * (int(idx.max(initial=0)) + 1) + idx, d)
-        holds = np.zeros(near.size, dtype=bool)
-        holds[smp[keep]] = True
-        if len(parts) == 2:
-            break
-        short = np.bincount(span_of[holds], minlength=it.N) < ROWS_PER_SPAN
-        todo = ~tried & short[span_of]  # every other near sample of such a span, in one more call
-        if not todo.any():
-            break
-    G = np.vstack([p[1] for p in parts])
+
+    def distances(ask: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(d, G, idx, sample)`` at the near samples ``ask`` (a mask), each pair's closest per span."""
+        k = np.flatnonzero(ask)
+        d, G, idx, smp = checker.clearances_at(Q[near[k]], activation, groups=span_of[k])
+        return d, G, idx, k[smp]
+
+    start = np.concatenate(([True], span_of[1:] != span_of[:-1]))
+    rank = np.arange(near.size) - np.maximum.accumulate(np.where(start, np.arange(near.size), 0))
+    tried = rank < ROWS_PER_SPAN
+    d, G, idx, smp = distances(tried)
+    # a span whose picked samples are not ROWS_PER_SPAN closest ones of some pair (a sample the
+    # bounds could not clear may have no pair within the activation distance, or one sample may be
+    # the closest for every pair) gets the distances at all its other near samples, in one more call
+    holds = np.zeros(near.size, dtype=bool)
+    holds[smp[_closest_per_key(span_of[smp] * (int(idx.max(initial=0)) + 1) + idx, d)]] = True
+    rest = ~tried & (np.bincount(span_of[holds], minlength=it.N) < ROWS_PER_SPAN)[span_of]
+    if rest.any():
+        d, G, idx, smp = (np.concatenate(p) for p in zip((d, G, idx, smp), distances(rest), strict=True))
+        tried |= rest
     m = int(tried.sum())
     closest = np.full(near.size, math.inf)
     np.minimum.at(closest, smp, d)
@@ -683,19 +679,6 @@ def _closest_per_key(key: np.ndarray, d: np.ndarray) -> np.ndarray:
     order = np.lexsort((d, key))
     first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
     return order[first]
-
-
-def _first_per_span(span_of: np.ndarray, allowed: np.ndarray, count: np.ndarray) -> np.ndarray:
-    """The first ``count[span]`` allowed entries of each span (``span_of`` sorted), as a mask."""
-    k = np.flatnonzero(allowed)
-    if k.size == 0:
-        return np.zeros(span_of.size, dtype=bool)
-    s = span_of[k]
-    start = np.concatenate(([True], s[1:] != s[:-1]))
-    rank = np.arange(k.size) - np.maximum.accumulate(np.where(start, np.arange(k.size), 0))
-    out = np.zeros(span_of.size, dtype=bool)
-    out[k[rank < count[s]]] = True
-    return out
 
 
 def _activation(margin: float) -> float:
@@ -890,7 +873,7 @@ def optimise(
                 stats["qp_failures"] += 1
                 trust *= 0.5
                 if trust < MIN_TRUST_REGION:
-                    return
+                    break
                 continue
             P_new = P.copy()
             P_new[3:N] = np.clip(x[: prog.F * n].reshape(prog.F, n), lower, upper)
