@@ -347,9 +347,10 @@ class CollisionChecker:
         self._supports = supports
         self._gd = gm.createData()
         self._gd_narrow = gm.createData()
-        #: clearances_at's geometry data, made on first use: (data, [its active pairs], per pair its live
-        #: result view (each computation refills it) and whether its second object moves)
-        self._distance_data: tuple[pin.GeometryData, list[set[int]], list[tuple[Any, bool]]] | None = None
+        #: clearances_at's geometry data, made on first use: (data, per pair its live result view (each
+        #: computation refills it) and whether its second object moves), and the data's active pairs
+        self._distance_data: tuple[pin.GeometryData, list[tuple[Any, bool]]] | None = None
+        self._distance_active: set[int] = set()
         for gd in (self._gd, self._gd_narrow):
             for req in gd.collisionRequests:
                 req.security_margin = self.margin
@@ -823,8 +824,8 @@ class CollisionChecker:
 
         With every pair (``pairs`` None), coal computes at each row only the pairs that the
         separating-axis bounds (:mod:`rx200_opt.separation`) do not put beyond ``within``: the
-        others are farther than that, so the results are the same (about 3 of a hundred pairs at a
-        sample near an obstacle).
+        others are farther than that, so the results are the same (about 4 of the 120-170 active
+        pairs at a sample near an obstacle).
 
         Args:
             Q: Configurations (S, 5) [rad].
@@ -867,8 +868,9 @@ class CollisionChecker:
             gdp = gm.createData()
             gdp.deactivateAllCollisionPairs()
             results, moves = gdp.distanceResults, (self._geom_joint[self._pairs[:, 1]] != 0).tolist()
-            self._distance_data = (gdp, [set()], [(results[k], m) for k, m in enumerate(moves)])
-        gd, on, view = self._distance_data
+            self._distance_data = (gdp, [(results[k], m) for k, m in enumerate(moves)])
+            self._distance_active = set()
+        gd, view = self._distance_data
         if pairs is None:
             # per row, the pairs the bounds do not clear (by row), as runs of rows with the same pairs
             rows_f, k_f = self._pair_bounds().uncleared(Q, within)
@@ -877,13 +879,14 @@ class CollisionChecker:
             flagged = idx[k_f].tolist()
             plan = [(int(s), flagged[cuts[i] : cuts[i + 1]]) for i, s in enumerate(todo.tolist())]
         else:
-            plan = [(s, idx.tolist()) for s in range(Q.shape[0])]
+            every = idx.tolist()
+            plan = [(s, every) for s in range(Q.shape[0])]
         # per result: (row, pair, distance, normal, closest point 1, closest point 2, its Jacobian in J)
         found: list[tuple[int, int, float, list[float], list[float], list[float], int]] = []
         J: list[np.ndarray] = []
         best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
         still = [0.0, 0.0, 0.0]
-        current = on[0]
+        current = self._distance_active
         previous: list[int] | None = None
         for s, ks in plan:
             if ks != previous:
@@ -893,6 +896,7 @@ class CollisionChecker:
                 for k in wanted - current:
                     gd.activateCollisionPair(k)
                 current, previous = wanted, ks
+                self._distance_active = current
             q = Q[s]
             distances(model, data, gm, gd, q)
             close = [(k, *view[k]) for k in ks if view[k][0].min_distance < within]
@@ -916,7 +920,6 @@ class CollisionChecker:
                     found.append(entry)
                 else:
                     found[i] = entry
-        on[0] = current
         if not found:
             return empty
         rows, pair_of, dist, normals, p1, p2, jac_of = zip(*found, strict=True)
