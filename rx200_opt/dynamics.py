@@ -152,16 +152,16 @@ def payload_model(robot: Robot, payload: Payload | float = 0.0) -> pin.Model:
 
 
 def _batch_rnea(robot: Robot, payload: Payload | float) -> Any:
-    """The compiled batch RNEA (:class:`rx200_opt.rnea.BatchRNEA`) of :func:`payload_model`, cached with it."""
-    model = payload_model(robot, payload)
+    """The compiled batch RNEA (:class:`rx200_opt.rnea.BatchRNEA`) of :func:`payload_model`, cached per payload."""
+    key = _key(Payload.of(payload))
     cache = robot.__dict__.setdefault("_payload_rnea", {})
-    batch = cache.get(id(model))
-    if batch is None or batch.model is not model:
+    batch = cache.get(key)
+    if batch is None:
         from rx200_opt.rnea import BatchRNEA  # numba, on first use
 
         if len(cache) >= _CACHE_SIZE:
             cache.clear()
-        batch = cache[id(model)] = BatchRNEA(model)
+        batch = cache[key] = BatchRNEA(payload_model(robot, payload))
     return batch
 
 

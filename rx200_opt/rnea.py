@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from rx200_opt._jit import kernel as _jit
 from rx200_opt.chain import revolute_chain
+from rx200_opt.errors import InputError
 
 __all__ = ["BatchRNEA"]
 
@@ -57,13 +58,13 @@ def _rnea(Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, parent: np.ndarray, K:
             par = parent[j]
             w = axis[j]
             # v_j = X^-1 v_parent + S qd, X = (R, p): angular R^T w_p, linear R^T (v_p + w_p x p)
-            for src, dst in ((v, v), (a, a)):
-                lx = src[par, 0] + src[par, 4] * p[2] - src[par, 5] * p[1]
-                ly = src[par, 1] + src[par, 5] * p[0] - src[par, 3] * p[2]
-                lz = src[par, 2] + src[par, 3] * p[1] - src[par, 4] * p[0]
+            for x in (v, a):
+                lx = x[par, 0] + x[par, 4] * p[2] - x[par, 5] * p[1]
+                ly = x[par, 1] + x[par, 5] * p[0] - x[par, 3] * p[2]
+                lz = x[par, 2] + x[par, 3] * p[1] - x[par, 4] * p[0]
                 for i in range(3):
-                    dst[j, i] = R[j, 0, i] * lx + R[j, 1, i] * ly + R[j, 2, i] * lz
-                    dst[j, 3 + i] = R[j, 0, i] * src[par, 3] + R[j, 1, i] * src[par, 4] + R[j, 2, i] * src[par, 5]
+                    x[j, i] = R[j, 0, i] * lx + R[j, 1, i] * ly + R[j, 2, i] * lz
+                    x[j, 3 + i] = R[j, 0, i] * x[par, 3] + R[j, 1, i] * x[par, 4] + R[j, 2, i] * x[par, 5]
             # a_j += S qdd + v_j x (S qd): the motion cross product with (0, w qd)
             vl0, vl1, vl2, wx, wy, wz = v[j, 0], v[j, 1], v[j, 2], v[j, 3], v[j, 4], v[j, 5]
             sx, sy, sz = w[0] * qd, w[1] * qd, w[2] * qd
@@ -141,7 +142,18 @@ class BatchRNEA:
         self._data = model.createData()  # for the loop over pin.rnea of a model the kernel does not handle
 
     def __call__(self, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> np.ndarray:
-        """Joint torques (S, nv) [N m] at the samples ``Q``, ``QD``, ``QDD`` (S, nq) [rad, rad/s, rad/s^2]."""
+        """Joint torques (S, nv) [N m] at the samples ``Q`` (S, nq), ``QD``, ``QDD`` (S, nv) [rad, rad/s, rad/s^2].
+
+        Raises:
+            InputError: They are not finite arrays of those shapes (one S).
+        """
+        Q, QD, QDD = (np.asarray(X, dtype=np.float64) for X in (Q, QD, QDD))
+        nq, nv = self.model.nq, self.model.nv
+        if not (Q.ndim == 2 and Q.shape[1] == nq and QD.shape == QDD.shape == (Q.shape[0], nv)):
+            raise InputError(f"Q must be (S, {nq}) and QD, QDD (S, {nv}), of one S; got {Q.shape}, {QD.shape} and "
+                             f"{QDD.shape}")  # fmt: skip
+        if not (np.isfinite(Q).all() and np.isfinite(QD).all() and np.isfinite(QDD).all()):
+            raise InputError("Q, QD and QDD must be finite (a NaN or an infinity was given)")
         if not self.supported:
             m, d = self.model, self._data
             return np.array([pin.rnea(m, d, a, b, c) for a, b, c in zip(Q, QD, QDD, strict=True)]).reshape(-1, m.nv)

@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from rx200_opt._jit import kernel as _jit
 from rx200_opt.chain import revolute_chain
+from rx200_opt.errors import InputError
 
 __all__ = ["CUSHION", "PairBounds"]
 
@@ -262,6 +263,9 @@ class PairBounds:
         self._pb = np.ascontiguousarray(pairs[:, 1])
 
     def _screen(self, Q: np.ndarray, threshold: float, first: bool) -> tuple[np.ndarray, np.ndarray]:
+        nq = self._parent.shape[0] - 1
+        if not (Q.ndim == 2 and Q.shape[1] == nq and np.isfinite(Q).all()):
+            raise InputError(f"Q must be finite configurations (S, {nq}) [rad], got shape {Q.shape}")
         return _uncleared(
             np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._K, self._jp,
             self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,

@@ -217,3 +217,19 @@ def test_batch_rnea_falls_back_on_a_model_it_does_not_handle():
     np.testing.assert_allclose(
         batch(Q, V, A), [pin.rnea(model, data, q, v, a) for q, v, a in zip(Q, V, A, strict=True)]
     )
+
+
+def test_batch_rnea_rejects_bad_samples():
+    """BatchRNEA refuses samples of mismatched shapes or non-finite values with an InputError, naming them."""
+    from rx200_opt.rnea import BatchRNEA
+
+    batch = BatchRNEA(dynamics.payload_model(Robot(), 0.0))
+    Q = np.zeros((4, 5))
+    with pytest.raises(InputError, match="of one S"):
+        batch(Q, np.zeros((3, 5)), Q)
+    with pytest.raises(InputError, match="of one S"):
+        batch(np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4)))
+    bad = Q.copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        batch(Q, bad, Q)

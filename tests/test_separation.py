@@ -104,3 +104,24 @@ def test_uncleared_pairs_hold_every_pair_closer_than_asked(robot, within):
         assert near_rows[s] == bool(listed_here)
         flagged += bool(idx.size)
     assert flagged > 0 and len(pair) < 0.25 * len(Q) * len(active)
+
+
+def test_the_bounds_refuse_configurations_of_the_wrong_shape(robot):
+    """PairBounds refuses rows that are not the arm's five joints, or not finite, with an InputError."""
+    from rx200_opt import InputError
+
+    screen = _screen(CollisionChecker(robot, Scene(), margin=0.005))
+    with pytest.raises(InputError, match="configurations"):
+        screen.certainly_free(np.zeros((3, 4)), 0.005)
+    with pytest.raises(InputError, match="configurations"):
+        screen.uncleared(np.full((2, 5), np.nan), 0.03)
+
+
+def test_may_be_within_rejects_bad_input(robot):
+    """may_be_within refuses non-finite rows, a wrong joint count and a non-numeric distance (InputError)."""
+    from rx200_opt import InputError
+
+    checker = CollisionChecker(robot, Scene(), margin=0.005)
+    for Q, within in ((np.full((2, 5), np.nan), 0.03), (np.zeros((2, 4)), 0.03), (np.zeros((2, 5)), "far")):
+        with pytest.raises(InputError):
+            checker.may_be_within(Q, within)
