@@ -653,13 +653,13 @@ def main(argv: list[str] | None = None) -> int:
         (f"(d) failing the independent check, of {n_all} (its fallbacks to (a) included)", len(bad_d), "0",
          not bad_d),
         (f"(a) failing the independent check, of {n_all} (the reference; reported, below)", len(bad) - len(bad_d),
-         "reported", True),
+         "reported", None),
         ("(d) compute time per motion, wall clock, median [ms]", med, "<= 50", med <= 50),
         ("(d) compute time per motion, wall clock, p95 [ms]", p95, "<= 200", p95 <= 200),
         ("(d) compute time per motion, CPU, median [ms]", float(np.median(opt_cpu)), "<= 50", np.median(opt_cpu) <= 50),
         ("(d) compute time per motion, CPU, p95 [ms]", float(np.percentile(opt_cpu, 95)), "<= 200",
          np.percentile(opt_cpu, 95) <= 200),
-        (f"fallbacks to blended, of {n_all}", len(fallbacks), "counted", True),
+        (f"fallbacks to blended, of {n_all}", len(fallbacks), "counted", None),
     ]  # fmt: skip
     ref_bad = {
         m: [r.label for r in everything if m in r.checks and not r.checks[m].ok] for m in ("corridor", "own_path")
@@ -688,7 +688,7 @@ def main(argv: list[str] | None = None) -> int:
         "| goal | measured | target | |",
         "|---|---|---|---|",
         *[
-            f"| {name} | {v if isinstance(v, int) else _f(float(v))} | {tgt} | {goal(ok) if tgt[0] in '<>0' else ''} |"
+            f"| {name} | {v if isinstance(v, int) else _f(float(v))} | {tgt} | {'' if ok is None else goal(ok)} |"
             for name, v, tgt, ok in g
         ],
         "",
