@@ -23,6 +23,7 @@ Only the project's model (the URDF's inertials and the servo table) enters; noth
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -142,27 +143,31 @@ def payload_model(robot: Robot, payload: Payload | float = 0.0) -> pin.Model:
         A new model (the robot's own is not changed); create a data object per thread to use it.
     """
     key = _key(Payload.of(payload))
-    cache = robot.__dict__.setdefault("_payload_models", {})
-    model = cache.get(key)
-    if model is None:
-        if len(cache) >= _CACHE_SIZE:
-            cache.clear()
-        model = cache[key] = _payload_model(robot.model, robot.frame_id(TOOL_FRAME), key)
-    return model
+    return _per_payload(
+        robot, "_payload_models", key, lambda: _payload_model(robot.model, robot.frame_id(TOOL_FRAME), key)
+    )
 
 
 def _batch_rnea(robot: Robot, payload: Payload | float) -> Any:
     """The compiled batch RNEA (:class:`rx200_opt.rnea.BatchRNEA`) of :func:`payload_model`, cached per payload."""
-    key = _key(Payload.of(payload))
-    cache = robot.__dict__.setdefault("_payload_rnea", {})
-    batch = cache.get(key)
-    if batch is None:
+
+    def make() -> Any:
         from rx200_opt.rnea import BatchRNEA  # numba, on first use
 
+        return BatchRNEA(payload_model(robot, payload))
+
+    return _per_payload(robot, "_payload_rnea", _key(Payload.of(payload)), make)
+
+
+def _per_payload(robot: Robot, name: str, key: tuple, make: Callable[[], Any]) -> Any:
+    """``make()``, cached in the robot's cache ``name`` under the payload's ``key`` (at most _CACHE_SIZE entries)."""
+    cache = robot.__dict__.setdefault(name, {})
+    out = cache.get(key)
+    if out is None:
         if len(cache) >= _CACHE_SIZE:
             cache.clear()
-        batch = cache[key] = BatchRNEA(payload_model(robot, payload))
-    return batch
+        out = cache[key] = make()
+    return out
 
 
 def _one(robot: Robot, q: npt.ArrayLike, name: str) -> np.ndarray:

@@ -109,30 +109,99 @@ def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: 
     return n > 1e-12 and _gap(ka, Ra, ea, kb, Rb, eb, d, d[0] / n, d[1] / n, d[2] / n) > threshold
 
 
-@_jit
-def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
-               gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
-               rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float, chunk: int,
-               first: bool) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs (sum count,))``.
+@_jit(inline="always")
+def _place_chunk(Q: np.ndarray, c0: int, c1: int, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+                 gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, oR: np.ndarray, op: np.ndarray, M: np.ndarray,
+                 WR: np.ndarray, WP: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:  # fmt: skip
+    """The moving objects' placements (WR, WP rows 0..) at samples c0..c1 of Q, and their centres' box (lo, hi)."""
+    nj, G = parent.shape[0], gjoint.shape[0]
+    for s in range(c0, c1):
+        r = s - c0
+        for j in range(1, nj):
+            # oM_j = oM_parent * placement_j * Rot(axis_j, q_j), with placement_j's rotation times
+            # Rodrigues' formula precomputed: R_j Rot = K0 + sin q K1 + (1 - cos q) K2
+            q = Q[s, j - 1]
+            sn, t = math.sin(q), 1.0 - math.cos(q)
+            par = parent[j]
+            for a in range(3):
+                for b in range(3):
+                    M[a, b] = K[j, 0, a, b] + sn * K[j, 1, a, b] + t * K[j, 2, a, b]
+            for a in range(3):
+                op[j, a] = op[par, a] + oR[par, a, 0] * jp[j, 0] + oR[par, a, 1] * jp[j, 1] + oR[par, a, 2] * jp[j, 2]
+                for b in range(3):
+                    oR[j, a, b] = oR[par, a, 0] * M[0, b] + oR[par, a, 1] * M[1, b] + oR[par, a, 2] * M[2, b]
+        for g in range(G):
+            jg = gjoint[g]
+            if jg == 0:
+                continue
+            for a in range(3):
+                for b in range(3):
+                    WR[r, g, a, b] = (
+                        oR[jg, a, 0] * gR[g, 0, b] + oR[jg, a, 1] * gR[g, 1, b] + oR[jg, a, 2] * gR[g, 2, b]
+                    )
+                WP[r, g, a] = op[jg, a] + oR[jg, a, 0] * gp[g, 0] + oR[jg, a, 1] * gp[g, 1] + oR[jg, a, 2] * gp[g, 2]
+    for g in range(G):
+        if gjoint[g] != 0:
+            for a in range(3):
+                lo[g, a], hi[g, a] = WP[0, g, a], WP[0, g, a]
+                for r in range(1, c1 - c0):
+                    v = WP[r, g, a]
+                    lo[g, a] = min(lo[g, a], v)
+                    hi[g, a] = max(hi[g, a], v)
 
-    ``first``: stop at a sample's first such pair (its count is then 0 or 1).
+
+@_jit(inline="always")
+def _live_pairs(gjoint: np.ndarray, gp: np.ndarray, rho: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                lo: np.ndarray, hi: np.ndarray, threshold: float, live: np.ndarray) -> int:  # fmt: skip
+    """The pairs not cleared for the whole chunk (into ``live``), how many.
+
+    A pair with an object on the universe whose other object's centres over the chunk (their
+    bounding box) stay beyond both bounding spheres is clear at every sample of the chunk.
     """
-    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
-    count = np.zeros(S, dtype=np.int64)
-    found = np.empty(max(16, 4 * S), dtype=np.int64)
-    nf = 0
+    m = 0
+    for k in range(pa.shape[0]):
+        a, b = pa[k], pb[k]
+        if gjoint[b] == 0 and gjoint[a] != 0:
+            dd = 0.0
+            for i in range(3):
+                v = max(lo[a, i] - gp[b, i], 0.0, gp[b, i] - hi[a, i])
+                dd += v * v
+            reach = rho[a] + rho[b] + threshold
+            if dd > reach * reach:
+                continue
+        live[m] = k
+        m += 1
+    return m
+
+
+@_jit(inline="always")
+def _frames(nj: int, G: int, chunk: int, gjoint: np.ndarray, gR: np.ndarray,
+            gp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The kernels' frames: the joints' (oR, op; the universe's set) and the objects' at a chunk's samples.
+
+    WR, WP: every object's placement per chunk row; the objects on the universe once, in row 0.
+    """
     oR = np.zeros((nj, 3, 3))
-    op = np.zeros((nj, 3))
     for i in range(3):
         oR[0, i, i] = 1.0
-    # every object's placement at the chunk's samples (the ones on the universe once, in row 0)
     WR = np.empty((chunk, G, 3, 3))
     WP = np.empty((chunk, G, 3))
     for g in range(G):
         if gjoint[g] == 0:
             WR[0, g] = gR[g]
             WP[0, g] = gp[g]
+    return oR, np.zeros((nj, 3)), WR, WP
+
+
+@_jit
+def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+                    gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
+                    rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
+                    chunk: int) -> np.ndarray:  # fmt: skip
+    """Which samples (S,) every pair clears by more than ``threshold``."""
+    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
+    out = np.zeros(S, dtype=np.bool_)
+    oR, op, WR, WP = _frames(nj, G, chunk, gjoint, gR, gp)
     M = np.zeros((3, 3))
     lo = np.empty((G, 3))
     hi = np.empty((G, 3))
@@ -140,58 +209,57 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
     d = np.empty(3)
     for c0 in range(0, S, chunk):
         c1 = min(S, c0 + chunk)
+        _place_chunk(Q, c0, c1, parent, K, jp, gjoint, gR, gp, oR, op, M, WR, WP, lo, hi)
+        m = _live_pairs(gjoint, gp, rho, pa, pb, lo, hi, threshold, live)
         for s in range(c0, c1):
             r = s - c0
-            for j in range(1, nj):
-                # oM_j = oM_parent * placement_j * Rot(axis_j, q_j), with placement_j's rotation times
-                # Rodrigues' formula precomputed: R_j Rot = K0 + sin q K1 + (1 - cos q) K2
-                q = Q[s, j - 1]
-                sn, t = math.sin(q), 1.0 - math.cos(q)
-                par = parent[j]
-                for a in range(3):
-                    for b in range(3):
-                        M[a, b] = K[j, 0, a, b] + sn * K[j, 1, a, b] + t * K[j, 2, a, b]
-                for a in range(3):
-                    op[j, a] = (
-                        op[par, a] + oR[par, a, 0] * jp[j, 0] + oR[par, a, 1] * jp[j, 1] + oR[par, a, 2] * jp[j, 2]
-                    )
-                    for b in range(3):
-                        oR[j, a, b] = oR[par, a, 0] * M[0, b] + oR[par, a, 1] * M[1, b] + oR[par, a, 2] * M[2, b]
-            for g in range(G):
-                jg = gjoint[g]
-                if jg == 0:
-                    continue
-                for a in range(3):
-                    for b in range(3):
-                        WR[r, g, a, b] = (
-                            oR[jg, a, 0] * gR[g, 0, b] + oR[jg, a, 1] * gR[g, 1, b] + oR[jg, a, 2] * gR[g, 2, b]
-                        )
-                    WP[r, g, a] = (
-                        op[jg, a] + oR[jg, a, 0] * gp[g, 0] + oR[jg, a, 1] * gp[g, 1] + oR[jg, a, 2] * gp[g, 2]
-                    )
-        # a pair with an object on the universe whose other object's centres over the chunk (their
-        # bounding box) stay beyond both bounding spheres is clear at every sample of the chunk
-        for g in range(G):
-            if gjoint[g] != 0:
-                for a in range(3):
-                    lo[g, a], hi[g, a] = WP[0, g, a], WP[0, g, a]
-                    for r in range(1, c1 - c0):
-                        v = WP[r, g, a]
-                        lo[g, a] = min(lo[g, a], v)
-                        hi[g, a] = max(hi[g, a], v)
-        m = 0
-        for k in range(P):
-            a, b = pa[k], pb[k]
-            if gjoint[b] == 0 and gjoint[a] != 0:
-                dd = 0.0
-                for i in range(3):
-                    v = max(lo[a, i] - gp[b, i], 0.0, gp[b, i] - hi[a, i])
-                    dd += v * v
+            free = True
+            for i in range(m):
+                k = live[i]
+                a, b = pa[k], pb[k]
+                ra = r if gjoint[a] != 0 else 0
+                rb = r if gjoint[b] != 0 else 0
+                for i3 in range(3):
+                    d[i3] = WP[rb, b, i3] - WP[ra, a, i3]
                 reach = rho[a] + rho[b] + threshold
-                if dd > reach * reach:
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > reach * reach:
                     continue
-            live[m] = k
-            m += 1
+                if (
+                    kind[a] == _OTHER
+                    or kind[b] == _OTHER
+                    or not _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
+                ):
+                    free = False
+                    break
+            out[s] = free
+    return out
+
+
+@_jit
+def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+               gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
+               rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
+               chunk: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs (sum count,))``.
+
+    The same placements and tests as :func:`_certainly_free`, every pair of every sample listed
+    (the pair test is written out in both: as a helper of its own, numba's inlining made the screen
+    twice as slow).
+    """
+    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
+    count = np.zeros(S, dtype=np.int64)
+    found = np.empty(max(16, 4 * S), dtype=np.int64)
+    nf = 0
+    oR, op, WR, WP = _frames(nj, G, chunk, gjoint, gR, gp)
+    M = np.zeros((3, 3))
+    lo = np.empty((G, 3))
+    hi = np.empty((G, 3))
+    live = np.empty(P, dtype=np.int64)
+    d = np.empty(3)
+    for c0 in range(0, S, chunk):
+        c1 = min(S, c0 + chunk)
+        _place_chunk(Q, c0, c1, parent, K, jp, gjoint, gR, gp, oR, op, M, WR, WP, lo, hi)
+        m = _live_pairs(gjoint, gp, rho, pa, pb, lo, hi, threshold, live)
         for s in range(c0, c1):
             r = s - c0
             for i in range(m):
@@ -217,8 +285,6 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                 found[nf] = k
                 nf += 1
                 count[s] += 1
-                if first:
-                    break
     return count, found[:nf].copy()
 
 
@@ -262,14 +328,14 @@ class PairBounds:
         self._pa = np.ascontiguousarray(pairs[:, 0])
         self._pb = np.ascontiguousarray(pairs[:, 1])
 
-    def _screen(self, Q: np.ndarray, threshold: float, first: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _args(self, Q: np.ndarray, threshold: float) -> tuple:
         nq = self._parent.shape[0] - 1
         if not (Q.ndim == 2 and Q.shape[1] == nq and np.isfinite(Q).all()):
             raise InputError(f"Q must be finite configurations (S, {nq}) [rad], got shape {Q.shape}")
-        return _uncleared(
+        return (
             np.ascontiguousarray(Q, dtype=np.float64), self._parent, self._K, self._jp,
             self._gjoint, self._gR, self._gp, self._kind, self._ext, self._rho, self._pa, self._pb,
-            float(threshold) + CUSHION, CHUNK, first,
+            float(threshold) + CUSHION, CHUNK,
         )  # fmt: skip
 
     def certainly_free(self, Q: np.ndarray, margin: float) -> np.ndarray:
@@ -279,7 +345,7 @@ class PairBounds:
         """
         if not self.supported or Q.shape[0] == 0:
             return np.zeros(Q.shape[0], dtype=bool)
-        return self._screen(Q, margin, True)[0] == 0
+        return _certainly_free(*self._args(Q, margin))
 
     def uncleared(self, Q: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
         """The pairs at each configuration of ``Q`` (S, nq) [rad] whose bound does not clear ``within`` + CUSHION.
@@ -296,5 +362,5 @@ class PairBounds:
             return np.repeat(np.arange(S), P), np.tile(np.arange(P), S)
         if S == 0:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        count, pairs = self._screen(Q, within, False)
+        count, pairs = _uncleared(*self._args(Q, within))
         return np.repeat(np.arange(S), count), pairs
