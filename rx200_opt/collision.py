@@ -871,20 +871,24 @@ class CollisionChecker:
             self._distance_data = (gdp, [(results[k], m) for k, m in enumerate(moves)])
             self._distance_active = set()
         gd, view = self._distance_data
+        # per result: (row, pair, distance, normal, closest point 1, closest point 2, its Jacobian in J)
+        found: list[tuple[int, int, float, list[float], list[float], list[float], int]] = []
+        best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
         if pairs is None:
-            # per row, the pairs the bounds do not clear (by row), as runs of rows with the same pairs
-            rows_f, k_f = self._pair_bounds().uncleared(Q, within)
+            # per row, the pairs the bounds do not clear
+            rows_f, k_f, bound_f = self._pair_bounds().uncleared(Q, within)
             todo = np.flatnonzero(np.bincount(rows_f, minlength=Q.shape[0]))
             cuts = [*np.searchsorted(rows_f, todo).tolist(), rows_f.size]
             flagged = idx[k_f].tolist()
-            plan = [(int(s), flagged[cuts[i] : cuts[i + 1]]) for i, s in enumerate(todo.tolist())]
+            listed = {int(s): flagged[cuts[i] : cuts[i + 1]] for i, s in enumerate(todo.tolist())}
+            if groups is None:
+                plan: Iterable[tuple[int, list[int]]] = listed.items()
+            else:
+                plan = self._nearest_first(listed, rows_f, flagged, bound_f, group_of, best, found)
         else:
             every = idx.tolist()
             plan = [(s, every) for s in range(Q.shape[0])]
-        # per result: (row, pair, distance, normal, closest point 1, closest point 2, its Jacobian in J)
-        found: list[tuple[int, int, float, list[float], list[float], list[float], int]] = []
         J: list[np.ndarray] = []
-        best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
         still = [0.0, 0.0, 0.0]
         current = self._distance_active
         previous: list[int] | None = None
@@ -908,8 +912,8 @@ class CollisionChecker:
                 i = len(found)
                 if groups is not None:
                     i = best.setdefault((group_of[s], k), i)
-                    if i < len(found) and found[i][2] <= d:
-                        continue  # a row of this group is as close for this pair
+                    if i < len(found) and (found[i][2] < d or (found[i][2] == d and found[i][0] < s)):
+                        continue  # a row of this group is closer for this pair (or as close and earlier)
                 if jac < 0:
                     jac = len(J)
                     J.append(np.array(jacobians(model, data, q)))
@@ -937,6 +941,33 @@ class CollisionChecker:
         support = self._supports
         G = support[self._geom_joint[b]] * gb - support[self._geom_joint[a]] * ga
         return np.asarray(dist)[by_row], G, pair, row
+
+    @staticmethod
+    def _nearest_first(listed: dict[int, list[int]], rows: np.ndarray, flagged: list[int], bounds: np.ndarray,
+                       group_of: list[int], best: dict[tuple[int, int], int],
+                       found: list[tuple]) -> Iterator[tuple[int, list[int]]]:  # fmt: skip
+        """The rows to compute with their pairs, by branch and bound on the pairs' lower bounds.
+
+        The listed (row, pair) entries in order of their bound, nearest first; an entry's row is
+        computed (every pair listed there) unless it is done or the entry's bound exceeds, by more
+        than coal's tolerance, the distance of its pair's closest row in its group so far (``best``
+        into ``found``, which the caller fills as the rows are computed): such a row is farther
+        for that pair. Each group's closest row per pair is then the same as with every row
+        computed.
+        """
+        from rx200_opt.separation import CUSHION
+
+        done: set[int] = set()
+        row_l, bound_l = rows.tolist(), bounds.tolist()
+        for c in np.argsort(bounds, kind="stable").tolist():
+            s = row_l[c]
+            if s in done:
+                continue
+            i = best.get((group_of[s], flagged[c]))
+            if i is not None and bound_l[c] - CUSHION > found[i][2]:
+                continue
+            done.add(s)
+            yield s, listed[s]
 
     @_per_thread
     def lever_arms(self) -> np.ndarray:

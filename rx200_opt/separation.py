@@ -110,6 +110,21 @@ def _clears(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: 
 
 
 @_jit(inline="always")
+def _lower_bound(ka: int, Ra: np.ndarray, ea: np.ndarray, rho_a: float, kb: int, Rb: np.ndarray, eb: np.ndarray,
+                 rho_b: float, d: np.ndarray) -> float:  # fmt: skip
+    """The largest gap [m] over every tried direction (and the bounding spheres'): at most the objects' distance."""
+    n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    best = n - rho_a - rho_b
+    for i in range(0 if ka == _BOX else 2, 3):
+        best = max(best, _gap(ka, Ra, ea, kb, Rb, eb, d, Ra[0, i], Ra[1, i], Ra[2, i]))
+    for i in range(0 if kb == _BOX else 2, 3):
+        best = max(best, _gap(ka, Ra, ea, kb, Rb, eb, d, Rb[0, i], Rb[1, i], Rb[2, i]))
+    if n > 1e-12:
+        best = max(best, _gap(ka, Ra, ea, kb, Rb, eb, d, d[0] / n, d[1] / n, d[2] / n))
+    return best
+
+
+@_jit(inline="always")
 def _place_chunk(Q: np.ndarray, c0: int, c1: int, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                  gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, oR: np.ndarray, op: np.ndarray, M: np.ndarray,
                  WR: np.ndarray, WP: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:  # fmt: skip
@@ -239,16 +254,18 @@ def _certainly_free(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.nda
 def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
                rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float,
-               chunk: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs (sum count,))``.
+               chunk: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs, bounds)``.
 
     The same placements and tests as :func:`_certainly_free`, every pair of every sample listed
-    (the pair test is written out in both: as a helper of its own, numba's inlining made the screen
-    twice as slow).
+    with its best bound [m] (:func:`_lower_bound`; -inf for a shape without one). The pair test is
+    written out in both kernels: as a helper of its own, numba's inlining made the screen twice as
+    slow.
     """
     S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
     count = np.zeros(S, dtype=np.int64)
     found = np.empty(max(16, 4 * S), dtype=np.int64)
+    bounds = np.empty(found.shape[0])
     nf = 0
     oR, op, WR, WP = _frames(nj, G, chunk, gjoint, gR, gp)
     M = np.zeros((3, 3))
@@ -272,20 +289,26 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                 reach = rho[a] + rho[b] + threshold
                 if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > reach * reach:
                     continue
-                if (
-                    kind[a] != _OTHER
-                    and kind[b] != _OTHER
-                    and _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d, threshold)
-                ):
+                known = kind[a] != _OTHER and kind[b] != _OTHER
+                if known and _clears(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d,
+                                     threshold):  # fmt: skip
                     continue
                 if nf == found.shape[0]:
                     grown = np.empty(2 * nf, dtype=np.int64)
                     grown[:nf] = found
                     found = grown
+                    more = np.empty(2 * nf)
+                    more[:nf] = bounds
+                    bounds = more
                 found[nf] = k
+                bounds[nf] = (
+                    _lower_bound(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d)
+                    if known
+                    else -math.inf
+                )
                 nf += 1
                 count[s] += 1
-    return count, found[:nf].copy()
+    return count, found[:nf].copy(), bounds[:nf].copy()
 
 
 class PairBounds:
@@ -312,7 +335,7 @@ class PairBounds:
         self._gp = np.array([o.placement.translation for o in objects], dtype=np.float64).reshape(G, 3)
         self._kind = np.full(G, _OTHER, dtype=np.int64)
         self._ext = np.zeros((G, 3))
-        self._rho = np.zeros(G)
+        self._rho = np.full(G, math.inf)  # no bounding sphere known: never cleared by one
         for g, o in enumerate(objects):
             shape: Any = o.geometry
             if isinstance(shape, coal.Box):
@@ -347,20 +370,23 @@ class PairBounds:
             return np.zeros(Q.shape[0], dtype=bool)
         return _certainly_free(*self._args(Q, margin))
 
-    def uncleared(self, Q: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray]:
+    def uncleared(self, Q: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The pairs at each configuration of ``Q`` (S, nq) [rad] whose bound does not clear ``within`` + CUSHION.
 
         Every pair closer than ``within`` is among them (and some farther ones): the pairs coal has
-        to compute for the distances below ``within``.
+        to compute for the distances below ``within``. With each, the best of its bounds: no more
+        than its distance (coal's, up to coal's tolerance, far below :data:`CUSHION`), so a pair
+        whose bound at one configuration exceeds its distance at another is farther at the first.
 
         Returns:
-            ``(row, pair)``: the configuration (k,) and the pair (k,), an index into ``pairs``; by row.
-            Every pair at every row when the model is not supported.
+            ``(row, pair, bound)``: the configuration (k,), the pair (k,), an index into ``pairs``,
+            and the bound (k,) [m] (-inf where there is none); by row. Every pair at every row,
+            without bounds, when the model is not supported.
         """
         S, P = Q.shape[0], self._pa.shape[0]
         if not self.supported:
-            return np.repeat(np.arange(S), P), np.tile(np.arange(P), S)
+            return np.repeat(np.arange(S), P), np.tile(np.arange(P), S), np.full(S * P, -math.inf)
         if S == 0:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        count, pairs = _uncleared(*self._args(Q, within))
-        return np.repeat(np.arange(S), count), pairs
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0)
+        count, pairs, bounds = _uncleared(*self._args(Q, within))
+        return np.repeat(np.arange(S), count), pairs, bounds

@@ -84,7 +84,8 @@ def test_uncleared_pairs_hold_every_pair_closer_than_asked(robot, within):
     """uncleared() lists, at each row, every pair coal finds closer than ``within``; may_be_within() every such row.
 
     With a carried block and an excluded one; the lists are a superset (the bounds are conservative)
-    and leave out most pairs (they are useful).
+    and leave out most pairs (they are useful). Each listed pair's bound is at most its distance
+    (what the optimiser's branch and bound relies on) and close to it for most pairs.
     """
     scene = _scene(9)
     scene.add_block(Block("held", (0.0, 0.2, 0.019)))
@@ -92,18 +93,25 @@ def test_uncleared_pairs_hold_every_pair_closer_than_asked(robot, within):
     checker = CollisionChecker(robot, scene, margin=0.005)
     checker.set_excluded(["b5"])
     Q = robot.random_configurations(300, rng=10)
-    row, pair = _screen(checker).uncleared(Q, within)
-    assert np.all(np.diff(row) >= 0)
+    row, pair, bound = _screen(checker).uncleared(Q, within)
+    assert np.all(np.diff(row) >= 0) and row.shape == pair.shape == bound.shape
     active = np.flatnonzero(checker._active)
     near_rows = checker.may_be_within(Q, within)
     flagged = 0
+    slack = []
     for s, q in enumerate(Q):
         _, _, idx = checker.clearances(q, within)  # coal, every active pair
         listed_here = set(active[pair[row == s]].tolist())
         assert set(idx.tolist()) <= listed_here
         assert near_rows[s] == bool(listed_here)
         flagged += bool(idx.size)
+        d_all, _, idx_all = checker.clearances(q, 10.0)  # every active pair's distance
+        distance = dict(zip(idx_all.tolist(), d_all.tolist(), strict=True))
+        for k, b in zip(active[pair[row == s]].tolist(), bound[row == s].tolist(), strict=True):
+            assert b <= distance[k] + 1e-6
+            slack.append(distance[k] - b)
     assert flagged > 0 and len(pair) < 0.25 * len(Q) * len(active)
+    assert np.median(slack) < 0.01
 
 
 def test_the_bounds_refuse_configurations_of_the_wrong_shape(robot):

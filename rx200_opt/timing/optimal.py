@@ -87,8 +87,6 @@ BUFFER = 0.0015
 #: Largest joint motion between two collision samples along the spline [rad] (the validation
 #: samples at 0.005 rad).
 SAMPLE_STEP = 0.012
-#: Near samples per span at which the pairs' distances are computed (one row per pair and span).
-ROWS_PER_SPAN = 2
 #: Velocity rows used to at least this fraction of their bound at the iterate enter the programme
 #: at first (the others join when the solution breaks them); every acceleration and jerk row enters.
 LIMIT_SCREEN = 0.3
@@ -597,14 +595,10 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
 
     The samples near something (a pair the separating-axis bounds do not put beyond the activation
     distance, :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`) are checked with the
-    checker (which collide). At most :data:`ROWS_PER_SPAN` of them per span, colliding ones first,
-    get the distances of their pairs within the activation distance in one
-    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call (coal computes only the pairs
-    the bounds do not clear), which keeps the closest sample of each pair and span. A span whose
-    picked samples are not :data:`ROWS_PER_SPAN` closest ones of some pair (a sample the bounds
-    could not clear may have no pair that close, or one sample may be the closest for every pair)
-    gets the distances at all its other near samples in one more call. The rows are built for every
-    result at once, one per pair and span.
+    checker (which collide), and one
+    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call gives each pair's closest
+    sample in each span, exactly (coal computes only the samples and pairs the bounds cannot rule
+    out). The rows are built for every result at once, one per pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -615,38 +609,14 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
-    # distances at most ROWS_PER_SPAN near samples per span, colliding ones first, in sample order
-    order = np.lexsort((~colliding, spans[near]))
-    near, colliding = near[order], colliding[order]
-    span_of = spans[near]
-
-    def distances(ask: np.ndarray) -> tuple[np.ndarray, ...]:
-        """``(d, G, idx, sample)`` at the near samples ``ask`` (a mask), each pair's closest per span."""
-        k = np.flatnonzero(ask)
-        d, G, idx, smp = checker.clearances_at(Q[near[k]], activation, groups=span_of[k])
-        return d, G, idx, k[smp]
-
-    start = np.concatenate(([True], span_of[1:] != span_of[:-1]))
-    rank = np.arange(near.size) - np.maximum.accumulate(np.where(start, np.arange(near.size), 0))
-    tried = rank < ROWS_PER_SPAN
-    d, G, idx, smp = distances(tried)
-    # a span whose picked samples are not ROWS_PER_SPAN closest ones of some pair (a sample the
-    # bounds could not clear may have no pair within the activation distance, or one sample may be
-    # the closest for every pair) gets the distances at all its other near samples, in one more call
-    holds = np.zeros(near.size, dtype=bool)
-    holds[smp[_closest_per_key(span_of[smp] * (int(idx.max(initial=0)) + 1) + idx, d)]] = True
-    rest = ~tried & (np.bincount(span_of[holds], minlength=it.N) < ROWS_PER_SPAN)[span_of]
-    if rest.any():
-        d, G, idx, smp = (np.concatenate(p) for p in zip((d, G, idx, smp), distances(rest), strict=True))
-        tried |= rest
-    m = int(tried.sum())
-    closest = np.full(near.size, math.inf)
+    d, G, idx, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
+    m = near.size
+    closest = np.full(m, math.inf)
     np.minimum.at(closest, smp, d)
     # the smallest clearance at the samples: a colliding sample counts below the margin
     has = np.isfinite(closest)
     worst = min(
-        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding & tried],
-                     initial=math.inf)),
+        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding], initial=math.inf)),
         float(np.min(np.maximum(closest, margin)[~colliding & has], initial=math.inf)),
     )  # fmt: skip
     if d.size == 0:
@@ -667,18 +637,8 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     A = np.zeros((d.size, it.n_variables))
     cols = (ctrl[k_idx, r_idx] - 3)[:, None] * n + np.arange(n)[None, :]
     A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
-    live = np.abs(A).sum(axis=1) > 1e-9
-    # one row per pair and span: its closest sample (not on fixed points only), by span and pair
-    order = np.flatnonzero(live)
-    pick = order[_closest_per_key((sp * (int(idx.max()) + 1) + idx)[order], d[order])]
-    return _Collisions(A[pick], b[pick], worst, m)
-
-
-def _closest_per_key(key: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """The index of the smallest ``d`` of each ``key`` (the first on a tie), ordered by key."""
-    order = np.lexsort((d, key))
-    first = np.concatenate(([True], key[order][1:] != key[order][:-1]))
-    return order[first]
+    live = np.abs(A).sum(axis=1) > 1e-9  # not on the fixed control points only
+    return _Collisions(A[live], b[live], worst, m)
 
 
 def _activation(margin: float) -> float:
