@@ -609,7 +609,7 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     if near.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
     colliding = ~checker.are_free(Q[near])
-    d, G, idx, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
+    d, G, _, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
     m = near.size
     closest = np.full(m, math.inf)
     np.minimum.at(closest, smp, d)
