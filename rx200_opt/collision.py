@@ -873,18 +873,23 @@ class CollisionChecker:
         gd, view = self._distance_data
         # per result: (row, pair, distance, normal, closest point 1, closest point 2, its Jacobian in J)
         found: list[tuple[int, int, float, list[float], list[float], list[float], int]] = []
-        best: dict[tuple[int, int], int] = {}  # (group, pair) -> its result so far, with groups
+        # with groups, each (group, pair)'s result so far, by key group * pairs + pair
+        best: dict[int, int] = {}
+        n_pairs = len(self._pairs)
+        key_of = [g * n_pairs for g in group_of] if groups is not None else None
         if pairs is None:
             # per row, the pairs the bounds do not clear
             rows_f, k_f, bound_f = self._pair_bounds().uncleared(Q, within)
             todo = np.flatnonzero(np.bincount(rows_f, minlength=Q.shape[0]))
             cuts = [*np.searchsorted(rows_f, todo).tolist(), rows_f.size]
-            flagged = idx[k_f].tolist()
-            listed = {int(s): flagged[cuts[i] : cuts[i + 1]] for i, s in enumerate(todo.tolist())}
+            flagged = idx[k_f]
+            listed_pairs = flagged.tolist()
+            listed = {int(s): listed_pairs[cuts[i] : cuts[i + 1]] for i, s in enumerate(todo.tolist())}
             if groups is None:
                 plan: Iterable[tuple[int, list[int]]] = listed.items()
             else:
-                plan = self._nearest_first(listed, rows_f, flagged, bound_f, group_of, best, found)
+                keys = (groups[rows_f] * n_pairs + flagged).tolist()
+                plan = self._nearest_first(listed, rows_f, keys, bound_f, best, found)
         else:
             every = idx.tolist()
             plan = [(s, every) for s in range(Q.shape[0])]
@@ -903,23 +908,25 @@ class CollisionChecker:
                 self._distance_active = current
             q = Q[s]
             distances(model, data, gm, gd, q)
-            close = [(k, *view[k]) for k in ks if view[k][0].min_distance < within]
-            if not close:
-                continue
             jac = -1
-            for k, r, m in close:
+            for k in ks:
+                r, moves = view[k]
                 d = r.min_distance
+                if d >= within:
+                    continue
                 i = len(found)
-                if groups is not None:
-                    i = best.setdefault((group_of[s], k), i)
-                    if i < len(found) and (found[i][2] < d or (found[i][2] == d and found[i][0] < s)):
-                        continue  # a row of this group is closer for this pair (or as close and earlier)
+                if key_of is not None:
+                    i = best.setdefault(key_of[s] + k, i)
+                    if i < len(found):
+                        kept = found[i]
+                        if kept[2] < d or (kept[2] == d and kept[0] < s):
+                            continue  # a row of this group is closer for this pair (or as close and earlier)
                 if jac < 0:
                     jac = len(J)
                     J.append(np.array(jacobians(model, data, q)))
                 # copies: the next row overwrites the results
                 entry = (s, k, d, r.normal.tolist(), r.getNearestPoint1().tolist(),
-                         r.getNearestPoint2().tolist() if m else still, jac)  # fmt: skip
+                         r.getNearestPoint2().tolist() if moves else still, jac)  # fmt: skip
                 if i == len(found):
                     found.append(entry)
                 else:
@@ -943,17 +950,16 @@ class CollisionChecker:
         return np.asarray(dist)[by_row], G, pair, row
 
     @staticmethod
-    def _nearest_first(listed: dict[int, list[int]], rows: np.ndarray, flagged: list[int], bounds: np.ndarray,
-                       group_of: list[int], best: dict[tuple[int, int], int],
-                       found: list[tuple]) -> Iterator[tuple[int, list[int]]]:  # fmt: skip
+    def _nearest_first(listed: dict[int, list[int]], rows: np.ndarray, keys: list[int], bounds: np.ndarray,
+                       best: dict[int, int], found: list[tuple]) -> Iterator[tuple[int, list[int]]]:  # fmt: skip
         """The rows to compute with their pairs, by branch and bound on the pairs' lower bounds.
 
         The listed (row, pair) entries in order of their bound, nearest first; an entry's row is
         computed (every pair listed there) unless it is done or the entry's bound exceeds, by more
         than coal's tolerance, the distance of its pair's closest row in its group so far (``best``
-        into ``found``, which the caller fills as the rows are computed): such a row is farther
-        for that pair. Each group's closest row per pair is then the same as with every row
-        computed.
+        by the entry's key into ``found``, which the caller fills as the rows are computed): such
+        a row is farther for that pair. Each group's closest row per pair is then the same as with
+        every row computed.
         """
         from rx200_opt.separation import CUSHION
 
@@ -963,7 +969,7 @@ class CollisionChecker:
             s = row_l[c]
             if s in done:
                 continue
-            i = best.get((group_of[s], flagged[c]))
+            i = best.get(keys[c])
             if i is not None and bound_l[c] - CUSHION > found[i][2]:
                 continue
             done.add(s)

@@ -594,11 +594,12 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     """Linearised distance rows at the samples of an iterate, and whether the samples are free.
 
     The samples near something (a pair the separating-axis bounds do not put beyond the activation
-    distance, :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`) are checked with the
-    checker (which collide), and one
-    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call gives each pair's closest
-    sample in each span, exactly (coal computes only the samples and pairs the bounds cannot rule
-    out). The rows are built for every result at once, one per pair and span.
+    distance, :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`) go to one
+    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call, which gives each pair's
+    closest sample in each span, exactly (coal computes only the samples and pairs the bounds
+    cannot rule out). Their smallest distance is the iterate's smallest clearance at the samples
+    (the control points stay within the joint limits, so the spline does). The rows are built for
+    every result at once, one per pair and span.
     """
     if checker is None:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
@@ -606,19 +607,11 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     spans, u = it.sample_times(step)
     Q = it.positions(spans, u)
     near = np.flatnonzero(checker.may_be_within(Q, activation))
-    if near.size == 0:
-        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
-    colliding = ~checker.are_free(Q[near])
-    d, G, _, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
     m = near.size
-    closest = np.full(m, math.inf)
-    np.minimum.at(closest, smp, d)
-    # the smallest clearance at the samples: a colliding sample counts below the margin
-    has = np.isfinite(closest)
-    worst = min(
-        float(np.min(np.where(has, np.minimum(closest, margin - 1e-12), -math.inf)[colliding], initial=math.inf)),
-        float(np.min(np.maximum(closest, margin)[~colliding & has], initial=math.inf)),
-    )  # fmt: skip
+    if m == 0:
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
+    d, G, _, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
+    worst = float(np.min(d, initial=math.inf))
     if d.size == 0:
         return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, m)
     # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
