@@ -587,43 +587,36 @@ class _Collisions:
     rows: np.ndarray
     rhs: np.ndarray
     min_clearance: float
-    n_near: int
 
 
 def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float) -> _Collisions:
     """Linearised distance rows at the samples of an iterate, and whether the samples are free.
 
-    The samples near something (a pair the separating-axis bounds do not put beyond the activation
-    distance, :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`) go to one
-    :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call, which gives each pair's
-    closest sample in each span, exactly (coal computes only the samples and pairs the bounds
-    cannot rule out). Their smallest distance is the iterate's smallest clearance at the samples
-    (the control points stay within the joint limits, so the spline does). The rows are built for
-    every result at once, one per pair and span.
+    One :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` call gives each pair's closest
+    sample in each span, exactly: coal computes only the samples and pairs that the separating-axis
+    bounds do not put beyond the activation distance, and of those only the ones a branch and bound
+    on the bounds cannot rule out. Their smallest distance is the iterate's smallest clearance at
+    the samples (the control points stay within the joint limits, so the spline does). The rows
+    are built for every result at once, one per pair and span.
     """
     if checker is None:
-        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
-    activation = _activation(margin)
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf)
     spans, u = it.sample_times(step)
     Q = it.positions(spans, u)
-    near = np.flatnonzero(checker.may_be_within(Q, activation))
-    m = near.size
-    if m == 0:
-        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf, 0)
-    d, G, _, smp = checker.clearances_at(Q[near], activation, groups=spans[near])
-    worst = float(np.min(d, initial=math.inf))
+    d, G, _, smp = checker.clearances_at(Q, _activation(margin), groups=spans)
     if d.size == 0:
-        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), worst, m)
+        return _Collisions(np.zeros((0, it.n_variables)), np.zeros(0), math.inf)
+    worst = float(np.min(d))
     # a pair clear of the margin may not come closer than margin + BUFFER (or than it is now, if
     # it is inside that buffer already); a pair inside the margin is pushed out to margin + BUFFER:
     # d + g . (q(x) - q) >= target  <=>  -g . (M x) <= d - target - g . (q - c), q = M x + c
     target = np.where(d >= margin, np.minimum(margin + BUFFER, d), margin + BUFFER)
-    sp, uu = spans[near][smp], u[near][smp]
+    sp, uu = spans[smp], u[smp]
     B = bspline.basis(uu)  # (k, 4): the weights of control points sp .. sp + 3
     n, N = it.P.shape[1], it.N
     ctrl = sp[:, None] + np.arange(4)[None, :]
     free = (ctrl >= 3) & (ctrl <= N - 1)
-    q = Q[near][smp]
+    q = Q[smp]
     c = np.einsum("kr,krj->kj", np.where(free, 0.0, B), it.P[ctrl])  # the fixed control points' part
     b = d - target - np.einsum("kj,kj->k", G, q - c)
     k_idx, r_idx = np.nonzero(free)
@@ -631,7 +624,7 @@ def _collision_rows(it: SplineIterate, checker: Any, margin: float, step: float)
     cols = (ctrl[k_idx, r_idx] - 3)[:, None] * n + np.arange(n)[None, :]
     A[k_idx[:, None], cols] = -B[k_idx, r_idx][:, None] * G[k_idx]
     live = np.abs(A).sum(axis=1) > 1e-9  # not on the fixed control points only
-    return _Collisions(A[live], b[live], worst, m)
+    return _Collisions(A[live], b[live], worst)
 
 
 def _activation(margin: float) -> float:
@@ -767,9 +760,8 @@ def optimise(
         seed: The seed: the planner's path timed rest to rest (it starts and ends at rest at the
             path's ends); its waypoints are the path's.
         limits: The kinematic limits.
-        checker: The collision checker, with the distance queries
-            :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` and
-            :meth:`~rx200_opt.collision.CollisionChecker.may_be_within`.
+        checker: The collision checker, with the batched distance query
+            :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` (its ``groups``).
         lower: Lower joint limits (n,) [rad].
         upper: Upper joint limits (n,) [rad].
         constraints: Task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`, any
@@ -783,8 +775,8 @@ def optimise(
     Raises:
         OptimiserError: No valid trajectory was found (the reason in the message).
     """
-    if checker is not None and not all(hasattr(checker, a) for a in ("clearances_at", "may_be_within")):
-        raise OptimiserError("the checker has no distance queries (clearances_at, may_be_within)")
+    if checker is not None and not hasattr(checker, "clearances_at"):
+        raise OptimiserError("the checker has no batched distance query (clearances_at)")
     if robot is None:
         robot = checker.robot if checker is not None else Robot()
     W = seed.waypoints
