@@ -86,7 +86,7 @@ def test_optimal_beats_blended_where_the_path_is_crooked(robot, limits, between)
     checker, path = between
     traj = time_path(path, limits, "optimal", checker)
     assert traj.method == "optimal" and "fallback" not in traj.stats
-    assert traj.duration < 0.95 * traj.stats["blended_duration"]
+    assert traj.duration < 0.95 * time_path(path, limits, "blended", checker).duration
 
 
 def test_fallback_is_blended_and_says_so(robot, limits, between):
@@ -104,6 +104,25 @@ def test_fallback_is_blended_and_says_so(robot, limits, between):
     assert traj.method == "blended"
     assert "distance" in traj.stats["fallback"] and traj.stats["requested"] == "optimal"
     assert validate(traj, checker, limits).ok
+
+
+def test_an_optimiser_slower_than_its_seed_loses_to_validated_blended(robot, limits, between, monkeypatch):
+    """Where the optimiser's valid trajectory is slower than its seed, the validated blended one is returned.
+
+    The optimiser is made to return the rest-to-rest timing (valid, slower than blending): the
+    result is then the blended trajectory, checked, with the optimiser's kept in stats.
+    """
+    import rx200_opt.timing.methods as methods
+
+    checker, path = between
+    rest = time_path(path, limits, "rest", checker)
+    monkeypatch.setattr(methods, "optimise", lambda *a, **k: rest)
+    traj = time_path(path, limits, "optimal", checker)
+    blended = time_path(path, limits, "blended", checker)
+    assert traj.method == "blended" and traj.duration == blended.duration < rest.duration
+    assert "slower" in traj.stats["fallback"] and traj.stats["optimised"] is rest
+    assert traj.stats["blended_duration"] == blended.duration
+    assert validate(traj, checker, limits, certify=True).ok
 
 
 def test_without_a_checker_the_optimiser_times_the_limits_only(robot, limits):

@@ -182,27 +182,41 @@ def _time_optimal(
     constraints: tuple[Any, ...],
     robot: Robot,
 ) -> Trajectory:
-    """The optimiser seeded from the blended timing of the path; the faster of the two, validated.
+    """The optimiser seeded from the blended timing of the path; the validated blended one where it loses.
 
-    The blended timing is the seed and the fallback: the optimiser's trajectory is returned where
-    it is valid and faster, the blended one otherwise, with ``stats`` saying which and why.
+    The seed is the blend search without its collision checks (its limits and torques kept): the
+    optimiser makes its own trajectory collision-free, and a seed needs no validation. The
+    optimiser's trajectory is returned where it is valid and no slower than that seed. Only
+    otherwise is the validated blended trajectory computed, and the faster valid one returned,
+    with ``stats`` saying which and why. (The validated blended trajectory is usually the slower
+    one: its collision checks reduce blends. Where a reduced blend happens to be faster, it is by
+    a little, 1.5 % at most on the benchmark's paths, and the optimiser's trajectories there are
+    far faster still.)
     """
-    blended = _time_blended(solver, W, checker, limits, lower, upper, True)
-    stats: dict[str, Any] = {"blended_duration": blended.duration}
+    stats: dict[str, Any] = {}
     if len(W) == 2 and not constraints:
         # one straight segment: every joint's own time-optimal rest-to-rest motion bounds any motion
         # between the two rests, and ruckig's synchronised one takes exactly the slowest joint's time
+        blended = _time_blended(solver, W, checker, limits, lower, upper, True)
+        stats["blended_duration"] = blended.duration
         stats["requested"] = "optimal"
         stats["fallback"] = "one straight segment: the rest-to-rest motion is already time-optimal"
         return _with_stats(blended, stats)
+    seed = _time_blended(solver, W, checker, limits, lower, upper, False)
+    traj: Trajectory | None = None
     try:
-        traj = optimise(blended, limits, checker, lower, upper, constraints, robot)
+        traj = optimise(seed, limits, checker, lower, upper, constraints, robot)
     except OptimiserError as exc:
         stats.update(exc.stats)
         stats["fallback"] = str(exc)
     else:
         stats.update(traj.stats)
-        if traj.duration <= blended.duration or constraints:
+        if traj.duration <= seed.duration or constraints:
+            return _with_stats(traj, stats)
+    blended = _time_blended(solver, W, checker, limits, lower, upper, True)
+    stats["blended_duration"] = blended.duration
+    if traj is not None:
+        if traj.duration <= blended.duration:
             return _with_stats(traj, stats)
         stats["fallback"] = (
             f"the optimiser's trajectory ({traj.duration:.4f} s) is slower than the blended one "
