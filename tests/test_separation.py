@@ -133,3 +133,35 @@ def test_may_be_within_rejects_bad_input(robot):
     for Q, within in ((np.full((2, 5), np.nan), 0.03), (np.zeros((2, 4)), 0.03), (np.zeros((2, 5)), "far")):
         with pytest.raises(InputError):
             checker.may_be_within(Q, within)
+
+
+def test_a_shape_without_bounds_is_never_cleared(robot):
+    """A pair with a shape the bounds do not know (a sphere) goes to coal however far its centre seems.
+
+    The sphere is large and its centre beyond the gripper's bounding sphere plus the margin: a
+    centre-distance test with no radius for the sphere would clear the pair, which overlaps.
+    """
+    import coal
+    import pinocchio as pin
+
+    checker = CollisionChecker(robot, Scene(), margin=0.005)
+    checker._fresh()
+    gm = checker._gm.copy()
+    home = np.zeros(5)
+    data = checker._model.createData()
+    gdata = gm.createData()
+    pin.updateGeometryPlacements(checker._model, data, gm, gdata, home)
+    names = [o.name for o in gm.geometryObjects]
+    grip = next(i for i, n in enumerate(names) if "gripper" in n)
+    centre = gdata.oMg[grip].translation
+    above = pin.SE3(np.eye(3), centre + np.array([0.0, 0.0, 0.15]))
+    sphere = pin.GeometryObject("ball", 0, 0, above, coal.Sphere(0.14))
+    ball = gm.addGeometryObject(sphere)
+    screen = PairBounds(checker._model, gm, np.array([[grip, ball]]))
+    gm.addCollisionPair(pin.CollisionPair(grip, ball))
+    gdata = gm.createData()
+    pin.computeDistances(checker._model, data, gm, gdata, home)
+    assert gdata.distanceResults[len(gm.collisionPairs) - 1].min_distance < 0.0  # they overlap
+    assert not screen.certainly_free(home[None], 0.005).any()
+    row, pair, bound = screen.uncleared(home[None], 0.005)
+    assert row.tolist() == [0] and pair.tolist() == [0] and bound[0] == -np.inf
