@@ -14,7 +14,8 @@ the goal rests. Each iteration solves one quadratic programme (sequential convex
   tangents lie below them: every solution of the programme is within the true limits (an inner
   convex approximation), and the limits hold without a line search;
 - collisions: the signed distances of the pairs within :data:`ACTIVATION` of each other at the
-  current iterate (coal, through :meth:`~rx200_opt.collision.CollisionChecker.clearances_at`), with
+  current iterate, at each pair's closest sample in each span (coal, through
+  :meth:`~rx200_opt.collision.CollisionChecker.clearances_at`, by branch and bound), with
   their gradients from Pinocchio's Jacobians, linearised at samples along the spline
   (``d + g . (q(P) - q_k) >= margin + BUFFER``), softened by one shared slack with a large weight
   so that the programme is always feasible;
@@ -24,9 +25,10 @@ the goal rests. Each iteration solves one quadratic programme (sequential convex
 - a trust region on the control points; a step that collides is tried at half its length before
   it is rejected.
 
-The seed is the planner's path timed through its waypoints (the blended timing), fitted by least
-squares. Each new iterate takes the shortest span its control points allow (the programme's own
-``h`` is longer where the tangents lie below ``h^2`` and ``h^3``). An iterate counts as
+The seed is the planner's path timed through its waypoints (the blend search's timing; the caller
+gives it without collision checks, which the optimiser makes itself), fitted by least squares.
+Each new iterate takes the shortest span its control points allow (the programme's own ``h`` is
+longer where the tangents lie below ``h^2`` and ``h^3``). An iterate counts as
 collision-free when every sample along it clears the margin; the fastest such iterate is rescaled
 in time so that the spline meets the limits exactly (its velocity's true maximum per span, not the
 hull's bound; the programme's solver tolerance aside), converted exactly to a
@@ -757,8 +759,8 @@ def optimise(
     """The fastest collision-free jerk-limited B-spline trajectory near the seed's path.
 
     Args:
-        seed: The seed: the planner's path timed rest to rest (it starts and ends at rest at the
-            path's ends); its waypoints are the path's.
+        seed: The seed: the planner's path timed (it starts and ends at rest at the path's ends),
+            collision-checked or not; its waypoints are the path's.
         limits: The kinematic limits.
         checker: The collision checker, with the batched distance query
             :meth:`~rx200_opt.collision.CollisionChecker.clearances_at` (its ``groups``).
