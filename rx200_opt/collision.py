@@ -834,8 +834,9 @@ class CollisionChecker:
                 active pair.
             groups: A label (S,) of integers per row, or None. Given, only the closest row of each
                 pair within a group is returned (the earliest on a tie): one linearised
-                constraint per pair and span of a trajectory, without reading the others' closest
-                points.
+                constraint per pair and span of a trajectory. With every pair, the rows whose
+                bounds show them farther for every pair listed there are not computed
+                (:meth:`_nearest_first`); the closest row is the same up to coal's tolerance.
 
         Returns:
             ``(d, G, idx, row)``: distances (k,) [m], gradients (k, 5) [m/rad], the pairs' indices
