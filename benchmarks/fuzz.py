@@ -45,7 +45,11 @@ sys.path.insert(0, str(HERE.parent / "tests"))  # the shared cases
 
 import fuzzing  # noqa: E402
 
+from rx200_opt.bench.provenance import Provenance, capture, header  # noqa: E402
+
 RESULTS = HERE / "results"
+#: The code these figures depend on (``rx200-opt bench stale``): every public entry point is fuzzed.
+MEASURES = ("benchmarks/fuzz.py", "tests/fuzzing.py", "rx200_opt")
 KINDS = ("ok", "rejected", "unnamed", "error", "state", "timeout")
 SHOWN = 5  # examples kept per defect kind and entry point
 
@@ -96,7 +100,8 @@ def run_worker(name: str, calls: int, seed: int, timeout: float) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, float], wall: float) -> Path:
+def write_table(runs: list[dict], args: argparse.Namespace, run: Provenance, wall: float) -> Path:
+    """Write (or, with ``--append``, add to) ``fuzz.md``; its provenance block opens the file or the section."""
     only = f" --only {' '.join(args.only)}" if args.only else ""
     head = (
         ["", f"## A further run (`{only.strip()} --append`)", "", *([args.note, ""] if args.note else [])]
@@ -106,8 +111,8 @@ def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, f
     lines = [
         *head,
         f"`python benchmarks/fuzz.py --calls {args.calls} --seed {args.seed}{only}` on {platform.machine()}, "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}; {wall / 60:.1f} min in all. Load average "
-        f"before / after: {load[0]:.2f} / {load[1]:.2f} (the machine is shared: the time per call is only a guide). "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}; {wall / 60:.1f} min in all (the load is in "
+        "the provenance block; the machine is shared: the time per call is only a guide). "
         "Cases from `tests/fuzzing.py`: each call makes one or two arguments hostile and keeps the others valid; "
         "each entry point runs in a process of its own. Outcomes as in the module docstring of "
         "`benchmarks/fuzz.py`: *rejected* counts RX200Errors (argument checks naming the argument or value, "
@@ -145,9 +150,10 @@ def write_table(runs: list[dict], args: argparse.Namespace, load: tuple[float, f
         lines += [f"- {name}, {kind}: `{text[:400]}`".replace("\n", " ") for name, kind, text in shown]
     out = args.out / "fuzz.md"
     if args.append and out.exists():
-        out.write_text(out.read_text() + "\n".join(lines) + "\n")
+        # The file's first block (the first run's) stays the one `bench stale` reads.
+        out.write_text(out.read_text() + "\n".join(lines[:3]) + "\n" + header(run) + "\n".join(lines[3:]) + "\n")
     else:
-        out.write_text("\n".join(lines) + "\n")
+        out.write_text(header(run) + "\n".join(lines) + "\n")
     return out
 
 
@@ -171,7 +177,7 @@ def main() -> None:
     w = fuzzing.World.build()
     names = [e.name for e in fuzzing.entry_points(w) if not args.only or any(o in e.name for o in args.only)]
     w.files.close()
-    load0 = os.getloadavg()[0]
+    run = capture(MEASURES)
     t0 = time.perf_counter()
     from concurrent.futures import ThreadPoolExecutor
 
@@ -182,7 +188,7 @@ def main() -> None:
             c = r["counts"]
             print(f"{names[i]:55s} {json.dumps(c)}{' CRASH' if 'crash' in r else ''}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    out = write_table(runs, args, (load0, os.getloadavg()[0]), time.perf_counter() - t0)
+    out = write_table(runs, args, run, time.perf_counter() - t0)
     print(f"written {out}")
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from rx200_opt.bench import run_sweep
 from rx200_opt.bench.ompl_log import cpu_info
 from rx200_opt.bench.problems import SPLITS, write_atomic
+from rx200_opt.bench.provenance import capture, header
 from rx200_opt.bench.report import nondeterministic, tables
 from rx200_opt.bench.stats import fmt_ci, median_ci, ratio_ci
 from rx200_opt.bench.sweep import REFERENCE_CHECK_COST, config_name, from_dict
@@ -39,6 +40,9 @@ SWEEP = HERE / "sweeps" / "planners.toml"
 OWN, OWN_RESTARTS = "rrt_connect", "rrt_connect_restarts[restarts=3]"
 OMPL_RC, OMPL_RC_PS = "ompl:RRTConnect", "ompl:RRTConnect_per_state[motions=per_state]"
 ANYTIME = ("ompl:RRTstar", "ompl:BITstar", "ompl:PRM")
+#: The code these figures depend on (``rx200-opt bench stale``).
+MEASURES = ("benchmarks/planners.py", "benchmarks/sweeps/planners.toml", "rx200_opt/bench", "rx200_opt/planning",
+            "rx200_opt/collision", "rx200_opt/scene.py", "rx200_opt/robot.py", "rx200_opt/urdf")  # fmt: skip
 
 
 def times(recs, time_limit):
@@ -159,6 +163,70 @@ def boxplots(records, configs, out: pathlib.Path) -> list[pathlib.Path]:
     return files
 
 
+def preamble(sw, res: dict, args: argparse.Namespace, configs: list[str]) -> list[str]:
+    """The file's opening: the sweep, the budget, the workers, how the planners are compared."""
+    records, tl = res["records"], sw.time_limit
+    return [
+        "# Planner benchmark",
+        "",
+        f"`rx200-opt bench planners` (sweep `{sw.path}`): {len(sw.problems)} problems "
+        f"({sum(p.split == 'tuned' for p in sw.problems)} tuned, {sum(p.split == 'held_out' for p in sw.problems)} "
+        f"held-out) x {len(configs)} planner configurations x {sw.runs} runs; budget {sw.max_checks} collision checks "
+        f"per planning call (`time_limit = {tl}` s at the reference {1e6 * REFERENCE_CHECK_COST:g} us per check; "
+        f"the wall-clock cap, {sw.cap_for(sw.max_checks):.0f} s, is only a safety net); "
+        f"{res['elapsed']:.0f} s of this invocation ({res['ran']} cells run, {res['skipped']} resumed) on "
+        f"{args.workers} {args.executor} worker(s), {cpu_info()}, {os.cpu_count()} cores (the load in the block "
+        "above counts the sweep's own workers). Every motion "
+        "is checked every 0.005 rad through the project's batched motion check, OMPL's planners included (a Python "
+        "`MotionValidator`); `ompl:RRTConnect_per_state` is OMPL's own validator calling the checker "
+        "state by state. OMPL's planners run end to end in OMPL (PRM answers its queries itself) and "
+        "their paths go through OMPL's `PathSimplifier`; the project's are smoothed by its own smoothing.",
+        "",
+        "Tuned problems: the nine scenes the project's planners were developed and tuned on. Held-out: "
+        "seeded clutter at levels 1-4 (seed 100) and the motions tasks 1-5 asked for in a run of seed 100 "
+        "(some while carrying a block), which no tuning has seen. Brackets: bootstrap 95 % intervals.",
+        "",
+        "The budget is the same number of collision checks for every planner: the project's planners and OMPL's "
+        "RRTConnect end on their own long before it; OMPL's anytime planners (RRT*, BIT*, PRM) spend all of it, "
+        "so their paths do not depend on the machine's speed or load (PRM's do: it times its own roadmap phases). "
+        "A budget in checks gives a planner with a higher cost per check (BIT*) more time than one second would.",
+        "",
+        *nondeterministic(records),
+    ]
+
+
+def split_section(recs: list[dict], tl: float, straight: set[str], configs: list[str], split: str) -> list[str]:
+    """One split's comparison: time and length ratios, all problems and those whose straight motion is blocked."""
+    lines: list[str] = []
+    n_all = len({r["problem"] for r in recs})
+    n_straight = len({r["problem"] for r in recs} & straight)
+    lines += ["", f"## {split.replace('_', '-')} problems ({n_all})", ""]
+    lines += [f"All {n_all} problems ({n_straight} of them have a free straight motion from the start to a goal, "
+              "which the project's planners try first and OMPL's do not):", ""]  # fmt: skip
+    lines += time_lines(recs, tl, OWN, OMPL_RC, "same batched motion check")
+    lines += time_lines(recs, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
+    for v in (OWN, OWN_RESTARTS):
+        lines += length_lines(recs, v)
+    blocked = [r for r in recs if r["problem"] not in straight]
+    if blocked and n_straight:
+        lines += ["", f"The {n_all - n_straight} problems whose straight motion is blocked:", ""]
+        lines += time_lines(blocked, tl, OWN, OMPL_RC, "same batched motion check")
+        lines += time_lines(blocked, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
+        for v in (OWN, OWN_RESTARTS):
+            lines += length_lines(blocked, v)
+    lines += [
+        "",
+        "Cost per collision check, per planner (configurations checked until the first path; time "
+        "inside the checker per configuration; the planner's whole time per configuration; the checker's "
+        "share of the planning time):",
+        "",
+        "| planner | checks (median) | in the checker [us] | planning time / checks [us] | checker share |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [cost_line(recs, c) for c in configs]
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rx200-opt bench planners", description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweep", type=pathlib.Path, default=SWEEP, help="the sweep file (default: %(default)s)")
@@ -176,78 +244,26 @@ def main(argv: list[str] | None = None) -> int:
         data["sweep"]["runs"] = args.runs
     if args.time_limit is not None:
         data["sweep"]["time_limit"] = args.time_limit
+    run = capture(MEASURES)
     sw = from_dict(data, str(args.sweep.relative_to(HERE.parent) if args.sweep.is_relative_to(HERE.parent)
                              else args.sweep))  # fmt: skip
     res = run_sweep(sw, args.executor, args.workers, args.scheduler, args.out / "planners", args.resume)
     records, tl = res["records"], sw.time_limit
     configs = [config_name(b.label, c) for b in sw.blocks for c in b.configs()]
     pngs = boxplots(records, configs, args.out)
-    load = os.getloadavg()
-    lines = [
-        "# Planner benchmark",
-        "",
-        f"`rx200-opt bench planners` (sweep `{sw.path}`): {len(sw.problems)} problems "
-        f"({sum(p.split == 'tuned' for p in sw.problems)} tuned, {sum(p.split == 'held_out' for p in sw.problems)} "
-        f"held-out) x {len(configs)} planner configurations x {sw.runs} runs; budget {sw.max_checks} collision checks "
-        f"per planning call (`time_limit = {tl}` s at the reference {1e6 * REFERENCE_CHECK_COST:g} us per check; "
-        f"the wall-clock cap, {sw.cap_for(sw.max_checks):.0f} s, is only a safety net); "
-        f"{res['elapsed']:.0f} s of this invocation ({res['ran']} cells run, {res['skipped']} resumed) on "
-        f"{args.workers} {args.executor} worker(s), {cpu_info()}, {os.cpu_count()} cores (load average "
-        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end, the sweep's own workers included). Every motion "
-        "is checked every 0.005 rad through the project's batched motion check, OMPL's planners included (a Python "
-        "`MotionValidator`); `ompl:RRTConnect_per_state` is OMPL's own validator calling the checker "
-        "state by state. OMPL's planners run end to end in OMPL (PRM answers its queries itself) and "
-        "their paths go through OMPL's `PathSimplifier`; the project's are smoothed by its own smoothing.",
-        "",
-        "Tuned problems: the nine scenes the project's planners were developed and tuned on. Held-out: "
-        "seeded clutter at levels 1-4 (seed 100) and the motions tasks 1-5 asked for in a run of seed 100 "
-        "(some while carrying a block), which no tuning has seen. Brackets: bootstrap 95 % intervals.",
-        "",
-        "The budget is the same number of collision checks for every planner: the project's planners and OMPL's "
-        "RRTConnect end on their own long before it; OMPL's anytime planners (RRT*, BIT*, PRM) spend all of it, "
-        "so their paths do not depend on the machine's speed or load (PRM's do: it times its own roadmap phases). "
-        "A budget in checks gives a planner with a higher cost per check (BIT*) more time than one second would.",
-        "",
-        *nondeterministic(records),
-    ]
     straight = {p.name for p in sw.problems if straight_free(p)}
+    lines = preamble(sw, res, args, configs)
     for split in SPLITS:
         recs = [r for r in records if r["split"] == split]
-        if not recs:
-            continue
-        n_all = len({r["problem"] for r in recs})
-        n_straight = len({r["problem"] for r in recs} & straight)
-        lines += ["", f"## {split.replace('_', '-')} problems ({n_all})", ""]
-        lines += [f"All {n_all} problems ({n_straight} of them have a free straight motion from the start to a goal, "
-                  "which the project's planners try first and OMPL's do not):", ""]  # fmt: skip
-        lines += time_lines(recs, tl, OWN, OMPL_RC, "same batched motion check")
-        lines += time_lines(recs, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
-        for v in (OWN, OWN_RESTARTS):
-            lines += length_lines(recs, v)
-        blocked = [r for r in recs if r["problem"] not in straight]
-        if blocked and n_straight:
-            lines += ["", f"The {n_all - n_straight} problems whose straight motion is blocked:", ""]
-            lines += time_lines(blocked, tl, OWN, OMPL_RC, "same batched motion check")
-            lines += time_lines(blocked, tl, OWN, OMPL_RC_PS, "OMPL through its per-state validator")
-            for v in (OWN, OWN_RESTARTS):
-                lines += length_lines(blocked, v)
-        lines += [
-            "",
-            "Cost per collision check, per planner (configurations checked until the first path; time "
-            "inside the checker per configuration; the planner's whole time per configuration; the checker's "
-            "share of the planning time):",
-            "",
-            "| planner | checks (median) | in the checker [us] | planning time / checks [us] | checker share |",
-            "|---|---|---|---|---|",
-        ]
-        lines += [cost_line(recs, c) for c in configs]
+        if recs:
+            lines += split_section(recs, tl, straight, configs, split)
     lines += ["", "## All planners", *tables(records, configs, tl)]
     lines += [
         "",
         "Files: `planners/` (the sweep's `records.json`, `ompl/*.log` OMPL benchmark logs, `sweep.db` for "
         "Planner Arena, `results.md`), " + ", ".join(f"`{p.name}`" for p in pngs) + ".",
     ]
-    text = "\n".join(lines) + "\n"
+    text = header(run) + "\n".join(lines) + "\n"
     write_atomic(args.out / "planners.md", text)
     print(text)
     return 0

@@ -28,11 +28,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from rx200_opt.bench.provenance import capture, header  # noqa: E402
 from rx200_opt.demo import swap_mission  # noqa: E402
 from rx200_opt.robot import Robot  # noqa: E402
 from rx200_opt.tasks.missions import random_scene, run_task  # noqa: E402
 from rx200_opt.viewer import Replay, export_html  # noqa: E402
 
+#: The code these figures depend on (``rx200-opt bench stale``).
+MEASURES = ("benchmarks/viewer.py", "rx200_opt/viewer", "rx200_opt/run_record.py", "rx200_opt/tasks",
+            "rx200_opt/demo.py", "rx200_opt/sim")  # fmt: skip
 SIZE_TARGET = 20e6  # [bytes]
 OPEN_TARGET = 2.0  # [s]
 
@@ -144,56 +148,57 @@ def figure(browser, page_file: Path, out: Path, fraction: float) -> None:
     context.close()
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rounds", type=int, default=9, help="openings of each page (default: %(default)s)")
-    ap.add_argument("--figure", action="store_true", help="write docs/viewer_task1.png")
-    ap.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco", help="world (default: mujoco)")
-    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "viewer.md")
-    args = ap.parse_args()
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe is None:
-        raise SystemExit("chromium is not installed (apt-get install chromium)")
-    from playwright.sync_api import sync_playwright
-
+def record_runs(world: str) -> dict[str, object]:
+    """The task 1 and swap mission recordings, by the name their rows carry."""
     robot = Robot()
-    tmp = Path(tempfile.mkdtemp())
-    runs = {}
-    t = time.perf_counter()
-    result = run_task(1, seed=0, blocks=6, robot=robot, scene=random_scene(0, 6, task=1), world=args.world,
-                      record=True)  # fmt: skip
-    runs["task 1 (seed 0, 6 blocks)"] = (result.record, time.perf_counter() - t)
-    t = time.perf_counter()
-    _, world, _, _ = swap_mission(robot, 0, world=args.world)
-    runs["swap mission"] = (world.recorder.record, time.perf_counter() - t)
-    rows = []
-    pages = {}
-    for name, (record, _) in runs.items():
+    result = run_task(1, seed=0, blocks=6, robot=robot, scene=random_scene(0, 6, task=1), world=world, record=True)
+    _, swap_world, _, _ = swap_mission(robot, 0, world=world)
+    return {"task 1 (seed 0, 6 blocks)": result.record, "swap mission": swap_world.recorder.record}
+
+
+def export_pages(runs: dict[str, object], tmp: Path) -> tuple[dict[str, Path], list[list]]:
+    """Each recording exported as a page: the pages by name, and per page its motions, duration, size, export time."""
+    rows, pages = [], {}
+    for name, record in runs.items():
         replay = Replay.from_record(record)
         t = time.perf_counter()
         page = export_html(replay, tmp / f"{name.split()[0]}_{len(pages)}.html")
         export_s = time.perf_counter() - t
         pages[name] = page
         rows.append([name, len(replay.entries), replay.duration, os.path.getsize(page), export_s])
+    return pages, rows
+
+
+def open_pages(exe: str, pages: dict[str, Path], rounds: int, figure_of=None) -> dict[str, list]:
+    """Each page opened ``rounds`` times, round robin (a burst of load costs each page one round).
+
+    Returns, per page, (decoded, drawn, confirmed) [s] of every round; ``figure_of`` (the task 1 record)
+    also writes the README figure.
+    """
+    from playwright.sync_api import sync_playwright
+
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox", "--use-angle=swiftshader"])
         try:
             open_time(browser, pages[next(iter(pages))])  # warm-up: the browser's own start-up is not the page's
-            times: dict[str, list[tuple[float, float, float]]] = {name: [] for name in pages}
-            for _ in range(args.rounds):
-                for name, page in pages.items():  # round robin: a burst of load costs each page one round
+            times: dict[str, list] = {name: [] for name in pages}
+            for _ in range(rounds):
+                for name, page in pages.items():
                     times[name].append(open_time(browser, page))
-            if args.figure:
+            if figure_of is not None:
                 # the moment the arm carries its second block, halfway through the carrying move
-                rec = runs["task 1 (seed 0, 6 blocks)"][0]
-                grasp = [e for e in rec.events if e.kind == "grasp"][1]
-                carry = next(m for m in rec.motions if m.t0 >= grasp.time and m.kind == "plan")
+                grasp = [e for e in figure_of.events if e.kind == "grasp"][1]
+                carry = next(m for m in figure_of.motions if m.t0 >= grasp.time and m.kind == "plan")
                 t = 0.5 * (carry.t0 + carry.t1)
                 page = pages["task 1 (seed 0, 6 blocks)"]
-                figure(browser, page, ROOT / "docs" / "viewer_task1.png", t / rec.duration)
+                figure(browser, page, ROOT / "docs" / "viewer_task1.png", t / figure_of.duration)
         finally:
             browser.close()
-    load = os.getloadavg()
+    return times
+
+
+def report(args: argparse.Namespace, exe: str, rows: list[list], times: dict[str, list]) -> list[str]:
+    """The results table: per page its size, export and open times against the targets, then every round."""
     lines = [
         "# Offline replay pages (rx200-opt view --export)",
         "",
@@ -203,8 +208,7 @@ def main() -> int:
         "from the navigation's start: *decoded* = the embedded recording decoded, *drawn* = the scene drawn "
         "on the canvas (read back in the page every frame); *confirmed* = until a Playwright screenshot shows "
         "the drawn scene (this process's clock; includes the first screenshot's own cost, seconds with "
-        "software WebGL). Machine load (1/5/15 min) at the end: "
-        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores (shared with other jobs).",
+        "software WebGL). The machine's load is in the provenance block above.",
         "",
         "| run | motions | replay [s] | page [MB] | export [s] | decoded [s] | drawn [s] | drawn worst [s] "
         "| confirmed [s] | size <= 20 MB | drawn <= 2 s (median) |",
@@ -220,11 +224,31 @@ def main() -> int:
         )
     lines += ["", "Every round, drawn / confirmed [s]:", ""]
     lines += [f"- {name}: " + ", ".join(f"{x[1]:.2f} / {x[2]:.2f}" for x in ts) for name, ts in times.items()]
-    text = "\n".join(lines) + "\n"
+    return lines
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rounds", type=int, default=9, help="openings of each page (default: %(default)s)")
+    ap.add_argument("--figure", action="store_true", help="write docs/viewer_task1.png")
+    ap.add_argument("--world", choices=("mujoco", "kinematic"), default="mujoco", help="world (default: mujoco)")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "viewer.md")
+    args = ap.parse_args()
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        raise SystemExit("chromium is not installed (apt-get install chromium)")
+    run = capture(MEASURES)
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        runs = record_runs(args.world)
+        pages, rows = export_pages(runs, tmp)
+        times = open_pages(exe, pages, args.rounds, runs["task 1 (seed 0, 6 blocks)"] if args.figure else None)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    text = header(run) + "\n".join(report(args, exe, rows, times)) + "\n"
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
-    shutil.rmtree(tmp, ignore_errors=True)
     return 0
 
 

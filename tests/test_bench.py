@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rx200_opt.bench import executors as executors_mod
-from rx200_opt.bench import load, run_sweep
+from rx200_opt.bench import load, provenance, run_sweep
 from rx200_opt.bench.cell_runner import DETERMINISTIC
 from rx200_opt.bench.problems import checker_for, resolve, shipped_sets
 from rx200_opt.bench.scenes import clutter
@@ -145,6 +145,8 @@ def test_outputs_one_db_row_per_cell_with_parameter_columns(local_run):
     assert len(rows.fetchall()) == 2 * len(local_run["sweep"].problems) * 2
     text = (out / "results.md").read_text()
     assert "rrt_connect[step_size=0.2,maxiter=50]" in text and "tuned problems" in text
+    run = provenance.parse(text)  # the table names its commit and the code it measured, for `bench stale`
+    assert run is not None and run.load_end is not None and "rx200_opt/planning" in run.measures
     assert sorted(p.name for p in (out / "plots").glob("*.png")) == [
         "ompl_RRTConnect_range.png", "rrt_connect_maxiter.png", "rrt_connect_step_size.png"
     ]  # fmt: skip

@@ -61,6 +61,15 @@ def test_header_reads_back_what_capture_recorded(repo: Path) -> None:
     assert provenance.parse("# a table without a block\n") is None
 
 
+def test_command_names_the_program_as_it_was_run() -> None:
+    """A benchmark program reads as ``python PATH ...``, the console script as ``rx200-opt ...``."""
+    assert provenance.command_line(["/usr/local/bin/rx200-opt", "bench", "sweep", "a b.toml"]) == (
+        "rx200-opt bench sweep 'a b.toml'"
+    )
+    here = Path.cwd() / "benchmarks" / "fuzz.py"
+    assert provenance.command_line([str(here), "--calls", "5"]) == "python benchmarks/fuzz.py --calls 5"
+
+
 def test_dirty_tree_is_recorded(repo: Path) -> None:
     """A run on uncommitted edits to its measured code says so: the figures may come from code no commit holds."""
     (repo / "pkg" / "other.py").write_text("B = 2\n")

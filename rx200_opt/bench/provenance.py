@@ -116,12 +116,14 @@ def command_line(argv: Sequence[str] | None = None) -> str:
     """The command that is running, as a shell would take it: ``python benchmarks/NAME.py ...``.
 
     The program's path is given relative to the working directory when it lies below it, so the line
-    reads the same in every checkout.
+    reads the same in every checkout; the project's console script reads ``rx200-opt ...``.
     """
     argv = list(sys.argv if argv is None else argv)
     if not argv or not argv[0] or argv[0] == "-c":
         return "python -c ..." if argv else "python"
     program = Path(argv[0])
+    if program.name == "rx200-opt":
+        return shlex.join(["rx200-opt", *argv[1:]])
     try:
         program = program.resolve().relative_to(Path.cwd().resolve())
     except ValueError:

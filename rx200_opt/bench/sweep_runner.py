@@ -9,8 +9,10 @@ Output folder (``--out``, default ``sweep_<name>``):
 - ``ompl/<problem>.log`` (OMPL's benchmark log format) and ``sweep.db`` (their SQLite database, made
   by OMPL's reader: Planner Arena and ``ompl_benchmark_statistics.py`` read it; one row per cell in
   ``runs``, the parameters as ``param_*`` columns);
-- ``results.md`` (tables per split, medians with bootstrap 95 % intervals) and ``plots/`` (success,
-  time, length and waypoints per swept parameter).
+- ``results.md`` (tables per split, medians with bootstrap 95 % intervals), opening with the run's
+  provenance block (commit, date, load, command, :data:`MEASURES` and the sweep file:
+  :mod:`rx200_opt.bench.provenance`), and ``plots/`` (success, time, length and waypoints per swept
+  parameter).
 
 Everything is validated before any file is written (planners, parameters, problems, the file, the
 scheduler); every output file is replaced atomically, so an interrupted sweep leaves finished cells
@@ -31,9 +33,23 @@ from rx200_opt.bench import sweep as sweep_mod
 from rx200_opt.bench.executors import make_executor
 from rx200_opt.bench.ompl_log import cpu_info, experiment_log, safe_name, write_database
 from rx200_opt.bench.problems import write_atomic
+from rx200_opt.bench.provenance import Provenance, capture, header, repository_root
 from rx200_opt.bench.report import nondeterministic, parameter_plots, tables
 from rx200_opt.errors import BenchmarkError
 from rx200_opt.extras import require
+
+#: The code every sweep's figures depend on (``rx200-opt bench stale``); the sweep file is added to them.
+MEASURES = ("rx200_opt/bench", "rx200_opt/planning", "rx200_opt/collision", "rx200_opt/scene.py",
+            "rx200_opt/robot.py", "rx200_opt/urdf")  # fmt: skip
+
+
+def sweep_measures(path: str | Path) -> tuple[str, ...]:
+    """:data:`MEASURES` and the sweep file, where it lies in the checkout (as a path from its root)."""
+    root = repository_root()
+    where = Path(path).resolve()
+    if root is None or not where.is_relative_to(root.resolve()):
+        return MEASURES
+    return (*MEASURES, where.relative_to(root.resolve()).as_posix())
 
 
 def _load_cells(cells_dir: Path, wanted: set[str]) -> dict[str, dict]:
@@ -96,6 +112,7 @@ def run_sweep(
         raise BenchmarkError(f"--out {out} already holds sweep results; pass --resume to continue them or "
                              "choose another folder")  # fmt: skip
     todo = [c for c in cells if c.cell_id not in done]
+    run = capture(sweep_measures(sw.path))
     started = datetime.datetime.now(datetime.UTC)
     t0 = time.perf_counter()
     with make_executor(executor, workers, scheduler) as ex:  # connects (or raises) before writing
@@ -113,7 +130,7 @@ def run_sweep(
                 bar.close()
     elapsed = time.perf_counter() - t0
     records = [_restore(dict(done[c.cell_id])) for c in sorted(cells, key=lambda c: c.cell_id)]
-    write_outputs(sw, records, out, started, elapsed, executor, workers, scheduler)
+    write_outputs(sw, records, out, started, elapsed, executor, workers, scheduler, run)
     return {"sweep": sw, "records": records, "out": out, "elapsed": elapsed, "ran": len(todo),
             "skipped": len(cells) - len(todo)}  # fmt: skip
 
@@ -128,8 +145,11 @@ def _bar(total: int, initial: int, progress: bool, desc: str):
 
 
 def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, executor: str, workers: int,
-                  scheduler: str | None) -> None:  # fmt: skip
-    """Write records.json, the OMPL logs, the database, results.md and the plots (each atomically)."""
+                  scheduler: str | None, run: Provenance | None = None) -> None:  # fmt: skip
+    """Write records.json, the OMPL logs, the database, results.md and the plots (each atomically).
+
+    ``run`` is the sweep's provenance from its start (default: captured now); it opens ``results.md``.
+    """
     write_atomic(out / "records.json", _json(records))
     log_dir = out / "ompl"
     logs = []
@@ -153,7 +173,7 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         configs += [sweep_mod.config_name(b.label, c) for c in b.configs()]
     plots = parameter_plots(records, {k: v for k, v in sw.swept().items() if v}, out / "plots", sw.time_limit)
     where = f"the Dask scheduler {scheduler}" if scheduler else f"{workers} {executor} worker(s)"
-    load = os.getloadavg()
+    run = run if run is not None else capture(sweep_measures(sw.path))
     lines = [
         f"# Sweep `{sw.name}`",
         "",
@@ -163,7 +183,7 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         f"{len(sw.problems)} problems x {sw.runs} runs), seed {sw.seed}; budget {_budgets(records)} collision "
         f"checks per planning call ({_budget_origin(sw)}), wall-clock cap {_caps(records)} s as a safety net; "
         f"{elapsed:.0f} s on {where}, {started.strftime('%Y-%m-%d %H:%M')} UTC, {cpu_info()} "
-        f"({socket.gethostname()}, {os.cpu_count()} cores, load average {load[0]:.2f} at the end).",
+        f"({socket.gethostname()}, {os.cpu_count()} cores; the load is in the block above).",
         "",
         *nondeterministic(records),
         "",
@@ -178,7 +198,7 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         "Files: `records.json` (every cell), `ompl/*.log` (OMPL benchmark logs), `sweep.db` (their "
         "SQLite database for Planner Arena).",
     ]
-    write_atomic(out / "results.md", "\n".join(lines) + "\n")
+    write_atomic(out / "results.md", header(run) + "\n".join(lines) + "\n")
 
 
 def _budgets(records: list[dict]) -> str:
