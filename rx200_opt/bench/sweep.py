@@ -66,7 +66,7 @@ REFERENCE_CHECK_COST = 3.0e-6
 
 #: The default wall-clock cap of a cell, as a multiple of its budget's seconds at the reference cost:
 #: generous, so that only a hung or extremely loaded worker reaches it: on a shared machine a planner's
-#: time per check can be many times the reference (``benchmarks/results/sweep_scaling_example.md``).
+#: time per check can be many times the reference (the check cost column of a sweep's ``results.md``).
 WALL_CLOCK_FACTOR = 60.0
 
 

@@ -12,8 +12,8 @@ Both grow trees of joint configurations (report section II.C.2, Algorithm 1):
 Where the report checks the new node only, every motion here is checked densely (at most 0.005 rad
 between checked configurations), and all of an extension's motions go to the checker in a few
 batched calls. The nearest neighbour is a vectorised numpy scan over the tree's node array: the
-trees stay at a few thousand nodes at most, where a scan (tens of microseconds) beats rebuilding a
-``scipy.spatial.cKDTree``, which cannot take insertions.
+trees stay at a few thousand nodes at most, where one scan costs less than rebuilding a
+``scipy.spatial.cKDTree`` after every insertion (it cannot take insertions).
 """
 
 from __future__ import annotations
