@@ -86,6 +86,23 @@ def tracking(traj, t: np.ndarray, q: np.ndarray) -> tuple[float, float]:
     return float(e.max()), float(np.sqrt(np.mean(e**2)))
 
 
+def bus_samples(rec: StreamRecord, n_cmd: int, n_state: int, n: int, rate: float):
+    """The bus's readings at the direct world's instants: ticks 1..n of the stream (times from its first command).
+
+    The direct world measures after each control period, at 1/rate .. n/rate; the bus reads at each tick,
+    the reading of tick k (its time the instant the read was sent) describing the arm after the goal of
+    tick k - 1. The reading before the stream (tick 0's) and those of the hold after it are left out.
+
+    Returns:
+        Times [s], joint positions (m, 5) [rad], and each reading's lateness against its tick [s].
+    """
+    start = rec.command_time[n_cmd]
+    t = np.array(rec.state_time[n_state:]) - start
+    q = to_radians(np.array(rec.positions[n_state:])[:, [0, 1, 3, 4, 5]])
+    keep = (t > 0.5 / rate) & (t < (n + 0.5) / rate)
+    return t[keep], q[keep], t[keep] - np.round(t[keep] * rate) / rate
+
+
 def stream_part(quick: bool) -> dict:
     robot = Robot()
     traj = long_trajectory(robot, 10.0 if quick else 60.0, seed=0)
@@ -96,20 +113,22 @@ def stream_part(quick: bool) -> dict:
     direct.execute(traj, label="stream")
     wall = time.perf_counter() - t0
     m = direct.recorder.record.motions[-1]
-    out["mujoco"] = dict(zip(("max", "rms"), tracking(traj, m.times + 1.0 / direct.rate, m.q), strict=True), wall=wall)
+    out["mujoco"] = dict(zip(("max", "rms"), tracking(traj, m.times + 1.0 / direct.rate, m.q), strict=True), wall=wall,
+                         samples=len(m.times))  # fmt: skip
     bus = make_world("dynamixel", CollisionChecker(robot, Scene([])))
     rec = bus.arm.record
     n_cmd, n_state = len(rec.command_time), len(rec.state_time)
     t0 = time.perf_counter()
     bus.execute(traj, label="stream")
     wall = time.perf_counter() - t0
-    start = rec.command_time[n_cmd]
-    t = np.array(rec.state_time[n_state:]) - start
-    q = to_radians(np.array(rec.positions[n_state:])[:, [0, 1, 3, 4, 5]])
+    t, q, late = bus_samples(rec, n_cmd, n_state, len(m.times), bus.rate)
+    on_time = np.abs(late) < 1e-3
     c = np.concatenate(bus.cycle_times)
-    out["dynamixel"] = dict(zip(("max", "rms"), tracking(traj, t[t >= 0], q[t >= 0]), strict=True), wall=wall,
+    out["dynamixel"] = dict(zip(("max", "rms"), tracking(traj, t, q), strict=True), wall=wall, samples=len(t),
                             ticks=len(c), missed=bus.deadline_misses, cycle_median=float(np.median(c)),
-                            cycle_p95=float(np.percentile(c, 95)), bus_errors=bus.bus_errors)  # fmt: skip
+                            cycle_p95=float(np.percentile(c, 95)), bus_errors=bus.bus_errors,
+                            read_late_p99=float(np.percentile(late, 99)), on_time=int(on_time.sum()),
+                            on_time_max=tracking(traj, t[on_time], q[on_time])[0])  # fmt: skip
     bus.close()
     return out
 
@@ -280,7 +299,11 @@ def stream_section(d: dict) -> list[str]:
     return [
         "## A 100 Hz stream over the emulated bus", "",
         f"One seeded trajectory of {d['duration']:.1f} s through random waypoints (`long_trajectory`, seed 0), "
-        "streamed by each world's `execute`, sag-compensated in both.", "",
+        "streamed by each world's `execute`, sag-compensated in both, the same servo table and gains. The error "
+        "is |measured - wanted| at the instant of the measurement, largest over the joints: in the direct world "
+        "after each control period (1/rate .. n/rate, the goal of the sample before held over it), over the bus "
+        "at the reading of each of the ticks 1..n (the instant its read was sent, when the servos sample their "
+        "registers; the goal of the tick before). The hold after the last sample is left out of both.", "",
         "| figure | over the bus | direct MuJoCo | goal |", "|---|---|---|---|",
         f"| ticks on their deadline | {on_time * 100:.2f} % of {b['ticks']} | - | >= 99.9 %: {met[on_time >= 0.999]} |",
         f"| read + write cycle, median / p95 | {b['cycle_median'] * 1e3:.2f} / {b['cycle_p95'] * 1e3:.2f} ms | - | "
@@ -289,6 +312,10 @@ def stream_section(d: dict) -> list[str]:
         f"| largest tracking error | {b['max']:.4f} rad | {m['max']:.4f} rad | "
         f"within 10 %: {ratio:.3f}x, {met[ratio <= 1.10]} |",
         f"| RMS tracking error | {b['rms']:.4f} rad | {m['rms']:.4f} rad | {b['rms'] / m['rms']:.3f}x |",
+        *([f"| largest tracking error, readings sent within 1 ms of their tick ({b['on_time']} of {b['samples']}) | "
+           f"{b['on_time_max']:.4f} rad | {m['max']:.4f} rad | {b['on_time_max'] / m['max']:.3f}x |",
+           f"| a reading's lateness against its tick, p99 | {b['read_late_p99'] * 1e3:.2f} ms | 0 | - |"]
+          if "on_time" in b else []),
         f"| wall time | {b['wall']:.1f} s | {m['wall']:.1f} s | - |", "",
     ]  # fmt: skip
 

@@ -1,13 +1,19 @@
 """The RX-200's servos: one table of the Dynamixel figures every physical model in rx200-opt uses.
 
-The arm's joints are position-controlled ROBOTIS Dynamixels, as the RX-200's published specification
-assigns them: XM430-W350 on the shoulder (two, in parallel) and the elbow, XL430-W250 on the waist, the
-wrist and the gripper. The MuJoCo world builds its actuators from this table, and the dynamics stage
+The arm's joints are position-controlled ROBOTIS Dynamixels, as Interbotix's documentation of the
+RX-200 assigns them (``[servos]``): XM430-W350 on the shoulder (two, in parallel) and the elbow,
+XL430-W250 on the waist, the wrist and the gripper. This is the one table of which servo drives which
+joint: the Dynamixel bus (:mod:`rx200_opt.hardware.layout`: IDs, model numbers checked at connect) takes
+its models from :data:`JOINT_SERVOS` too. The MuJoCo world builds its actuators from this table, and the dynamics stage
 (torque limits, gravity sag and its compensation) reads the same entries, so the two agree by
 construction.
 
 Sources, per figure (``[e-manual]`` is the ROBOTIS e-manual page of the servo, ``[spec]`` the
-Interbotix RX-200 specification, ``[estimate]`` a figure derived here and stated as such):
+Interbotix RX-200 specification, ``[servos]`` its "Default Servo Configurations" table, the
+``servos_rx200.csv`` of Interbotix's X-Series arm documentation (TrossenRobotics/interbotix_xsarms_docs:
+ID 1 waist XL430-W250, IDs 2 and 3 shoulder and shoulder_shadow XM430-W350, ID 4 elbow XM430-W350,
+IDs 5-7 wrist_angle, wrist_rotate and gripper XL430-W250, all at 1 Mbps), ``[estimate]`` a figure
+derived here and stated as such):
 
 =================== ============ ============ ===========================================================
 figure              XM430-W350   XL430-W250   source
@@ -145,7 +151,7 @@ SERVO_MODELS: dict[str, ServoModel] = {
     ),
 }
 
-#: Which servo drives each joint, and how many in parallel ([spec]).
+#: Which servo drives each joint, and how many in parallel ([servos]).
 JOINT_SERVOS: dict[str, tuple[str, int]] = {
     "waist": ("XL430-W250", 1),
     "shoulder": ("XM430-W350", 2),

@@ -44,7 +44,7 @@ def sdk():
 def test_the_sdk_pings_each_servo_and_reads_its_model_number(sdk):
     _, port, ph = sdk
     models = [ph.ping(port, i)[0] for i in range(1, 8)]
-    assert models == [1020, 1020, 1020, 1020, 1060, 1060, 1060]
+    assert models == [1060, 1020, 1020, 1020, 1060, 1060, 1060]  # Interbotix's servos_rx200.csv
     assert ph.ping(port, 9)[1] != COMM_SUCCESS  # no servo 9
 
 
@@ -70,12 +70,12 @@ def test_goal_positions_drive_the_simulated_joints(sdk):
     em, port, ph = sdk
     import time
 
-    ph.write4ByteTxRx(port, 1, 116, 2048 + 400)  # the waist to about 0.61 rad
+    ph.write4ByteTxRx(port, 1, 116, 2048 + 150)  # the waist to about 0.23 rad (no profile: a step, it rings)
     time.sleep(1.0)
     q = em.joint_positions()
-    assert abs(q[0] - 400 * 2 * np.pi / 4096) < 0.02
+    assert abs(q[0] - 150 * 2 * np.pi / 4096) < 0.02
     pos = ph.read4ByteTxRx(port, 1, 132)[0]
-    assert abs(pos - 2448) < 15
+    assert abs(pos - 2198) < 15
 
 
 def test_a_reboot_clears_an_overload_and_leaves_the_torque_off(sdk):
@@ -121,7 +121,7 @@ def test_the_emulate_command_prints_its_port_first_and_serves_it():
         port = SerialPort(first.split(": ", 1)[1].strip(), latency=0.05)
         assert port.openPort()
         ph = PacketHandler(2.0)
-        assert ph.ping(port, 1)[:2] == (1020, COMM_SUCCESS)
+        assert ph.ping(port, 1)[:2] == (1060, COMM_SUCCESS)  # the waist's XL430-W250
         assert ph.read1ByteTxRx(port, 4, 70)[0] == 32  # the injected overload
         port.closePort()
     finally:

@@ -152,20 +152,41 @@ def test_a_servo_that_stops_answering_is_named_and_the_arm_torqued_off():
         arm.close()
 
 
-def test_the_bus_watchdog_stops_the_arm_when_the_host_goes_quiet():
+def test_the_bus_watchdog_stops_the_arm_when_the_host_goes_quiet_while_streaming():
+    with Emulator(q0=Q0, hold=True) as em:
+        arm = arm_on(em, safe_state="hold")
+        Q = np.tile(arm.joints(), (40, 1))
+        C = Q.copy()
+        C[3:, 0] += 600 / 4096 * 2 * np.pi  # from tick 3 a far goal for the waist
+        peak, watchdog, ticks = [], [], []
+
+        def guard(r) -> bool:  # after tick 3 the host goes quiet for 0.5 s
+            ticks.append(r.time)
+            if len(ticks) == 4:
+                for _ in range(25):
+                    time.sleep(0.02)
+                    waist = em.snapshot()[1]
+                    peak.append(waist["present"])
+                    watchdog.append(waist["watchdog"])
+            return False
+
+        arm.play(Q, guard=guard, commands=C, settle=False)
+        # stopped where it was 100 ms after the last packet, never reaching the stale goal
+        assert watchdog[-1] == -1 and max(peak) < 2048 + 500
+        r = arm.play(np.tile(arm.joints(), (10, 1)))  # the next stream clears and re-arms it
+        assert r.samples >= 10
+        arm.close()
+
+
+def test_after_a_stream_the_arm_keeps_its_last_goal_while_the_host_is_quiet():
     with Emulator(q0=Q0, hold=True) as em:
         arm = arm_on(em)
-        arm.play(np.tile(arm.joints(), (10, 1)))  # arms the watchdog
-        arm.bus.sync_write("goal_position", {1: 2048 + 600})  # a far goal for the waist, then the host goes quiet
-        peak = 0.0
-        for _ in range(50):
-            time.sleep(0.02)
-            waist = em.snapshot()[1]
-            peak = max(peak, waist["present"])
-        # stopped where it was 100 ms after the last packet, never reaching the stale goal
-        assert waist["watchdog"] == -1 and waist["goal"] < 2048 + 400 and peak < 2048 + 500
-        r = arm.play(np.tile(arm.joints(), (10, 1)))  # the next stream clears and re-arms it
-        assert r.samples >= 10 and em.snapshot()[1]["watchdog"] == 5
+        arm.play(np.tile(arm.joints(), (10, 1)))
+        goals = arm.goals()
+        time.sleep(0.3)  # three watchdog periods without a packet
+        snap = em.snapshot()
+        assert all(snap[i]["watchdog"] == 0 and snap[i]["torque"] == 1 for i in range(1, 8))
+        assert np.array_equal(arm.goals(), goals)  # no servo stopped at where it sagged to
         arm.close()
 
 

@@ -337,7 +337,9 @@ class RX200Arm:
             if settle:
                 hold = np.repeat(C[-1:], int(HOLD_LIMIT * rate), axis=0)
                 Q, C = np.vstack([Q, np.repeat(Q[-1:], len(hold), axis=0)]), np.vstack([C, hold])
-            return self._stream(Q, C, float(rate), guard, len(Q) - (int(HOLD_LIMIT * rate) if settle else 0))
+            result = self._stream(Q, C, float(rate), guard, len(Q) - (int(HOLD_LIMIT * rate) if settle else 0))
+            self._disarm_watchdog()
+            return result
         except BaseException as exc:
             self.record.event(time.monotonic(), f"error {type(exc).__name__}: {exc}")
             self.to_safe_state(fault=isinstance(exc, HardwareError))
@@ -351,6 +353,16 @@ class RX200Arm:
                 if data[i][0] != 0:
                     self.bus.write(i, "bus_watchdog", 0)
                 self.bus.write(i, "bus_watchdog", WATCHDOG)
+
+    def _disarm_watchdog(self) -> None:
+        """Turn every servo's Bus Watchdog off (one Sync Write) after a stream that ended as planned.
+
+        The watchdog guards a stream; once it has ended, the host stops talking on purpose and the arm must
+        keep its last goal (the sag-compensated pose). A watchdog left armed would fire and stop each servo
+        at its present position, which drops the compensation: the arm sags between motions.
+        """
+        self.bus.sync_write("bus_watchdog", dict.fromkeys(ALL_IDS, 0))
+        self.record.event(time.monotonic(), "watchdog off")
 
     def _stream(self, Q: np.ndarray, C: np.ndarray, rate: float, guard, n_motion: int) -> PlayResult:
         period = 1.0 / rate

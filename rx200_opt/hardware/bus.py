@@ -118,7 +118,9 @@ class StateReading:
         velocity: Present Velocity per servo [0.229 rpm].
         position: Present Position per servo [ticks].
         alert: Whether each servo's reply carried the Alert bit (a hardware error).
-        time: When the read finished, on the monotonic clock [s].
+        time: When the read's instruction was sent, on the monotonic clock [s]: the servos sample their
+            present registers as it reaches them (their replies' wire time follows), so this is the
+            instant the values describe (a servo read again after a lost reply is a little later).
     """
 
     ids: tuple[int, ...]
@@ -414,13 +416,14 @@ class DynamixelBus:
     def read_state(self, ids: tuple[int, ...] = ALL_IDS) -> StateReading:
         """Present current (or load), velocity and position of servos ``ids`` in one sync read."""
         address, length = STATE_BLOCK
+        sent = time.monotonic()
         data, errors = self.sync_read(address, length, ids)
         raw = np.frombuffer(b"".join(data[i] for i in ids), dtype="<u1").reshape(len(ids), length)
         current = raw[:, 0:2].copy().view("<i2")[:, 0].astype(np.int64)
         velocity = raw[:, 2:6].copy().view("<i4")[:, 0].astype(np.int64)
         position = raw[:, 6:10].copy().view("<i4")[:, 0].astype(np.int64)
         alert = np.array([bool(errors[i] & ALERT) for i in ids])
-        return StateReading(tuple(ids), current, velocity, position, alert, time.monotonic())
+        return StateReading(tuple(ids), current, velocity, position, alert, sent)
 
     def reboot(self, servo_id: int) -> None:
         """Reboot servo ``servo_id`` (clears its hardware error; RAM back to its defaults, torque off)."""

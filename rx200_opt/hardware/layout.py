@@ -1,24 +1,23 @@
 """The RX-200 on its Dynamixel bus: which servo is which, and radians to position ticks.
 
-One table, from Interbotix's ``rx200.yaml`` and ``modes.yaml`` (the interbotix_xs_sdk configuration of
-the arm) and the issue that specified the driver:
+IDs and drive modes from Interbotix's ``rx200.yaml`` and ``modes.yaml`` (the interbotix_xs_sdk
+configuration of the arm); the model of each servo from the servo table of the whole project,
+:data:`rx200_opt.servos.JOINT_SERVOS` (Interbotix's documented servos of the RX-200, its sources there):
 
-============== == ============ ========== ============ ==============================================
-joint          ID model        drive mode secondary ID notes
-============== == ============ ========== ============ ==============================================
-waist          1  XM430-W350   normal     -
-shoulder       2  XM430-W350   normal     -            drives the shoulder with its shadow
-shoulder_shadow 3 XM430-W350   reverse    2            mounted mirrored; follows ID 2's goals
-elbow          4  XM430-W350   reverse    -
-wrist_angle    5  XL430-W250   reverse    -
-wrist_rotate   6  XL430-W250   normal     -
-gripper        7  XL430-W250   normal     -            PWM mode (the XL430 has no current mode)
-============== == ============ ========== ============ ==============================================
+=============== == ============ ========== ============ =============================================
+joint           ID model        drive mode secondary ID notes
+=============== == ============ ========== ============ =============================================
+waist           1  XL430-W250   normal     -
+shoulder        2  XM430-W350   normal     -            drives the shoulder with its shadow
+shoulder_shadow 3  XM430-W350   reverse    2            mounted mirrored; follows ID 2's goals
+elbow           4  XM430-W350   reverse    -
+wrist_angle     5  XL430-W250   reverse    -
+wrist_rotate    6  XL430-W250   normal     -
+gripper         7  XL430-W250   normal     -            PWM mode (the XL430 has no current mode)
+=============== == ============ ========== ============ =============================================
 
-Baud rate 1 Mbps, Return Delay Time 0. (The simulation's servo table, :mod:`rx200_opt.servos`, gives
-the waist an XL430-W250 from the RX-200's published specification; the bus follows Interbotix's
-configuration and the issue, which name an XM430-W350 on ID 1. Which servo a given arm has is checked
-at connect from its model number.)
+Baud rate 1 Mbps, Return Delay Time 0. The model numbers (1020 XM430-W350, 1060 XL430-W250) are checked
+at connect: an arm whose servos differ from the table is refused with the servo named.
 
 Positions: 2048 ticks is 0 rad and a turn is 4096 ticks (Interbotix's convention); a servo with the
 reverse drive mode counts the other way round, so that on every joint positive ticks are the URDF's
@@ -34,7 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rx200_opt.hardware.control_table import XL430_W250, XM430_W350
+from rx200_opt import servos
+from rx200_opt.hardware.control_table import MODEL_NAMES
 
 #: Position ticks per radian.
 TICKS_PER_RAD = 4096.0 / (2.0 * math.pi)
@@ -89,15 +89,24 @@ class ServoSpec:
         return 1 if self.reverse else 0
 
 
+#: The model number of each model name.
+MODEL_NUMBERS: dict[str, int] = {name: number for number, name in MODEL_NAMES.items()}
+
+
+def joint_model(joint: str) -> int:
+    """The model number of the servo on ``joint`` (``shoulder_shadow`` is a shoulder servo), from the servo table."""
+    return MODEL_NUMBERS[servos.JOINT_SERVOS["shoulder" if joint == "shoulder_shadow" else joint][0]]
+
+
 #: The seven servos, in ID order.
 SERVOS: tuple[ServoSpec, ...] = (
-    ServoSpec("waist", 1, XM430_W350),
-    ServoSpec("shoulder", 2, XM430_W350),
-    ServoSpec("shoulder_shadow", 3, XM430_W350, reverse=True, secondary_id=2),
-    ServoSpec("elbow", 4, XM430_W350, reverse=True),
-    ServoSpec("wrist_angle", 5, XL430_W250, reverse=True),
-    ServoSpec("wrist_rotate", 6, XL430_W250),
-    ServoSpec("gripper", 7, XL430_W250),
+    ServoSpec("waist", 1, joint_model("waist")),
+    ServoSpec("shoulder", 2, joint_model("shoulder")),
+    ServoSpec("shoulder_shadow", 3, joint_model("shoulder_shadow"), reverse=True, secondary_id=2),
+    ServoSpec("elbow", 4, joint_model("elbow"), reverse=True),
+    ServoSpec("wrist_angle", 5, joint_model("wrist_angle"), reverse=True),
+    ServoSpec("wrist_rotate", 6, joint_model("wrist_rotate")),
+    ServoSpec("gripper", 7, joint_model("gripper")),
 )
 
 #: The servo of each arm joint (the shadow excluded), in the URDF's joint order.

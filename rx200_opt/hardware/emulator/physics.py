@@ -66,9 +66,14 @@ class ArmPhysics:
         self.time = 0.0
 
     def step_to(self, t: float, max_steps: int = 100) -> int:
-        """Step the physics up to time ``t`` [s], at most ``max_steps`` steps; returns the steps taken."""
+        """Step the physics to the step nearest time ``t`` [s], at most ``max_steps`` steps; returns the steps taken.
+
+        Nearest, not the last one before ``t``: the physics is then within half a step of the wall clock on
+        either side, so a goal takes effect, and a position is sampled, at the instant the packet came (on
+        average), not up to a whole step earlier.
+        """
         dt = self.model.opt.timestep
-        n = min(int((t - self.time) / dt), max_steps)
+        n = min(int((t - self.time) / dt + 0.5), max_steps)
         if n > 0:
             mujoco.mj_step(self.model, self.data, nstep=n)
             self.time += n * dt
