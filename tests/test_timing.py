@@ -1,5 +1,6 @@
 """Tests of rx200_opt.timing: limits, the three timing methods, the trajectory and the validator."""
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import numpy as np
@@ -569,6 +570,26 @@ def test_a_reduced_blend_is_never_slower_than_a_stop(robot, limits):
     traj = time_path(W, limits, "blended", checker)
     assert validate(traj, checker, limits).ok
     assert traj.duration <= time_path(W, limits, "rest", robot=robot).duration * (1 + 1e-12)
+
+
+def test_certified_validation_leaves_out_the_blocks_the_checker_excludes(robot):
+    """A motion through a block the checker leaves out (the one being grasped) is certified free, in any thread.
+
+    The certificate asks twin checkers with wider margins; they must leave out the same blocks, or
+    the samples beside the block could never be vouched for and the motion would be refused.
+    """
+    qm = np.array([0.0, 0.0, 0.3, 0.6, 0.0])
+    p = robot.fk(qm)[:3, 3]
+    sweep = np.array([0.35, 0, 0, 0, 0])
+    limits = Limits.default(robot)
+    traj = time_path(np.array([qm - sweep, qm + sweep]), limits, "rest")
+    hit = CollisionChecker(robot, Scene([Block("b", (p[0], p[1] - 0.01, p[2] + 0.06), size=0.01)]))
+    assert not validate(traj, hit, limits, certify=True).ok
+    with hit.excluding("b"):
+        assert validate(traj, hit, limits, certify=True).ok
+        with ThreadPoolExecutor(1) as pool:  # another thread's queries keep every block
+            assert not pool.submit(validate, traj, hit, limits, certify=True).result().ok
+    assert not validate(traj, hit, limits, certify=True).ok
 
 
 def test_certified_validation_finds_a_collision_between_the_samples(robot, monkeypatch):

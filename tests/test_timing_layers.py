@@ -1,21 +1,23 @@
 """The timing stage reads one way: its modules import each other without cycles and a path's calls go down.
 
 ``time_path`` hands a path to its method's module, which goes down to the shared pieces (solver,
-sampling, validation) and back; no module calls back up into one that imports it. These tests read
-the package's imports (anywhere in a module, function bodies included) and follow real paths
-through the stage with :func:`sys.setprofile`. ``benchmarks/timing_layers.py`` measures the same
+sampling, validation) and back; no module calls back up into one that imports it, and on the
+README's example path no module is entered more than twice (issue 23's goal). These tests read the
+package's imports (anywhere in a module, function bodies included) and follow real paths through
+the stage with :func:`sys.setprofile`. ``benchmarks/timing_layers.py`` measures the same
 transitions in full (stays, entries, returns per module).
 """
 
 import ast
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rx200_opt.timing
-from rx200_opt import Block, CollisionChecker, Robot, Scene, ik, time_path
+from rx200_opt import Block, CollisionChecker, Robot, Scene, ik, plan, time_path
 from rx200_opt.timing import Limits
 
 PACKAGE = Path(rx200_opt.timing.__file__).parent
@@ -67,9 +69,13 @@ def _reach(graph: dict[str, set[str]], start: str) -> set[str]:
     return seen
 
 
-def _cross_module_calls(fn) -> set[tuple[str, str]]:
-    """The (caller, callee) pairs of timing modules whose functions called each other while ``fn`` ran."""
-    calls: set[tuple[str, str]] = set()
+def _calls_between_modules(fn) -> Counter:
+    """How often code of each timing module was called from another one (or from outside, None) while ``fn`` ran.
+
+    Keys ``(caller, callee)``: the callee a timing module, the caller the timing module running
+    nearest below it on the stack (None when none is).
+    """
+    calls: Counter = Counter()
     stack: list[str | None] = []
 
     def profile(frame, event, arg):
@@ -78,8 +84,8 @@ def _cross_module_calls(fn) -> set[tuple[str, str]]:
             module = name if name.startswith(PREFIX + ".") else None
             caller = next((m for m in reversed(stack) if m), None)
             stack.append(module)
-            if module and caller and module != caller:
-                calls.add((caller, module))
+            if module and module != caller:
+                calls[(caller, module)] += 1
         elif event == "return" and stack:
             stack.pop()
 
@@ -89,6 +95,11 @@ def _cross_module_calls(fn) -> set[tuple[str, str]]:
     finally:
         sys.setprofile(None)
     return calls
+
+
+def _cross_module_calls(fn) -> set[tuple[str, str]]:
+    """The (caller, callee) pairs of timing modules whose functions called each other while ``fn`` ran."""
+    return {(a, b) for a, b in _calls_between_modules(fn) if a is not None}
 
 
 def test_timing_modules_import_each_other_without_cycles_or_private_names():
@@ -125,3 +136,36 @@ def test_a_path_through_time_path_only_calls_down_the_imports(method, around_a_b
     # and every call goes to a module the caller imports (directly or through others)
     unknown = sorted((a, b) for a, b in seen if b not in _reach(graph, a))
     assert not unknown, f"calls to modules the caller does not import: {unknown}"
+
+
+@pytest.fixture(scope="module")
+def readme_example():
+    """The README's example: the planned path between top-down grasps over two blocks, and its checker."""
+    robot = Robot()
+    scene = Scene([Block("red_1", (-0.100, 0.225, 0.019)), Block("blue_1", (0.100, 0.225, 0.019), yaw=0.3)])
+    checker = CollisionChecker(robot, scene)
+    q_a = ik.top_down(robot, (-0.100, 0.225, 0.079), yaw=0.0)[0].q
+    q_b = ik.top_down(robot, (0.100, 0.225, 0.079), yaw=0.3, q0=q_a)[0].q
+    return plan(checker, q_a, q_b, seed=0), checker
+
+
+@pytest.mark.parametrize("method", ["optimal", "blended"])
+def test_the_readme_path_enters_no_timing_module_more_than_twice(method, readme_example):
+    """Issue 23's goal: from time_path to the method's module and down, each module entered at most twice."""
+    path, checker = readme_example
+    time_path(path, checker=checker, method=method)  # compiles the kernels and imports what is lazy
+    traj = None
+
+    def run():
+        nonlocal traj
+        traj = time_path(path, checker=checker, method=method)
+
+    calls = _calls_between_modules(run)
+    entries = Counter()
+    for (_, callee), n in calls.items():
+        entries[callee] += n
+    assert traj is not None and traj.duration > 0.0
+    assert entries[f"{PREFIX}.path_timing"] == 1  # entered once, from outside the stage
+    assert {f"{PREFIX}.{m}" for m in ("blend", "validation", "sampling", "ruckig_segments")} <= set(entries)
+    over = {m: n for m, n in entries.items() if n > 2}
+    assert not over, f"timing modules entered more than twice: {over}"

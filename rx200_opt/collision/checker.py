@@ -232,6 +232,16 @@ class CollisionChecker:
         """Names of the blocks currently left out of the checks."""
         return self._excluded
 
+    @_per_thread
+    def exclude_as(self, other: CollisionChecker) -> None:
+        """Leave out exactly the blocks ``other`` leaves out in the calling thread, until changed.
+
+        For a checker made as a twin of ``other`` (the same scene, another margin): ``other``
+        checked the names when it excluded them, so they are not checked again, and the twin
+        follows the scene only when the exclusions change.
+        """
+        self._excluded = other.excluded
+
     def _in_limits(self, q: np.ndarray, name: str = "q") -> bool:
         # A Python loop over 5 floats beats numpy's per-call overhead; the (lower, upper) pairs are zipped once.
         for (lo, hi), x in zip(self._bounds, q.tolist(), strict=True):

@@ -8,19 +8,20 @@ limits (:class:`Limits`) with ruckig's time-optimal state-to-state solver, and :
 proves the result: every :class:`Trajectory` that :func:`time_path` returns has passed it.
 
 A path goes one way through the modules, from the entry to its method's module and down to the
-shared pieces:
+shared pieces, entering none of them more than twice on its way (a search, once more per step):
 
 - :mod:`~rx200_opt.timing.path_timing`: :func:`time_path`, the entry (inputs, limits, the method);
 - the methods: :mod:`~rx200_opt.timing.optimal` (``"optimal"``: the trajectory optimiser, B-spline
   control points and duration by SQP, collision-aware, with :mod:`~rx200_opt.timing.bspline`),
   :mod:`~rx200_opt.timing.blend` (``"blended"``: the blend search) and
   :mod:`~rx200_opt.timing.rest` (``"rest"`` and ``"fixed"``);
-- :mod:`~rx200_opt.timing.validation`: :func:`validate` and the segment checks of the blend search;
+- :mod:`~rx200_opt.timing.validation`: :func:`validate`, the segment checks of the blend search and
+  the collision checks at the samples;
 - :mod:`~rx200_opt.timing.torques`: the servos' torques and a carried column's acceleration, sampled;
-- :mod:`~rx200_opt.timing.sampling`: the sampling of constant-jerk pieces and the limit,
-  continuity and collision checks at the samples;
+- :mod:`~rx200_opt.timing.sampling`: the sampling of constant-jerk pieces and the limit and
+  continuity checks at the samples;
 - :mod:`~rx200_opt.timing.ruckig_segments`: ruckig's solver and its trajectories as constant-jerk
-  segments;
+  segments (a path's segments at rest and the solver in one call);
 - the data and the kernels: :mod:`~rx200_opt.timing.limits` (:class:`Limits`),
   :mod:`~rx200_opt.timing.trajectory` (:class:`Trajectory`) and :mod:`~rx200_opt.timing.kernels`
   (the compiled kernels of constant-jerk pieces).

@@ -24,13 +24,7 @@ from ruckig import Result, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
 from rx200_opt.timing.limits import Limits
-from rx200_opt.timing.ruckig_segments import (
-    SegmentSolver,
-    joint_duration,
-    rest_durations,
-    rest_segment,
-    ruckig_pieces,
-)
+from rx200_opt.timing.ruckig_segments import RestChain, SegmentSolver, joint_duration, rest_chain, rest_segment
 from rx200_opt.timing.torques import DYNAMIC_KINDS, time_scale
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import (
@@ -372,24 +366,25 @@ def _near_ranges(W: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | No
 def pass_through_velocities(
     solver: SegmentSolver,
     W: np.ndarray,
+    T_rest: np.ndarray,
     lower: np.ndarray | None,
     upper: np.ndarray | None,
     refine: bool = True,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The blend search's pass-through velocities (K, n) [rad/s] and the rest-to-rest durations (K-1,) [s].
+) -> np.ndarray:
+    """The blend search's pass-through velocities (K, n) [rad/s], zero at both ends.
 
     The ladder's shortest chain (:func:`_blend_levels`), then, with ``refine`` and an interior
-    waypoint, the joint-by-joint refinement (:func:`_refine_joints`); zero at both ends. Limits
+    waypoint, the joint-by-joint refinement (:func:`_refine_joints`). ``T_rest`` are the segments'
+    rest-to-rest durations (K-1,) [s] (:func:`~rx200_opt.timing.ruckig_segments.rest_chain`). Limits
     only: the validation comes after (:func:`time_blended`).
     """
     K = len(W)
-    T_rest = rest_durations(solver, W)
     cands = _vertex_candidates(W, T_rest, solver.limits.velocity)
     levels, durations, alone = _blend_levels(solver, W, cands, T_rest, lower, upper)
     V0 = np.array([cands[k][levels[k]] for k in range(K)])
     if refine and K > 2:
         V0 = _refine_joints(solver, W, V0, T_rest, lower, upper, durations, alone)
-    return V0, T_rest
+    return V0
 
 
 def time_blended(
@@ -400,7 +395,6 @@ def time_blended(
     upper: np.ndarray,
     validate_result: bool,
     refine: bool = True,
-    solver: SegmentSolver | None = None,
 ) -> Trajectory:
     """The blended timing of waypoints ``W`` (K, n) [rad]: pass-through velocities, validated and reduced.
 
@@ -413,15 +407,15 @@ def time_blended(
         validate_result: Validate every segment (and reduce the blends that fail); without it only
             the dynamic limits are kept (the optimiser's seed).
         refine: Run the joint-by-joint refinement.
-        solver: The ruckig solver of ``limits`` (default: :meth:`SegmentSolver.for_limits`).
 
     Raises:
         TrajectoryError: A segment fails even at rest at both ends (the path itself is invalid).
     """
-    if solver is None:
-        solver = SegmentSolver.for_limits(limits)
-    V0, T_rest = pass_through_velocities(solver, W, lower, upper, refine)
-    search = _Reduction(solver, W, V0, T_rest, checker, limits, lower, upper, validate_result)
+    # one call into the solver's module gives the solver and every segment at rest (the blends'
+    # scale and the fallback); the search then calls it once per motion it times
+    chain = rest_chain(limits, W)
+    V0 = pass_through_velocities(chain.solver, W, chain.durations, lower, upper, refine)
+    search = _Reduction(chain, W, V0, checker, limits, lower, upper, validate_result)
     results = search.run()
     VW = np.array([search.velocity(k) for k in range(len(W))])
     traj = Trajectory.from_segments([r.pieces for r in results], W, VW, "blended", limits.joint_names)
@@ -450,10 +444,9 @@ class _Reduction:
 
     def __init__(
         self,
-        solver: SegmentSolver,
+        chain: RestChain,
         W: np.ndarray,
         V0: np.ndarray,
-        T_rest: np.ndarray,
         checker: Any,
         limits: Limits,
         lower: np.ndarray,
@@ -462,7 +455,8 @@ class _Reduction:
     ) -> None:
         K, n = W.shape
         self.K, self.n = K, n
-        self.solver, self.W, self.V0, self.T_rest = solver, W, V0, T_rest
+        self.solver, self.W, self.V0, self.T_rest = chain.solver, W, V0, chain.durations
+        self.rest = chain.pieces
         self.checker, self.limits, self.lower, self.upper = checker, limits, lower, upper
         self.validate_result = validate_result
         self.moving = np.any(V0 != 0.0, axis=1).tolist()
@@ -536,16 +530,16 @@ class _Reduction:
         key = (i, self.velocity(i).tobytes(), self.velocity(i + 1).tobytes(), scale[i] if at_rest else 1.0)
         seg = self.cache.get(key)
         if seg is None:
-            if at_rest:
-                sv = self.solver if scale[i] == 1.0 else SegmentSolver(self.limits.scaled(scale[i]))
-                pieces = rest_segment(sv, W[i], W[i + 1])
+            if at_rest and scale[i] == 1.0:
+                pieces = self.rest[i]
+            elif at_rest:  # slowed for the servos' torques: the limits scaled
+                pieces = rest_segment(SegmentSolver(self.limits.scaled(scale[i])), W[i], W[i + 1])
             else:
-                tr = self.solver.solve(W[i], self.velocity(i), W[i + 1], self.velocity(i + 1),
-                                       out=RuckigTrajectory(self.n))  # fmt: skip
-                if tr is None:  # ruckig found no motion for these velocities: stop at both ends
+                found = self.solver.segment(W[i], self.velocity(i), W[i + 1], self.velocity(i + 1))
+                if found is None:  # ruckig found no motion for these velocities: stop at both ends
                     self.moving[i] = self.moving[i + 1] = False
                     return self.segment(i)
-                pieces = ruckig_pieces(tr, self.n)
+                pieces = found
             # unvalidated (the optimiser's seed): still within the servos' limits
             seg = self.cache[key] = SegmentCheck.screened(
                 pieces, self.bounded, self.lower, self.upper, self.checker, self.validate_result

@@ -58,7 +58,6 @@ from rx200_opt.robot import Robot
 from rx200_opt.timing import bspline
 from rx200_opt.timing.blend import time_blended
 from rx200_opt.timing.limits import Limits
-from rx200_opt.timing.ruckig_segments import SegmentSolver
 from rx200_opt.timing.torques import DYNAMIC_KINDS, time_scale
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import validate
@@ -1112,36 +1111,30 @@ def time_optimal(
         constraints: Task constraints (:class:`KeepToolTilt`, :class:`StraightToolLine`, ...).
         robot: The robot.
     """
-    solver = SegmentSolver.for_limits(limits)  # one for the seed and the fallback
-    stats: dict[str, Any] = {}
     if len(W) == 2 and not constraints:
         # one straight segment: every joint's own time-optimal rest-to-rest motion bounds any motion
         # between the two rests, and ruckig's synchronised one takes exactly the slowest joint's time
-        blended = time_blended(W, checker, limits, lower, upper, True, solver=solver)
-        stats["blended_duration"] = blended.duration
-        stats["requested"] = "optimal"
-        stats["fallback"] = "one straight segment: the rest-to-rest motion is already time-optimal"
-        return blended.with_stats(stats)
-    seed = time_blended(W, checker, limits, lower, upper, False, solver=solver)
+        blended = time_blended(W, checker, limits, lower, upper, True)
+        return blended.as_fallback("optimal", "one straight segment: the rest-to-rest motion is already time-optimal")
+    seed = time_blended(W, checker, limits, lower, upper, False)
+    stats: dict[str, Any] = {}
     traj: Trajectory | None = None
     try:
         traj = optimise(seed, limits, checker, lower, upper, constraints, robot)
     except OptimiserError as exc:
         stats.update(exc.stats)
-        stats["fallback"] = str(exc)
+        reason = str(exc)
     else:
         stats.update(traj.stats)
         if traj.duration <= seed.duration or constraints:
             return traj.with_stats(stats)
-    blended = time_blended(W, checker, limits, lower, upper, True, solver=solver)
-    stats["blended_duration"] = blended.duration
+    blended = time_blended(W, checker, limits, lower, upper, True)
     if traj is not None:
         if traj.duration <= blended.duration:
-            return traj.with_stats(stats)
-        stats["fallback"] = (
+            return traj.with_stats({**stats, "blended_duration": blended.duration})
+        reason = (
             f"the optimiser's trajectory ({traj.duration:.4f} s) is slower than the blended one "
             f"({blended.duration:.4f} s)"
         )
         stats["optimised"] = traj  # valid, but slower: kept for comparisons
-    stats["requested"] = "optimal"
-    return blended.with_stats(stats)
+    return blended.as_fallback("optimal", reason, stats)

@@ -1,7 +1,7 @@
 """The rest-to-rest methods: ``"rest"`` (time-optimal stops at every waypoint) and ``"fixed"`` (the SDK's times).
 
 * ``"rest"``: ruckig rest-to-rest on each segment with phase synchronisation
-  (:func:`~rx200_opt.timing.ruckig_segments.rest_segment`). Every joint follows the same
+  (:func:`~rx200_opt.timing.ruckig_segments.rest_chain`). Every joint follows the same
   normalised profile, so the motion stays on the straight joint-space segment the planner checked.
 * ``"fixed"``: the hand-set baseline of the Interbotix SDK: every waypoint is a rest-to-rest move of
   ``moving_time`` (:data:`SDK_MOVING_TIME`) with velocity ramps of about ``accel_time``
@@ -22,7 +22,7 @@ import numpy as np
 from rx200_opt.dynamics import DynamicLimits
 from rx200_opt.errors import TrajectoryError
 from rx200_opt.timing.limits import Limits
-from rx200_opt.timing.ruckig_segments import SegmentSolver, rest_segment
+from rx200_opt.timing.ruckig_segments import SegmentSolver, rest_chain, rest_segment
 from rx200_opt.timing.torques import dynamic_violations, time_scale
 from rx200_opt.timing.trajectory import Pieces, Trajectory
 
@@ -35,15 +35,12 @@ SDK_ACCEL_TIME = 0.3
 
 def time_rest(W: np.ndarray, limits: Limits) -> Trajectory:
     """Waypoints ``W`` (K, n) [rad], consecutive ones distinct, rest to rest within ``limits`` and their dynamics."""
-    solver = SegmentSolver.for_limits(limits)
-    lim = solver.limits
-    segs = []
-    for i in range(len(W) - 1):
-        seg = rest_segment(solver, W[i], W[i + 1])
-        if lim.dynamics is not None:
-            seg, _ = _feasible(seg, lim.dynamics, lim.joint_names, functools.partial(_rest_at, lim, W[i], W[i + 1]))
-        segs.append(seg)
-    return Trajectory.from_segments(segs, W, np.zeros_like(W), "rest", lim.joint_names)
+    segs = list(rest_chain(limits, W).pieces)
+    if limits.dynamics is not None:
+        for i, seg in enumerate(segs):
+            retime = functools.partial(_rest_at, limits, W[i], W[i + 1])
+            segs[i], _ = _feasible(seg, limits.dynamics, limits.joint_names, retime)
+    return Trajectory.from_segments(segs, W, np.zeros_like(W), "rest", limits.joint_names)
 
 
 def time_fixed(W: np.ndarray, limits: Limits, moving_time: float, accel_time: float) -> Trajectory:

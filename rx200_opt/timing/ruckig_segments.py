@@ -5,7 +5,8 @@
 phase-synchronised); :func:`ruckig_pieces` turns a ruckig trajectory into the constant-jerk
 intervals of a :class:`~rx200_opt.timing.trajectory.Trajectory` (with the kernels of
 :mod:`rx200_opt.timing.kernels`), :func:`rest_segment` times a straight segment rest to rest,
-and :func:`rest_durations` and :func:`joint_duration` give durations without building the pieces.
+:func:`rest_chain` every segment of a path at once (with the solver: what a timing method starts
+from, in one call), and :func:`joint_duration` gives one joint's duration without building pieces.
 Every timing method builds on these.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import math
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization
@@ -27,9 +29,10 @@ from rx200_opt.timing.trajectory import Pieces, Trajectory
 kernels = LazyModule("rx200_opt.timing.kernels")
 
 __all__ = [
+    "RestChain",
     "SegmentSolver",
     "joint_duration",
-    "rest_durations",
+    "rest_chain",
     "rest_segment",
     "ruckig_pieces",
     "standstill",
@@ -108,6 +111,20 @@ class SegmentSolver:
         except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
             return None
         return tr if res in _OK else None
+
+    def segment(
+        self,
+        q0: np.ndarray | list[float],
+        v0: np.ndarray | list[float],
+        q1: np.ndarray | list[float],
+        v1: np.ndarray | list[float],
+    ) -> Pieces | None:
+        """The time-optimal state-to-state segment as constant-jerk intervals (:func:`ruckig_pieces`), or None if none.
+
+        Solved into a trajectory of its own (not the scratch one), so the intervals stay valid.
+        """
+        tr = self.solve(q0, v0, q1, v1, out=RuckigTrajectory(self.n))
+        return None if tr is None else ruckig_pieces(tr, self.n)
 
 
 def ruckig_pieces(tr: RuckigTrajectory, n: int) -> Pieces:
@@ -189,8 +206,12 @@ def rest_segment(
     Raises:
         TrajectoryError: Ruckig found no motion (it reports an error).
     """
+    return _on_line(_line_profile(solver, q0, q1, minimum_duration, path_accel), q0, q1)
+
+
+def _on_line(tr: RuckigTrajectory, q0: np.ndarray, q1: np.ndarray) -> Pieces:
+    """The constant-jerk intervals of the line from ``q0`` to ``q1`` [rad] along the 1-DOF profile ``tr`` of s(t)."""
     d = q1 - q0
-    tr = _line_profile(solver, q0, q1, minimum_duration, path_accel)
     knots, S, SD, SDD, SJ = ruckig_pieces(tr, 1)
     return knots, q0 + S * d, SD * d, SDD * d, SJ * d
 
@@ -226,33 +247,61 @@ def _line_profile(
     return tr
 
 
-def _rest_duration(solver: SegmentSolver, q0: np.ndarray, q1: np.ndarray) -> float:
-    """Duration of the straight rest-to-rest segment [s]."""
-    return float(_line_profile(solver, q0, q1).duration)
-
-
-def rest_durations(solver: SegmentSolver, W: np.ndarray) -> np.ndarray:
-    """:func:`_rest_duration` of every segment of ``W`` (K-1,) [s]: the 1-DOF limits all at once."""
+def _rest_profiles(solver: SegmentSolver, W: np.ndarray) -> list[RuckigTrajectory]:
+    """The 1-DOF profiles of every straight segment of ``W`` (:func:`_line_profile`'s), their limits all at once."""
     ad = np.abs(np.diff(W, axis=0))
     moving = ad > 0.0
     d = np.where(moving, ad, 1.0)
     lim = solver.limits
     per = [np.min(np.where(moving, x / d, np.inf), axis=1).tolist() for x in (lim.velocity, lim.acceleration, lim.jerk)]
-    inp, otg, tr = solver.inp1, solver.otg1, solver.scratch1
-    inp.current_position, inp.target_position = [0.0], [1.0]
-    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
-    inp.minimum_duration = None
+    inp, otg = solver.inp1, solver.otg1
     out = []
     for i, (v, a, j) in enumerate(zip(*per, strict=True)):
+        inp.current_position, inp.target_position = [0.0], [1.0]
+        inp.current_velocity, inp.target_velocity = [0.0], [0.0]
+        inp.minimum_duration = None
         inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+        tr = RuckigTrajectory(1)
         try:
             res = otg.calculate(inp, tr)
         except (RuntimeError, RuckigError):
             res = None
-        if res not in _OK:
-            return np.array([_rest_duration(solver, W[i], W[i + 1]) for i in range(len(W) - 1)])  # its error
-        out.append(tr.duration)
-    return np.array(out)
+        out.append(tr if res in _OK else _line_profile(solver, W[i], W[i + 1]))  # the latter raises its error
+    return out
+
+
+@dataclass(frozen=True)
+class RestChain:
+    """A path's straight segments, each timed rest to rest, and the solver that times the other motions.
+
+    What every timing method starts from: the rest-to-rest motion along the lines the planner checked
+    is what ``"rest"`` is made of and what the blend search falls back to segment by segment, and its
+    durations scale the blends' pass-through velocities. One call (:func:`rest_chain`) gives all of it.
+
+    Attributes:
+        solver: The ruckig solver of the limits (:meth:`SegmentSolver.for_limits`).
+        durations: Each segment's rest-to-rest duration (K-1,) [s].
+        pieces: Each segment's rest-to-rest constant-jerk intervals (as :func:`rest_segment` gives them).
+    """
+
+    solver: SegmentSolver
+    durations: np.ndarray
+    pieces: tuple[Pieces, ...]
+
+
+def rest_chain(limits: Limits, W: np.ndarray) -> RestChain:
+    """Every straight segment of waypoints ``W`` (K, n) [rad], consecutive ones distinct, timed rest to rest.
+
+    The same motions as :func:`rest_segment` on each segment (the same 1-DOF profiles), with the
+    solver of ``limits`` for the state-to-state ones.
+
+    Raises:
+        TrajectoryError: Ruckig found no motion on a segment (it reports an error).
+    """
+    solver = SegmentSolver.for_limits(limits)
+    profiles = _rest_profiles(solver, W)
+    pieces = tuple(_on_line(tr, W[i], W[i + 1]) for i, tr in enumerate(profiles))
+    return RestChain(solver, np.array([tr.duration for tr in profiles]), pieces)
 
 
 def joint_duration(solver: SegmentSolver, j: int, q0: float, v0: float, q1: float, v1: float) -> float:

@@ -1,4 +1,4 @@
-"""Sampling of constant-jerk pieces and the limit, continuity and collision checks at the samples.
+"""Sampling of constant-jerk pieces and the limit and continuity checks at the samples.
 
 Every timing method produces constant-jerk intervals: ``knots`` (M+1,) [s] from 0, and per interval
 the position ``P`` [rad], velocity ``V`` [rad/s] and acceleration ``A`` [rad/s^2] at its start and its
@@ -12,23 +12,22 @@ cubic's extremes lie there, so checking them is exact), samples them in time
 (:func:`sample_grid`) and in joint motion (:func:`collision_samples`, at most
 :data:`COLLISION_STEP` of any joint's motion apart), and reports what breaks a bound as
 :class:`Violation` runs. It is the shared base of the stage's checks: the validator
-(:mod:`rx200_opt.timing.validation`), the torque checks (:mod:`rx200_opt.timing.torques`) and the
-blend search's segment screens all sample and judge with these functions, so each sees exactly the
-samples the others saw.
+(:mod:`rx200_opt.timing.validation`, which also asks the collision checker about the collision
+samples) and the torque checks (:mod:`rx200_opt.timing.torques`) sample and judge with these
+functions, so each sees exactly the samples the others saw. Nothing here needs a collision checker.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from rx200_opt._lazy import LazyModule
 from rx200_opt.errors import TrajectoryError
 from rx200_opt.timing.limits import Limits
-from rx200_opt.timing.trajectory import Pieces, Trajectory
+from rx200_opt.timing.trajectory import Trajectory
 
 #: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
 kernels = LazyModule("rx200_opt.timing.kernels")
@@ -40,15 +39,12 @@ __all__ = [
     "LIMIT_TOLERANCE",
     "MAX_SAMPLED_DURATION",
     "Violation",
-    "are_free",
     "collision_samples",
-    "collision_violations",
     "continuity_violations",
     "evaluate",
     "extremum_times",
     "grid_samples",
     "limit_violations",
-    "probe_collisions",
     "runs",
     "sample_grid",
     "stationary_times",
@@ -302,83 +298,6 @@ def _range_violations(
                     Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
                               float(bounds[jn]))
                 )  # fmt: skip
-    return out
-
-
-def are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
-    """``checker.are_free(Q)`` as a boolean vector; the checker's own failures as TrajectoryError."""
-    if len(Q) == 0:
-        return np.ones(0, dtype=bool)
-    try:
-        return np.asarray(checker.are_free(Q), dtype=bool)
-    except Exception as exc:  # the checker's own errors say what is wrong with it
-        raise TrajectoryError(f"the collision checker failed on the trajectory samples: {exc}") from exc
-
-
-def probe_collisions(
-    checker: Any,
-    Q: np.ndarray,
-    free: np.ndarray,
-    todo: np.ndarray,
-    strides: tuple[int, ...],
-    full: bool = True,
-    lazy: tuple[Pieces, np.ndarray, np.ndarray] | None = None,
-    vouched: np.ndarray | None = None,
-    twin: Any = None,
-) -> int:
-    """Check the samples ``todo`` of ``Q`` coarse to fine, in place; returns how many were checked.
-
-    Every ``strides[0]``-th sample first, then every ``strides[1]``-th of the rest, and so on, then
-    (with ``full``) the rest; it stops after the first level that finds a collision. ``free`` gets
-    the results, ``todo`` loses the checked samples. With ``configs``, the rows of ``Q`` are not
-    filled in yet: with ``lazy = (pieces, times, k)`` (the constant-jerk pieces, the samples'
-    times [s] and intervals) the configurations a level checks are computed and stored in ``Q``.
-    With ``vouched`` and ``twin`` (for the certified check of :mod:`rx200_opt.timing.validation`:
-    a checker with a wider margin), each sample is first checked with the twin, and ``vouched``
-    records which pass; only the others are checked with ``checker``.
-    """
-    n = 0
-    for stride in (*strides, 1) if full else strides:
-        idx = np.flatnonzero(todo[::stride]) * stride
-        if idx.size:
-            if lazy is not None:
-                pieces, times, k = lazy
-                Q[idx] = kernels.positions(*pieces, times[idx], k[idx])
-            if twin is None or vouched is None:
-                res = are_free(checker, Q[idx])
-            else:
-                # free at the margin plus the slack: free, and vouched for (only the others get the checker)
-                res = are_free(twin, Q[idx])
-                vouched[idx] = res
-                if not res.all():
-                    res[~res] = are_free(checker, Q[idx[~res]])
-            free[idx] = res
-            todo[idx] = False
-            n += idx.size
-            if not res.all():
-                break
-    return n
-
-
-def collision_violations(
-    times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0, details: bool = True
-) -> list[Violation]:
-    """The runs of colliding samples (``free`` False) as violations, described at their middle sample."""
-    out = []
-    for i0, i1 in runs(~free):
-        w = (i0 + i1) // 2
-        # without details (the blend search, which only needs where a segment collides) no text
-        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad" if details else ""
-        contacts = getattr(checker, "contacts", None) if details else None
-        if contacts is not None:
-            try:
-                pairs = contacts(Q[w])
-                if pairs:
-                    detail += ": " + ", ".join(f"{a}-{b}" for a, b in pairs)
-            except Exception:  # the contact names are a courtesy only: never fail on them
-                pass
-        out.append(Violation("collision", float(times[i0] + offset), float(times[i1] + offset), "", i1 - i0 + 1, 0.0,
-                             detail))  # fmt: skip
     return out
 
 

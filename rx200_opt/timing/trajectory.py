@@ -166,6 +166,16 @@ class Trajectory:
         """The same trajectory (sharing its read-only arrays) with ``stats`` in place of its own."""
         return Trajectory.unchecked(*(getattr(self, f) for f in _TRAJECTORY_FIELDS if f != "stats"), stats)
 
+    def as_fallback(self, requested: str, reason: str, stats: Mapping[str, Any] | None = None) -> Trajectory:
+        """The same trajectory, returned in place of one timed by the method ``requested``, which gave none better.
+
+        Its :attr:`stats` say so: ``stats``, then its own duration [s] as ``"<method>_duration"``
+        (e.g. ``"blended_duration"``), ``"requested"`` and ``"fallback"`` (``reason``). One call, so
+        that the method falling back reads the trajectory once.
+        """
+        own = {f"{self.method}_duration": self.duration, "requested": requested, "fallback": reason}
+        return self.with_stats({**(stats or {}), **own})
+
     # -- queries ---------------------------------------------------------------------------------
 
     @property

@@ -8,13 +8,14 @@ at every knot, and freedom from collision at samples at most
 :data:`~rx200_opt.timing.sampling.COLLISION_STEP` of joint motion apart (and, with ``certify``,
 between them). :class:`SegmentCheck` runs the same checks on one waypoint-to-waypoint segment at a
 time, coarse to fine, for the blend search (:mod:`rx200_opt.timing.blend`), so what the search
-accepted passes :func:`validate` on the same samples.
+accepted passes :func:`validate` on the same samples. The collision checker is asked here, and only
+here, about the samples (:func:`are_free`, coarse to fine by :func:`probe_collisions`): the
+sampling itself (:mod:`rx200_opt.timing.sampling`) needs no checker.
 """
 
 from __future__ import annotations
 
 import itertools
-import threading
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -31,13 +32,10 @@ from rx200_opt.timing.sampling import (
     LIMIT_SAMPLE_PERIOD,
     LIMIT_TOLERANCE,
     Violation,
-    are_free,
     collision_samples,
-    collision_violations,
     continuity_violations,
     extremum_times,
     limit_violations,
-    probe_collisions,
     runs,
     sample_grid,
     window_samples,
@@ -54,8 +52,11 @@ __all__ = [
     "SCREEN_STRIDES",
     "SegmentCheck",
     "ValidationReport",
+    "are_free",
     "check_pieces",
+    "collision_violations",
     "finish_segments",
+    "probe_collisions",
     "validate",
 ]
 
@@ -124,10 +125,9 @@ class _Twins:
             twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
             twins[margin] = twin
         # the calling thread's copy (a checker's other threads query their own), with the same blocks
-        # left out as the checker has in this thread (names already validated)
-        local = twin if threading.get_ident() == twin._owner else twin._for_thread()
-        local._excluded = checker.excluded
-        return local
+        # left out as the checker has in this thread
+        twin.exclude_as(checker)
+        return twin.for_this_thread()
 
 
 _TWINS = _Twins()
@@ -136,6 +136,83 @@ _TWINS = _Twins()
 def _certifies(checker: Any) -> bool:
     """Whether the certified collision check applies: a project checker (with lever arms and twins)."""
     return isinstance(checker, CollisionChecker)
+
+
+def are_free(checker: Any, Q: np.ndarray) -> np.ndarray:
+    """``checker.are_free(Q)`` as a boolean vector; the checker's own failures as TrajectoryError."""
+    if len(Q) == 0:
+        return np.ones(0, dtype=bool)
+    try:
+        return np.asarray(checker.are_free(Q), dtype=bool)
+    except Exception as exc:  # the checker's own errors say what is wrong with it
+        raise TrajectoryError(f"the collision checker failed on the trajectory samples: {exc}") from exc
+
+
+def probe_collisions(
+    checker: Any,
+    Q: np.ndarray,
+    free: np.ndarray,
+    todo: np.ndarray,
+    strides: tuple[int, ...],
+    full: bool = True,
+    lazy: tuple[Pieces, np.ndarray, np.ndarray] | None = None,
+    vouched: np.ndarray | None = None,
+    twin: Any = None,
+) -> int:
+    """Check the samples ``todo`` of ``Q`` coarse to fine, in place; returns how many were checked.
+
+    Every ``strides[0]``-th sample first, then every ``strides[1]``-th of the rest, and so on, then
+    (with ``full``) the rest; it stops after the first level that finds a collision. ``free`` gets
+    the results, ``todo`` loses the checked samples. With ``lazy = (pieces, times, k)`` (the
+    constant-jerk pieces, the samples' times [s] and intervals) the rows of ``Q`` are not filled in
+    yet: the configurations a level checks are computed and stored in ``Q``, so a segment that
+    fails at a coarse level never pays for its fine samples' configurations. With ``vouched`` and
+    ``twin`` (for the certified check: a checker with a wider margin), each sample is first checked
+    with the twin, and ``vouched`` records which pass; only the others are checked with ``checker``.
+    """
+    n = 0
+    for stride in (*strides, 1) if full else strides:
+        idx = np.flatnonzero(todo[::stride]) * stride
+        if idx.size:
+            if lazy is not None:
+                pieces, times, k = lazy
+                Q[idx] = kernels.positions(*pieces, times[idx], k[idx])
+            if twin is None or vouched is None:
+                res = are_free(checker, Q[idx])
+            else:
+                # free at the margin plus the slack: free, and vouched for (only the others get the checker)
+                res = are_free(twin, Q[idx])
+                vouched[idx] = res
+                if not res.all():
+                    res[~res] = are_free(checker, Q[idx[~res]])
+            free[idx] = res
+            todo[idx] = False
+            n += idx.size
+            if not res.all():
+                break
+    return n
+
+
+def collision_violations(
+    times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0, details: bool = True
+) -> list[Violation]:
+    """The runs of colliding samples (``free`` False) as violations, described at their middle sample."""
+    out = []
+    for i0, i1 in runs(~free):
+        w = (i0 + i1) // 2
+        # without details (the blend search, which only needs where a segment collides) no text
+        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad" if details else ""
+        contacts = getattr(checker, "contacts", None) if details else None
+        if contacts is not None:
+            try:
+                pairs = contacts(Q[w])
+                if pairs:
+                    detail += ": " + ", ".join(f"{a}-{b}" for a, b in pairs)
+            except Exception:  # the contact names are a courtesy only: never fail on them
+                pass
+        out.append(Violation("collision", float(times[i0] + offset), float(times[i1] + offset), "", i1 - i0 + 1, 0.0,
+                             detail))  # fmt: skip
+    return out
 
 
 def check_pieces(
