@@ -26,7 +26,6 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-from ruckig import Trajectory as RuckigTrajectory
 from scipy.optimize import minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # planning_scenes and the timing benchmark
@@ -38,7 +37,7 @@ import timing_references
 from rx200_opt import CollisionChecker, Limits, Robot, Scene, plan, time_path
 from rx200_opt.bench.provenance import capture, header
 from rx200_opt.errors import PlanningError
-from rx200_opt.timing.ruckig_segments import SegmentSolver, rest_segment, ruckig_pieces
+from rx200_opt.timing.ruckig_segments import SegmentSolver, rest_segment
 from rx200_opt.timing.validation import check_pieces
 
 RESULTS = Path(__file__).resolve().parent / "results" / "blend_search.md"
@@ -63,11 +62,11 @@ class ChainSearch:
             if not v0.any() and not v1.any():
                 pieces = rest_segment(s, W[i], W[i + 1])
             else:
-                tr = s.solve(W[i], v0, W[i + 1], v1, out=RuckigTrajectory(len(v0)))
-                if tr is None:
+                found = s.segment(W[i], v0, W[i + 1], v1)
+                if found is None:
                     self.memo[key] = (np.inf, False)
                     return self.memo[key]
-                pieces = ruckig_pieces(tr, len(v0))
+                pieces = found
             viol, _, _ = check_pieces(*pieces, self.limits, self.lower, self.upper, self.checker, details=False)
             self.memo[key] = (float(pieces[0][-1]), not viol)
         return self.memo[key]
