@@ -9,8 +9,8 @@ limits-only blend's scaled by 0.3 and 0.6, and each waypoint's limits-only veloc
 0.4 and 0.6 with the others as time_path chose them). The objective is the chain's duration plus a
 penalty per segment that breaks a limit or collides; every segment is checked by the validator's own
 checks (limits exactly, collisions at 0.005 rad with the checker's margin), so the best result is a
-valid trajectory. TOPP-RA does not pass through the waypoints and collides on these paths; the
-search shows whether 1.25x of its duration is within reach of any blend through them.
+valid trajectory. TOPP-RA does not pass through the waypoints (whether it collides on a path, the
+table says); the search shows how near its duration any blend through them comes.
 
 Run: ``python benchmarks/blend_search.py`` (about a minute per path); writes
 ``benchmarks/results/blend_search.md``.
