@@ -11,12 +11,15 @@ program follows a path through the stage with :func:`sys.setprofile` and counts,
 - **returns**: stays in a module the path had already left (stays minus the modules visited);
 - **calls against the imports**: calls from module A into module B where B imports A (directly or
   through other modules, at the top or inside a function): a callback or a call up the layers. In a
-  stage that reads one way there are none.
+  stage that reads one way there are none;
+- **entered through**: for each entry, the function (or method) of the module that was called, so
+  that the entries of a search read as its steps (one ruckig problem, one segment version checked).
 
 Calls outside the stage (numpy, ruckig, the collision checker, the compiled kernels) are not
 transitions. The paths: the README's example (top-down grasps over two blocks, ``plan(seed=0)``)
 with ``method="optimal"`` and ``"blended"``, and the report's swap mission's seven motions
-(``blended``), for paths with interior waypoints. The same program measures another checkout of
+(``blended``), for paths with interior waypoints: their blend search enters the solver's and the
+checks' modules once per step, which the table of entry points shows. The same program measures another checkout of
 the project (``PYTHONPATH=/path/to/checkout python benchmarks/timing_layers.py --out ...``), which
 is how the figures before the stage's restructuring were taken. Wall-clock time is not measured.
 
@@ -54,6 +57,7 @@ class ModuleTrace:
 
     stays: list[tuple[str, str]] = field(default_factory=list)  # (module, "call" | "return")
     calls: Counter = field(default_factory=Counter)  # (caller module, callee module) -> count
+    entry_points: Counter = field(default_factory=Counter)  # (module, function entered) -> count
 
     def per_module(self) -> dict[str, tuple[int, int]]:
         """Per module: (stays, entries)."""
@@ -83,6 +87,7 @@ def trace(fn: Callable[[], object], prefix: str = PREFIX) -> ModuleTrace:
             stack.append(module)
             if module and module != caller:
                 out.stays.append((module, "call"))
+                out.entry_points[(module, frame.f_code.co_qualname)] += 1
                 if caller:
                     out.calls[(caller, module)] += 1
         elif event == "return" and stack:
@@ -184,7 +189,7 @@ def measure(label: str, W: np.ndarray, checker: CollisionChecker, method: str, g
     per = t.per_module()
     up = against_imports(t, graph)
     return {"label": label, "method": method, "K": len(W), "stays": len(t.stays), "modules": len(per),
-            "returns": t.returns, "per": per, "up": up, "sequence": t.stays}  # fmt: skip
+            "returns": t.returns, "per": per, "up": up, "sequence": t.stays, "through": t.entry_points}  # fmt: skip
 
 
 def short(m: str) -> str:
@@ -211,6 +216,23 @@ def tables(rows: list[dict]) -> list[str]:
             out += ["", f"Calls against the imports: {up}"]
         out += ["", "The sequence of stays (`^`: arrived by a return):", "",
                 "    " + " > ".join(short(m) + ("" if how == "call" else "^") for m, how in r["sequence"])]  # fmt: skip
+    return out + steps(rows[2:])
+
+
+def steps(rows: list[dict]) -> list[str]:
+    """The searches' entries per step: for each path, the modules entered more than twice and through what."""
+    if not rows:
+        return []
+    out = ["", "### The blend search's steps: the modules a swap motion enters more than twice, and through what", "",
+           "Each entry is one step of a search: its calls into the module, by the function entered "
+           "(`x N`: N entries).", "",
+           "| path | module | entries | entered through |", "|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        for m, (_, e) in sorted(r["per"].items(), key=lambda kv: -kv[1][1]):
+            if e > 2:
+                through = sorted(((f, c) for (mm, f), c in r["through"].items() if mm == m), key=lambda fc: -fc[1])
+                text = ", ".join(f"`{f}` x {c}" for f, c in through)
+                out.append(f"| {r['label']} | {short(m)} | {e} | {text} |")
     return out
 
 
