@@ -87,7 +87,7 @@ def trace(fn: Callable[[], object], prefix: str = PREFIX) -> ModuleTrace:
             stack.append(module)
             if module and module != caller:
                 out.stays.append((module, "call"))
-                out.entry_points[(module, frame.f_code.co_qualname)] += 1
+                out.entry_points[(module, entered(frame))] += 1
                 if caller:
                     out.calls[(caller, module)] += 1
         elif event == "return" and stack:
@@ -102,6 +102,14 @@ def trace(fn: Callable[[], object], prefix: str = PREFIX) -> ModuleTrace:
     finally:
         sys.setprofile(None)
     return out
+
+
+def entered(frame) -> str:
+    """The name of the function a frame runs; a dataclass's generated ``__init__`` by its class's name."""
+    name = frame.f_code.co_qualname
+    if name.startswith("__create_fn__"):  # made by dataclasses: the instance is the first argument
+        return f"{type(frame.f_locals.get('self')).__name__}.__init__"
+    return name
 
 
 def imports_of(package: Path, prefix: str = PREFIX) -> dict[str, set[str]]:
@@ -224,8 +232,9 @@ def steps(rows: list[dict]) -> list[str]:
     if not rows:
         return []
     out = ["", "### The blend search's steps: the modules a swap motion enters more than twice, and through what", "",
-           "Each entry is one step of a search: its calls into the module, by the function entered "
-           "(`x N`: N entries).", "",
+           "Each entry is one step of the blend search (one ruckig problem, one version of a segment "
+           "screened, one round's fine checks) or, in a step that fails, one violation reported "
+           "(`runs`, `Violation`); by the function entered (`x N`: N entries).", "",
            "| path | module | entries | entered through |", "|---|---|---|---|"]  # fmt: skip
     for r in rows:
         for m, (_, e) in sorted(r["per"].items(), key=lambda kv: -kv[1][1]):
