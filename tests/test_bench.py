@@ -147,6 +147,9 @@ def test_outputs_one_db_row_per_cell_with_parameter_columns(local_run):
     assert "rrt_connect[step_size=0.2,maxiter=50]" in text and "tuned problems" in text
     run = provenance.parse(text)  # the table names its commit and the code it measured, for `bench stale`
     assert run is not None and run.load_end is not None and "rx200_opt/planning" in run.measures
+    records_run = provenance.read(out / "records.json")  # the records name the same run
+    assert records_run is not None and (records_run.commit, records_run.date, records_run.measures) == (
+        run.commit, run.date, run.measures)  # fmt: skip
     assert sorted(p.name for p in (out / "plots").glob("*.png")) == [
         "ompl_RRTConnect_range.png", "rrt_connect_maxiter.png", "rrt_connect_step_size.png"
     ]  # fmt: skip

@@ -59,5 +59,5 @@ def test_planner_variant_example_sweeps_the_variant_beside_the_project_and_ompl(
     lines = capsys.readouterr().out.splitlines()
     configs = {line.split()[0]: line.split()[1] for line in lines[1:5]}
     assert set(configs) == {"extend_extend[reach=0.5]", "extend_extend[reach=1.0]", "ompl:RRTConnect", "rrt_connect"}
-    records = json.loads((out / "records.json").read_text())
+    records = json.loads((out / "records.json").read_text())["records"]
     assert len(records) == 16 and all(r["solved"] and r["deterministic"] for r in records)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 from dataclasses import replace
@@ -118,6 +119,24 @@ def test_stale_lists_only_files_whose_measured_code_changed(repo: Path) -> None:
     text = stale.report(list(after.values()))
     assert "timing.md" in text and "other.md" not in text and "legacy.md" in text
     assert "other.md" in stale.report(list(after.values()), show_all=True)
+
+
+def test_json_results_carry_the_same_provenance_and_go_stale_alike(repo: Path) -> None:
+    """A JSON file's provenance object reads back; it is checked like a table, JSON without one is not listed."""
+    run = provenance.capture(["pkg/timing"], command="python bench.py", root=repo)
+    data = {provenance.KEY: provenance.as_dict(run), "records": [1, 2]}
+    back = provenance.from_dict(json.loads(json.dumps(data))[provenance.KEY])
+    assert replace(back, load_end=None) == run and back.load_end is not None
+    (repo / "results" / "records.json").write_text(json.dumps(data))
+    (repo / "results" / "raw.json").write_text(json.dumps([{"a": 1}]))
+    commit_all(repo, "json results")
+    assert by_name(repo)["records.json"].status == stale.CURRENT and "raw.json" not in by_name(repo)
+    (repo / "pkg" / "timing" / "a.py").write_text("A = 4\n")
+    commit_all(repo, "change")
+    assert by_name(repo)["records.json"].status == stale.STALE
+    del data[provenance.KEY]["measures"]
+    (repo / "results" / "records.json").write_text(json.dumps(data))
+    assert by_name(repo)["records.json"].status == stale.UNREADABLE
 
 
 def test_unknown_commit_compares_from_the_files_own_commit(repo: Path) -> None:

@@ -11,6 +11,9 @@ how busy a machine. The block is markdown a reader sees, behind one HTML comment
     - command: `python benchmarks/timing.py --runs 5`
     - measures: `benchmarks/timing.py`, `rx200_opt/timing`, `rx200_opt/collision.py`
 
+A JSON results file carries the same fields as its top-level ``"provenance"`` object (:func:`as_dict`,
+:func:`from_dict`), beside its data.
+
 *measures* are the git paths (files or folders, relative to the repository's root) whose code the figures
 depend on: the benchmark program itself and the modules it times or checks. A benchmark declares them
 (``MEASURES`` beside its ``main``); a change to any of them after the commit makes the file stale
@@ -30,6 +33,7 @@ Usage from a benchmark program::
 from __future__ import annotations
 
 import datetime
+import json
 import os
 import re
 import shlex
@@ -43,6 +47,9 @@ from rx200_opt.errors import BenchmarkError
 
 MARKER = "<!-- provenance -->"
 """The line that opens the provenance block of a results file."""
+
+KEY = "provenance"
+"""The key of a JSON results file's provenance object."""
 
 Load = tuple[float, float, float]
 """The 1, 5 and 15 minute load averages (runnable processes, ``/proc/loadavg``)."""
@@ -244,6 +251,62 @@ def _from_fields(fields: dict[str, str]) -> Provenance:
                       fields["command"].strip().strip("`"), measures, loads.get("end"))  # fmt: skip
 
 
+def as_dict(run: Provenance, *, end: bool = True) -> dict:
+    """The provenance as a JSON results file's :data:`KEY` object (loads as lists, the dates as in the block).
+
+    Args:
+        run: from :func:`capture` at the start of the run.
+        end: record the load averages now as the load at the end (as :func:`header` does).
+    """
+    if end:
+        run = replace(run, load_end=load_average())
+    return {"commit": run.commit, "dirty": run.dirty, "date": run.date, "load": list(run.load),
+            "load_end": list(run.load_end) if run.load_end is not None else None, "cores": run.cores,
+            "command": run.command, "measures": list(run.measures)}  # fmt: skip
+
+
+def from_dict(data: object) -> Provenance:
+    """The :class:`Provenance` of a JSON results file's :data:`KEY` object (as :func:`as_dict` writes it).
+
+    Raises:
+        BenchmarkError: an object that lacks a field or has one that does not read.
+    """
+    fields = ("commit", "dirty", "date", "load", "cores", "command", "measures")
+    missing = [k for k in fields if not isinstance(data, dict) or k not in data]
+    if missing or not isinstance(data, dict):
+        raise BenchmarkError(f"the provenance object lacks {', '.join(missing)}; re-run the benchmark that wrote it")
+    try:
+        end = data.get("load_end")
+        run = Provenance(str(data["commit"]), bool(data["dirty"]), str(data["date"]), _load_of(data["load"]),
+                         int(data["cores"]), str(data["command"]), tuple(str(m) for m in data["measures"]),
+                         None if end is None else _load_of(end))  # fmt: skip
+    except (TypeError, ValueError) as exc:
+        raise BenchmarkError(
+            f"the provenance object does not read ({exc}); re-run the benchmark that wrote it"
+        ) from exc
+    return run
+
+
+def _load_of(values: object) -> Load:
+    """Three load averages from a JSON list (a TypeError or ValueError where it is none)."""
+    if not isinstance(values, list | tuple) or len(values) != 3:
+        raise ValueError(f"a load must be three numbers, got {values!r}")
+    return float(values[0]), float(values[1]), float(values[2])
+
+
 def read(path: str | os.PathLike[str]) -> Provenance | None:
-    """The provenance block of the results file at ``path`` (see :func:`parse`)."""
-    return parse(Path(path).read_text(encoding="utf-8", errors="replace"))
+    """The provenance of the results file at ``path``: a markdown block or a JSON file's :data:`KEY` object.
+
+    A markdown file is read by :func:`parse`; a JSON file that is no object, or has no :data:`KEY`, has none.
+
+    Raises:
+        BenchmarkError: a block or object that does not read, or a JSON file that does not parse.
+    """
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    if Path(path).suffix != ".json":
+        return parse(text)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise BenchmarkError(f"{path}: not JSON ({exc}); re-run the benchmark that wrote it") from exc
+    return from_dict(data[KEY]) if isinstance(data, dict) and KEY in data else None

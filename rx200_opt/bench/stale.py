@@ -10,6 +10,8 @@ A file measured on a commit this repository does not hold (a branch rebased befo
 shallow clone) is compared from the last commit that changed the file itself, and says so: that
 commit already held the figures, so the code at it is at least as new as the code measured. A file
 without a provenance block is listed as such (written before the block existed; re-run it to stamp it).
+A JSON results file is checked where it carries a provenance object (``"provenance"``, such as a sweep's
+``records.json``); other JSON files hold data a markdown table beside them names.
 """
 
 from __future__ import annotations
@@ -55,8 +57,8 @@ class Staleness:
 
 
 def results_files(results: Path) -> list[Path]:
-    """Every markdown table under the results folder, sorted."""
-    return sorted(p for p in results.rglob("*.md") if p.is_file())
+    """Every markdown table and JSON file under the results folder, sorted."""
+    return sorted(p for pattern in ("*.md", "*.json") for p in results.rglob(pattern) if p.is_file())
 
 
 def check_file(path: Path, root: Path) -> Staleness:
@@ -110,7 +112,8 @@ def check(results: Path | None = None, root: Path | None = None) -> list[Stalene
     folder = Path(results) if results is not None else where / "benchmarks" / "results"
     if not folder.is_dir():
         raise BenchmarkError(f"no results folder at {folder}; pass --results DIR")
-    return [check_file(p, where) for p in results_files(folder)]
+    entries = [check_file(p, where) for p in results_files(folder)]
+    return [e for e in entries if not (e.path.endswith(".json") and e.status == NO_HEADER)]
 
 
 def report(entries: Sequence[Staleness], *, show_all: bool = False, limit: int = 4) -> str:

@@ -5,7 +5,8 @@ Output folder (``--out``, default ``sweep_<name>``):
 - ``cells/<cell_id>.json``: one record per finished cell, each written atomically as it arrives;
   ``--resume`` skips the cells found there (a cell's id is a digest of its content, so a changed
   sweep makes new cells and never reuses stale ones);
-- ``records.json``: every record of the sweep, sorted by cell id;
+- ``records.json``: ``{"provenance": ..., "records": [...]}``: the run's provenance and every record
+  of the sweep, sorted by cell id;
 - ``ompl/<problem>.log`` (OMPL's benchmark log format) and ``sweep.db`` (their SQLite database, made
   by OMPL's reader: Planner Arena and ``ompl_benchmark_statistics.py`` read it; one row per cell in
   ``runs``, the parameters as ``param_*`` columns);
@@ -33,7 +34,7 @@ from rx200_opt.bench import sweep as sweep_mod
 from rx200_opt.bench.executors import make_executor
 from rx200_opt.bench.ompl_log import cpu_info, experiment_log, safe_name, write_database
 from rx200_opt.bench.problems import write_atomic
-from rx200_opt.bench.provenance import Provenance, capture, header, repository_root
+from rx200_opt.bench.provenance import KEY, Provenance, as_dict, capture, header, repository_root
 from rx200_opt.bench.report import nondeterministic, parameter_plots, tables
 from rx200_opt.errors import BenchmarkError
 from rx200_opt.extras import require
@@ -150,7 +151,8 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
 
     ``run`` is the sweep's provenance from its start (default: captured now); it opens ``results.md``.
     """
-    write_atomic(out / "records.json", _json(records))
+    run = run if run is not None else capture(sweep_measures(sw.path))
+    write_atomic(out / "records.json", _json({KEY: as_dict(run), "records": records}))
     log_dir = out / "ompl"
     logs = []
     date = started.strftime("%Y-%m-%d %H:%M:%S")
@@ -173,7 +175,6 @@ def write_outputs(sw, records: list[dict], out: Path, started, elapsed: float, e
         configs += [sweep_mod.config_name(b.label, c) for c in b.configs()]
     plots = parameter_plots(records, {k: v for k, v in sw.swept().items() if v}, out / "plots", sw.time_limit)
     where = f"the Dask scheduler {scheduler}" if scheduler else f"{workers} {executor} worker(s)"
-    run = run if run is not None else capture(sweep_measures(sw.path))
     lines = [
         f"# Sweep `{sw.name}`",
         "",
