@@ -17,11 +17,13 @@ program follows a path through the stage with :func:`sys.setprofile` and counts,
 
 Calls outside the stage (numpy, ruckig, the collision checker, the compiled kernels) are not
 transitions. The paths: the README's example (top-down grasps over two blocks, ``plan(seed=0)``)
-with ``method="optimal"`` and ``"blended"``, and the report's swap mission's seven motions
-(``blended``), for paths with interior waypoints: their blend search enters the solver's and the
-checks' modules once per step, which the table of entry points shows. The same program measures another checkout of
-the project (``PYTHONPATH=/path/to/checkout python benchmarks/timing_layers.py --out ...``), which
-is how the figures before the stage's restructuring were taken. Wall-clock time is not measured.
+with ``method="optimal"`` and ``"blended"`` (the methods issue 23's goal is judged on; ``"rest"`` and
+``"fixed"`` beside them, whose trajectories :func:`~rx200_opt.timing.validate` checks whole), and
+the report's swap mission's seven motions (``blended``), for paths with interior waypoints: their
+blend search enters the solver's and the checks' modules once per step, which the table of entry
+points shows. The same program measures another checkout of the project
+(``PYTHONPATH=/path/to/checkout python benchmarks/timing_layers.py --out ...``), which is how the
+figures before the stage's restructuring were taken. Wall-clock time is not measured.
 
     python benchmarks/timing_layers.py            # writes benchmarks/results/timing_layers.md
     git archive a88f4f5 | tar -x -C /tmp/before   # another checkout, e.g. before the restructuring,
@@ -48,6 +50,8 @@ from rx200_opt import Block, CollisionChecker, Robot, Scene, ik, plan
 from rx200_opt.timing import time_path
 
 PREFIX = "rx200_opt.timing."
+#: The methods issue 23's goal is judged on, on the README's example.
+GOAL_METHODS = ("optimal", "blended")
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -211,9 +215,10 @@ def tables(rows: list[dict]) -> list[str]:
         worst = max(r["per"].items(), key=lambda kv: kv[1][1])
         out.append(f"| {r['label']} | {r['method']} | {r['K']} | {r['stays']} | {r['modules']} | {r['returns']} | "
                    f"{sum(r['up'].values())} | {short(worst[0])} {worst[1][1]} |")  # fmt: skip
-    for r in rows[:2]:
+    for r in rows[:4]:
         over = sorted((short(m), e) for m, (_, e) in r["per"].items() if e > 2)
-        out += ["", f"{r['label']}, `{r['method']}`: modules entered more than twice (issue 23's goal is none): "
+        goal = "issue 23's goal is none" if r["method"] in GOAL_METHODS else "outside the goal's methods"
+        out += ["", f"{r['label']}, `{r['method']}`: modules entered more than twice ({goal}): "
                 + (", ".join(f"{m} ({e})" for m, e in over) or "none") + "."]  # fmt: skip
     for r in rows[:2]:
         out += ["", f"### {r['label']}, `{r['method']}`: per module (stays / entries)", "",
@@ -224,7 +229,7 @@ def tables(rows: list[dict]) -> list[str]:
             out += ["", f"Calls against the imports: {up}"]
         out += ["", "The sequence of stays (`^`: arrived by a return):", "",
                 "    " + " > ".join(short(m) + ("" if how == "call" else "^") for m, how in r["sequence"])]  # fmt: skip
-    return out + steps(rows[2:])
+    return out + steps(rows[4:])
 
 
 def steps(rows: list[dict]) -> list[str]:
@@ -273,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
         header = None
     graph = imports_of(Path(rx200_opt.__file__).parent / "timing")
     W, checker = readme_example()
-    rows = [measure("README example", W, checker, m, graph) for m in ("optimal", "blended")]
+    rows = [measure("README example", W, checker, m, graph) for m in (*GOAL_METHODS, "rest", "fixed")]
     if not args.no_swap:
         for k, (Wk, ck) in enumerate(swap_motions()):
             rows.append(measure(f"swap motion {k}", Wk, ck, "blended", graph))
