@@ -59,6 +59,9 @@ LATENCY = 0.016
 #: A call that takes longer than this is counted as a hang [s].
 HANG = 5.0
 
+#: The (task, seed) pairs run by hand while the dynamixel world was developed (reported apart from fresh ones).
+DEVELOPMENT_SEEDS = ((1, 0), (2, 1))
+
 #: The fault kinds and what each injects.
 KINDS = ("drop", "crc", "silent", "overload", "voltage")
 
@@ -127,7 +130,8 @@ def stream_part(quick: bool) -> dict:
     out["dynamixel"] = dict(zip(("max", "rms"), tracking(traj, t, q), strict=True), wall=wall, samples=len(t),
                             ticks=len(c), missed=bus.deadline_misses, cycle_median=float(np.median(c)),
                             cycle_p95=float(np.percentile(c, 95)), bus_errors=bus.bus_errors,
-                            read_late_p99=float(np.percentile(late, 99)), on_time=int(on_time.sum()),
+                            watchdog_stops=bus.arm.watchdog_stops, read_late_p99=float(np.percentile(late, 99)),
+                            on_time=int(on_time.sum()),
                             on_time_max=tracking(traj, t[on_time], q[on_time])[0])  # fmt: skip
     bus.close()
     return out
@@ -309,6 +313,7 @@ def stream_section(d: dict) -> list[str]:
         f"| read + write cycle, median / p95 | {b['cycle_median'] * 1e3:.2f} / {b['cycle_p95'] * 1e3:.2f} ms | - | "
         f"median <= 3 ms: {met[b['cycle_median'] <= 0.003]} |",
         f"| bus errors (retried) | {b['bus_errors']} | - | - |",
+        f"| host stalls that fired the watchdog (the stream resumed) | {b.get('watchdog_stops', '-')} | - | - |",
         f"| largest tracking error | {b['max']:.4f} rad | {m['max']:.4f} rad | "
         f"within 10 %: {ratio:.3f}x, {met[ratio <= 1.10]} |",
         f"| RMS tracking error | {b['rms']:.4f} rad | {m['rms']:.4f} rad | {b['rms'] / m['rms']:.3f}x |",
@@ -320,31 +325,46 @@ def stream_section(d: dict) -> list[str]:
     ]  # fmt: skip
 
 
+def _ranges(seeds: list[int]) -> str:
+    """Seeds as ranges: ``0-9``, ``0, 2-4``."""
+    out, k = [], 0
+    while k < len(seeds):
+        j = k
+        while j + 1 < len(seeds) and seeds[j + 1] == seeds[j] + 1:
+            j += 1
+        out.append(f"{seeds[k]}" if j == k else f"{seeds[k]}-{seeds[j]}")
+        k = j + 1
+    return ", ".join(out) or "none"
+
+
 def tasks_section(d: dict) -> list[str]:
     rows = d["rows"]
     out = ["## Tasks over the bus and in the direct MuJoCo world", "",
            "Level 2, 6 blocks, the same seeds side by side, the same perception in both worlds (the column "
            "says which: the oracle keeps the planning scene at each world's truth, which isolates the bus; the "
            "camera is the perception stage's MujocoCamera rendering each world's MuJoCo scene). "
-           f"Seeds run for tasks 1-4: {sorted({r['seed'] for r in rows if r['task'] != 5})} (the goal asks for 0-9: "
-           "the others were not run, each run over the bus taking its motions' wall-clock time); task 5: seed 0. "
-           "Seed 0 of task 1 and seed 1 of task 2 were also run by hand while developing the dynamixel world; no "
-           "fresh seeds were run.", "",
+           f"Seeds run for tasks 1-4: {_ranges(sorted({r['seed'] for r in rows if r['task'] != 5}))}; task 5: "
+           f"{_ranges(sorted({r['seed'] for r in rows if r['task'] == 5}))}. Seeds used while developing the "
+           "dynamixel world (run by hand then): "
+           f"{', '.join(f'task {t} seed {s}' for t, s in DEVELOPMENT_SEEDS)}; the table's last column counts the "
+           "fresh seeds apart.", "",
            "| task | perception | seeds | MuJoCo succeeded | bus succeeded | same outcome | "
-           "placement mean (MuJoCo / bus) | late ticks over the bus | bus errors |",
-           "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+           "placement mean (MuJoCo / bus) | late ticks over the bus | bus errors | fresh seeds: same outcome |",
+           "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for task, how in sorted({(r["task"], r.get("perception", "oracle")) for r in rows}):
         mine = [r for r in rows if r["task"] == task and r.get("perception", "oracle") == how]
         m = {r["seed"]: r for r in mine if r["world"] == "mujoco"}
         b = {r["seed"]: r for r in mine if r["world"] == "dynamixel"}
         seeds = sorted(set(m) & set(b))
         same = sum(m[s]["success"] == b[s]["success"] for s in seeds)
+        fresh = [s for s in seeds if (task, s) not in DEVELOPMENT_SEEDS]
         pm = np.nanmean([m[s].get("placement", math.nan) for s in seeds]) * 1e3
         pb = np.nanmean([b[s].get("placement", math.nan) for s in seeds]) * 1e3
         out.append(f"| {task} | {how} | {len(seeds)} | {sum(m[s]['success'] for s in seeds)} | "
                    f"{sum(b[s]['success'] for s in seeds)} | {same} | {pm:.1f} / {pb:.1f} mm | "
                    f"{sum(b[s].get('misses', 0) for s in seeds)} | "
-                   f"{sum(b[s].get('bus_errors', 0) for s in seeds)} |")  # fmt: skip
+                   f"{sum(b[s].get('bus_errors', 0) for s in seeds)} | "
+                   f"{sum(m[s]['success'] == b[s]['success'] for s in fresh)} of {len(fresh)} |")  # fmt: skip
     fails = [r for r in rows if not r["success"]]
     if fails:
         out += ["", "Runs that failed:", ""]
@@ -386,14 +406,19 @@ def report() -> None:
             "(recorded above and per part below) and need a re-run on a quiet machine; the success, safety and "
             "fault figures do not.", ""]  # fmt: skip
     tasks = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("hardware_tasks_*.json")) if "quick" not in p.name]
-    merged = {"rows": [r for t in tasks for r in t["rows"]], "_provenance": tasks[0]["_provenance"]} if tasks else None
+    merged = {"rows": [r for t in tasks for r in t["rows"]], "_runs": [t["_provenance"] for t in tasks]}
     for part, section in (("stream", stream_section), ("tasks", tasks_section), ("faults", faults_section)):
-        d = merged if part == "tasks" else _load(part)
-        if d is not None:
-            body += section(d)
-            body.append(f"*Part `{part}` run at {d['_provenance']['date']} UTC, load {d['_provenance']['load']}, "
-                        f"`{d['_provenance']['command']}`, commit `{d['_provenance']['commit'][:12]}`.*")  # fmt: skip
+        d = (merged if tasks else None) if part == "tasks" else _load(part)
+        if d is None:
+            continue
+        body += section(d)
+        for p in d.get("_runs", [d.get("_provenance")]):
+            body.append(f"*Part `{part}` run at {p['date']} UTC, load {p['load']}, `{p['command']}`, commit "
+                        f"`{p['commit'][:12]}`.*")  # fmt: skip
             body.append("")
+        commits = {p["commit"] for p in d.get("_runs", [])}
+        if len(commits) > 1:
+            body += [f"**The task runs were made on {len(commits)} commits** (the goal asks for one).", ""]
     (RESULTS / "hardware.md").write_text(header(run) + "\n".join(body))
     print("\n".join(body))
 

@@ -170,11 +170,14 @@ def test_the_bus_watchdog_stops_the_arm_when_the_host_goes_quiet_while_streaming
                     watchdog.append(waist["watchdog"])
             return False
 
-        arm.play(Q, guard=guard, commands=C, settle=False)
+        r = arm.play(Q, guard=guard, commands=C, settle=False)
         # stopped where it was 100 ms after the last packet, never reaching the stale goal
         assert watchdog[-1] == -1 and max(peak) < 2048 + 500
-        r = arm.play(np.tile(arm.joints(), (10, 1)))  # the next stream clears and re-arms it
-        assert r.samples >= 10
+        # then the stream saw it, re-armed the watchdog and went on from where the arm stopped: its goals taken
+        assert arm.watchdog_stops == 1 and r.samples == 40
+        time.sleep(0.02)  # the last Sync Write (no reply) reaches the emulator
+        snap = em.snapshot()[1]
+        assert snap["watchdog"] == 0 and snap["goal"] == 2048 + 600
         arm.close()
 
 

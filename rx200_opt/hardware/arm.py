@@ -25,6 +25,7 @@ from rx200_opt.hardware.control_table import (
     POSITION_MODE,
     PWM_MODE,
     VELOCITY_UNIT,
+    WATCHDOG_UNIT,
     error_names,
 )
 from rx200_opt.hardware.layout import (
@@ -46,6 +47,9 @@ from rx200_opt.timing import Limits, Trajectory, time_path
 
 #: Bus Watchdog period the arm arms while it streams [20 ms units]: 100 ms without a packet stops the arm.
 WATCHDOG = 5
+
+#: After a host stall longer than this fraction of the watchdog's period, the stream checks whether it fired.
+WATCHDOG_CHECK = 0.8
 
 #: The report's place rule: the elbow's present current this many units above its value at the start.
 GUARD_UNITS = 200
@@ -131,6 +135,7 @@ class RX200Arm:
     Attributes:
         record: Every command sent and state read since the arm was made.
         last: The last state read.
+        watchdog_stops: Streams paused by a fired watchdog (a host stall longer than its period) and resumed.
     """
 
     def __init__(self, bus: DynamixelBus, robot: Robot | None = None, *, safe_state: str = "sleep",
@@ -148,6 +153,7 @@ class RX200Arm:
         self.velocity_limit, self.acceleration_limit = np.array(limits.velocity), np.array(limits.acceleration)
         self.record = StreamRecord()
         self.last: StateReading | None = None
+        self.watchdog_stops = 0
         self._closed = False
         atexit.register(self.close)
 
@@ -374,14 +380,18 @@ class RX200Arm:
         worst = 0.0
         stopped = False
         t0 = time.monotonic()
+        heard = time.monotonic()
         while k < n:
-            deadline = t0 + k * period
-            _sleep_until(deadline)
-            start, last = time.monotonic(), k
+            _sleep_until(t0 + k * period)
+            start = time.monotonic()
+            if start - heard > WATCHDOG_CHECK * WATCHDOG * WATCHDOG_UNIT and k > 0 and self._rearm_fired(start - heard):
+                k = min(last + 1, n - 1)  # the servos stopped at the goal of tick ``last``: go on from there
+                t0 = start - k * period
+            last = k
             self.bus.sync_write("goal_position", dict(zip(ARM_IDS, map(int, goals[k]), strict=True)))
             self.record.command(start, ARM_IDS, goals[k])
             r = self.read()
-            end = time.monotonic()
+            end, heard = time.monotonic(), r.time
             cycles[sent], sent = end - start, sent + 1
             if k > 0:
                 worst = max(worst, float(np.abs(self.joints(r) - Q[k - 1]).max()))
@@ -399,6 +409,26 @@ class RX200Arm:
             missed += int(end > t0 + (k + 1) * period)
             k = nxt if nxt < n or k == n - 1 else n - 1
         return PlayResult(sent, last + 1, missed, stopped, cycles[:sent], worst, self.joints(self.last))
+
+    def _rearm_fired(self, gap: float) -> bool:
+        """After ``gap`` [s] without a packet (the host stalled): clear and re-arm the watchdogs that fired.
+
+        A servo whose watchdog fired has stopped where it was and refuses new goals, without a word on the
+        replies to a Sync Write; the stream must not go on as if its goals were taken.
+
+        Returns:
+            Whether any had fired (the stream then goes on from where the arm stopped).
+        """
+        data, _ = self.bus.sync_read(98, 1, ALL_IDS)
+        fired = [i for i in ALL_IDS if data[i][0] == 0xFF]  # Bus Watchdog -1: fired
+        if not fired:
+            return False
+        self._arm_watchdog()
+        self.watchdog_stops += 1
+        self.record.event(time.monotonic(), f"watchdog fired on servos {fired} after {gap * 1e3:.0f} ms without a "
+                                            "packet (the host stalled): re-armed, the stream went on from where the "
+                                            "arm stopped")  # fmt: skip
+        return True
 
     def hold(self) -> None:
         """Every arm servo's goal set to where it was last read: the arm holds where it is."""

@@ -69,6 +69,17 @@ class SerialPort(PortHandler):
     def __init__(self, path: str, latency: float) -> None:
         super().__init__(path)
         self.latency_ms = 1e3 * latency
+        self.tx_end = 0.0
+
+    def writePort(self, packet) -> int:
+        """Write a packet; :attr:`tx_end` becomes the instant its last byte is on the wire (monotonic clock [s]).
+
+        The bytes go out after those written before them, at the baud rate: the estimate of when a servo
+        has the whole instruction (the adapter's USB transfer is not counted).
+        """
+        now = time.monotonic()
+        self.tx_end = max(now, self.tx_end) + len(packet) * self.tx_time_per_byte / 1e3
+        return super().writePort(packet)
 
     def readPort(self, length: int) -> bytes:
         """Up to ``length`` bytes, after waiting up to :data:`WAIT` for the first (the SDK's read, sleeping).
@@ -118,9 +129,10 @@ class StateReading:
         velocity: Present Velocity per servo [0.229 rpm].
         position: Present Position per servo [ticks].
         alert: Whether each servo's reply carried the Alert bit (a hardware error).
-        time: When the read's instruction was sent, on the monotonic clock [s]: the servos sample their
-            present registers as it reaches them (their replies' wire time follows), so this is the
-            instant the values describe (a servo read again after a lost reply is a little later).
+        time: When the read's instruction has reached the servos, on the monotonic clock [s]: its last byte
+            on the wire after the bytes written before it, at the baud rate (:attr:`SerialPort.tx_end`).
+            The servos sample their present registers then (their replies follow), so this is the instant
+            the values describe (a servo read again after a lost reply is a little later).
     """
 
     ids: tuple[int, ...]
@@ -144,6 +156,7 @@ class DynamixelBus:
 
     Attributes:
         stats: Transfers, retries and failures so far.
+        sampled: When the last Sync Read's instruction reached the servos (monotonic clock [s]).
 
     Raises:
         InputError: A baud rate, latency or retry count out of range.
@@ -163,6 +176,7 @@ class DynamixelBus:
         self.stats = BusStats()
         self._port: SerialPort | None = None
         self._ph = PacketHandler(2.0)
+        self.sampled = 0.0
         self._writers: dict[str, GroupSyncWrite] = {}
         self._readers: dict[tuple[int, int, tuple[int, ...]], GroupSyncRead] = {}
 
@@ -394,7 +408,9 @@ class DynamixelBus:
         data: dict[int, bytes] = {}
         errors: dict[int, int] = {}
         self.stats.transfers += 1
-        if group.txPacket() == COMM_SUCCESS:
+        ok = group.txPacket() == COMM_SUCCESS
+        self.sampled = port.tx_end
+        if ok:
             for i in ids:
                 raw, result, err = self._ph.readRx(port, i, length)
                 if result == COMM_SUCCESS and len(raw) != length:
@@ -416,14 +432,13 @@ class DynamixelBus:
     def read_state(self, ids: tuple[int, ...] = ALL_IDS) -> StateReading:
         """Present current (or load), velocity and position of servos ``ids`` in one sync read."""
         address, length = STATE_BLOCK
-        sent = time.monotonic()
         data, errors = self.sync_read(address, length, ids)
         raw = np.frombuffer(b"".join(data[i] for i in ids), dtype="<u1").reshape(len(ids), length)
         current = raw[:, 0:2].copy().view("<i2")[:, 0].astype(np.int64)
         velocity = raw[:, 2:6].copy().view("<i4")[:, 0].astype(np.int64)
         position = raw[:, 6:10].copy().view("<i4")[:, 0].astype(np.int64)
         alert = np.array([bool(errors[i] & ALERT) for i in ids])
-        return StateReading(tuple(ids), current, velocity, position, alert, sent)
+        return StateReading(tuple(ids), current, velocity, position, alert, self.sampled)
 
     def reboot(self, servo_id: int) -> None:
         """Reboot servo ``servo_id`` (clears its hardware error; RAM back to its defaults, torque off)."""

@@ -185,9 +185,12 @@ class Emulator:
         return time.monotonic() - self._t0
 
     # ------------------------------------------------------------------ physics and faults
-    def _advance(self, now: float) -> None:
-        """Bring the physics up to ``now``, fire due faults and watchdogs, refresh the present registers."""
-        if self.physics.step_to(now) >= 100:
+    def _advance(self, now: float, exact: bool = False) -> None:
+        """Bring the physics up to ``now``, fire due faults and watchdogs, refresh the present registers.
+
+        With ``exact`` the physics ends at ``now`` itself (a packet's instant), else at its last whole step.
+        """
+        if self.physics.step_to(now, exact=exact) >= 100:
             self.counts["lag"] += 1
             self.physics.skip_to(now)
         changed = False
@@ -231,24 +234,28 @@ class Emulator:
 
     # ------------------------------------------------------------------ packets
     def _receive(self, data: bytes, now: float) -> None:
+        """Serve the packets in ``data`` (read at ``now``), each at the instant its last byte is on the wire."""
         if self._fds is None or termios.tcgetattr(self._fds[1])[5] != self._speed:
             return  # the host is at another speed: the servos hear noise
         for p in self._reader.feed(data):
+            arrived = max(now, self._line) + 10.0 / DEFAULT_BAUD * p.size  # after the bytes before it
+            self._line = arrived
+            _sleep_until(self, arrived)
             with self.lock:
+                self._advance(arrived, exact=True)
                 self.counts["instructions"] += 1
                 for s in self.arm.servos.values():
                     if not s.silent:
-                        s.heard(now)
+                        s.heard(arrived)
                 replies = self._handle(p)
                 self.arm.drive()
-            self._send(p, replies, now)
+            self._send(replies)
 
-    def _send(self, p: Instruction, replies: list[tuple[EmulatedServo, bytes]], now: float) -> None:
+    def _send(self, replies: list[tuple[EmulatedServo, bytes]]) -> None:
         """Write the replies once their wire time (and the servos' return delay) has passed."""
-        wire = 10.0 / DEFAULT_BAUD * (p.size + sum(len(r) for _, r in replies))
+        wire = 10.0 / DEFAULT_BAUD * sum(len(r) for _, r in replies)
         wire += sum(2e-6 * s.value("return_delay_time") for s, _ in replies)
-        start = max(now, self._line)  # the line is busy with the packets before this one
-        self._line = start + wire
+        self._line = max(self._line, self.clock()) + wire
         out = bytearray()
         for _, r in replies:
             if self.rng.random() < self.faults.drop:
@@ -259,11 +266,9 @@ class Emulator:
                 r = r[:-1] + bytes([r[-1] ^ 0x5A])
             self.counts["replies"] += 1
             out += r
-        delay = self._line - self.clock()
-        if delay > 0:
-            time.sleep(delay)
         if not replies:
             return
+        _sleep_until(self, self._line)
         if out and self._fds is not None:
             os.write(self._fds[0], bytes(out))
 
@@ -339,6 +344,13 @@ class Emulator:
         """The simulated arm's joint angles (5,) [rad] (the truth)."""
         with self.lock:
             return self.physics.joints()[0]
+
+
+def _sleep_until(em: Emulator, t: float) -> None:
+    """Sleep until the emulator's clock reads ``t`` [s]."""
+    delay = t - em.clock()
+    if delay > 0:
+        time.sleep(delay)
 
 
 def _word(data: bytes, k: int) -> int:

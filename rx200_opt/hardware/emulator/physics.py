@@ -65,18 +65,26 @@ class ArmPhysics:
         mujoco.mj_forward(self.model, self.data)
         self.time = 0.0
 
-    def step_to(self, t: float, max_steps: int = 100) -> int:
-        """Step the physics to the step nearest time ``t`` [s], at most ``max_steps`` steps; returns the steps taken.
+    def step_to(self, t: float, max_steps: int = 100, exact: bool = False) -> int:
+        """Step the physics towards time ``t`` [s], at most ``max_steps`` whole steps; returns the steps taken.
 
-        Nearest, not the last one before ``t``: the physics is then within half a step of the wall clock on
-        either side, so a goal takes effect, and a position is sampled, at the instant the packet came (on
-        average), not up to a whole step earlier.
+        Whole steps of the model's timestep up to ``t``; with ``exact``, one shorter step after them ends
+        at ``t`` itself, so that a packet's goal takes effect, and a position is sampled, at the instant the
+        packet arrived (as on a servo, whose loop runs at a far higher rate than the physics step).
         """
         dt = self.model.opt.timestep
-        n = min(int((t - self.time) / dt + 0.5), max_steps)
+        n = min(int((t - self.time) / dt), max_steps)
         if n > 0:
             mujoco.mj_step(self.model, self.data, nstep=n)
             self.time += n * dt
+        rest = t - self.time
+        if exact and n < max_steps and 1e-6 < rest < dt:
+            self.model.opt.timestep = rest
+            try:
+                mujoco.mj_step(self.model, self.data)
+            finally:
+                self.model.opt.timestep = dt
+            self.time = t
         return max(n, 0)
 
     def skip_to(self, t: float) -> None:
