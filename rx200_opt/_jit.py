@@ -74,7 +74,19 @@ def jit_options() -> dict:
     return {"cache": False}
 
 
-def kernel(fn: Callable | None = None, **options: Any) -> Any:
-    """Compile ``fn`` as one of the package's kernels; ``@kernel`` or ``@kernel(inline="always")``."""
+def kernel(fn: Callable | None = None, *, refcounts: bool = True, **options: Any) -> Any:
+    """Compile ``fn`` as one of the package's kernels; ``@kernel``, ``@kernel(inline="always")``, ...
+
+    Args:
+        fn: The function (None: return the decorator).
+        refcounts: False compiles ``fn`` without numba's reference counting (its ``_nrt`` flag):
+            every array argument of a call between compiled functions otherwise costs an atomic
+            increment and decrement, which dominate a collision check's inner calls. Only for
+            kernels that create no array (no ``np.empty``, no ``Generator.integers``, which
+            allocates) and return none: numba refuses to compile those without it.
+        **options: More of ``numba.njit``'s options.
+    """
+    if not refcounts:
+        options["_nrt"] = False
     decorator = numba.njit(**jit_options(), error_model="numpy", nogil=True, **options)
     return decorator(fn) if fn is not None else decorator

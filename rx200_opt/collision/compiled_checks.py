@@ -187,7 +187,7 @@ def _moving_box(F: np.ndarray, nj: int, reach: float, sweeps: bool) -> tuple[flo
     return x0, y0, z0, x1, y1, z1
 
 
-@kernel
+@kernel(refcounts=False)
 def _pairs(F: np.ndarray, I: np.ndarray, certify: bool) -> int:
     """Every active pair at the placed configuration (:func:`_pair`), to the first HIT (certifying: FREE_HERE)."""
     nj = int(F[0, H_NJ])
@@ -219,7 +219,7 @@ def _pairs(F: np.ndarray, I: np.ndarray, certify: bool) -> int:
     return state
 
 
-@kernel
+@kernel(refcounts=False)
 def config_state(F: np.ndarray, I: np.ndarray, q: np.ndarray, certify: bool) -> int:
     """The verdict at ``q``: FREE, NEAR or HIT; certifying, FREE only when every pair clears the objects' sweeps too.
 
@@ -306,7 +306,7 @@ def _fraction(mode: int, k: int, n: int, c: float, ps: int) -> float:
     return k / n if mode == 0 else _walk_u(k, c, ps)
 
 
-@kernel
+@kernel(refcounts=False)
 def first_blocked(F: np.ndarray, I: np.ndarray, mode: int, lo0: int, hi0: int, q0: np.ndarray, q1: np.ndarray,
                   dq: np.ndarray, n: int, c: float, ps: int, stop_at_any: bool, q: np.ndarray, dev: np.ndarray,
                   stack: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
@@ -370,13 +370,13 @@ def walk_first_blocked(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndar
                          np.empty((64, 2), dtype=np.int64))  # fmt: skip
 
 
-@kernel
+@kernel(refcounts=False)
 def config_verdict(F: np.ndarray, I: np.ndarray, q: np.ndarray) -> int:
     """The verdict at one configuration ``q`` (nq,) [rad]: FREE, NEAR or HIT."""
     return config_state(F, I, q, False)
 
 
-@kernel
+@kernel(refcounts=False)
 def rows_until_blocked(F: np.ndarray, I: np.ndarray, Q: np.ndarray, start: int) -> tuple[int, int]:
     """The first row of ``Q`` from ``start`` on that is NEAR or HIT, and its verdict (``Q.shape[0]``, FREE: none)."""
     for s in range(start, Q.shape[0]):

@@ -82,7 +82,7 @@ def _beyond_face(F: np.ndarray, o: int, dx: float, dy: float, dz: float) -> tupl
     return best, bi
 
 
-@kernel
+@kernel(refcounts=False)
 def clears(F: np.ndarray, a: int, b: int, threshold: float) -> bool:
     """Whether a tried direction separates objects rows ``a`` and ``b`` by more than ``threshold`` [m]."""
     R, P = WORLD_R, WORLD_P
@@ -176,7 +176,7 @@ def _near_points(F: np.ndarray, a: int, b: int) -> tuple[float, float, float]:
     return bx, by, bz
 
 
-@kernel
+@kernel(refcounts=False)
 def distance_bounds(F: np.ndarray, a: int, b: int, below: float, above: float) -> tuple[float, float]:
     """Lower and upper bounds [m] on the distance of object rows ``a`` and ``b``.
 
@@ -206,7 +206,7 @@ def distance_bounds(F: np.ndarray, a: int, b: int, below: float, above: float) -
     return lower, math.sqrt(vx * vx + vy * vy + vz * vz)
 
 
-@kernel
+@kernel(refcounts=False)
 def pair_state(F: np.ndarray, a: int, b: int, margin: float, cushion: float) -> int:
     """:data:`CLEAR`, :data:`NEAR` or :data:`HIT` for object rows ``a`` and ``b`` at ``margin`` [m]."""
     if clears(F, a, b, margin + cushion):

@@ -53,7 +53,7 @@ def _norm(a: np.ndarray, b: np.ndarray) -> float:
     return math.sqrt(s)
 
 
-@kernel
+@kernel(refcounts=False)
 def edge_free(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, resolution: float,
               S: np.ndarray, stack: np.ndarray) -> tuple[bool, int]:  # fmt: skip
     """Whether the motion ``q0 -> q1`` is free at its samples every ``resolution`` [rad] (``q0`` excluded); checks made.
@@ -96,7 +96,7 @@ def _nearest(X: np.ndarray, n: int, q: np.ndarray) -> int:
     return bi
 
 
-@kernel
+@kernel(refcounts=False)
 def _extend(F: np.ndarray, I: np.ndarray, X: np.ndarray, par: np.ndarray, root: np.ndarray, count: np.ndarray,
             t: int, target: np.ndarray, step: float, reach: float, resolution: float, S: np.ndarray,
             stack: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
