@@ -74,7 +74,9 @@ class Mover:
     Args:
         world: The world the motions play in (:class:`~rx200_opt.sim.World`).
         limits: Kinematic limits; :meth:`Limits.default` of the robot when None.
-        planner: Planner name for :func:`~rx200_opt.planning.plan`.
+        planner: Planner name for :func:`~rx200_opt.planning.plan`; ``"rrt_connect_compiled"`` by
+            default (the project's RRT-Connect compiled on the checker's compiled core,
+            :mod:`rx200_opt.planning.compiled`).
         time_limit: Wall-clock planning limit per move [s]; None (default): none beside ``max_checks``.
         max_checks: Budget of collision checks per planned move (:func:`~rx200_opt.planning.plan`),
             so that a task's outcome depends on its seed only, not on the machine's speed or load;
@@ -109,7 +111,7 @@ class Mover:
         self,
         world: World,
         limits: Limits | None = None,
-        planner: str = "rrt_connect",
+        planner: str = "rrt_connect_compiled",
         time_limit: float | None = None,
         max_checks: int | None = None,
         seed: int = 0,
