@@ -157,6 +157,16 @@ class RX200Arm:
         self._closed = False
         atexit.register(self.close)
 
+    @property
+    def goal_delay(self) -> float:
+        """How long after its tick's deadline a goal reaches the servos [s]: its Sync Write's wire time.
+
+        The packet (14 bytes and 5 per servo) at the bus's baud rate; a USB adapter adds its own transfer
+        time, which is not known here. A stream that wants each goal to act at its own instant samples its
+        goals this much later than its ticks (as :class:`~rx200_opt.hardware.world.DynamixelWorld` does).
+        """
+        return (14 + 5 * len(ARM_IDS)) * 10.0 / self.bus.baud
+
     # ------------------------------------------------------------------ set-up
     def connect(self) -> RX200Arm:
         """Connect the bus (pings and model numbers) unless it is open; returns the arm."""

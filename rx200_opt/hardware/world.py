@@ -245,7 +245,8 @@ class DynamixelWorld:
                 label: str = "motion", kind: str = "motion") -> Execution:  # fmt: skip
         """Stream a timed trajectory to the arm at the control rate.
 
-        Each sample's goal is the sag-compensated pose (the project's model, the believed payload). A
+        Each tick's goal is the sag-compensated pose (the project's model, the believed payload) of the
+        instant the goal reaches the servos (:attr:`RX200Arm.goal_delay` after the tick's deadline). A
         ``guard`` (from :meth:`contact_guard`) is evaluated on every tick's reading; the first time it
         holds the arm holds where it is. After the last sample the goal is held until the arm is still.
         ``exclude`` is not used: contacts are the arm's own.
@@ -254,7 +255,7 @@ class DynamixelWorld:
             TaskError: The held block slipped out of the fingers during the motion.
             HardwareError: A fault on the bus or a servo (the arm was held, then put in its safe state).
         """
-        times, Q, QD, QDD = trajectory.at_rate(self.rate)
+        times, Q = trajectory.at_rate(self.rate)[:2]
         start = len(self.arm.record.state_time)
         poses: list[dict[str, np.ndarray]] = []
         rec = self.recorder
@@ -265,7 +266,9 @@ class DynamixelWorld:
             # the guard is given the joints the servos report (this world's guard reads their currents)
             return guard is not None and guard(self.arm.joints(reading))
 
-        r = self.arm.play(Q, self.rate, guard=tick, commands=self._commands(Q, QD, QDD))
+        # each tick's goal is the pose of the instant it reaches the servos, its wire time after the deadline
+        C = self._commands(*trajectory.sample(times + self.arm.goal_delay))
+        r = self.arm.play(Q, self.rate, guard=tick, commands=C)
         k_end = min(r.samples, len(Q)) - 1
         played = float(times[max(k_end, 0)])
         self.deadline_misses += r.missed
