@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rx200_opt.bench.provenance import Provenance, capture, header
 from rx200_opt.sim.parameters import DEFAULT_PARAMETERS
 from rx200_opt.tasks.missions import run_task
 from rx200_opt.tasks.reach import lift_strategy, tallest_tower
@@ -60,8 +61,16 @@ RESULTS = Path(__file__).resolve().parent / "results"
 WORLDS = ("mujoco", "kinematic", "mujoco-awake", "mujoco-camera")
 #: The seeds used while developing the camera's belief (tests, trials): reported apart from fresh ones.
 #: Seed 100 is among them: its first runs' failures at level 3 (on 518bd28) led to a fix of the state
-#: machine (a block believed under another is taken after the one on it).
-DEV_SEEDS = (*range(10), 100)
+#: machine (a block believed under another is taken after the one on it); so are 101-119, whose runs'
+#: failures led to the fixes of the clipped faces, the side grasps' roll, the checked descents and
+#: the boxed-in blocks.
+DEV_SEEDS = (*range(10), *range(100, 120))
+
+#: The code the figures depend on (the provenance header's ``measures``): the benchmark, the task
+#: layer and state machine, the camera and detector, the worlds, the planner, the timing and the checks.
+MEASURES = ("benchmarks/tasks.py", "rx200_opt/tasks", "rx200_opt/perception", "rx200_opt/sim", "rx200_opt/planning",
+            "rx200_opt/timing", "rx200_opt/collision", "rx200_opt/dynamics.py", "rx200_opt/servos.py",
+            "rx200_opt/ik.py", "rx200_opt/scene.py", "rx200_opt/robot.py")  # fmt: skip
 #: The section of tasks.md that benchmarks/timing_tasks.py writes; kept when the tables are rewritten.
 OPTIMISER_SECTION = "## Motion time with the trajectory optimiser (issue 12)"
 
@@ -343,6 +352,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=RESULTS / "tasks.md")
     args = ap.parse_args()
 
+    run = capture(MEASURES)
     t0 = time.perf_counter()
     goal5 = _goal5()
     done: dict[tuple, dict] = {}
@@ -373,16 +383,21 @@ def main() -> None:
             fh.flush()
             print(f"[{k}/{len(jobs)}] {r['world']:<9} task {r['task']} level {r['level']} noise {r['noise']} seed "
                   f"{r['seed']}: {'ok' if r['success'] else 'FAILED'} ({r['wall']:.1f} s)", flush=True)  # fmt: skip
-            write_tables(args, done, goal5, k, len(jobs), time.perf_counter() - t0)  # partial tables as they go
-    write_tables(args, done, goal5, len(jobs), len(jobs), time.perf_counter() - t0, echo=True)
+            write_tables(args, run, done, goal5, k, len(jobs), time.perf_counter() - t0)  # partial tables as they go
+    write_tables(args, run, done, goal5, len(jobs), len(jobs), time.perf_counter() - t0, echo=True)
 
 
-def write_tables(args, done: dict, goal5: int, finished: int, total: int, wall: float, echo: bool = False) -> None:
-    """Write the tables of every case in the runs file to ``args.out`` (the optimiser's section kept)."""
+def write_tables(
+    args, run: Provenance, done: dict, goal5: int, finished: int, total: int, wall: float, echo: bool = False
+) -> None:
+    """Write the tables of every case in the runs file to ``args.out`` (the optimiser's section kept).
+
+    The file begins with the provenance of this invocation (:mod:`rx200_opt.bench.provenance`).
+    """
     load = os.getloadavg()
     commits = sorted({r.get("commit", "earlier") for r in done.values()})
     cmd = " ".join(["python benchmarks/tasks.py", *sys.argv[1:]])
-    header = "\n".join(
+    head = "\n".join(
         [
             "# Tasks 1-5 in the MuJoCo world and the kinematic world, side by side",
             "",
@@ -408,7 +423,7 @@ def write_tables(args, done: dict, goal5: int, finished: int, total: int, wall: 
             "processor time of rendering, self-filtering and detecting the frames.",
         ]
     )
-    text = table(list(done.values()), goal5, header)
+    text = header(run) + table(list(done.values()), goal5, head)
     if echo:
         print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -254,3 +254,27 @@ def test_a_second_detection_of_a_believed_block_adds_no_block(robot):
     belief.refresh()
     assert set(belief.detect()) == {"orange-38mm-1"}
     assert any("second detection" in line for line in belief.log)
+
+
+def _face(x, y, side=LARGE_BLOCK, top=LARGE_BLOCK):
+    """A detection-like top face: a square of ``side`` [m] centred at (x, y), its top at ``top`` [m]."""
+    from types import SimpleNamespace
+
+    h = side / 2
+    return SimpleNamespace(corners=np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]),
+                           top=top)  # fmt: skip
+
+
+def test_a_face_beside_the_arms_mask_is_clipped_and_one_away_from_it_is_not():
+    """A face within a few mm of the self-filter's mask may be cut by it; one 1 cm away, or without a mask, is whole."""
+    from rx200_opt.tasks.eyes import CLIP_MARGIN, clipped
+
+    cam = _overhead()
+    mask = np.zeros(cam.shape, dtype=bool)
+    # the mask covers the board from x = 0.05 m on (the camera's image x follows the world's x)
+    uv, _ = cam.project(np.array([[0.05, 0.1, LARGE_BLOCK]]))
+    mask[:, math.ceil(float(uv[0, 0])) :] = True
+    edge = 0.05 - LARGE_BLOCK / 2
+    assert clipped(_face(edge - CLIP_MARGIN / 2, 0.1), cam, mask)  # its side 2 mm from the mask
+    assert not clipped(_face(edge - 0.01, 0.1), cam, mask)
+    assert not clipped(_face(edge - CLIP_MARGIN / 2, 0.1), cam, np.zeros_like(mask))

@@ -12,11 +12,14 @@ from rx200_opt.sim import GripperGeometry
 from rx200_opt.tasks.grasps import (
     APPROACH_CLEARANCES,
     FINGER_CLEARANCE,
+    MAX_FINGER_TILT,
+    SQUARE_TOLERANCE,
     backed_off,
     grasp_targets,
     lowest_pad_point,
     pad_corners,
     place_targets,
+    square_roll,
     upright_orientations,
 )
 
@@ -106,3 +109,27 @@ def test_backing_off_moves_the_tool_back_along_its_approach(robot, gripper):
     T = robot.fk(backed_off(robot, t, 0.03))
     np.testing.assert_allclose(T[:3, :3], t.T[:3, :3], atol=1e-9)
     np.testing.assert_allclose(T[:3, 3], t.T[:3, 3] - 0.03 * t.T[:3, 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3, -0.6, 0.78])
+def test_side_grasps_close_the_fingers_square_on_the_cube_whatever_its_yaw(robot, gripper, yaw):
+    """Every secondary-manner grasp's finger axis is square to the cube's faces and close to horizontal.
+
+    Fingers closed at another angle meet the cube's edges and stall at up to its diagonal.
+    """
+    targets = [t for t in grasp_targets(robot, gripper, (0.05, 0.33, LARGE_BLOCK / 2), yaw, LARGE_BLOCK)
+               if t.manner == "secondary"]  # fmt: skip
+    assert targets
+    for t in targets:
+        f = t.T[:3, 1]  # the finger axis
+        off = (math.atan2(f[1], f[0]) - yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        tilt = math.asin(abs(f[2]))
+        assert tilt <= MAX_FINGER_TILT + 1e-9
+        assert abs(off) < 1e-6 or (abs(off) <= SQUARE_TOLERANCE + 1e-9 and tilt < 1e-9)
+
+
+def test_square_roll_refuses_a_roll_that_would_tilt_the_fingers():
+    """A low side grasp of a cube far from square to the heading has no roll; near square it keeps roll 0."""
+    assert square_roll(math.radians(85.0), 0.0, 0.3) is not None
+    assert square_roll(math.radians(10.0), 0.0, 0.5) is None
+    assert square_roll(math.radians(10.0), 0.0, math.radians(3.0)) == 0.0

@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -32,6 +33,10 @@ if TYPE_CHECKING:
 
 #: A camera ray that reaches this far beyond a believed block's top saw no block there [m].
 SEE_PAST = 0.010
+
+#: A top face that comes this close to the self-filter's mask may be cut by it [m]: the detector
+#: closes gaps of 2 mm, and a face's outline runs half a pixel (0.5 mm at 1 m) inside its edge.
+CLIP_MARGIN = 0.004
 
 #: Every this many pixels of the depth image go into the obstacle map, in both directions: a
 #: pixel covers about 1 mm of the board at 1 m, the map's cells are 5 mm.
@@ -100,9 +105,13 @@ class Observation:
         return d > float(z[0]) + tol
 
 
+#: The block sizes the tasks use [m].
+SIZES = (SMALL_BLOCK, LARGE_BLOCK)
+
+
 def size_class(size: float) -> float:
     """The nearer of the two block sizes the tasks use to a measured side ``size`` [m]."""
-    return LARGE_BLOCK if abs(size - LARGE_BLOCK) < abs(size - SMALL_BLOCK) else SMALL_BLOCK
+    return min(SIZES, key=lambda s: abs(size - s))
 
 
 def camera_model(frame, calibration) -> CameraModel:
@@ -157,7 +166,15 @@ class CameraEyes:
         mask = self.filter.mask(q, cam, carried)
         seen = self._observe(frame, self.calibration, mask=mask)
         problems = [str(e) for e in seen.unresolved]
-        sightings = [_sighting(d) for d in seen.detections]
+        # a face cut by the mask looks smaller than it is, never larger: one of the largest size is kept
+        sightings, largest = [], max(SIZES)
+        for d in seen.detections:
+            s = _sighting(d)
+            if s.size < largest and clipped(d, cam, mask):
+                problems.append(f"a {d.color} face at {np.round(d.position, 3).tolist()} m touches the arm's mask "
+                                "(it may be part of a larger one): left out")  # fmt: skip
+            else:
+                sightings.append(s)
         depth = np.where(mask, 0.0, frame.depth).astype(np.float32)
         P = _strided_points(cam, depth).reshape(-1, 3)
         P = P[np.isfinite(P).all(axis=1)]
@@ -172,6 +189,32 @@ class CameraEyes:
         close = getattr(self.camera, "close", None)
         if close is not None:
             close()
+
+
+def clipped(detection, camera: CameraModel, mask: np.ndarray, margin: float = CLIP_MARGIN) -> bool:
+    """Whether a detection's top face, grown by ``margin`` [m], reaches into the mask (H, W).
+
+    The self-filter's mask cuts whatever it covers out of the frame: a face beside the arm (or beside
+    the block it carries) may be the visible part of a larger face, and the detector, which sees only
+    that part, may take it for a smaller block.
+    """
+    if not mask.any():
+        return False
+    corners = np.asarray(detection.corners, dtype=float)
+    centre = corners.mean(axis=0)
+    grown = corners + margin * np.sign(corners - centre)
+    uv, z = camera.project(np.column_stack([grown, np.full(len(grown), detection.top)]))
+    if (z <= 0).any():
+        return True
+    poly = np.round(uv).astype(np.int32)
+    h, w = mask.shape
+    x0, y0 = np.clip(poly.min(axis=0), 0, (w - 1, h - 1))
+    x1, y1 = np.clip(poly.max(axis=0) + 1, 1, (w, h))
+    if x1 <= x0 or y1 <= y0:
+        return False
+    face = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    cv2.fillConvexPoly(face, poly - (x0, y0), 1)
+    return bool((mask[y0:y1, x0:x1] & (face > 0)).any())
 
 
 def _strided_points(cam: CameraModel, depth: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ import numpy.typing as npt
 from rx200_opt import ik
 from rx200_opt.errors import IKError
 from rx200_opt.robot import Robot
-from rx200_opt.sim.base import GripperGeometry
+from rx200_opt.sim.base import GripperGeometry, wrap_quarter
 
 #: Height of the pre-grasp and pre-place poses above the grasp or place pose [m]: the first of these
 #: that the arm reaches (near the top of its workspace the wrist_angle limit allows less).
@@ -35,6 +35,15 @@ FINGER_CLEARANCE = 0.007
 
 #: Steps of the secondary manner's pitch, from just below pi/2 down to 0 [rad].
 SECONDARY_PITCHES = tuple(np.radians(np.arange(85.0, -0.1, -5.0)))
+
+#: Steepest tilt of the finger axis from the horizontal in a secondary-manner grasp [rad]: the pads
+#: must press on two vertical faces of the cube, not on its edges.
+MAX_FINGER_TILT = np.radians(10.0)
+
+#: A cube this close to square with the fingers at roll 0 is squared by their closing [rad] (its width
+#: across them is then within 3.3 mm of its side, and the pads turn it): a low side grasp, whose roll
+#: would tilt the finger axis most, keeps roll 0.
+SQUARE_TOLERANCE = np.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -143,8 +152,11 @@ def grasp_targets(
     except IKError:
         pass
     for pitch in SECONDARY_PITCHES:
-        for roll in (0.0, math.pi):
-            T = _lift_to_clear(ik.pose(p[0], p[1], p[2], pitch, roll), gripper, floor)
+        roll = square_roll(float(pitch), math.atan2(p[1], p[0]), yaw)
+        if roll is None:
+            continue
+        for r in (roll, roll + math.pi):
+            T = _lift_to_clear(ik.pose(p[0], p[1], p[2], pitch, r), gripper, floor)
             try:
                 q = _branch(robot, T, q_ref)
                 T_above, q_above = _above(robot, T, q)
@@ -152,6 +164,28 @@ def grasp_targets(
                 continue
             out.append(ToolTarget("secondary", float(pitch), T, T_above, q, q_above))
     return out
+
+
+def square_roll(pitch: float, heading: float, yaw: float) -> float | None:
+    """The roll [rad] of a tool at ``pitch`` and ``heading`` whose fingers close square on a cube of ``yaw``.
+
+    A 5-DOF arm's tool points along its heading (:func:`rx200_opt.ik.pose`); at roll 0 the finger axis
+    (tool y) is horizontal and square to the heading. Rolling by ``r`` turns the finger axis's horizontal
+    direction by ``atan2(cos r, sin r sin(pitch)) - pi/2`` and tilts it by ``asin(sin r cos(pitch))``, so
+    the roll ``atan(-tan(d) / sin(pitch))`` turns it by ``d``, the cube's yaw from the fingers' (modulo a
+    quarter turn). Fingers closed at another angle meet the cube's edges, and stall at up to the
+    diagonal's width.
+
+    Returns:
+        The roll in (-pi/2, pi/2); 0 when that one tilts the finger axis more than :data:`MAX_FINGER_TILT`
+        and the cube is within :data:`SQUARE_TOLERANCE` of square at roll 0; None when neither holds.
+    """
+    d = wrap_quarter(float(yaw) - float(heading))
+    s = math.sin(pitch)
+    roll = math.atan(-math.tan(d) / s) if s > 1e-6 else math.copysign(math.pi / 2, -d)
+    if abs(math.asin(math.sin(roll) * math.cos(pitch))) <= MAX_FINGER_TILT:
+        return roll
+    return 0.0 if abs(d) <= SQUARE_TOLERANCE else None
 
 
 def backed_off(robot: Robot, t: ToolTarget, distance: float = APPROACH_CLEARANCE) -> np.ndarray:

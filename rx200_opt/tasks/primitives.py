@@ -21,6 +21,8 @@ the step and the reason.
 from __future__ import annotations
 
 import math
+from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import cast
 
@@ -28,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt import dynamics, ik
-from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskError, task_error
+from rx200_opt.errors import CollisionError, IKError, RX200Error, TaskCollisionError, TaskError, task_error
 from rx200_opt.sim.base import Grasp, PhysicalWorld, Settle, closed_block_pose
 from rx200_opt.sim.detector import Detection
 from rx200_opt.tasks.grasps import (
@@ -223,6 +225,140 @@ def _check_width(grasp: Grasp, size: float, world, step: str = "grasp", name: st
         raise TaskError(f"{step}: the fingers closed on {grasp.block!r}, not on {name!r}")
 
 
+class NoGraspError(TaskError):
+    """No reachable grasp of a block is free of collisions.
+
+    Attributes:
+        blockers: The other blocks of the planning scene the refused grasps ran into, most often first
+            (a neighbour to move away before the block can be picked).
+    """
+
+    def __init__(self, message: str, blockers: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.blockers = blockers
+
+
+#: Steps at which a grasp's straight descent (or advance) is checked before it is chosen [m].
+DESCENT_STEP = 0.002
+
+#: Clearance beyond the planning margin a checked line keeps from the blocks [m]: the timed line
+#: runs between its waypoints in joint space, up to :data:`~rx200_opt.tasks.motion.LINE_TOLERANCE`
+#: off the straight line, and is checked at every sample.
+LINE_SLACK = 0.001
+
+
+def grasp_choices(
+    mover: Mover, block: Detection, carry_column: bool, pitch: float | None
+) -> Iterator[tuple[ToolTarget, np.ndarray]]:
+    """The grasps of ``block`` (the desired manner first) whose approach, line and grasp are free, lazily.
+
+    Yields:
+        A grasp target and the configuration the line to it starts from.
+
+    Raises:
+        NoGraspError: None is reachable, or every reachable one collides (naming what it collides with),
+            raised when no grasp was yielded.
+    """
+    world, robot = mover.world, mover.robot
+    targets = grasp_targets(robot, world.gripper, block.position, block.yaw, block.size, q0=world.q)
+    if carry_column:
+        targets = [t for t in targets if t.manner == "secondary"]
+    if pitch is not None:
+        targets = [t for t in targets if abs(t.pitch - pitch) < 1e-6]
+    hits: Counter[str] = Counter()
+    yielded = False
+    for t in targets:
+        q_pre = t.q_above
+        if carry_column:
+            # a column is approached along the gripper's own axis, not down along the column (whose
+            # blocks stand off-centre by the placement errors)
+            try:
+                q_pre = backed_off(robot, t)
+            except IKError:
+                continue
+        bad = line_contacts(mover, q_pre, t.T, t.q, block.name)
+        if not bad:
+            yielded = True
+            yield t, q_pre
+        hits.update(bad)
+    if yielded:
+        return
+    why = "out of reach in both manners" if not targets else f"all {len(targets)} reachable grasps collide"
+    blockers = tuple(n for n, _ in hits.most_common())
+    raise NoGraspError(f"pick {block.name}: no grasp at {np.round(block.position, 4).tolist()} m ({why}"
+                       + (f": with {', '.join(blockers)})" if blockers else ")"), blockers)  # fmt: skip
+
+
+#: Grasps tried in turn when the line to one cannot be timed collision-free (the arm stays above it).
+GRASP_TRIES = 3
+
+
+def _reach_grasp(mover: Mover, block: Detection, carry_column: bool, pitch: float | None) -> ToolTarget:
+    """Go to a free grasp of ``block`` and down (or along) the line to it; the next one when a line is refused.
+
+    Raises:
+        NoGraspError: No free grasp.
+        TaskError: A move fails (the last tried grasp's reason).
+    """
+    world, step = mover.world, f"pick {block.name}"
+    refused: TaskCollisionError | None = None
+    for k, (chosen, q_start) in enumerate(grasp_choices(mover, block, carry_column, pitch)):
+        if k == GRASP_TRIES:
+            break
+        mover.move_to(q_start, f"{step}: approach")
+        try:
+            mover.line(chosen.T, f"{step}: descend" if not carry_column else f"{step}: advance",
+                       exclude=(block.name,), exclude_world=())  # fmt: skip
+        except TaskCollisionError as exc:
+            # refused by the planning checks before it was played: the arm is still above the grasp
+            if not np.allclose(world.q, q_start):
+                raise
+            refused = exc
+            continue
+        return chosen
+    assert refused is not None  # (grasp_choices raises when it yields nothing)
+    raise refused
+
+
+def line_contacts(mover: Mover, q_pre: np.ndarray, T_end: np.ndarray, q_end: np.ndarray, name: str) -> set[str]:
+    """The blocks the arm meets at ``q_pre``, on the straight tool line to ``T_end`` and at ``q_end``.
+
+    Block ``name`` (the one to grasp) counts only at ``q_pre``. The line is checked every
+    :data:`DESCENT_STEP`, so that a grasp is refused before a descent that would be (the timed line
+    is checked at every sample).
+    """
+    robot, checker, blocks = mover.robot, mover.checker, mover.belief.scene.blocks
+    if not checker.is_free(q_pre):
+        return {n for pair in checker.contacts(q_pre) for n in pair if n in blocks}
+    T0, T1 = robot.fk(q_pre), T_end
+    n = max(1, math.ceil(float(np.linalg.norm(T1[:3, 3] - T0[:3, 3])) / DESCENT_STEP))
+    q = q_pre
+    with checker.excluding(name):
+        for k in range(1, n + 1):
+            if k < n:
+                T = T1.copy()
+                T[:3, 3] = T0[:3, 3] + (k / n) * (T1[:3, 3] - T0[:3, 3])
+                try:
+                    q = min((x.q for x in ik.analytic(robot, T, q0=q)), key=lambda x: float(np.sum((x - q) ** 2)))
+                except IKError:
+                    return {name}  # (the line leaves the workspace: refused like a collision, named by the block)
+            else:
+                q = q_end
+            near = _near_blocks(checker, q, blocks)
+            if near:
+                return near
+    return set()
+
+
+def _near_blocks(checker, q: np.ndarray, blocks) -> set[str]:
+    """The blocks closer to the arm at ``q`` than the margin and :data:`LINE_SLACK` (the excluded left out)."""
+    within = checker.margin + LINE_SLACK
+    if checker.distance(q) >= within:
+        return set()
+    _, _, idx = checker.clearances(q, within)
+    return {m for pair in checker.pair_names(idx) for m in pair if m in blocks and m not in checker.excluded}
+
+
 def pick(
     mover: Mover, block: Detection, *, do_align: bool = False, carry_column: bool = False, pitch: float | None = None
 ) -> PickResult:
@@ -246,40 +382,13 @@ def pick(
             collision in the playback, or fingers that close on nothing / the wrong block. The
             message names the step.
     """
-    world, robot, checker = mover.world, mover.robot, mover.checker
+    world = mover.world
     if mover.belief.held is not None:
         raise TaskError(f"pick {block.name}: the gripper already holds {mover.belief.held!r}")
     start = len(mover.motions)
-    targets = grasp_targets(robot, world.gripper, block.position, block.yaw, block.size, q0=world.q)
-    if carry_column:
-        targets = [t for t in targets if t.manner == "secondary"]
-    if pitch is not None:
-        targets = [t for t in targets if abs(t.pitch - pitch) < 1e-6]
-    found: tuple[ToolTarget, np.ndarray] | None = None
-    for t in targets:
-        q_pre = t.q_above
-        if carry_column:
-            # a column is approached along the gripper's own axis, not down along the column (whose
-            # blocks stand off-centre by the placement errors)
-            try:
-                q_pre = backed_off(robot, t)
-            except IKError:
-                continue
-        if not checker.is_free(q_pre):
-            continue
-        with checker.excluding(block.name):
-            if checker.is_free(t.q):
-                found = (t, q_pre)
-                break
-    if found is None:
-        why = "out of reach in both manners" if not targets else f"all {len(targets)} reachable grasps collide"
-        raise TaskError(f"pick {block.name}: no grasp at {np.round(block.position, 4).tolist()} m ({why})")
-    chosen, q_start = found
     step = f"pick {block.name}"
     try:
-        mover.move_to(q_start, f"{step}: approach")
-        mover.line(chosen.T, f"{step}: descend" if not carry_column else f"{step}: advance",
-                   exclude=(block.name,), exclude_world=())  # fmt: skip
+        chosen = _reach_grasp(mover, block, carry_column, pitch)
         grasp = world.grasp(carry_column=carry_column)
         _check_width(grasp, block.size, world, name=block.name)
         T_block, yaw = closed_block_pose(chosen.T, block.position, block.yaw)
@@ -291,6 +400,8 @@ def pick(
         mover.line(chosen.T_above, f"{step}: lift", exclude=(block.name,))
         if not recover(mover):  # the carried block may end within the margin of a neighbour
             raise TaskError(f"{step}: lift: the carried block stays within the margin of another block")
+    except NoGraspError:
+        raise
     except (RX200Error, CollisionError) as exc:
         raise _step(step, exc) from exc
     return PickResult(held, chosen, grasp, tuple(mover.motions[start:]))
@@ -339,10 +450,9 @@ def align(mover: Mover, held: Held, at: ToolTarget) -> Held:
             q_low = min((x.q for x in ik.analytic(robot, T_q, q0=q)), key=lambda x: float(np.sum((x - q) ** 2)))
         except IKError:
             continue
-        with mover.checker.excluding(held.name):
-            if mover.checker.is_free(q_low):
-                turned = q
-                break
+        if not line_contacts(mover, q, T_q, q_low, held.name):
+            turned = q
+            break
     if turned is None:
         # no room to turn: close again where it was, unaligned (better than giving the block up)
         mover.line(at.T, f"{step}: back down (no room to turn)", exclude=(held.name,), exclude_world=())

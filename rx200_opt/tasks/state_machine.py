@@ -16,11 +16,12 @@ import numpy as np
 import numpy.typing as npt
 
 from rx200_opt.errors import RX200Error
+from rx200_opt.scene import LARGE_BLOCK, SMALL_BLOCK
 from rx200_opt.sim.base import World
 from rx200_opt.sim.detector import Detection
 from rx200_opt.tasks.belief import Belief
 from rx200_opt.tasks.motion import Mover
-from rx200_opt.tasks.primitives import Held, pick, place, recover
+from rx200_opt.tasks.primitives import Held, NoGraspError, pick, place, recover
 from rx200_opt.tasks.result import Failure
 from rx200_opt.tasks.scenes import SLOT_REACH, drop_slots, slots_by_reach
 
@@ -56,6 +57,7 @@ class TaskRun:
         attempts: Failed attempts per block.
         handled: Pick-and-place operations that completed.
         targets: Where the state machine last put each block: centre (3,) [m].
+        placed: The blocks at their places in the loop now running (never moved to make room).
     """
 
     task: int
@@ -68,6 +70,7 @@ class TaskRun:
     attempts: dict[str, int] = field(default_factory=dict)
     handled: int = 0
     targets: dict[str, np.ndarray] = field(default_factory=dict)
+    placed: set[str] = field(default_factory=set)
 
     @property
     def belief(self) -> Belief:
@@ -113,6 +116,14 @@ class TaskRun:
         """Pick ``d`` and place its centre at (xy, z + size/2); True on success."""
         try:
             pr = pick(self.mover, d, do_align=self.align)
+        except NoGraspError as exc:
+            self.fail(d.name, exc)
+            self.make_room(exc.blockers, (d.name, *support))
+            return False
+        except RX200Error as exc:
+            self.fail(d.name, exc)
+            return False
+        try:
             self.belief.picked()
             held: Held = pr.held
             c = np.array([xy[0], xy[1], z + held.size / 2])
@@ -127,6 +138,45 @@ class TaskRun:
             return False
         # believed where it was put (a camera above sees it again unless something covers it)
         self.belief.placed(d.name, c, 0.0 if yaw is None else float(yaw))
+        self.belief.refresh()
+        self.handled += 1
+        return True
+
+    def make_room(self, blockers: tuple[str, ...], keep: tuple[str, ...]) -> bool:
+        """Move the first of ``blockers`` that may move (none of ``keep``, :attr:`placed`, a stack) to a drop slot.
+
+        A block boxed in by its neighbours at tight spacing has no free grasp; once one of the
+        neighbours its grasps ran into is moved away, it may have one.
+
+        Returns:
+            Whether a block was moved.
+        """
+        dets = self.detect()
+        movable = [n for n in blockers if n in dets and n not in keep and n not in self.placed
+                   and not self.give_up(n) and top_of_column(dets, dets[n]) is None
+                   and dets[n].position[2] - dets[n].size / 2 < 0.003]  # fmt: skip
+        for name in movable:
+            if self._move_to_slot(dets, name):
+                return True
+        return False
+
+    def _move_to_slot(self, dets: dict[str, Detection], name: str) -> bool:
+        """Move block ``name`` to a free drop slot within reach, its size's side first (task 1's rule)."""
+        side = 1 if dets[name].size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1
+        slots = [s for s in drop_slots(side, 16) + drop_slots(-side, 16) if float(np.hypot(*s)) <= SLOT_REACH]
+        slot = next((s for s in slots if is_free(s, dets)), None)
+        if slot is None:
+            return False
+        try:
+            pr = pick(self.mover, dets[name], do_align=self.align)
+            self.belief.picked()
+            c = np.array([slot[0], slot[1], pr.held.size / 2])
+            place(self.mover, pr.held, c, yaw=0.0)
+        except RX200Error as exc:
+            self.fail(name, exc)
+            return False
+        self.targets[name] = c
+        self.belief.placed(name, c, 0.0)
         self.belief.refresh()
         self.handled += 1
         return True
@@ -208,6 +258,7 @@ def arrange(
             target = np.asarray(xy0, dtype=float) if stack and run.world.physical else ref
             chosen = (d, target, z, support, (yaws or {}).get(group, 0.0))
             break
+        run.placed = set(placed)
         if chosen is None:
             return
         d, xy, z, support, yaw = chosen
