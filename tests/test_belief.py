@@ -262,7 +262,7 @@ def _face(x, y, side=LARGE_BLOCK, top=LARGE_BLOCK):
 
     h = side / 2
     return SimpleNamespace(corners=np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]),
-                           top=top)  # fmt: skip
+                           top=top, size=side, position=np.array([x, y, top - h]))  # fmt: skip
 
 
 def test_a_face_beside_the_arms_mask_is_clipped_and_one_away_from_it_is_not():
@@ -278,3 +278,39 @@ def test_a_face_beside_the_arms_mask_is_clipped_and_one_away_from_it_is_not():
     assert clipped(_face(edge - CLIP_MARGIN / 2, 0.1), cam, mask)  # its side 2 mm from the mask
     assert not clipped(_face(edge - 0.01, 0.1), cam, mask)
     assert not clipped(_face(edge - CLIP_MARGIN / 2, 0.1), cam, np.zeros_like(mask))
+
+
+def test_a_face_beside_something_higher_is_clipped_and_one_beside_the_board_is_not():
+    """Something standing higher than a face right beside it in the image may hide part of it; the board does not."""
+    from rx200_opt.tasks.eyes import clipped
+
+    cam = _overhead()
+    no_mask = np.zeros(cam.shape, dtype=bool)
+    depth = np.ones(cam.shape, dtype=np.float32)  # the board, 1 m under the camera
+    uv, _ = cam.project(np.array([[0.05, 0.1, SMALL_BLOCK], [0.07, 0.1, SMALL_BLOCK]]))
+    depth[:, math.ceil(float(uv[0, 0])) : math.ceil(float(uv[1, 0]))] = 1.0 - 0.08  # a wall 80 mm high
+    edge = 0.05 - SMALL_BLOCK / 2
+    assert clipped(_face(edge - 0.002, 0.1, SMALL_BLOCK, SMALL_BLOCK), cam, no_mask, depth)
+    assert not clipped(_face(edge - 0.02, 0.1, SMALL_BLOCK, SMALL_BLOCK), cam, no_mask, depth)
+    assert not clipped(_face(edge - 0.002, 0.1, SMALL_BLOCK, SMALL_BLOCK), cam, no_mask, np.ones_like(depth))
+
+
+def test_a_small_face_floating_beside_the_mask_is_part_of_a_larger_one_and_one_standing_on_something_is_not():
+    """A small face 13 mm up (at a large top) beside the mask is a part; on the board or on a block it is a block."""
+    from rx200_opt.tasks.eyes import part_of_larger
+
+    cam = _overhead()
+    mask = np.zeros(cam.shape, dtype=bool)
+    uv, _ = cam.project(np.array([[0.05, 0.1, LARGE_BLOCK]]))
+    mask[:, math.ceil(float(uv[0, 0])) :] = True
+    depth = np.ones(cam.shape, dtype=np.float32)
+    x = 0.05 - SMALL_BLOCK / 2 - 0.002
+    floating = _face(x, 0.1, SMALL_BLOCK, LARGE_BLOCK)
+    assert part_of_larger(floating, [floating], cam, mask, depth)
+    assert not part_of_larger(floating, [floating], cam, np.zeros_like(mask), depth)
+    on_board = _face(x, 0.1, SMALL_BLOCK, SMALL_BLOCK)
+    assert not part_of_larger(on_board, [on_board], cam, mask, depth)
+    below = _face(x, 0.1, LARGE_BLOCK, LARGE_BLOCK)
+    on_block = _face(x, 0.1, SMALL_BLOCK, LARGE_BLOCK + SMALL_BLOCK)
+    assert not part_of_larger(on_block, [on_block, below], cam, mask, depth)
+    assert not part_of_larger(below, [on_block, below], cam, mask, depth)  # a large face is never a part

@@ -142,15 +142,20 @@ def test_the_budget_is_motion_plus_planning_time(run):
     assert run.out_of_time()
 
 
-def test_a_boxed_in_block_is_picked_once_a_neighbour_its_grasps_ran_into_is_moved_away(robot):
-    """No grasp of a block with a neighbour on every side: the failure names them, one goes to a slot, then it moves."""
+def test_a_boxed_in_block_is_picked_once_neighbours_its_grasps_ran_into_are_moved_away(robot):
+    """No grasp of a block with a neighbour on every side: each failure names them and moves one to a slot.
+
+    The fingers close along one axis: once the two neighbours across one of them are gone, the block moves.
+    """
     around = [("e", 0.05, 0.0), ("w", -0.05, 0.0), ("n", 0.0, 0.05), ("s", 0.0, -0.05)]
     scene = Scene([Block("b", (0.0, 0.25, L / 2))] + [Block(n, (dx, 0.25 + dy, L / 2)) for n, dx, dy in around])
     world = KinematicWorld(CollisionChecker(robot, scene))
     run = start_run(2, world, make_belief("oracle", world, Judge(world), robot, 0, (0.0, 0.0)), 0, None, False, None)
     assert not run.move(run.detect()["b"], np.array([-0.15, 0.20]), 0.0)
     assert "no grasp" in run.failures[0].reason and all(n in run.failures[0].reason for n, _, _ in around)
-    moved = [n for n, _, _ in around if world.scene.block(n).position[1] < 0]  # a drop slot is at y < 0
-    assert len(moved) == 1 and run.handled == 1
-    assert run.move(run.detect()["b"], np.array([-0.15, 0.20]), 0.0)
+    assert run.handled == 1 and sum(world.scene.block(n).position[1] < 0 for n, _, _ in around) == 1  # to a slot
+    moved = any(run.move(run.detect()["b"], np.array([-0.15, 0.20]), 0.0) for _ in range(MAX_ATTEMPTS - 1))
+    assert moved and not run.give_up("b")
     np.testing.assert_allclose(world.scene.block("b").position[:2], (-0.15, 0.20), atol=2e-3)
+    gone = {n for n, _, _ in around if world.scene.block(n).position[1] < 0}
+    assert gone in ({"e", "w"}, {"n", "s"})

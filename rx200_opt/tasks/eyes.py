@@ -38,6 +38,17 @@ SEE_PAST = 0.010
 #: closes gaps of 2 mm, and a face's outline runs half a pixel (0.5 mm at 1 m) inside its edge.
 CLIP_MARGIN = 0.004
 
+#: A detected block's bottom this close to the board or to a detected top under it stands on it [m]
+#: (the detector's size tolerance).
+SUPPORT_TOLERANCE = 0.006
+
+#: A pixel beside a face this much higher than the face's top stands in front of it [m]: three
+#: times the depth noise at 1 m.
+HIGHER = 0.008
+
+#: This many such pixels beside a face hide part of it (fewer are the depth's noise and edges).
+HIGHER_PIXELS = 12
+
 #: Every this many pixels of the depth image go into the obstacle map, in both directions: a
 #: pixel covers about 1 mm of the board at 1 m, the map's cells are 5 mm.
 POINT_STRIDE = 2
@@ -166,15 +177,13 @@ class CameraEyes:
         mask = self.filter.mask(q, cam, carried)
         seen = self._observe(frame, self.calibration, mask=mask)
         problems = [str(e) for e in seen.unresolved]
-        # a face cut by the mask looks smaller than it is, never larger: one of the largest size is kept
-        sightings, largest = [], max(SIZES)
+        sightings = []
         for d in seen.detections:
-            s = _sighting(d)
-            if s.size < largest and clipped(d, cam, mask):
-                problems.append(f"a {d.color} face at {np.round(d.position, 3).tolist()} m touches the arm's mask "
-                                "(it may be part of a larger one): left out")  # fmt: skip
+            if part_of_larger(d, seen.detections, cam, mask, frame.depth):
+                problems.append(f"a {d.color} face at {np.round(d.position, 3).tolist()} m stands on nothing seen "
+                                "beside the mask or something higher: part of a larger face, left out")  # fmt: skip
             else:
-                sightings.append(s)
+                sightings.append(_sighting(d))
         depth = np.where(mask, 0.0, frame.depth).astype(np.float32)
         P = _strided_points(cam, depth).reshape(-1, 3)
         P = P[np.isfinite(P).all(axis=1)]
@@ -191,15 +200,40 @@ class CameraEyes:
             close()
 
 
-def clipped(detection, camera: CameraModel, mask: np.ndarray, margin: float = CLIP_MARGIN) -> bool:
-    """Whether a detection's top face, grown by ``margin`` [m], reaches into the mask (H, W).
+def part_of_larger(detection, others, camera: CameraModel, mask: np.ndarray, depth: np.ndarray) -> bool:
+    """Whether a detection is more likely the visible part of a larger block's face than a block.
 
-    The self-filter's mask cuts whatever it covers out of the frame: a face beside the arm (or beside
-    the block it carries) may be the visible part of a larger face, and the detector, which sees only
-    that part, may take it for a smaller block.
+    A face cut by the self-filter's mask, or hidden in part by something higher, looks smaller than
+    it is, never larger (:func:`clipped`): a part of a large block's top face is taken for a small
+    block whose bottom floats above the board. A detection of a smaller size than the largest whose
+    bottom is neither on the board nor on the top of another detection under it (within
+    :data:`SUPPORT_TOLERANCE`), and that may be cut, is one.
     """
-    if not mask.any():
+    size = size_class(float(detection.size))
+    if size >= max(SIZES):
         return False
+    bottom = float(detection.top) - size
+    if bottom < SUPPORT_TOLERANCE:
+        return False
+    xy = np.asarray(detection.position, dtype=float)[:2]
+    for o in others:
+        if o is not detection and abs(float(o.top) - bottom) < SUPPORT_TOLERANCE:
+            if float(np.linalg.norm(np.asarray(o.position, dtype=float)[:2] - xy)) < float(o.size) / 2:
+                return False
+    return clipped(detection, camera, mask, depth)
+
+
+def clipped(
+    detection, camera: CameraModel, mask: np.ndarray, depth: np.ndarray | None = None, margin: float = CLIP_MARGIN
+) -> bool:
+    """Whether a detection's top face may be cut: grown by ``margin`` [m], it meets the mask or something higher.
+
+    The self-filter's mask (H, W) cuts whatever it covers out of the frame, and whatever stands higher
+    than the face beside it in the image (the arm, a taller block) hides part of it: a face there may
+    be the visible part of a larger face, and the detector, which sees only that part, may take it for
+    a smaller block. With ``depth`` (H, W) [m], a pixel of the band around the face whose depth is
+    :data:`HIGHER` above the face's top counts as something higher.
+    """
     corners = np.asarray(detection.corners, dtype=float)
     centre = corners.mean(axis=0)
     grown = corners + margin * np.sign(corners - centre)
@@ -212,9 +246,24 @@ def clipped(detection, camera: CameraModel, mask: np.ndarray, margin: float = CL
     x1, y1 = np.clip(poly.max(axis=0) + 1, 1, (w, h))
     if x1 <= x0 or y1 <= y0:
         return False
-    face = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
-    cv2.fillConvexPoly(face, poly - (x0, y0), 1)
-    return bool((mask[y0:y1, x0:x1] & (face > 0)).any())
+    band = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    cv2.fillConvexPoly(band, poly - (x0, y0), 1)
+    if (mask[y0:y1, x0:x1] & (band > 0)).any():
+        return True
+    if depth is None:
+        return False
+    inner, _ = camera.project(np.column_stack([corners, np.full(len(corners), detection.top)]))
+    cv2.fillConvexPoly(band, np.round(inner).astype(np.int32) - (x0, y0), 0)
+    vs, us = np.nonzero(band)
+    d = depth[vs + y0, us + x0].astype(np.float64)
+    keep = d > 0
+    if not keep.any():
+        return False
+    rays = np.column_stack([(us[keep] + x0 - camera.K[0, 2]) / camera.K[0, 0],
+                            (vs[keep] + y0 - camera.K[1, 2]) / camera.K[1, 1], np.ones(int(keep.sum()))])  # fmt: skip
+    T = np.linalg.inv(camera.T_camera_world)
+    heights = (rays * d[keep, None]) @ T[2, :3] + T[2, 3]
+    return bool((heights > detection.top + HIGHER).sum() >= HIGHER_PIXELS)
 
 
 def _strided_points(cam: CameraModel, depth: np.ndarray) -> np.ndarray:

@@ -28,6 +28,9 @@ from rx200_opt.tasks.scenes import SLOT_REACH, drop_slots, slots_by_reach
 #: Tries per block before the task gives up on it.
 MAX_ATTEMPTS = 3
 
+#: Blocks tried in turn to make room for a boxed-in block (:meth:`TaskRun.make_room`).
+ROOM_TRIES = 4
+
 #: Half-width of the corridor a tall tower blocks for the arm reaching past it [m]: the tower's
 #: half-diagonal, the links' radius and the margin, rounded up.
 SHADOW_CLEARANCE = 0.07
@@ -143,25 +146,42 @@ class TaskRun:
         return True
 
     def make_room(self, blockers: tuple[str, ...], keep: tuple[str, ...]) -> bool:
-        """Move the first of ``blockers`` that may move (none of ``keep``, :attr:`placed`, a stack) to a drop slot.
+        """Move one of ``blockers`` that may move (none of ``keep``, :attr:`placed`, a stack) to a drop slot.
 
         A block boxed in by its neighbours at tight spacing has no free grasp; once one of the
-        neighbours its grasps ran into is moved away, it may have one.
+        neighbours its grasps ran into is moved away, it may have one. A neighbour boxed in itself
+        adds the blocks its own grasps ran into, up to :data:`ROOM_TRIES` tries in all.
 
         Returns:
             Whether a block was moved.
         """
         dets = self.detect()
-        movable = [n for n in blockers if n in dets and n not in keep and n not in self.placed
-                   and not self.give_up(n) and top_of_column(dets, dets[n]) is None
-                   and dets[n].position[2] - dets[n].size / 2 < 0.003]  # fmt: skip
-        for name in movable:
-            if self._move_to_slot(dets, name):
-                return True
+        queue, tried = list(blockers), set(keep)
+        while queue and len(tried) < len(keep) + ROOM_TRIES:
+            name = queue.pop(0)
+            if name in tried or not self._may_move(dets, name):
+                continue
+            tried.add(name)
+            try:
+                if self._move_to_slot(dets, name):
+                    return True
+            except NoGraspError as exc:
+                self.fail(name, exc)
+                queue += [n for n in exc.blockers if n not in tried]
         return False
 
+    def _may_move(self, dets: dict[str, Detection], name: str) -> bool:
+        """Whether block ``name`` may be moved to make room: believed, not at its place, not in a stack."""
+        d = dets.get(name)
+        return (d is not None and name not in self.placed and not self.give_up(name)
+                and top_of_column(dets, d) is None and d.position[2] - d.size / 2 < 0.003)  # fmt: skip
+
     def _move_to_slot(self, dets: dict[str, Detection], name: str) -> bool:
-        """Move block ``name`` to a free drop slot within reach, its size's side first (task 1's rule)."""
+        """Move block ``name`` to a free drop slot within reach, its size's side first (task 1's rule).
+
+        Raises:
+            NoGraspError: The block has no free grasp (the caller tries the blocks in its way).
+        """
         side = 1 if dets[name].size > 0.5 * (LARGE_BLOCK + SMALL_BLOCK) else -1
         slots = [s for s in drop_slots(side, 16) + drop_slots(-side, 16) if float(np.hypot(*s)) <= SLOT_REACH]
         slot = next((s for s in slots if is_free(s, dets)), None)
@@ -169,6 +189,12 @@ class TaskRun:
             return False
         try:
             pr = pick(self.mover, dets[name], do_align=self.align)
+        except NoGraspError:
+            raise
+        except RX200Error as exc:
+            self.fail(name, exc)
+            return False
+        try:
             self.belief.picked()
             c = np.array([slot[0], slot[1], pr.held.size / 2])
             place(self.mover, pr.held, c, yaw=0.0)
