@@ -90,20 +90,28 @@ def tracking(traj, t: np.ndarray, q: np.ndarray) -> tuple[float, float]:
 
 
 def bus_samples(rec: StreamRecord, n_cmd: int, n_state: int, n: int, rate: float):
-    """The bus's readings at the direct world's instants: ticks 1..n of the stream (times from its first command).
+    """The bus's readings at the direct world's instants: ticks 1..n of the stream, on the trajectory's clock.
 
     The direct world measures after each control period, at 1/rate .. n/rate; the bus reads at each tick,
-    the reading of tick k (its time the instant the read was sent) describing the arm after the goal of
-    tick k - 1. The reading before the stream (tick 0's) and those of the hold after it are left out.
+    the reading of the tick that sends sample k (its time the instant the read reached the servos)
+    describing the arm after the goal of the tick before. Its trajectory time is k/rate plus the time from
+    that tick's Sync Write to the reading: a stream resumed after a host stall goes on with the sample after
+    the last one sent, later on the wall clock. The reading before the stream and those of the hold after it
+    are left out.
 
     Returns:
-        Times [s], joint positions (m, 5) [rad], and each reading's lateness against its tick [s].
+        Trajectory times [s], joint positions (m, 5) [rad], and each reading's time after its tick's write [s].
     """
-    start = rec.command_time[n_cmd]
-    t = np.array(rec.state_time[n_state:]) - start
+    tc = np.array(rec.command_time[n_cmd:])
+    ks = np.array(rec.command_sample[n_cmd:])
+    ts = np.array(rec.state_time[n_state:])
     q = to_radians(np.array(rec.positions[n_state:])[:, [0, 1, 3, 4, 5]])
-    keep = (t > 0.5 / rate) & (t < (n + 0.5) / rate)
-    return t[keep], q[keep], t[keep] - np.round(t[keep] * rate) / rate
+    tick = np.searchsorted(tc, ts, side="right") - 1  # the tick each reading belongs to (-1: before the stream)
+    ok = tick >= 0
+    after = ts[ok] - tc[tick[ok]]
+    t = ks[tick[ok]] / rate + after
+    keep = (ks[tick[ok]] >= 1) & (ks[tick[ok]] <= n)
+    return t[keep], q[ok][keep], after[keep]
 
 
 def stream_part(quick: bool) -> dict:
@@ -124,13 +132,13 @@ def stream_part(quick: bool) -> dict:
     t0 = time.perf_counter()
     bus.execute(traj, label="stream")
     wall = time.perf_counter() - t0
-    t, q, late = bus_samples(rec, n_cmd, n_state, len(m.times), bus.rate)
-    on_time = np.abs(late) < 1e-3
+    t, q, after = bus_samples(rec, n_cmd, n_state, len(m.times), bus.rate)
+    on_time = after < 1e-3
     c = np.concatenate(bus.cycle_times)
     out["dynamixel"] = dict(zip(("max", "rms"), tracking(traj, t, q), strict=True), wall=wall, samples=len(t),
                             ticks=len(c), missed=bus.deadline_misses, cycle_median=float(np.median(c)),
                             cycle_p95=float(np.percentile(c, 95)), bus_errors=bus.bus_errors,
-                            watchdog_stops=bus.arm.watchdog_stops, read_late_p99=float(np.percentile(late, 99)),
+                            watchdog_stops=bus.arm.watchdog_stops, read_after_p99=float(np.percentile(after, 99)),
                             on_time=int(on_time.sum()),
                             on_time_max=tracking(traj, t[on_time], q[on_time])[0])  # fmt: skip
     bus.close()
@@ -317,10 +325,10 @@ def stream_section(d: dict) -> list[str]:
         f"| largest tracking error | {b['max']:.4f} rad | {m['max']:.4f} rad | "
         f"within 10 %: {ratio:.3f}x, {met[ratio <= 1.10]} |",
         f"| RMS tracking error | {b['rms']:.4f} rad | {m['rms']:.4f} rad | {b['rms'] / m['rms']:.3f}x |",
-        *([f"| largest tracking error, readings sent within 1 ms of their tick ({b['on_time']} of {b['samples']}) | "
-           f"{b['on_time_max']:.4f} rad | {m['max']:.4f} rad | {b['on_time_max'] / m['max']:.3f}x |",
-           f"| a reading's lateness against its tick, p99 | {b['read_late_p99'] * 1e3:.2f} ms | 0 | - |"]
-          if "on_time" in b else []),
+        *([f"| largest tracking error, readings within 1 ms of their tick's write ({b['on_time']} of "
+           f"{b['samples']}) | {b['on_time_max']:.4f} rad | {m['max']:.4f} rad | {b['on_time_max'] / m['max']:.3f}x |",
+           f"| a reading's time after its tick's write, p99 | {b['read_after_p99'] * 1e3:.2f} ms | 0 | - |"]
+          if "read_after_p99" in b else []),
         f"| wall time | {b['wall']:.1f} s | {m['wall']:.1f} s | - |", "",
     ]  # fmt: skip
 

@@ -399,7 +399,7 @@ class RX200Arm:
                 t0 = start - k * period
             last = k
             self.bus.sync_write("goal_position", dict(zip(ARM_IDS, map(int, goals[k]), strict=True)))
-            self.record.command(start, ARM_IDS, goals[k])
+            self.record.command(start, ARM_IDS, goals[k], k)
             r = self.read()
             end, heard = time.monotonic(), r.time
             cycles[sent], sent = end - start, sent + 1

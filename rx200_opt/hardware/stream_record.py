@@ -25,6 +25,7 @@ class StreamRecord:
         self.command_time: list[float] = []
         self.command_ids: tuple[int, ...] = ()
         self.commands: list[np.ndarray] = []
+        self.command_sample: list[int] = []
         self.state_time: list[float] = []
         self.state_ids: tuple[int, ...] = ()
         self.positions: list[np.ndarray] = []
@@ -33,10 +34,11 @@ class StreamRecord:
         self.alerts: list[np.ndarray] = []
         self.events: list[tuple[float, str]] = []
 
-    def command(self, t: float, ids: tuple[int, ...], ticks: np.ndarray) -> None:
-        """A sync write of goals ``ticks`` to ``ids`` at ``t``."""
+    def command(self, t: float, ids: tuple[int, ...], ticks: np.ndarray, sample: int) -> None:
+        """A sync write of goals ``ticks`` to ``ids`` at ``t``: the stream's sample number ``sample``."""
         self.command_ids = ids
         self.command_time.append(t)
+        self.command_sample.append(int(sample))
         self.commands.append(np.asarray(ticks, dtype=np.int64))
 
     def state(self, reading) -> None:
@@ -70,7 +72,7 @@ class StreamRecord:
             np.savez_compressed(
                 path,
                 command_time=np.array(self.command_time), command_ids=np.array(self.command_ids),
-                commands=stack(self.commands, len(self.command_ids)),
+                commands=stack(self.commands, len(self.command_ids)), command_sample=np.array(self.command_sample),
                 state_time=np.array(self.state_time), state_ids=np.array(self.state_ids),
                 positions=stack(self.positions, n), velocities=stack(self.velocities, n),
                 currents=stack(self.currents, n), alerts=stack(self.alerts, n),
