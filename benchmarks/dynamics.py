@@ -13,17 +13,24 @@ kinematics. Commands, side by side on the same poses:
 - (c) the project's model, :func:`rx200_opt.dynamics.compensate` (the URDF's inertials and the servo
   table's stiffness, never the simulator's state);
 
-each also in simulators whose servos and masses differ by 20 % from the model: (stiffness x 0.8,
-masses x 1.2) and (stiffness x 1.2, masses x 0.8), the payload's mass included, and (stiffness x 0.8, the
-arm's masses x 1.2, the payload's as modelled: a lab that weighed its block). (c) is shown uncalibrated and
-calibrated on the swap mission's poses from the servos' reported positions (:func:`calibration_pairs`).
-The arm starts at its command, at rest, and sags onto its resting pose through the joints' friction, as after a motion.
-A plot of the error over the workspace, before (a) and after (c), goes to
-``benchmarks/results/dynamics_rest.png``.
+each in :func:`seeded` simulators (``--sims``, 20 by default) that differ from the model link by link
+and joint by joint as a real arm does (:class:`Deviation`: masses, centres of mass, stiffness and
+friction, so the dead bands too), and in the model itself ("matched", labelled so). (c) is shown
+uncalibrated and calibrated on the swap mission's poses from the servos' reported positions
+(:func:`calibration_pairs`). The arm starts at its command, at rest, and sags onto its resting pose
+through the joints' friction, as after a motion. A plot of the error over the workspace, before (a)
+and after (c), goes to ``benchmarks/results/dynamics_rest.png``.
+
+Part 2, torques: every motion of tasks 1-5 in the kinematic world, timed with the kinematic limits
+only and with the servos' torque limits and the carried load, checked on its own 1 ms grid.
+
+Part 3, placements: tasks 1-4 in MuJoCo with the compensation on and off, against softer servos
+(uncalibrated and calibrated) and with a lower guard threshold, the oracle detector without noise
+(:data:`TASK_PERCEPTION`), so that the placement errors are the sag's.
 
 Writes ``benchmarks/results/dynamics.md`` and prints the tables.
 
-    python benchmarks/dynamics.py [--quick]
+    python benchmarks/dynamics.py [--quick] [--parts rest,torques,tasks] [--seeds N] [--sims N]
 """
 
 from __future__ import annotations
@@ -552,10 +559,16 @@ RUN_FIELDS = ("success", "placement_error_mean", "placement_error_max", "dropped
               "max_tracking_error", "max_torque_fraction", "motion_time")  # fmt: skip
 
 
+#: What the controller sees the blocks with in the placement runs: the oracle detector without noise, so that
+#: the placement errors are the sag's and the compensation's alone (the camera, the default in MuJoCo, adds its
+#: own: ``benchmarks/results/tasks.md``).
+TASK_PERCEPTION = "oracle"
+
+
 def _task_run(task: int, seed: int, params: SimParameters) -> dict:
     from rx200_opt.tasks.missions import run_task
 
-    r = run_task(task, seed=seed, world="mujoco", params=params)
+    r = run_task(task, seed=seed, world="mujoco", params=params, perception=TASK_PERCEPTION)
     return {f: getattr(r, f) for f in RUN_FIELDS}
 
 
@@ -643,9 +656,10 @@ def task_section(args: argparse.Namespace) -> list[str]:
         "",
         "## Placement errors in MuJoCo, compensation on and off",
         "",
-        f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, level 1, no detector noise, "
-        "in the MuJoCo world (`run_task(world='mujoco')`), side by side on the same seeds: the compensation "
-        "on (default), off (`--no-compensation`), on against simulated servos 20 % softer than the "
+        f"Tasks {', '.join(map(str, tasks))}, seeds {', '.join(map(str, seeds))}, level 1, the oracle detector "
+        "without noise (the sag's and the compensation's errors apart from the camera's), in the MuJoCo world "
+        f"(`run_task(world='mujoco', perception='{TASK_PERCEPTION}')`), side by side on the same seeds: the "
+        "compensation on (default), off (`--no-compensation`), on against simulated servos 20 % softer than the "
         "model it uses, the same with the model calibrated on those servos first (the rest part's "
         "calibration routine, `SimParameters(model_stiffness=dynamics.calibrate(...).stiffness)`; the "
         "routine's own motions are not in the task's time), and on with the guarded place stopping at 50 "
