@@ -281,6 +281,7 @@ def faults_part(quick: bool, kinds: tuple[str, ...]) -> dict:
         t0 = time.perf_counter()
         out[kind] = probabilistic(kind, n) if kind in ("drop", "crc") else episodic(kind, n)
         out[kind]["wall"] = time.perf_counter() - t0
+        out[kind]["commit"] = capture(MEASURES).commit
         print(kind, json.dumps(out[kind]), flush=True)
         if not quick:  # kept kind by kind: a long run that stops keeps what it measured
             old = _load("faults") or {}
@@ -315,7 +316,11 @@ def stream_section(d: dict) -> list[str]:
         "is |measured - wanted| at the instant of the measurement, largest over the joints: in the direct world "
         "after each control period (1/rate .. n/rate, the goal of the sample before held over it), over the bus "
         "at the reading of each of the ticks 1..n (the instant its read was sent, when the servos sample their "
-        "registers; the goal of the tick before). The hold after the last sample is left out of both.", "",
+        "registers; the goal of the tick before). The hold after the last sample is left out of both. "
+        "(Before the fixes in `docs/hardware.md` \"Tracking over the bus\", commit `3b3c0994ce55`, this part "
+        "measured 0.0522 against 0.0165 rad, 3.17x, and an RMS 1.51x: the largest error was at the stream's "
+        "start, from the sag the watchdog had left between motions, and every reading was stamped 2-3 ms after "
+        "the servos sampled it.)", "",
         "| figure | over the bus | direct MuJoCo | goal |", "|---|---|---|---|",
         f"| ticks on their deadline | {on_time * 100:.2f} % of {b['ticks']} | - | >= 99.9 %: {met[on_time >= 0.999]} |",
         f"| read + write cycle, median / p95 | {b['cycle_median'] * 1e3:.2f} / {b['cycle_p95'] * 1e3:.2f} ms | - | "
@@ -388,22 +393,24 @@ def faults_section(d: dict) -> list[str]:
            "(the supply for the voltage), the error, the check of the emulator's registers, the recovery (repair, "
            "reboot, set-up, torque on). Checked by `check_safe` on the emulator's registers 150 ms after the error (a "
            "servo that stopped answering cannot be told to hold: its bus watchdog, 100 ms, stops it).", "",
-           "| fault | injected | retried unseen | typed errors | untyped | left unsafe | hangs | records saved |",
-           "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+           "| fault | injected | retried unseen | typed errors | untyped | left unsafe | hangs | records saved | "
+           "commit |",
+           "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for kind in KINDS:
         r = d.get(kind)
         if r is None:
             continue
         typed = ", ".join(f"{k} {v}" for k, v in r["typed_errors"].items()) or "0"
+        commit = f"`{r['commit'][:12]}`" if "commit" in r else "not recorded (before per-kind commits)"
         if kind in ("drop", "crc"):
             out.append(f"| {kind} | {r['injected']} of {r['replies']} replies | {r['retries']} retries | {typed} | 0 | "
-                       f"{r['unsafe']} | {r['hangs']} | - |")  # fmt: skip
+                       f"{r['unsafe']} | {r['hangs']} | - | {commit} |")  # fmt: skip
         else:
             check = r.get("records_check", "with a command in them (an error in the reads before a stream's first "
                                             "command leaves none: an earlier check)")  # fmt: skip
             out.append(f"| {kind} | {r['episodes']} episodes | - | {typed} | {r['other_errors']} (no error: "
                        f"{r['no_error']}) | {r['unsafe']} | {r['hangs']} | "
-                       f"{r['records_saved']} ({check}) |")  # fmt: skip
+                       f"{r['records_saved']} ({check}) | {commit} |")  # fmt: skip
     return [*out, ""]
 
 
