@@ -106,6 +106,29 @@ def test_edges_and_walks_decide_as_every_sample_does(robot):
     assert agree > 50
 
 
+class _SamplesOnly:
+    """A checker with ``are_free`` alone: the motion checks then hand every sample over."""
+
+    def __init__(self, checker: CollisionChecker) -> None:
+        self.are_free, self.robot = checker.are_free, checker.robot
+
+
+def test_a_certified_path_check_decides_and_counts_as_every_sample_does(robot):
+    """Polylines, free, blocked and grazing: the same verdict, first bad segment and check count as sample by sample."""
+    checker = CollisionChecker(robot, _scene(30, 11))
+    coal = coal_checker(checker)
+    rng = np.random.default_rng(12)
+    starts = np.vstack([robot.random_configurations(40, rng=rng), near_contact(coal, 40, rng)])
+    blocked = 0
+    for q0 in starts:
+        W = np.vstack([q0, np.clip(q0 + np.cumsum(rng.uniform(-0.3, 0.3, (3, 5)), axis=0), robot.lower, robot.upper)])
+        certified, every = MotionChecker(checker, 0.005), MotionChecker(_SamplesOnly(checker), 0.005)
+        assert certified.path_is_free(W) == every.path_is_free(W) == MotionChecker(coal, 0.005).path_is_free(W)
+        assert certified.checks == every.checks
+        blocked += not every.path_is_free(W)[0]
+    assert 20 < blocked < len(starts) - 20  # both outcomes well represented
+
+
 def test_the_world_refuses_arrays_of_the_wrong_shape_or_not_finite(robot):
     """NaN, inf, a wrong shape: an InputError before any kernel reads them."""
     world = CollisionChecker(robot, _scene(3, 9)).compiled_world()
@@ -122,3 +145,7 @@ def test_the_world_refuses_arrays_of_the_wrong_shape_or_not_finite(robot):
         world.edge(np.zeros(5), np.zeros(5), 0)
     with pytest.raises(InputError):
         world.set_active(np.ones(3, dtype=bool))
+    with pytest.raises(InputError):
+        world.path_first_blocked(np.zeros((3, 5)), np.array([3]))
+    with pytest.raises(InputError):
+        world.path_first_blocked(np.array([np.zeros(5), np.full(5, np.nan)]), np.array([3]))

@@ -320,6 +320,35 @@ class CollisionChecker:
         return free
 
     @_per_thread
+    def first_colliding_sample(self, waypoints: npt.ArrayLike, counts: npt.ArrayLike) -> int | None:
+        """The index of the first sample of a dense path check that is not free, or the sample count.
+
+        The samples: ``waypoints[0]``, then ``counts[i]`` samples on segment ``i``,
+        ``W[i] + (j / counts[i])(W[i + 1] - W[i])`` for ``j = 1 .. counts[i]`` (those of
+        :func:`rx200_opt.planning.checking.path_samples`). The compiled backend certifies runs of
+        them by intervals (the answer is that of checking each); None when the verdict backend has
+        no such check (then check the samples with :meth:`are_free`).
+
+        Raises:
+            InputError: Waypoints not (m >= 2, 5) finite, or counts not (m - 1,) whole numbers >= 1.
+        """
+        W, _ = as_configurations(waypoints, self._nq, "waypoints")
+        counts = np.asarray(counts)
+        if len(W) < 2 or counts.shape != (len(W) - 1,) or counts.dtype.kind not in "iu" or counts.min() < 1:
+            raise InputError(
+                f"waypoints must be (m >= 2, {self._nq}) with counts (m - 1,) whole numbers >= 1, got shapes "
+                f"{W.shape} and {counts.shape}"
+            )
+        first = getattr(self._verdicts, "first_colliding_sample", None)
+        if first is None:
+            return None
+        self._fresh()
+        index = first(np.ascontiguousarray(W), counts.astype(np.int64))
+        if index is not None:
+            self.n_checks += min(index + 1, 1 + int(counts.sum()))
+        return index
+
+    @_per_thread
     def contacts(self, q: npt.ArrayLike) -> list[tuple[str, str]]:
         """The named pairs in collision at ``q`` (closer than the margin), for error messages.
 

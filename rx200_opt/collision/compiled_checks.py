@@ -70,6 +70,7 @@ __all__ = [
     "config_verdict",
     "configs_state",
     "edge_first_blocked",
+    "path_first_blocked",
     "rows_until_blocked",
     "walk_first_blocked",
 ]
@@ -384,3 +385,30 @@ def rows_until_blocked(F: np.ndarray, I: np.ndarray, Q: np.ndarray, start: int) 
         if state != FREE:
             return s, state
     return Q.shape[0], FREE
+
+
+@kernel
+def path_first_blocked(F: np.ndarray, I: np.ndarray, W: np.ndarray, counts: np.ndarray, seg: int,
+                       k: int) -> tuple[int, int, int, int]:  # fmt: skip
+    """The first NEAR or HIT sample of the polyline ``W`` (m, nq) from sample ``k`` of segment ``seg`` on.
+
+    Segment ``i`` has the samples ``1 .. counts[i]`` of ``W[i] + (j / counts[i])(W[i + 1] - W[i])``
+    (those of :func:`rx200_opt.planning.checking.interpolate`); sample 0 of segment 0 is ``W[0]``.
+    Each segment's samples are certified by intervals (:func:`first_blocked`), in order. Returns
+    ``(segment, sample, verdict, checks)``, ``(m - 1, 0, FREE, checks)`` when every sample is free.
+    """
+    nq = W.shape[1]
+    q, dev, dq = np.empty(nq), np.zeros(nq), np.empty(nq)
+    stack = np.empty((64, 2), dtype=np.int64)
+    checks = 0
+    for i in range(seg, W.shape[0] - 1):
+        for j in range(nq):
+            dq[j] = W[i + 1, j] - W[i, j]
+        lo, n = (k if i == seg else 1), counts[i]
+        if lo > n:
+            continue
+        first, c, state = first_blocked(F, I, 0, lo, n, W[i], W[i + 1], dq, n, 0.0, 1, False, q, dev, stack)
+        checks += c
+        if first <= n:
+            return i, first, state, checks
+    return W.shape[0] - 1, 0, FREE, checks

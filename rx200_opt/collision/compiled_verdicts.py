@@ -113,3 +113,29 @@ class CompiledVerdicts:
                 return False, k + 1
             start = k + 1
         return True, Q.shape[0]
+
+    def first_colliding_sample(self, W: np.ndarray, counts: np.ndarray) -> int | None:
+        """The index of the first colliding sample of the polyline ``W`` (m >= 2, 5), or the sample count.
+
+        The samples are those of a dense check (``W[0]``, then segment ``i``'s ``counts[i]``
+        samples, :meth:`~rx200_opt.collision.compiled_world.CompiledWorld.path_first_blocked`),
+        certified by intervals on the core; coal decides each sample the core leaves NEAR, so the
+        answer is that of checking every sample. None: this backend checks samples one by one
+        (``n_threads > 1``, or a model the core does not know).
+        """
+        if self.n_threads > 1 or not self.world.supported:
+            return None
+        offsets = np.concatenate(([1], 1 + np.cumsum(counts)))  # the index of each segment's sample 1
+        last = W.shape[0] - 1
+        seg = k = 0
+        while True:
+            seg, k, state = self.world.path_first_blocked(W, counts, seg, k)
+            if seg == last:
+                return int(offsets[-1])
+            index = 0 if seg == k == 0 else int(offsets[seg]) + k - 1
+            if state == checks.HIT:
+                return index
+            q = W[seg] + (k / int(counts[seg])) * (W[seg + 1] - W[seg])  # as interpolate() forms it
+            if self.coal.collides(q):
+                return index
+            k += 1

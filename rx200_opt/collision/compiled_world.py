@@ -274,3 +274,25 @@ class CompiledWorld:
             return 0, 0, checks.NEAR
         k, c, st = checks.walk_first_blocked(self.F, self.I, q0, q1, n, step / d, ps)
         return (int(k) - 1) // ps if k <= n * ps else n, int(c), int(st)
+
+    def path_first_blocked(self, W: np.ndarray, counts: np.ndarray, seg: int = 0, k: int = 0) -> tuple[int, int, int]:
+        """The first NEAR or HIT sample of the polyline ``W`` (m >= 2, nq) [rad] from sample ``k`` of segment ``seg``.
+
+        Segment ``i`` has ``counts[i]`` samples (:func:`~rx200_opt.collision.compiled_checks.path_first_blocked`);
+        sample 0 of segment 0 is ``W[0]``. Returns ``(segment, sample, verdict)``, segment ``m - 1``
+        when every sample is free.
+        """
+        W = np.ascontiguousarray(W, dtype=np.float64)
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        m = W.shape[0] if W.ndim == 2 else 0
+        if not (W.ndim == 2 and W.shape[1] == self.nq and m >= 2 and counts.shape == (m - 1,)):
+            raise InputError(f"W must be a polyline (m >= 2, {self.nq}) with counts (m - 1,), got shapes "
+                             f"{W.shape} and {counts.shape}")  # fmt: skip
+        if not np.isfinite(W).all() or counts.min() < 1:
+            raise InputError("W must be finite [rad] and every segment must have at least one sample")
+        if not (isinstance(seg, int) and isinstance(k, int) and 0 <= seg <= m - 2 and k >= 0):
+            raise InputError(f"seg must be a segment of W and k >= 0, got seg={seg!r}, k={k!r}")
+        if not self.supported:
+            return seg, k, checks.NEAR
+        s, j, state, _ = checks.path_first_blocked(self.F, self.I, W, counts, seg, k)
+        return int(s), int(j), int(state)

@@ -49,6 +49,23 @@ def as_resolution(value: object, name: str = "resolution") -> float:
     return out
 
 
+def sample_count(q0: np.ndarray, q1: np.ndarray, resolution: float) -> int:
+    """How many samples :func:`interpolate` puts on the segment ``q0 -> q1`` (``q0`` excluded)."""
+    return max(1, math.ceil(float(np.linalg.norm(q1 - q0)) / resolution - 1e-9))
+
+
+def batched_count(n: int, bad: int, first_chunk: int) -> int:
+    """How many of ``n`` samples :meth:`MotionChecker.first_collision` hands over when ``bad`` is the first not free.
+
+    Batches of ``first_chunk``, twice, four times as many, ... up to the one holding ``bad``
+    (``bad == n``: all).
+    """
+    end, chunk = 0, max(1, int(first_chunk))
+    while end < n and end <= bad:
+        end, chunk = min(n, end + chunk), 2 * chunk
+    return end
+
+
 def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start: bool = False) -> np.ndarray:
     """Configurations along the straight segment ``q0 -> q1`` at most ``resolution`` apart.
 
@@ -61,8 +78,7 @@ def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float, include_start
     Returns:
         Samples (n, 5) ending exactly at ``q1`` (n >= 1).
     """
-    d = float(np.linalg.norm(q1 - q0))
-    n = max(1, math.ceil(d / resolution - 1e-9))
+    n = sample_count(q0, q1, resolution)
     t = np.arange(0 if include_start else 1, n + 1) / n
     return q0 + t[:, None] * (q1 - q0)
 
@@ -227,6 +243,9 @@ class MotionChecker:
         """
         res = self.resolution if resolution is None else as_scalar(resolution, "resolution", positive=True, unit="rad")
         waypoints = self.as_path(waypoints)
+        certified = self._certified_path_check(waypoints, res)
+        if certified is not None:
+            return certified
         samples = [waypoints[:1]]
         seg_of = [np.array([0])]
         for i, (a, b) in enumerate(itertools.pairwise(waypoints)):
@@ -238,3 +257,26 @@ class MotionChecker:
         if bad == len(all_samples):
             return True, -1
         return False, int(np.concatenate(seg_of)[bad])
+
+    def _certified_path_check(self, waypoints: np.ndarray, resolution: float) -> tuple[bool, int] | None:
+        """:meth:`path_is_free` through the checker's ``first_colliding_sample`` (None: it has none).
+
+        The same verdict as checking every sample, counted as :meth:`first_collision` counts the
+        samples it hands over (in batches of 256, 512, ...), so the statistics stay those of a
+        sample-by-sample check.
+        """
+        first = getattr(self.checker, "first_colliding_sample", None)
+        if first is None or len(waypoints) < 2:
+            return None
+        counts = np.array([sample_count(a, b, resolution) for a, b in itertools.pairwise(waypoints)], dtype=np.int64)
+        t0 = time.perf_counter()
+        bad = first(waypoints, counts)
+        if bad is None:
+            return None
+        self.seconds += time.perf_counter() - t0
+        total = 1 + int(counts.sum())
+        self.checks += batched_count(total, bad, 256)
+        self.calls += 1
+        if bad == total:
+            return True, -1
+        return False, 0 if bad == 0 else int(np.searchsorted(np.cumsum(counts), bad, side="left"))
