@@ -152,6 +152,19 @@ def test_a_servo_that_stops_answering_is_named_and_the_arm_torqued_off():
         arm.close()
 
 
+def test_a_servo_silent_before_the_stream_still_leaves_the_arm_in_its_safe_state():
+    with Emulator(q0=Q0, hold=True) as em:
+        arm = arm_on(em, safe_state="torque_off")
+        Q = np.tile(arm.goals(), (50, 1))
+        em.inject(f"silent=4@{em.clock():.3f}")
+        time.sleep(0.02)
+        with pytest.raises(CommunicationError, match=r"servo 4 \(elbow\)"):
+            arm.play(Q)
+        time.sleep(0.03)
+        assert all(s["torque"] == 0 for i, s in em.snapshot().items() if i != 4)
+        arm.close()
+
+
 def test_the_bus_watchdog_stops_the_arm_when_the_host_goes_quiet_while_streaming():
     with Emulator(q0=Q0, hold=True) as em:
         arm = arm_on(em, safe_state="hold")

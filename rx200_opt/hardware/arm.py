@@ -346,9 +346,14 @@ class RX200Arm:
         if C.shape != Q.shape:
             raise InputError(f"commands must have the samples' shape {Q.shape}, got {C.shape}")
         check_stream(self.robot, Q, rate, self.velocity_limit, self.acceleration_limit)
-        check_start(self.robot, clamp(self.robot, C[0]), self.goals(), Q[0], self.joints())
-        self._arm_watchdog()
+        try:  # a bus that fails in the reads before the stream leaves the arm held too
+            held, now = self.goals(), self.joints()
+        except HardwareError as exc:
+            self._failed(exc)
+            raise
+        check_start(self.robot, clamp(self.robot, C[0]), held, Q[0], now)
         try:
+            self._arm_watchdog()
             C = clamp(self.robot, C)
             if settle:
                 hold = np.repeat(C[-1:], int(HOLD_LIMIT * rate), axis=0)
@@ -357,9 +362,13 @@ class RX200Arm:
             self._disarm_watchdog()
             return result
         except BaseException as exc:
-            self.record.event(time.monotonic(), f"error {type(exc).__name__}: {exc}")
-            self.to_safe_state(fault=isinstance(exc, HardwareError))
+            self._failed(exc)
             raise
+
+    def _failed(self, exc: BaseException) -> None:
+        """Record the error, then hold and go to the safe state."""
+        self.record.event(time.monotonic(), f"error {type(exc).__name__}: {exc}")
+        self.to_safe_state(fault=isinstance(exc, HardwareError))
 
     def _arm_watchdog(self) -> None:
         """Clear a fired Bus Watchdog (an idle spell stops the servos where they are) and arm it again."""
