@@ -12,15 +12,18 @@ built and shape-checked by :class:`rx200_opt.collision.compiled_world.CompiledWo
 A configuration's verdict is :data:`FREE`, :data:`NEAR` (some pair near the margin, none in
 contact: coal decides) or :data:`HIT` (a pair in contact, or a joint outside its limits).
 
-A straight motion's samples are certified by intervals: over a run of samples around a middle one,
-no point of an object moves farther than ``sum_j |dq_j| arm_j`` (its lever arms per joint, the
-largest joint deviation ``dq`` from the middle), so a middle sample whose pairs all clear the margin
-plus both objects' such sweeps vouches for the whole run. A run that is not vouched for is split
-in two around its middle sample, which is then checked at the margin itself; single samples are
-checked at the margin. The verdict is the same as checking every sample (every sample is either
-vouched for or checked), in far fewer checks. A walk (the planners' extend steps: nodes every
-``step`` and dense samples between them) is searched for its first blocked sample the same way,
-left runs first.
+A straight motion's samples are certified by conservative advancement. Along ``q0 + u (q1 - q0)``
+no point of a moving object lies farther than ``|u - u_m| v`` from where it is at the fraction
+``u_m``, with ``v = sum_j |q1_j - q0_j| arm_j`` (its lever arms per joint, :data:`ARMS`). So a
+sample at ``u_m`` whose pairs ``(a, b)`` are at least ``L_ab`` apart (a lower bound: the
+separating-axis gap, or the distance algorithm's lower bound) vouches for every sample with
+``|u - u_m| (v_a + v_b) < L_ab - margin - cushion``: checking one sample gives the radius (a
+fraction of the motion) it vouches for. A run of samples is checked at its middle sample; the run's
+samples within that radius are vouched for, and the rest (at most two runs, each at most half as
+long) are checked the same way. Every sample is then either vouched for or checked, so the verdict
+is the same as checking every sample, in far fewer checks. The first blocked sample is searched for
+left runs first (depth first); any blocked sample (an edge's free-or-not verdict) in the order the
+runs arise (breadth first: coarse to fine, so that a blocked stretch shows after few checks).
 """
 
 from __future__ import annotations
@@ -53,19 +56,18 @@ from rx200_opt.collision.layout import (
     LOCAL_P,
     LOCAL_R,
     R_STAMP,
+    RATE,
     RHO,
-    SWEEP,
     WORLD_P,
     WORLD_R,
 )  # fmt: skip
-from rx200_opt.collision.narrowphase import CLEAR, clears, pair_state
-from rx200_opt.collision.narrowphase import HIT as PAIR_HIT
+from rx200_opt.collision.narrowphase import distance_bounds, gap_bound
 
 __all__ = [
     "FREE",
-    "FREE_HERE",
     "HIT",
     "NEAR",
+    "RUNS",
     "config_state",
     "config_verdict",
     "configs_state",
@@ -75,16 +77,16 @@ __all__ = [
     "walk_first_blocked",
 ]
 
-#: Configuration verdicts, in increasing order of concern. FREE_HERE: free at the margin, but its
-#: pairs do not clear the sweeps of the run it stands for.
-FREE, FREE_HERE, NEAR, HIT = 0, 1, 2, 3
+#: Configuration verdicts, in increasing order of concern.
+FREE, NEAR, HIT = 0, 2, 3
 
 #: Slack on every sweep [m]: the samples lie on their segment up to rounding.
 SWEEP_SLACK = 1e-12
 
-#: Largest sweep [m] a run is certified for; a longer run's middle sample is only checked (and the
-#: run split), since clearing such sweeps rarely succeeds and costs a pass over every pair.
-SWEEP_CAP = 10.0
+#: Rows of the runs scratch array (RUNS, 2) of :func:`first_blocked`.
+RUNS = 256
+#: Room kept free in it for a depth-first descent (a run at least halves at each level).
+DEPTH_ROOM = 66
 
 
 @kernel(inline="always")
@@ -140,27 +142,35 @@ def rotate(F: np.ndarray, o: int) -> None:
 
 
 @kernel(inline="always")
-def _pair(F: np.ndarray, a: int, b: int, margin: float, cushion: float, certify: bool) -> int:
-    """One pair's verdict.
+def _pair(F: np.ndarray, a: int, b: int, margin: float, cushion: float, radius: float) -> tuple[int, float]:
+    """One pair at the placed configuration: its verdict (FREE, NEAR, HIT) and the radius it lets stand.
 
-    Certifying: FREE when it clears the margin plus both objects' sweeps, else FREE_HERE (undecided
-    at the margin). Exactly: FREE, NEAR or HIT at the margin.
+    The radius (a fraction of the motion being certified, :data:`RATE`) is ``radius`` or less: how
+    far from this sample the pair stays clear of the margin plus the cushion. A pair whose bounding
+    spheres clear that is not looked at further.
     """
-    s = F[a, SWEEP] + F[b, SWEEP] if certify else 0.0
+    rate = F[a, RATE] + F[b, RATE]
+    clear = margin + cushion
     dx, dy, dz = (
         F[b, WORLD_P] - F[a, WORLD_P],
         F[b, WORLD_P + 1] - F[a, WORLD_P + 1],
         F[b, WORLD_P + 2] - F[a, WORLD_P + 2],
     )
-    reach = F[a, RHO] + F[b, RHO] + margin + cushion + s
+    reach = F[a, RHO] + F[b, RHO] + clear + radius * rate
     if dx * dx + dy * dy + dz * dz > reach * reach:
-        return FREE
+        return FREE, radius
     rotate(F, a)
     rotate(F, b)
-    if certify:
-        return FREE if clears(F, a, b, margin + cushion + s) else FREE_HERE
-    state = pair_state(F, a, b, margin, cushion)
-    return FREE if state == CLEAR else HIT if state == PAIR_HIT else NEAR
+    lower = gap_bound(F, a, b, clear + radius * rate)
+    if not lower > clear:
+        lower, upper = distance_bounds(F, a, b, margin - cushion, clear)
+        if upper < margin - cushion:
+            return HIT, 0.0
+        if not lower > clear:
+            return NEAR, 0.0
+    if rate > 0.0:
+        radius = min(radius, (lower - clear - SWEEP_SLACK) / rate)
+    return FREE, max(radius, 0.0)
 
 
 @kernel(inline="always")
@@ -173,15 +183,15 @@ def _in_limits(F: np.ndarray, q: np.ndarray) -> bool:
 
 
 @kernel(inline="always")
-def _moving_box(F: np.ndarray, nj: int, reach: float, sweeps: bool) -> tuple[float, float, float, float, float, float]:
-    """The box around the moving objects' bounding spheres (with ``sweeps``, and sweeps), widened by ``reach`` [m]."""
+def _moving_box(F: np.ndarray, nj: int, reach: float, w: float) -> tuple[float, float, float, float, float, float]:
+    """The box around the moving objects' bounding spheres, each widened by ``reach`` [m] and its sweep over ``w``."""
     x0 = y0 = z0 = 1e300
     x1 = y1 = z1 = -1e300
     for g in range(int(F[0, H_NMOVING])):
         o = 1 + nj + g
         if F[o, ACTIVE] == 0.0:
             continue
-        r = F[o, RHO] + (F[o, SWEEP] if sweeps else 0.0) + reach
+        r = F[o, RHO] + w * F[o, RATE] + reach
         x0, x1 = min(x0, F[o, WORLD_P] - r), max(x1, F[o, WORLD_P] + r)
         y0, y1 = min(y0, F[o, WORLD_P + 1] - r), max(y1, F[o, WORLD_P + 1] + r)
         z0, z1 = min(z0, F[o, WORLD_P + 2] - r), max(z1, F[o, WORLD_P + 2] + r)
@@ -189,19 +199,22 @@ def _moving_box(F: np.ndarray, nj: int, reach: float, sweeps: bool) -> tuple[flo
 
 
 @kernel(refcounts=False)
-def _pairs(F: np.ndarray, I: np.ndarray, certify: bool) -> int:
-    """Every active pair at the placed configuration (:func:`_pair`), to the first HIT (certifying: FREE_HERE)."""
+def _pairs(F: np.ndarray, I: np.ndarray, w: float) -> tuple[int, float]:
+    """Every active pair at the placed configuration (:func:`_pair`): the verdict (to the first HIT) and the radius.
+
+    The radius is at most ``w``, and meaningful for a FREE verdict only.
+    """
     nj = int(F[0, H_NJ])
     margin, cushion = F[0, H_MARGIN], F[0, H_CUSHION]
-    stop = FREE_HERE if certify else HIT
     base = 1 + nj
-    state = FREE
+    state, radius = FREE, w
     for k in range(int(F[0, H_NSELF])):
         if I[k, 2] != 0:
-            state = max(state, _pair(F, base + I[k, 0], base + I[k, 1], margin, cushion, certify))
-            if state == stop:
-                return state
-    x0, y0, z0, x1, y1, z1 = _moving_box(F, nj, margin + cushion, certify)
+            st, radius = _pair(F, base + I[k, 0], base + I[k, 1], margin, cushion, radius)
+            if st == HIT:
+                return HIT, 0.0
+            state = max(state, st)
+    x0, y0, z0, x1, y1, z1 = _moving_box(F, nj, margin + cushion, radius)
     n_pairs = int(F[0, H_NPAIRS])
     for s in range(int(F[0, H_NSTATIC])):
         row = n_pairs + s
@@ -214,28 +227,20 @@ def _pairs(F: np.ndarray, I: np.ndarray, certify: bool) -> int:
             continue
         for k in range(I[row, 1], I[row, 2]):
             if I[k, 2] != 0:
-                state = max(state, _pair(F, base + I[k, 0], o, margin, cushion, certify))
-                if state == stop:
-                    return state
-    return state
+                st, radius = _pair(F, base + I[k, 0], o, margin, cushion, radius)
+                if st == HIT:
+                    return HIT, 0.0
+                state = max(state, st)
+    return state, radius
 
 
 @kernel(refcounts=False)
-def config_state(F: np.ndarray, I: np.ndarray, q: np.ndarray, certify: bool) -> int:
-    """The verdict at ``q``: FREE, NEAR or HIT; certifying, FREE only when every pair clears the objects' sweeps too.
-
-    Certifying, a configuration free at the margin whose pairs do not all clear the sweeps is
-    FREE_HERE (the exact pass runs only when the certifying one fails, on the same placements).
-    """
+def config_state(F: np.ndarray, I: np.ndarray, q: np.ndarray, w: float) -> tuple[int, float]:
+    """The verdict at ``q`` (FREE, NEAR or HIT) and, FREE, the radius up to ``w`` it vouches for (module docstring)."""
     if not _in_limits(F, q):
-        return HIT
+        return HIT, 0.0
     place(F, q)
-    if certify:
-        if _pairs(F, I, True) == FREE:
-            return FREE
-        state = _pairs(F, I, False)
-        return FREE_HERE if state == FREE else state
-    return _pairs(F, I, False)
+    return _pairs(F, I, w)
 
 
 @kernel
@@ -243,23 +248,20 @@ def configs_state(F: np.ndarray, I: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """The verdict (S,) int8 of every row of ``Q`` (S, nq) [rad]: FREE, NEAR or HIT."""
     out = np.empty(Q.shape[0], dtype=np.int8)
     for s in range(Q.shape[0]):
-        out[s] = config_state(F, I, Q[s], False)
+        out[s] = config_state(F, I, Q[s], 0.0)[0]
     return out
 
 
 @kernel(inline="always")
-def _set_sweeps(F: np.ndarray, dev: np.ndarray) -> float:
-    """Each moving object's sweep [m] for joint deviations ``dev`` (nq,) [rad]; the largest."""
+def _set_rates(F: np.ndarray, dq: np.ndarray) -> None:
+    """Each moving object's sweep rate [m per unit fraction] along the motion ``dq`` (nq,) [rad]."""
     nj, nq = int(F[0, H_NJ]), int(F[0, H_NQ])
-    most = 0.0
     for g in range(int(F[0, H_NMOVING])):
         o = 1 + nj + g
         s = 0.0
         for j in range(nq):
-            s += dev[j] * F[o, ARMS + j]
-        F[o, SWEEP] = s + SWEEP_SLACK
-        most = max(most, s)
-    return most
+            s += abs(dq[j]) * F[o, ARMS + j]
+        F[o, RATE] = s
 
 
 @kernel(inline="always")
@@ -307,22 +309,57 @@ def _fraction(mode: int, k: int, n: int, c: float, ps: int) -> float:
     return k / n if mode == 0 else _walk_u(k, c, ps)
 
 
+@kernel(inline="always")
+def _index_near(mode: int, u: float, n: int, c: float, ps: int) -> float:
+    """About the (real) sample index at fraction ``u``: exact up to rounding (the caller corrects it)."""
+    if mode == 0:
+        return u * n
+    last = (n - 1) * c  # the walk's last node before the end: its steps are uniform up to there
+    if u <= last:
+        return u * ps / c
+    return (n - 1) * ps + (u - last) / max(1.0 - last, 1e-300) * ps
+
+
+@kernel(inline="always")
+def _vouched(mode: int, lo: int, m: int, hi: int, um: float, radius: float, n: int, c: float,
+             ps: int) -> tuple[int, int]:  # fmt: skip
+    """The samples ``a .. b`` of ``lo .. hi`` (around ``m`` at fraction ``um``) within ``radius`` of it."""
+    a = min(max(math.ceil(_index_near(mode, um - radius, n, c, ps)), lo), m)
+    while a > lo and um - _fraction(mode, a - 1, n, c, ps) <= radius:
+        a -= 1
+    while a < m and um - _fraction(mode, a, n, c, ps) > radius:
+        a += 1
+    b = max(min(math.floor(_index_near(mode, um + radius, n, c, ps)), hi), m)
+    while b < hi and _fraction(mode, b + 1, n, c, ps) - um <= radius:
+        b += 1
+    while b > m and _fraction(mode, b, n, c, ps) - um > radius:
+        b -= 1
+    return a, b
+
+
 @kernel(refcounts=False)
 def first_blocked(F: np.ndarray, I: np.ndarray, mode: int, lo0: int, hi0: int, q0: np.ndarray, q1: np.ndarray,
-                  dq: np.ndarray, n: int, c: float, ps: int, stop_at_any: bool, q: np.ndarray, dev: np.ndarray,
-                  stack: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
+                  dq: np.ndarray, n: int, c: float, ps: int, stop_at_any: bool, q: np.ndarray,
+                  runs: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
     """The first blocked sample in ``lo0 .. hi0`` (``hi0 + 1``: none), the checks made and its verdict.
 
-    Runs of samples are certified around their middle sample (see the module docstring), left runs
-    first; with ``stop_at_any`` the first blocked sample found is returned (some blocked sample,
-    not necessarily the first).
+    Runs of samples are checked at their middle and vouched for around it (module docstring), left
+    runs first; with ``stop_at_any`` the first blocked sample found is returned (some blocked sample,
+    not necessarily the first), the runs taken breadth first while ``runs`` (:data:`RUNS`, 2) has
+    room for it. ``dq`` is ``q1 - q0``, ``q`` (nq,) scratch.
     """
-    nq = q.shape[0]
-    first, state, checks, top = hi0 + 1, FREE, 0, 1
-    stack[0, 0], stack[0, 1] = lo0, hi0
-    while top > 0:
-        top -= 1
-        lo, hi = stack[top, 0], min(stack[top, 1], first - 1)
+    _set_rates(F, dq)
+    cap = runs.shape[0]
+    first, state, checks = hi0 + 1, FREE, 0
+    head, count = 0, 1
+    runs[0, 0], runs[0, 1] = lo0, hi0
+    while count > 0:
+        if stop_at_any and count < cap - DEPTH_ROOM:
+            slot, head = head, (head + 1) % cap  # the oldest run
+        else:
+            slot = (head + count - 1) % cap  # the newest
+        count -= 1
+        lo, hi = runs[slot, 0], min(runs[slot, 1], first - 1)
         if lo > hi:
             continue
         m = (lo + hi) // 2
@@ -330,24 +367,23 @@ def first_blocked(F: np.ndarray, I: np.ndarray, mode: int, lo0: int, hi0: int, q
         w = 0.0
         if lo < hi:
             w = max(um - _fraction(mode, lo, n, c, ps), _fraction(mode, hi, n, c, ps) - um)
-        for j in range(nq):
-            dev[j] = w * abs(dq[j])
-        certify = _set_sweeps(F, dev) <= SWEEP_CAP and lo < hi
-        st = config_state(F, I, q, certify)
+        st, radius = config_state(F, I, q, w)
         checks += 1
-        if st == FREE and lo < hi and not certify:
-            st = FREE_HERE  # free here, the run not certified
-        if st == FREE:
-            continue
-        if st >= NEAR:
+        if st != FREE:
             first, state = m, st
             if stop_at_any:
                 break
+            a = b = m
         else:
-            stack[top, 0], stack[top, 1] = m + 1, hi
-            top += 1
-        stack[top, 0], stack[top, 1] = lo, m - 1
-        top += 1
+            a, b = _vouched(mode, lo, m, hi, um, radius, n, c, ps)
+            if b < hi:
+                slot = (head + count) % cap
+                runs[slot, 0], runs[slot, 1] = b + 1, hi
+                count += 1
+        if a > lo:
+            slot = (head + count) % cap
+            runs[slot, 0], runs[slot, 1] = lo, a - 1
+            count += 1
     return first, checks, state
 
 
@@ -357,8 +393,8 @@ def edge_first_blocked(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndar
     """:func:`first_blocked` over samples ``lo .. n`` of ``q0 + (k / n)(q1 - q0)``."""
     nq = q0.shape[0]
     dq = q1 - q0
-    return first_blocked(F, I, 0, lo, n, q0, q1, dq, n, 0.0, 1, stop_at_any, np.empty(nq), np.zeros(nq),
-                         np.empty((64, 2), dtype=np.int64))  # fmt: skip
+    return first_blocked(F, I, 0, lo, n, q0, q1, dq, n, 0.0, 1, stop_at_any, np.empty(nq),
+                         np.empty((RUNS, 2), dtype=np.int64))  # fmt: skip
 
 
 @kernel
@@ -367,21 +403,21 @@ def walk_first_blocked(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndar
     """The first blocked sample of a walk of ``n`` nodes (:func:`_sample`), the checks made and its verdict."""
     nq = q0.shape[0]
     dq = q1 - q0
-    return first_blocked(F, I, 1, 1, n * ps, q0, q1, dq, n, c, ps, False, np.empty(nq), np.zeros(nq),
-                         np.empty((64, 2), dtype=np.int64))  # fmt: skip
+    return first_blocked(F, I, 1, 1, n * ps, q0, q1, dq, n, c, ps, False, np.empty(nq),
+                         np.empty((RUNS, 2), dtype=np.int64))  # fmt: skip
 
 
 @kernel(refcounts=False)
 def config_verdict(F: np.ndarray, I: np.ndarray, q: np.ndarray) -> int:
     """The verdict at one configuration ``q`` (nq,) [rad]: FREE, NEAR or HIT."""
-    return config_state(F, I, q, False)
+    return config_state(F, I, q, 0.0)[0]
 
 
 @kernel(refcounts=False)
 def rows_until_blocked(F: np.ndarray, I: np.ndarray, Q: np.ndarray, start: int) -> tuple[int, int]:
     """The first row of ``Q`` from ``start`` on that is NEAR or HIT, and its verdict (``Q.shape[0]``, FREE: none)."""
     for s in range(start, Q.shape[0]):
-        state = config_state(F, I, Q[s], False)
+        state = config_state(F, I, Q[s], 0.0)[0]
         if state != FREE:
             return s, state
     return Q.shape[0], FREE
@@ -398,8 +434,8 @@ def path_first_blocked(F: np.ndarray, I: np.ndarray, W: np.ndarray, counts: np.n
     ``(segment, sample, verdict, checks)``, ``(m - 1, 0, FREE, checks)`` when every sample is free.
     """
     nq = W.shape[1]
-    q, dev, dq = np.empty(nq), np.zeros(nq), np.empty(nq)
-    stack = np.empty((64, 2), dtype=np.int64)
+    q, dq = np.empty(nq), np.empty(nq)
+    runs = np.empty((RUNS, 2), dtype=np.int64)
     checks = 0
     for i in range(seg, W.shape[0] - 1):
         for j in range(nq):
@@ -407,7 +443,7 @@ def path_first_blocked(F: np.ndarray, I: np.ndarray, W: np.ndarray, counts: np.n
         lo, n = (k if i == seg else 1), counts[i]
         if lo > n:
             continue
-        first, c, state = first_blocked(F, I, 0, lo, n, W[i], W[i + 1], dq, n, 0.0, 1, False, q, dev, stack)
+        first, c, state = first_blocked(F, I, 0, lo, n, W[i], W[i + 1], dq, n, 0.0, 1, False, q, runs)
         checks += c
         if first <= n:
             return i, first, state, checks

@@ -46,9 +46,9 @@ __all__ = [
     "LOCAL_R",
     "MAX_NQ",
     "OTHER",
+    "RATE",
     "RHO",
     "R_STAMP",
-    "SWEEP",
     "WIDTH",
     "WORLD_P",
     "WORLD_R",
@@ -85,6 +85,6 @@ EXT = 14  # a box's half sides (3), or a cylinder's (radius, half length, 0) [m]
 RHO = 17  # its bounding sphere's radius about its centre [m]
 ACTIVE = 18  # 1.0 when it takes part in the checks
 WORLD_R, WORLD_P = 19, 28  # its world placement (scratch for moving objects) (9 + 3)
-SWEEP = 31  # scratch: how far its points may move over the interval being certified [m]
+RATE = 31  # scratch: how far its points may move per unit fraction of the motion being certified [m]; 0 static
 ARMS = 32  # per joint, how far from that joint's axis its points can be [m] (MAX_NQ)
 R_STAMP = 40  # scratch: the configuration count (H_STAMP) its world rotation was computed at

@@ -30,7 +30,17 @@ import numpy as np
 from rx200_opt._jit import kernel
 from rx200_opt.collision.layout import BOX, EXT, KIND, RHO, WORLD_P, WORLD_R
 
-__all__ = ["CLEAR", "HIT", "ITERATIONS", "NEAR", "clears", "distance_bounds", "pair_state", "support_radius"]
+__all__ = [
+    "CLEAR",
+    "HIT",
+    "ITERATIONS",
+    "NEAR",
+    "clears",
+    "distance_bounds",
+    "gap_bound",
+    "pair_state",
+    "support_radius",
+]
 
 #: Pair verdicts, in increasing order of concern.
 CLEAR, NEAR, HIT = 0, 1, 2
@@ -60,14 +70,16 @@ def _gap(F: np.ndarray, a: int, b: int, dx: float, dy: float, dz: float, ux: flo
 
 
 @kernel(inline="always")
-def _axis_gaps(F: np.ndarray, a: int, b: int, dx: float, dy: float, dz: float, threshold: float) -> bool:
-    """Whether a face normal or axis of ``a`` separates the pair by more than ``threshold``."""
+def _axis_gaps(F: np.ndarray, a: int, b: int, dx: float, dy: float, dz: float, best: float,
+               enough: float) -> float:  # fmt: skip
+    """``best`` and the gaps along ``a``'s face normals (a box) or its axis (a cylinder), to one above ``enough``."""
     R = WORLD_R
     first = 0 if F[a, KIND] == BOX else 2  # a box's three face normals, a cylinder's axis
     for i in range(first, 3):
-        if _gap(F, a, b, dx, dy, dz, F[a, R + i], F[a, R + 3 + i], F[a, R + 6 + i]) > threshold:
-            return True
-    return False
+        best = max(best, _gap(F, a, b, dx, dy, dz, F[a, R + i], F[a, R + 3 + i], F[a, R + 6 + i]))
+        if best > enough:
+            return best
+    return best
 
 
 @kernel(inline="always")
@@ -82,27 +94,54 @@ def _beyond_face(F: np.ndarray, o: int, dx: float, dy: float, dz: float) -> tupl
     return best, bi
 
 
+@kernel(inline="always")
+def _face_gaps(F: np.ndarray, x: int, y: int, dx: float, dy: float, dz: float, best: float,
+               enough: float) -> float:  # fmt: skip
+    """``best`` and, for a box ``y``, the gaps of ``x``'s sphere and extent beyond the face ``x``'s centre lies beyond.
+
+    ``d`` is the centres' difference ``y - x``.
+    """
+    R = WORLD_R
+    if F[y, KIND] != BOX:
+        return best
+    out, i = _beyond_face(F, y, dx, dy, dz)
+    best = max(best, out - F[x, RHO])  # x's bounding sphere beyond y's face
+    if best > enough:
+        return best
+    return max(best, _gap(F, x, y, dx, dy, dz, F[y, R + i], F[y, R + 3 + i], F[y, R + 6 + i]))
+
+
+@kernel(refcounts=False)
+def gap_bound(F: np.ndarray, a: int, b: int, enough: float) -> float:
+    """A lower bound [m] on the distance of object rows ``a`` and ``b``: the largest gap along the directions tried.
+
+    The directions (module docstring) in a fixed order, stopping at the first whose gap exceeds
+    ``enough``; the bound may be negative (the shapes' extents overlap along every direction tried).
+    """
+    P = WORLD_P
+    dx, dy, dz = F[b, P] - F[a, P], F[b, P + 1] - F[a, P + 1], F[b, P + 2] - F[a, P + 2]
+    best = _face_gaps(F, a, b, dx, dy, dz, -1e300, enough)
+    if best > enough:
+        return best
+    best = _face_gaps(F, b, a, -dx, -dy, -dz, best, enough)
+    if best > enough:
+        return best
+    best = _axis_gaps(F, a, b, dx, dy, dz, best, enough)
+    if best > enough:
+        return best
+    best = _axis_gaps(F, b, a, dx, dy, dz, best, enough)
+    if best > enough:
+        return best
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if n > 1e-12:
+        best = max(best, _gap(F, a, b, dx, dy, dz, dx / n, dy / n, dz / n))
+    return best
+
+
 @kernel(refcounts=False)
 def clears(F: np.ndarray, a: int, b: int, threshold: float) -> bool:
     """Whether a tried direction separates objects rows ``a`` and ``b`` by more than ``threshold`` [m]."""
-    R, P = WORLD_R, WORLD_P
-    dx, dy, dz = F[b, P] - F[a, P], F[b, P + 1] - F[a, P + 1], F[b, P + 2] - F[a, P + 2]
-    if F[b, KIND] == BOX:
-        out, i = _beyond_face(F, b, dx, dy, dz)
-        if out - F[a, RHO] > threshold:  # a's bounding sphere beyond b's face
-            return True
-        if _gap(F, a, b, dx, dy, dz, F[b, R + i], F[b, R + 3 + i], F[b, R + 6 + i]) > threshold:
-            return True
-    if F[a, KIND] == BOX:
-        out, i = _beyond_face(F, a, dx, dy, dz)
-        if out - F[b, RHO] > threshold:
-            return True
-        if _gap(F, a, b, dx, dy, dz, F[a, R + i], F[a, R + 3 + i], F[a, R + 6 + i]) > threshold:
-            return True
-    if _axis_gaps(F, a, b, dx, dy, dz, threshold) or _axis_gaps(F, b, a, dx, dy, dz, threshold):
-        return True
-    n = math.sqrt(dx * dx + dy * dy + dz * dz)
-    return n > 1e-12 and _gap(F, a, b, dx, dy, dz, dx / n, dy / n, dz / n) > threshold
+    return gap_bound(F, a, b, threshold) > threshold
 
 
 @kernel(inline="always")

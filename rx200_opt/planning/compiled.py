@@ -123,7 +123,7 @@ def _run(loop, args_before: tuple, trees: _Trees, args_after: tuple, settings: n
 def _direct(world, problem: Problem, motion: MotionChecker) -> int:
     """The goal the straight motion from the start reaches free (-1: none); its checks counted."""
     kernels = _kernels()
-    S, stack = np.empty((4, world.nq)), np.empty((64, 2), dtype=np.int64)
+    S, stack = kernels.edge_scratch(world.nq)
     for g, goal in enumerate(problem.goals):
         ok, c = kernels.edge_free(world.F, world.I, problem.start, goal, motion.resolution, S, stack)
         motion.checks += c

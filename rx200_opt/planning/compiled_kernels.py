@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from rx200_opt._jit import kernel
-from rx200_opt.collision.compiled_checks import first_blocked
+from rx200_opt.collision.compiled_checks import RUNS, first_blocked
 
 __all__ = [
     "ADVANCED",
@@ -33,6 +33,7 @@ __all__ = [
     "SPENT",
     "TRAPPED",
     "edge_free",
+    "edge_scratch",
     "rrt_connect_loop",
     "rrt_loop",
     "shortcut_path",
@@ -42,6 +43,11 @@ __all__ = [
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 #: Loop outcomes.
 SOLVED, SPENT, PAUSED, FULL = 0, 1, 2, 3
+
+
+def edge_scratch(nq: int) -> tuple[np.ndarray, np.ndarray]:
+    """The scratch arrays :func:`edge_free` takes: ``S`` (4, nq) and the runs (RUNS, 2)."""
+    return np.empty((4, nq)), np.empty((RUNS, 2), dtype=np.int64)
 
 
 @kernel(inline="always")
@@ -58,13 +64,13 @@ def edge_free(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, reso
               S: np.ndarray, stack: np.ndarray) -> tuple[bool, int]:  # fmt: skip
     """Whether the motion ``q0 -> q1`` is free at its samples every ``resolution`` [rad] (``q0`` excluded); checks made.
 
-    The samples of :func:`rx200_opt.planning.checking.interpolate`; ``S`` (3, nq) and ``stack``
-    (64, 2) are scratch.
+    The samples of :func:`rx200_opt.planning.checking.interpolate`; ``S`` (2, nq) and ``stack``
+    (:data:`~rx200_opt.collision.compiled_checks.RUNS`, 2) are scratch.
     """
     n = max(1, math.ceil(_norm(q0, q1) / resolution - 1e-9))
     for j in range(q0.shape[0]):
         S[0, j] = q1[j] - q0[j]
-    k, c, _ = first_blocked(F, I, 0, 1, n, q0, q1, S[0], n, 0.0, 1, True, S[1], S[2], stack)
+    k, c, _ = first_blocked(F, I, 0, 1, n, q0, q1, S[0], n, 0.0, 1, True, S[1], stack)
     return k > n, c
 
 
@@ -79,7 +85,7 @@ def _walk(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, step: fl
     ps = max(1, math.ceil(step / resolution - 1e-9))
     for j in range(q0.shape[0]):
         S[0, j] = q1[j] - q0[j]
-    k, c, _ = first_blocked(F, I, 1, 1, n * ps, q0, q1, S[0], n, step / d, ps, False, S[1], S[2], stack)
+    k, c, _ = first_blocked(F, I, 1, 1, n * ps, q0, q1, S[0], n, step / d, ps, False, S[1], stack)
     return (n if k > n * ps else (k - 1) // ps), n, c
 
 
@@ -151,7 +157,7 @@ def rrt_connect_loop(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, X: 
     step, reach, resolution = settings[0], settings[1], settings[2]
     cap, nq = X.shape[1], X.shape[2]
     S = np.empty((4, nq))
-    stack = np.empty((64, 2), dtype=np.int64)
+    stack = np.empty((RUNS, 2), dtype=np.int64)
     target = np.empty(nq)
     q_new = np.empty(nq)
     outcome, done = PAUSED, 0
@@ -234,7 +240,7 @@ def rrt_loop(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, X: np.ndarr
     step, bias, tolerance, resolution = settings[0], settings[1], settings[2], settings[3]
     cap, nq, m = X.shape[1], X.shape[2], goals.shape[0]
     S = np.empty((4, nq))
-    stack = np.empty((64, 2), dtype=np.int64)
+    stack = np.empty((RUNS, 2), dtype=np.int64)
     target = np.empty(nq)
     outcome, done = PAUSED, 0
     while True:
@@ -396,7 +402,7 @@ def shortcut_path(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.
     """
     resolution = settings[0]
     S = np.empty((4, W.shape[1]))
-    stack = np.empty((64, 2), dtype=np.int64)
+    stack = np.empty((RUNS, 2), dtype=np.int64)
     n, checks = _shortcut(F, I, rng, W, n, int(settings[1]), resolution, S, stack)
     if settings[2] != 0.0:
         n, c = _reduce(F, I, W, n, resolution, S, stack)

@@ -384,8 +384,9 @@ def _edge_check(motions: str, problem: Problem, motion: MotionChecker) -> Callab
         return motion.edge_is_free
     world = world_of(problem)  # an InputError for a checker without one
     F, I, resolution = world.F, world.I, motion.resolution
-    S, stack = np.empty((4, world.nq)), np.empty((64, 2), dtype=np.int64)
-    from rx200_opt.planning.compiled_kernels import edge_free  # numba, on first use
+    from rx200_opt.planning.compiled_kernels import edge_free, edge_scratch  # numba, on first use
+
+    S, stack = edge_scratch(world.nq)
 
     clock, free_edge = time.perf_counter, edge_free
 
