@@ -149,9 +149,22 @@ def readme_example():
     return plan(checker, q_a, q_b, seed=0), checker
 
 
-@pytest.mark.parametrize("method", ["optimal", "blended"])
+#: The modules each method's path goes down to on the README's example (besides path_timing and limits).
+DOWN_TO = {
+    "optimal": ("optimal", "blend", "ruckig_segments", "validation", "torques", "sampling"),
+    "blended": ("blend", "ruckig_segments", "validation", "torques", "sampling"),
+    "rest": ("rest", "ruckig_segments", "validation", "torques", "sampling"),
+    "fixed": ("rest", "ruckig_segments", "validation", "torques", "sampling"),
+}
+
+
+@pytest.mark.parametrize("method", sorted(DOWN_TO))
 def test_the_readme_path_enters_no_timing_module_more_than_twice(method, readme_example):
-    """Issue 23's goal: from time_path to the method's module and down, each module entered at most twice."""
+    """Issue 23's goal: from time_path to the method's module and down, each module entered at most twice.
+
+    For every method: ``rest`` and ``fixed`` are checked whole by ``validate``, which samples the
+    trajectory in one call and hands the torque samples to the torque checks.
+    """
     path, checker = readme_example
     time_path(path, checker=checker, method=method)  # compiles the kernels and imports what is lazy
     traj = None
@@ -166,6 +179,6 @@ def test_the_readme_path_enters_no_timing_module_more_than_twice(method, readme_
         entries[callee] += n
     assert traj is not None and traj.duration > 0.0
     assert entries[f"{PREFIX}.path_timing"] == 1  # entered once, from outside the stage
-    assert {f"{PREFIX}.{m}" for m in ("blend", "validation", "sampling", "ruckig_segments")} <= set(entries)
+    assert {f"{PREFIX}.{m}" for m in DOWN_TO[method]} <= set(entries)
     over = {m: n for m, n in entries.items() if n > 2}
     assert not over, f"timing modules entered more than twice: {over}"

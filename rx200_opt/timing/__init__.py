@@ -46,10 +46,10 @@ from rx200_opt.timing.sampling import (
     CONTINUITY_TOLERANCE,
     LIMIT_SAMPLE_PERIOD,
     LIMIT_TOLERANCE,
-    Violation,
 )
 from rx200_opt.timing.trajectory import Trajectory
 from rx200_opt.timing.validation import ValidationReport, validate
+from rx200_opt.timing.violations import Violation
 
 # The names imported ``as`` themselves are re-exported (PEP 484's explicit re-export) without joining
 # ``__all__``, which keeps the names ``from rx200_opt.timing import *`` has always given.

@@ -25,15 +25,10 @@ from ruckig import Trajectory as RuckigTrajectory
 
 from rx200_opt.timing.limits import Limits
 from rx200_opt.timing.ruckig_segments import RestChain, SegmentSolver, joint_duration, rest_chain, rest_segment
+from rx200_opt.timing.sampling import continuity_violations
 from rx200_opt.timing.torques import DYNAMIC_KINDS, time_scale
 from rx200_opt.timing.trajectory import Trajectory
-from rx200_opt.timing.validation import (
-    SegmentCheck,
-    ValidationReport,
-    check_pieces,
-    continuity_violations,
-    finish_segments,
-)
+from rx200_opt.timing.validation import SegmentCheck, ValidationReport, check_pieces, finish_segments
 
 __all__ = [
     "BLEND_ALONG",

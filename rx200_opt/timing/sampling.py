@@ -10,16 +10,17 @@ This module evaluates such pieces (:func:`evaluate`), finds where their limits c
 knots and the closed-form stationary points of position and velocity, :func:`extremum_times`: a
 cubic's extremes lie there, so checking them is exact), samples them in time
 (:func:`sample_grid`) and in joint motion (:func:`collision_samples`, at most
-:data:`COLLISION_STEP` of any joint's motion apart), and reports what breaks a bound as
-:class:`Violation` runs. It is the shared base of the stage's checks: the validator
-(:mod:`rx200_opt.timing.validation`, which also asks the collision checker about the collision
-samples) and the torque checks (:mod:`rx200_opt.timing.torques`) sample and judge with these
-functions, so each sees exactly the samples the others saw. Nothing here needs a collision checker.
+:data:`COLLISION_STEP` of any joint's motion apart), and reports what breaks a kinematic bound as
+:class:`~rx200_opt.timing.violations.Violation` runs. It is the shared base of the stage's checks:
+the validator (:mod:`rx200_opt.timing.validation`, which also asks the collision checker about the
+collision samples) and the torque checks (:mod:`rx200_opt.timing.torques`) sample and judge with
+these functions, so each sees exactly the samples the others saw. :func:`sample_pieces` gives the
+validator everything it samples of a trajectory in one call (:class:`PieceSamples`), the torque
+samples included, which it hands to the torque checks. Nothing here needs a collision checker.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,7 @@ from rx200_opt._lazy import LazyModule
 from rx200_opt.errors import TrajectoryError
 from rx200_opt.timing.limits import Limits
 from rx200_opt.timing.trajectory import Trajectory
+from rx200_opt.timing.violations import Check, Violation, exceedances
 
 #: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
 kernels = LazyModule("rx200_opt.timing.kernels")
@@ -38,15 +40,20 @@ __all__ = [
     "LIMIT_SAMPLE_PERIOD",
     "LIMIT_TOLERANCE",
     "MAX_SAMPLED_DURATION",
-    "Violation",
+    "DynamicsSamples",
+    "PieceSamples",
     "collision_samples",
     "continuity_violations",
     "evaluate",
+    "exact_limit_violations",
     "extremum_times",
     "grid_samples",
+    "interval_samples",
+    "knot_jumps",
     "limit_violations",
-    "runs",
     "sample_grid",
+    "sample_pieces",
+    "segment_samples",
     "stationary_times",
     "window_samples",
 ]
@@ -80,59 +87,6 @@ CONTINUITY_TOLERANCE = 1e-7
 
 #: Largest joint motion between two collision samples [rad] (max over joints).
 COLLISION_STEP = 0.005
-
-
-@dataclass(frozen=True)
-class Violation:
-    """One run of consecutive samples that break the same bound on the same joint.
-
-    Attributes:
-        kind: "position", "velocity", "acceleration", "jerk", "continuity", "collision", "torque"
-            (a joint's servo torque, [N m]) or "column" (a carried column's horizontal acceleration
-            [m/s^2], whose bound is what friction and the riders' footprint hold).
-        time: When the run starts [s].
-        end_time: When it ends [s].
-        joint: The joint's name ("" for a collision).
-        value: The worst value in the run (for a continuity break: the jump; for a collision: the
-            number of colliding samples).
-        bound: The bound broken (the signed limit; 0 for a collision or a continuity break).
-        detail: Free text: for a collision, the configuration and, if the checker tells, the
-            colliding pairs; for a continuity break, the quantity that jumps.
-    """
-
-    kind: str
-    time: float
-    end_time: float
-    joint: str
-    value: float
-    bound: float
-    detail: str = ""
-
-    def __str__(self) -> str:
-        where = (
-            f"t = {self.time:.4f} s" if self.end_time == self.time else f"t = {self.time:.4f}..{self.end_time:.4f} s"
-        )
-        if self.kind == "collision":
-            return f"collision at {where} ({int(self.value)} samples) {self.detail}".rstrip()
-        if self.kind == "continuity":
-            return f"{self.detail} of {self.joint} jumps by {self.value:.3g} at {where}"
-        if self.kind == "column":
-            return (f"the carried column's riders accelerate sideways at {self.value:.4g} m/s^2, beyond the "
-                    f"{self.bound:.4g} m/s^2 that holds them, at {where}")  # fmt: skip
-        if self.kind == "torque":
-            return (f"torque of {self.joint} = {self.value:.6g} N m beyond its servos' limit {self.bound:.6g} N m "
-                    f"at {where}")  # fmt: skip
-        return f"{self.kind} of {self.joint} = {self.value:.6g} beyond its limit {self.bound:.6g} at {where}"
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Start and end (inclusive) indices of the runs of True in a boolean vector."""
-    if not mask.any():
-        return []
-    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    starts = np.flatnonzero(d == 1)
-    ends = np.flatnonzero(d == -1) - 1
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
 def evaluate(
@@ -249,65 +203,38 @@ def limit_violations(
     offset: float,
 ) -> list[Violation]:
     """Limit violations at the sample times ``t`` (sorted, with every knot), runs merged."""
-    names = limits.joint_names
     q, qd, qdd = evaluate(knots, P, V, A, J, t)
     tol = LIMIT_TOLERANCE
-    out: list[Violation] = []
-
-    def scan(values: np.ndarray, times: np.ndarray, kind: str, bound: np.ndarray) -> None:
-        over = np.abs(values) > bound * (1 + tol)
-        if not over.any():
-            return
-        for jn in np.flatnonzero(over.any(axis=0)).tolist():
-            b = bound[jn]
-            for i0, i1 in runs(over[:, jn]):
-                seg = values[i0 : i1 + 1, jn]
-                w = int(np.argmax(np.abs(seg)))
-                out.append(
-                    Violation(kind, float(times[i0] + offset), float(times[i1] + offset), names[jn], float(seg[w]),
-                              float(math.copysign(b, seg[w])))
-                )  # fmt: skip
-
-    scan(qd, t, "velocity", limits.velocity)
-    # acceleration is linear per interval: also check the left-hand values at the knots
-    qdd_left = A + np.diff(knots)[:, None] * J
-    scan(np.vstack((qdd, qdd_left)), np.concatenate((t, knots[1:])), "acceleration", limits.acceleration)
-    # jerk is constant per interval: exact, no sampling needed
-    scan(J, knots[:-1], "jerk", limits.jerk)
+    # acceleration is linear per interval: also the left-hand values at the knots; jerk is constant
+    # per interval: exact at the interval starts, no sampling needed
+    qdd_all = np.vstack((qdd, A + np.diff(knots)[:, None] * J))
+    names = limits.joint_names
+    checks: list[Check] = [
+        ("velocity", np.abs(qd) > limits.velocity * (1 + tol), qd, t, limits.velocity, True, names),
+        ("acceleration", np.abs(qdd_all) > limits.acceleration * (1 + tol), qdd_all, np.concatenate((t, knots[1:])),
+         limits.acceleration, True, names),
+        ("jerk", np.abs(J) > limits.jerk * (1 + tol), J, knots[:-1], limits.jerk, True, names),
+    ]  # fmt: skip
     if lower is not None and upper is not None:
-        out += _range_violations(q, t, lower, upper, names, offset)
-    return out
-
-
-def _range_violations(
-    q: np.ndarray, t: np.ndarray, lower: np.ndarray, upper: np.ndarray, names: tuple[str, ...], offset: float
-) -> list[Violation]:
-    """Runs of positions ``q`` (N, n) [rad] at times ``t`` (N,) [s] outside ``[lower, upper]``, beyond the tolerance."""
-    tol = LIMIT_TOLERANCE
-    out: list[Violation] = []
-    tl, th = tol * np.maximum(1.0, np.abs(lower)), tol * np.maximum(1.0, np.abs(upper))
-    below, above = q < lower - tl, q > upper + th
-    for mask, bounds in ((below, lower), (above, upper)):
-        if not mask.any():
-            continue
-        for jn in np.flatnonzero(mask.any(axis=0)).tolist():
-            for i0, i1 in runs(mask[:, jn]):
-                seg = q[i0 : i1 + 1, jn]
-                w = int(np.argmax(np.abs(seg - bounds[jn])))
-                out.append(
-                    Violation("position", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
-                              float(bounds[jn]))
-                )  # fmt: skip
-    return out
+        tl, th = tol * np.maximum(1.0, np.abs(lower)), tol * np.maximum(1.0, np.abs(upper))
+        checks += [("position", q < lower - tl, q, t, lower, False, names),
+                   ("position", q > upper + th, q, t, upper, False, names)]  # fmt: skip
+    checks = [c for c in checks if c[1].any()]
+    return exceedances(checks, offset) if checks else []
 
 
 def continuity_violations(traj: Trajectory, limits: Limits) -> list[Violation]:
     """Jumps of position, velocity or acceleration at a trajectory's knots beyond :data:`CONTINUITY_TOLERANCE`."""
-    knots = traj.knots
+    return knot_jumps(traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk, limits)
+
+
+def knot_jumps(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, limits: Limits
+) -> list[Violation]:
+    """:func:`continuity_violations` of constant-jerk intervals: each interval's end against the next one's start."""
     if len(knots) < 3:
         return []
     dt = np.diff(knots)[:-1, None]
-    P, V, A, J = traj.position, traj.velocity, traj.acceleration, traj.jerk
     left = (
         P[:-1] + dt * (V[:-1] + dt * (A[:-1] / 2 + dt * J[:-1] / 6)),
         V[:-1] + dt * (A[:-1] + dt * J[:-1] / 2),
@@ -324,3 +251,189 @@ def continuity_violations(traj: Trajectory, limits: Limits) -> list[Violation]:
             t = float(knots[k + 1])
             out.append(Violation("continuity", t, t, limits.joint_names[jn], float(jump[k, jn]), 0.0, what))
     return out
+
+
+def exact_limit_violations(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    limits: Limits,
+    lower: np.ndarray | None,
+    upper: np.ndarray | None,
+    offset: float = 0.0,
+) -> list[Violation]:
+    """:func:`limit_violations` at the knots and the interior extrema (:func:`extremum_times`): the exact check."""
+    return limit_violations(knots, P, V, A, J, extremum_times(knots, P, V, A, J), limits, lower, upper, offset)
+
+
+@dataclass(frozen=True)
+class DynamicsSamples:
+    """The samples of the torque and column checks, every waypoint-to-waypoint segment's own.
+
+    Each segment is sampled at its knots and every ``period`` from its start, on its local
+    intervals (:func:`grid_samples`), and the segments' samples are stacked in order.
+
+    Attributes:
+        segments: Each segment's first and end interval (``a``, ``b``: intervals ``a`` to ``b - 1``).
+        sizes: Each segment's number of samples.
+        q: Positions at the samples (N, n) [rad].
+        qd: Velocities there (N, n) [rad/s].
+        qdd: Accelerations there (N, n) [rad/s^2].
+    """
+
+    segments: list[tuple[int, int]]
+    sizes: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def segment_samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, starts: list[int], period: float
+) -> DynamicsSamples:
+    """The samples of every segment (intervals ``starts[i]`` to ``starts[i+1]``) for the torque and column checks.
+
+    When every segment is one interval (the optimiser's spans) they are evaluated all at once
+    (:func:`interval_samples`: the same numbers); otherwise segment by segment.
+    """
+    segments = list(zip(starts, (*starts[1:], len(P)), strict=True))
+    batch = interval_samples(knots, P, V, A, J, period) if len(starts) == len(P) else None
+    if batch is not None:
+        sizes, (Q, QD, QDD) = batch
+    else:
+        samples = []
+        for a, b in segments:
+            kl = knots[a : b + 1] - knots[a]
+            samples.append(grid_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b], period))
+        sizes = np.array([len(x[0]) for x in samples])
+        Q, QD, QDD = (np.vstack([x[i] for x in samples]) for i in (1, 2, 3))
+    return DynamicsSamples(segments, sizes, Q, QD, QDD)
+
+
+def interval_samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, period: float
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+    """:func:`grid_samples` of every interval as a segment of its own, in one evaluation: sizes (M,), (q, qd, qdd).
+
+    An interval of duration ``d`` is sampled at ``i * period`` below ``d`` (the values
+    ``sample_grid`` gives) and at ``d``, its local time ``s`` the sample itself: the same numbers
+    as :func:`grid_samples` on the interval alone. None where a rounded grid value would pass ``d``
+    (the caller then samples interval by interval).
+    """
+    d = np.diff(knots)
+    if not np.all(d <= MAX_SAMPLED_DURATION):
+        sample_grid(float(d.max()), period)  # raises the TrajectoryError naming it
+    n_grid = np.maximum(np.ceil(d / period).astype(np.int64), 1)
+    k = np.repeat(np.arange(len(d)), n_grid)
+    i = np.arange(k.size) - np.repeat(np.cumsum(n_grid) - n_grid, n_grid)
+    s = i * period
+    last = np.cumsum(n_grid) - 1  # each interval's last grid sample: its end follows unless equal
+    if np.any(s[last] > d):
+        return None
+    end = s[last] != d
+    s = np.insert(s, last[end] + 1, d[end])
+    k = np.insert(k, last[end] + 1, np.flatnonzero(end))
+    sizes = n_grid + end
+    s = s[:, None]
+    q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
+    qd = V[k] + s * (A[k] + s * J[k] / 2)
+    qdd = A[k] + s * J[k]
+    return sizes, (q, qd, qdd)
+
+
+@dataclass(frozen=True)
+class PieceSamples:
+    """What one pass over constant-jerk pieces gives the validator (:func:`sample_pieces`).
+
+    The verdicts this module gives itself (the kinematic limits and the continuity) and the samples
+    the other checks need: the collision samples for the collision checker and the torque samples
+    for :mod:`rx200_opt.timing.torques`, so that neither samples the pieces again.
+
+    Attributes:
+        limit_violations: The kinematic limits' violations (times + the offset).
+        n_limit_samples: The times at which the limits were checked.
+        n_exact_samples: Of those, the knots and interior extrema (the exact check).
+        collision_times: The collision samples [s] (None when not asked for), local times.
+        collision_q: Their configurations (S, n) [rad].
+        dynamics: The torque and column checks' samples (None when not asked for).
+        continuity_violations: Jumps at the knots (empty when not asked for).
+    """
+
+    limit_violations: list[Violation]
+    n_limit_samples: int
+    n_exact_samples: int
+    collision_times: np.ndarray | None
+    collision_q: np.ndarray | None
+    dynamics: DynamicsSamples | None
+    continuity_violations: list[Violation]
+
+
+def sample_pieces(
+    knots: np.ndarray,
+    P: np.ndarray,
+    V: np.ndarray,
+    A: np.ndarray,
+    J: np.ndarray,
+    limits: Limits,
+    lower: np.ndarray | None,
+    upper: np.ndarray | None,
+    *,
+    offset: float = 0.0,
+    starts: list[int] | None = None,
+    collisions: bool = False,
+    sampled: bool = False,
+    dynamics_period: float | None = None,
+    continuity: bool = False,
+) -> PieceSamples:
+    """Everything the validator samples of constant-jerk intervals, in one pass.
+
+    The limits are checked exactly (:func:`exact_limit_violations`); only when that finds a
+    violation (or with ``sampled``) also every :data:`LIMIT_SAMPLE_PERIOD`, to report each
+    violation as the run of 1 ms samples it spans (the same verdict: the samples include the knots
+    and extrema).
+
+    Args:
+        knots: Interval boundaries (M+1,) from 0 [s].
+        P: Positions at the interval starts (M, n) [rad].
+        V: Velocities there (M, n) [rad/s].
+        A: Accelerations there (M, n) [rad/s^2].
+        J: Jerk in each interval (M, n) [rad/s^3].
+        limits: The kinematic limits.
+        lower: Lower joint limits (n,) [rad], or None not to check the range.
+        upper: Upper joint limits (n,) [rad], or None.
+        offset: Added to the limit violations' times [s].
+        starts: First interval of each waypoint-to-waypoint segment (None: one segment): the
+            collision and torque samples are spaced segment by segment, each segment's ends included.
+        collisions: Give the collision samples (:func:`collision_samples`, segment by segment).
+        sampled: Sample the limits every 1 ms even when the exact check finds nothing.
+        dynamics_period: Give the torque samples (:func:`segment_samples`) this far apart [s]; None not to.
+        continuity: Check the continuity at the knots (:func:`knot_jumps`).
+    """
+    segments = [0] if starts is None else starts
+    times = Q = None
+    if collisions:
+        times, Q = _segment_collision_samples(knots, P, V, A, J, segments)
+    te = extremum_times(knots, P, V, A, J)
+    t = te
+    found = limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
+    if found or sampled:
+        t = np.unique(np.concatenate((sample_grid(knots[-1], LIMIT_SAMPLE_PERIOD), te)))
+        found = limit_violations(knots, P, V, A, J, t, limits, lower, upper, offset)
+    dyn = segment_samples(knots, P, V, A, J, segments, dynamics_period) if dynamics_period is not None else None
+    jumps = knot_jumps(knots, P, V, A, J, limits) if continuity else []
+    return PieceSamples(found, len(t), len(te), times, Q, dyn, jumps)
+
+
+def _segment_collision_samples(
+    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray, starts: list[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`collision_samples` of each segment (intervals ``starts[i]`` to ``starts[i+1]``), at the whole's times."""
+    parts = []
+    for a, b in zip(starts, (*starts[1:], len(P)), strict=True):
+        k0 = knots[a]
+        kl = knots[a : b + 1] - k0
+        tl, Ql = collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
+        parts.append((tl + k0, Ql))
+    return np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts])

@@ -23,14 +23,13 @@ the jerk limits stay kept). Only the segments that need it are slowed.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rx200_opt.dynamics import GRAVITY, DynamicLimits, check_torques
 from rx200_opt.errors import TrajectoryError
-from rx200_opt.timing.sampling import LIMIT_TOLERANCE, MAX_SAMPLED_DURATION, Violation, grid_samples, runs, sample_grid
+from rx200_opt.timing.sampling import LIMIT_TOLERANCE, DynamicsSamples, grid_samples
 from rx200_opt.timing.trajectory import Trajectory
+from rx200_opt.timing.violations import Check, Violation, exceedances
 
 __all__ = [
     "DYNAMICS_SAMPLE_PERIOD",
@@ -88,23 +87,14 @@ def dynamic_violations(
     """
     t, Q, QD, QDD = _samples(knots, P, V, A, J)
     tau = dyn.torques(Q, QD, QDD)
-    out: list[Violation] = []
     limit = _sampled_limit(dyn)
-    over = np.abs(tau) > limit * (1.0 + LIMIT_TOLERANCE)
-    for jn in np.flatnonzero(over.any(axis=0)).tolist():
-        for i0, i1 in runs(over[:, jn]):
-            seg = tau[i0 : i1 + 1, jn]
-            w = int(np.argmax(np.abs(seg)))
-            out.append(Violation("torque", float(t[i0] + offset), float(t[i1] + offset), names[jn], float(seg[w]),
-                                 float(math.copysign(limit[jn], seg[w]))))  # fmt: skip
+    checks: list[Check] = [("torque", np.abs(tau) > limit * (1.0 + LIMIT_TOLERANCE), tau, t, limit, True, names)]
     if dyn.column is not None:
         a_h, bound = dyn.column_excess(dyn.rider_acceleration(Q, QD, QDD))
         bad = a_h > bound * (1.0 + LIMIT_TOLERANCE)
-        for i0, i1 in runs(bad):
-            w = i0 + int(np.argmax((a_h - bound)[i0 : i1 + 1]))
-            out.append(Violation("column", float(t[i0] + offset), float(t[i1] + offset), "", float(a_h[w]),
-                                 float(bound[w])))  # fmt: skip
-    return out
+        checks.append(("column", bad[:, None], a_h[:, None], t, bound[:, None], False, ("",)))
+    checks = [c for c in checks if c[1].any()]
+    return exceedances(checks, offset) if checks else []
 
 
 def segments_dynamic_violations(
@@ -113,30 +103,20 @@ def segments_dynamic_violations(
     V: np.ndarray,
     A: np.ndarray,
     J: np.ndarray,
-    starts: list[int],
+    samples: DynamicsSamples,
     dyn: DynamicLimits,
     names: tuple[str, ...],
 ) -> list[Violation]:
-    """:func:`dynamic_violations` of every segment (intervals ``starts[i]`` to ``starts[i+1]``) with one evaluation.
+    """:func:`dynamic_violations` of every segment, judged at once on their samples.
 
-    Each segment's samples are exactly its own (its knots and its grid, from its start, evaluated
-    on its local intervals, as :func:`dynamic_violations` computes them); the torques of all of
-    them are computed at once, and only a segment with a sample over a limit is reported (by
-    :func:`dynamic_violations` itself). For a trajectory of many short segments (the optimiser's
-    spans) the per-segment calls cost more than the torques.
+    ``samples`` are every segment's own (its knots and its grid, from its start, on its local
+    intervals: :func:`~rx200_opt.timing.sampling.segment_samples` with
+    :data:`DYNAMICS_SAMPLE_PERIOD`, as :func:`dynamic_violations` samples a segment); the torques
+    of all of them are computed at once, and only a segment with a sample over a limit is reported
+    (by :func:`dynamic_violations` itself). For a trajectory of many short segments (the
+    optimiser's spans) the per-segment calls cost more than the torques.
     """
-    bounds = list(zip(starts, (*starts[1:], len(P)), strict=True))
-    batch = _interval_samples(knots, P, V, A, J) if len(starts) == len(P) else None
-    if batch is not None:
-        # every segment one interval (the optimiser's spans): the same samples, all at once
-        sizes, (Q, QD, QDD) = batch
-    else:
-        samples = []
-        for a, b in bounds:
-            kl = knots[a : b + 1] - knots[a]
-            samples.append(_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b]))
-        sizes = np.array([len(x[0]) for x in samples])
-        Q, QD, QDD = (np.vstack([x[i] for x in samples]) for i in (1, 2, 3))
+    Q, QD, QDD = samples.q, samples.qd, samples.qdd
     tau = dyn.torques(Q, QD, QDD)
     bad = np.any(np.abs(tau) > _sampled_limit(dyn) * (1.0 + LIMIT_TOLERANCE), axis=1)
     if dyn.column is not None:
@@ -145,43 +125,12 @@ def segments_dynamic_violations(
     if not bad.any():
         return []
     out: list[Violation] = []
-    ends = np.cumsum(sizes)
-    for (a, b), e, m in zip(bounds, ends, sizes, strict=True):
+    ends = np.cumsum(samples.sizes)
+    for (a, b), e, m in zip(samples.segments, ends, samples.sizes, strict=True):
         if bad[e - m : e].any():
             kl = knots[a : b + 1] - knots[a]
             out += dynamic_violations(kl, P[a:b], V[a:b], A[a:b], J[a:b], dyn, names, offset=float(knots[a]))
     return out
-
-
-def _interval_samples(
-    knots: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray, J: np.ndarray
-) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
-    """:func:`_samples` of every interval taken as a segment of its own, in one evaluation: sizes (M,), (q, qd, qdd).
-
-    An interval of duration ``d`` is sampled at ``i * DYNAMICS_SAMPLE_PERIOD`` below ``d`` (the
-    values ``sample_grid`` gives) and at ``d``, its local time ``s`` the sample itself: the same
-    numbers as :func:`_samples` on the interval alone. None where a rounded grid value would pass
-    ``d`` (the caller then samples interval by interval).
-    """
-    d = np.diff(knots)
-    if not np.all(d <= MAX_SAMPLED_DURATION):
-        sample_grid(float(d.max()), DYNAMICS_SAMPLE_PERIOD)  # raises the TrajectoryError naming it
-    n_grid = np.maximum(np.ceil(d / DYNAMICS_SAMPLE_PERIOD).astype(np.int64), 1)
-    k = np.repeat(np.arange(len(d)), n_grid)
-    i = np.arange(k.size) - np.repeat(np.cumsum(n_grid) - n_grid, n_grid)
-    s = i * DYNAMICS_SAMPLE_PERIOD
-    last = np.cumsum(n_grid) - 1  # each interval's last grid sample: its end follows unless equal
-    if np.any(s[last] > d):
-        return None
-    end = s[last] != d
-    s = np.insert(s, last[end] + 1, d[end])
-    k = np.insert(k, last[end] + 1, np.flatnonzero(end))
-    sizes = n_grid + end
-    s = s[:, None]
-    q = P[k] + s * (V[k] + s * (A[k] / 2 + s * J[k] / 6))
-    qd = V[k] + s * (A[k] + s * J[k] / 2)
-    qdd = A[k] + s * J[k]
-    return sizes, (q, qd, qdd)
 
 
 def _sampled_limit(dyn: DynamicLimits) -> np.ndarray:

@@ -9,13 +9,15 @@ at every knot, and freedom from collision at samples at most
 between them). :class:`SegmentCheck` runs the same checks on one waypoint-to-waypoint segment at a
 time, coarse to fine, for the blend search (:mod:`rx200_opt.timing.blend`), so what the search
 accepted passes :func:`validate` on the same samples. The collision checker is asked here, and only
-here, about the samples (:func:`are_free`, coarse to fine by :func:`probe_collisions`): the
-sampling itself (:mod:`rx200_opt.timing.sampling`) needs no checker.
+here, about the samples (:func:`are_free`, coarse to fine by :func:`probe_collisions`; the report
+names the colliding pairs with the checker's ``contacts``, which this module hands to
+:func:`~rx200_opt.timing.violations.collisions`): the sampling itself
+(:mod:`rx200_opt.timing.sampling`, which gives :func:`validate` every sample in one call) needs no
+checker, and the torque checks get their samples from it through :func:`validate`.
 """
 
 from __future__ import annotations
 
-import itertools
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -29,19 +31,15 @@ from rx200_opt.robot import Robot
 from rx200_opt.timing import sampling
 from rx200_opt.timing.limits import Limits
 from rx200_opt.timing.sampling import (
-    LIMIT_SAMPLE_PERIOD,
     LIMIT_TOLERANCE,
-    Violation,
-    collision_samples,
-    continuity_violations,
-    extremum_times,
-    limit_violations,
-    runs,
-    sample_grid,
+    PieceSamples,
+    exact_limit_violations,
+    sample_pieces,
     window_samples,
 )
-from rx200_opt.timing.torques import dynamic_violations, segments_dynamic_violations
+from rx200_opt.timing.torques import DYNAMICS_SAMPLE_PERIOD, dynamic_violations, segments_dynamic_violations
 from rx200_opt.timing.trajectory import Pieces, Trajectory
+from rx200_opt.timing.violations import Violation, collisions, runs
 
 #: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
 kernels = LazyModule("rx200_opt.timing.kernels")
@@ -196,23 +194,15 @@ def probe_collisions(
 def collision_violations(
     times: np.ndarray, Q: np.ndarray, free: np.ndarray, checker: Any, offset: float = 0.0, details: bool = True
 ) -> list[Violation]:
-    """The runs of colliding samples (``free`` False) as violations, described at their middle sample."""
-    out = []
-    for i0, i1 in runs(~free):
-        w = (i0 + i1) // 2
-        # without details (the blend search, which only needs where a segment collides) no text
-        detail = "q = [" + ", ".join(f"{x:.4f}" for x in Q[w]) + "] rad" if details else ""
-        contacts = getattr(checker, "contacts", None) if details else None
-        if contacts is not None:
-            try:
-                pairs = contacts(Q[w])
-                if pairs:
-                    detail += ": " + ", ".join(f"{a}-{b}" for a, b in pairs)
-            except Exception:  # the contact names are a courtesy only: never fail on them
-                pass
-        out.append(Violation("collision", float(times[i0] + offset), float(times[i1] + offset), "", i1 - i0 + 1, 0.0,
-                             detail))  # fmt: skip
-    return out
+    """The runs of colliding samples (``free`` False) as violations, described at their middle sample.
+
+    With ``details``, by the configuration there and the colliding pairs the checker names
+    (``checker.contacts``); without (the blend search, which only needs where a segment collides) no text.
+    """
+    if free.all():
+        return []
+    contacts = getattr(checker, "contacts", None) if details else None
+    return collisions(times, free, offset, Q if details else None, contacts)
 
 
 def check_pieces(
@@ -270,20 +260,27 @@ def check_pieces(
     Returns:
         The violations, the number of limit samples and the number of collision samples.
     """
-    T = knots[-1]
-    te = extremum_times(knots, P, V, A, J)
-    out: list[Violation] = []
-    n_col = 0
-    if checker is not None:
-        pieces = (knots, P, V, A, J)
-        out, n_col, stopped = _collision_check(pieces, checker, offset, probe, details, starts, certify)
-        if stopped:  # at a coarse level that collides
-            return out, len(te), n_col
-    found = limit_violations(knots, P, V, A, J, te, limits, lower, upper, offset)
-    if not found and not sampled:
-        return out, len(te), n_col
-    t = np.unique(np.concatenate((sample_grid(T, LIMIT_SAMPLE_PERIOD), te)))
-    return out + limit_violations(knots, P, V, A, J, t, limits, lower, upper, offset), len(t), n_col
+    samples = sample_pieces(knots, P, V, A, J, limits, lower, upper, offset=offset, starts=starts,
+                            collisions=checker is not None, sampled=sampled)  # fmt: skip
+    return _checked(samples, (knots, P, V, A, J), checker, offset, probe, details, certify)
+
+
+def _checked(
+    samples: PieceSamples,
+    pieces: Pieces,
+    checker: Any,
+    offset: float,
+    probe: tuple[int, ...],
+    details: bool,
+    certify: bool,
+) -> tuple[list[Violation], int, int]:
+    """:func:`check_pieces`'s verdict from its samples: the collisions (asked of the checker here), then the limits."""
+    if checker is None:
+        return samples.limit_violations, samples.n_limit_samples, 0
+    out, n_col, stopped = _collision_check(pieces, samples, checker, offset, probe, details, certify)
+    if stopped:  # at a coarse level that collides: the limits are not reported
+        return out, samples.n_exact_samples, n_col
+    return out + samples.limit_violations, samples.n_limit_samples, n_col
 
 
 def _uncertified(
@@ -362,24 +359,17 @@ def _uncertified(
 
 def _collision_check(
     pieces: Pieces,
+    samples: PieceSamples,
     checker: Any,
     offset: float,
     probe: tuple[int, ...],
     details: bool,
-    starts: list[int] | None,
     certify: bool,
 ) -> tuple[list[Violation], int, bool]:
     """The collision part of :func:`check_pieces`: violations, samples checked, whether a coarse level stopped it."""
     knots, P, V, A, J = pieces
-    segments = [(0, len(P))] if starts is None or len(starts) < 2 else list(itertools.pairwise((*starts, len(P))))
-    parts = []  # segment by segment, as the blend search checked them
-    for a, b in segments:
-        k0 = knots[a]
-        kl = knots[a : b + 1] - k0
-        tl, Ql = collision_samples(kl, P[a:b], V[a:b], A[a:b], J[a:b])
-        parts.append((tl + k0, Ql))
-    times = np.concatenate([p[0] for p in parts])
-    Qc = np.vstack([p[1] for p in parts])
+    times, Qc = samples.collision_times, samples.collision_q
+    assert times is not None and Qc is not None  # sampled with collisions
     free = np.ones(len(times), dtype=bool)
     todo = np.ones(len(times), dtype=bool)
     certify = certify and _certifies(checker)
@@ -497,7 +487,7 @@ class SegmentCheck:
         (:func:`rx200_opt.timing.kernels.screen_segment`): the collision grid holds the knots and
         every extremum, so the limits are checked at their extreme values on it; only a segment
         that breaks a limit gets the exact report
-        (:func:`~rx200_opt.timing.sampling.limit_violations`), whose runs tell where it fails.
+        (:func:`~rx200_opt.timing.sampling.exact_limit_violations`), whose runs tell where it fails.
 
         Args:
             limits: The limits, with the joint range.
@@ -507,8 +497,7 @@ class SegmentCheck:
         """
         knots, P, V, A, J = self.pieces
         if checker is None:
-            te = extremum_times(knots, P, V, A, J)
-            self.violations = limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
+            self.violations = exact_limit_violations(knots, P, V, A, J, limits, lower, upper)
             if not self.violations:
                 self.check_dynamics(limits)
             return
@@ -517,8 +506,7 @@ class SegmentCheck:
             LIMIT_TOLERANCE, sampling.COLLISION_STEP,
         )  # fmt: skip
         if breaks:
-            te = extremum_times(knots, P, V, A, J)
-            self.violations = limit_violations(knots, P, V, A, J, te, limits, lower, upper, 0.0)
+            self.violations = exact_limit_violations(knots, P, V, A, J, limits, lower, upper)
             if self.violations:
                 return
         if self.check_dynamics(limits):
@@ -668,24 +656,17 @@ def validate(
     limits = _checked_limits(traj, checker, limits, payload, flags)
     lower, upper = _position_bounds(limits, checker)
     starts = np.flatnonzero(np.diff(traj.segment, prepend=traj.segment[0] - 1)).tolist()
-    violations, n_lim, n_col = check_pieces(
-        traj.knots,
-        traj.position,
-        traj.velocity,
-        traj.acceleration,
-        traj.jerk,
-        limits,
-        lower,
-        upper,
-        checker,
-        sampled=sampled,
-        starts=starts,
-        certify=bool(certify),
-    )
-    if limits.dynamics is not None:
-        pieces = (traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk)
-        violations += segments_dynamic_violations(*pieces, starts, limits.dynamics, limits.joint_names)
-    violations += continuity_violations(traj, limits)
+    pieces = (traj.knots, traj.position, traj.velocity, traj.acceleration, traj.jerk)
+    dyn = limits.dynamics
+    # one pass samples everything checked below: the collision samples for the checker and the
+    # torque samples for the torque checks, which do not sample again
+    samples = sample_pieces(*pieces, limits, lower, upper, starts=starts, collisions=checker is not None,
+                            sampled=sampled, continuity=True,
+                            dynamics_period=DYNAMICS_SAMPLE_PERIOD if dyn is not None else None)  # fmt: skip
+    violations, n_lim, n_col = _checked(samples, pieces, checker, 0.0, (), True, bool(certify))
+    if dyn is not None and samples.dynamics is not None:
+        violations += segments_dynamic_violations(*pieces, samples.dynamics, dyn, limits.joint_names)
+    violations += samples.continuity_violations
     violations.sort(key=lambda v: (v.time, v.kind, v.joint))
     report = ValidationReport(tuple(violations), n_lim, n_col)
     if raise_on_violation:
