@@ -24,7 +24,7 @@ from ruckig import Result, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
 from rx200_opt.timing.limits import Limits
-from rx200_opt.timing.ruckig_segments import RestChain, SegmentSolver, joint_duration, rest_chain, rest_segment
+from rx200_opt.timing.ruckig_segments import RestChain, SegmentSolver, joint_durations, rest_chain, rest_segment
 from rx200_opt.timing.sampling import continuity_violations
 from rx200_opt.timing.torques import DYNAMIC_KINDS, time_scale
 from rx200_opt.timing.trajectory import Trajectory
@@ -260,9 +260,11 @@ class _JointRefinement:
         self.Tl = T_rest.tolist()
         Wl, Vl = self.Wl, self.Vl
         own = alone if alone is not None else [None] * (K - 1)
-        self.D = [list(d) if (d := own[i]) is not None
-                  else [joint_duration(solver, j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j]) for j in range(n)]
-                  for i in range(K - 1)]  # fmt: skip
+        # the joints' own durations of every segment not given, in one call into the solver
+        missing = [i for i in range(K - 1) if own[i] is None]
+        found = iter(joint_durations(solver, [(j, Wl[i][j], Vl[i][j], Wl[i + 1][j], Vl[i + 1][j])
+                                              for i in missing for j in range(n)]))  # fmt: skip
+        self.D = [list(d) if (d := own[i]) is not None else [next(found) for _ in range(n)] for i in range(K - 1)]
         self.near = _near_ranges(W, lower, upper)
         self.S = (
             [self.true_duration(i, Vl[i], Vl[i + 1]) for i in range(K - 1)] if durations is None else list(durations)
@@ -306,26 +308,26 @@ class _JointRefinement:
         v_out = (qb[j] - qk[j]) / Tl[k]
         vk = Vl[k][j]
         trials = {vk * 0.75, vk * 1.25, vk * 1.5, v_in, 2 * v_in, v_out, 2 * v_out}
+        vs = [v for v in (min(max(v, -cap[j]), cap[j]) for v in trials) if v != vk]
+        # the side where joint j is more of a bottleneck first, every trial in one call; the other
+        # side only for the trials that side alone does not already rule out, in a second call
+        into_a = [(j, qa[j], Vl[k - 1][j], qk[j], v) for v in vs]
+        out_of_b = [(j, qk[j], v, qb[j], Vl[k + 1][j]) for v in vs]
+        if b_first:
+            tbs = joint_durations(solver, out_of_b)
+            keep = [i for i, tb in enumerate(tbs) if other_a + max(other_b, tb) < here - 1e-9]
+            tas = joint_durations(solver, [into_a[i] for i in keep])
+            pairs = [(i, ta, tbs[i]) for i, ta in zip(keep, tas, strict=True)]
+        else:
+            tas_all = joint_durations(solver, into_a)
+            keep = [i for i, ta in enumerate(tas_all) if max(other_a, ta) + other_b < here - 1e-9]
+            tbs_kept = joint_durations(solver, [out_of_b[i] for i in keep])
+            pairs = [(i, tas_all[i], tb) for i, tb in zip(keep, tbs_kept, strict=True)]
         screened: list[_Trial] = []
-        for v in trials:
-            v = min(max(v, -cap[j]), cap[j])
-            if v == vk:
-                continue
-            # the side where joint j is more of a bottleneck first: if that one alone
-            # already rules the trial out, the other side's call is skipped
-            if b_first:
-                tb = joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
-                if other_a + max(other_b, tb) >= here - 1e-9:
-                    continue
-                ta = joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
-            else:
-                ta = joint_duration(solver, j, qa[j], Vl[k - 1][j], qk[j], v)
-                if max(other_a, ta) + other_b >= here - 1e-9:
-                    continue
-                tb = joint_duration(solver, j, qk[j], v, qb[j], Vl[k + 1][j])
+        for i, ta, tb in pairs:
             t = max(other_a, ta) + max(other_b, tb)
             if t < here - 1e-9:
-                screened.append((t, v, ta, tb))
+                screened.append((t, vs[i], ta, tb))
         return screened
 
     def _accept(self, k: int, j: int, screened: list[_Trial], other_b: float) -> bool:

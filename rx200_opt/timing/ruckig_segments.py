@@ -6,7 +6,7 @@ phase-synchronised); :func:`ruckig_pieces` turns a ruckig trajectory into the co
 intervals of a :class:`~rx200_opt.timing.trajectory.Trajectory` (with the kernels of
 :mod:`rx200_opt.timing.kernels`), :func:`rest_segment` times a straight segment rest to rest,
 :func:`rest_chain` every segment of a path at once (with the solver: what a timing method starts
-from, in one call), and :func:`joint_duration` gives one joint's duration without building pieces.
+from, in one call), and :func:`joint_durations` gives joints' durations alone without building pieces.
 Every timing method builds on these.
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,9 +30,10 @@ from rx200_opt.timing.trajectory import Pieces, Trajectory
 kernels = LazyModule("rx200_opt.timing.kernels")
 
 __all__ = [
+    "JointProblem",
     "RestChain",
     "SegmentSolver",
-    "joint_duration",
+    "joint_durations",
     "rest_chain",
     "rest_segment",
     "ruckig_pieces",
@@ -227,7 +229,7 @@ def _line_profile(
     ad = np.abs(q1 - q0)
     moving = ad > 0.0
     lim = solver.limits
-    inp = solver.inp1  # shared with joint_duration: set every field
+    inp = solver.inp1  # shared with joint_durations: set every field
     inp.current_position, inp.target_position = [0.0], [1.0]
     inp.current_velocity, inp.target_velocity = [0.0], [0.0]
     inp.max_velocity = [float(np.min(lim.velocity[moving] / ad[moving]))]
@@ -304,20 +306,31 @@ def rest_chain(limits: Limits, W: np.ndarray) -> RestChain:
     return RestChain(solver, np.array([tr.duration for tr in profiles]), pieces)
 
 
-def joint_duration(solver: SegmentSolver, j: int, q0: float, v0: float, q1: float, v1: float) -> float:
-    """Time-optimal duration of joint ``j`` alone from (q0, v0) to (q1, v1), at rest acceleration [s]."""
-    key = (j, q0, v0, q1, v1)
+#: One joint's 1-DOF problem for :func:`joint_durations`: ``(joint, q0, v0, q1, v1)`` [rad, rad/s].
+JointProblem = tuple[int, float, float, float, float]
+
+
+def joint_durations(solver: SegmentSolver, problems: Iterable[JointProblem]) -> list[float]:
+    """Time-optimal durations [s] of joints alone, each from (q0, v0) to (q1, v1) at rest acceleration.
+
+    One entry per problem (inf where ruckig finds no motion). A search step asks for all the
+    durations it needs at once (a segment's joints, or one joint's trials on one side of a
+    waypoint); the solver remembers every answer, so a problem asked again costs a lookup.
+    """
     memo = solver.joint_memo
-    d = memo.get(key)
-    if d is not None:
-        return d
-    inp = solver.inp_joint[j]
-    inp.current_position, inp.target_position = [q0], [q1]
-    inp.current_velocity, inp.target_velocity = [v0], [v1]
     tr = solver.scratch1
-    try:
-        d = tr.duration if solver.otg1.calculate(inp, tr) in _OK else math.inf
-    except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
-        d = math.inf
-    memo[key] = d
-    return d
+    out = []
+    for key in problems:
+        d = memo.get(key)
+        if d is None:
+            j, q0, v0, q1, v1 = key
+            inp = solver.inp_joint[j]
+            inp.current_position, inp.target_position = [q0], [q1]
+            inp.current_velocity, inp.target_velocity = [v0], [v1]
+            try:
+                d = tr.duration if solver.otg1.calculate(inp, tr) in _OK else math.inf
+            except (RuntimeError, RuckigError):  # ruckig raises on inputs it rejects
+                d = math.inf
+            memo[key] = d
+        out.append(d)
+    return out
