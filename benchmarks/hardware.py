@@ -168,12 +168,15 @@ def tasks_part(quick: bool, tasks: tuple[int, ...], perception: str, seeds: rang
 
 
 # --------------------------------------------------------------------------- faults
-def check_safe(em: Emulator, held: dict[int, int]) -> bool:
-    """The emulator's registers after an error: every arm servo torqued off, or holding where it was read last."""
+def check_safe(em: Emulator, held: dict[int, int], before: dict[int, float] | None = None) -> bool:
+    """The emulator's registers after an error: every arm servo torqued off, stopped by its watchdog, holding
+    where it was read last, or (``before``: each servo's goal before the stream) holding the goal it had
+    before the stream (a servo that stopped answering before it took any of the stream's goals)."""
     snap = em.snapshot()
     for i in ARM_IDS:
         s = snap[i]
-        if s["torque"] and s["watchdog"] >= 0 and abs(s["goal"] - held[i]) > 0.5:
+        kept = before is not None and s["goal"] == before[i]
+        if s["torque"] and s["watchdog"] >= 0 and abs(s["goal"] - held[i]) > 0.5 and not kept:
             return False
     return True
 
@@ -246,6 +249,7 @@ def episodic(kind: str, target: int, seed: int = 0) -> dict:
         for k in range(target):
             servo = int(rng.choice(ARM_IDS))
             Q = np.tile(arm.goals(), (25, 1))
+            before = {i: em.snapshot()[i]["goal"] for i in ARM_IDS}
             at = em.clock() + float(rng.uniform(0.03, 0.15))
             em.inject({"silent": f"silent={servo}@{at:.4f}", "overload": f"overload={servo}@{at:.4f}",
                        "voltage": f"voltage=8.0@{at:.4f}"}[kind])  # fmt: skip
@@ -259,7 +263,7 @@ def episodic(kind: str, target: int, seed: int = 0) -> dict:
                 errors[type(exc).__name__] = errors.get(type(exc).__name__, 0) + 1
                 held = dict(zip(arm.last.ids, map(int, arm.last.position), strict=True))
                 time.sleep(0.15)  # the emulator takes the last packets; a servo cut off stops by its watchdog
-                unsafe += not check_safe(em, held)
+                unsafe += not check_safe(em, held, before)
                 path = Path(tmp) / f"run{k % 3}.npz"
                 arm.record.save(path)
                 back = StreamRecord.load(path)
@@ -392,7 +396,8 @@ def faults_section(d: dict) -> list[str]:
            "reached. Episodes: a 0.25 s stream, the fault at a random moment 30-150 ms in on a random arm servo "
            "(the supply for the voltage), the error, the check of the emulator's registers, the recovery (repair, "
            "reboot, set-up, torque on). Checked by `check_safe` on the emulator's registers 150 ms after the error (a "
-           "servo that stopped answering cannot be told to hold: its bus watchdog, 100 ms, stops it).", "",
+           "servo that stopped answering cannot be told to hold: its bus watchdog, 100 ms, stops it, or, silent "
+           "before the stream armed its watchdog, it keeps the goal it had before the stream).", "",
            "| fault | injected | retried unseen | typed errors | untyped | left unsafe | hangs | records saved | "
            "commit |",
            "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
