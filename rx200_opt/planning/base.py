@@ -201,15 +201,28 @@ class Problem:
             G, _ = as_configurations(goal, len(lower), "goal")
             if len(G) == 0:
                 raise InputError(f"goal must hold at least one configuration, got shape {G.shape}")
-            goals = np.stack([_within_limits(g, lower, upper, names, "goal") for g in G])
+            if np.any(G < lower - LIMIT_TOLERANCE) or np.any(G > upper + LIMIT_TOLERANCE):
+                for g in G:  # the first goal outside: its joint, value and bound named
+                    _within_limits(g, lower, upper, names, "goal")
+            goals = np.clip(G, lower, upper)
             free = np.asarray(checker.are_free(goals), dtype=bool)
             if not free.any():
                 _collision_free(checker, goals[0], "goal")
             goals = goals[free]
-        # The same configuration twice would only slow the goal tree down.
-        _, first = np.unique(np.round(goals, 12), axis=0, return_index=True)
-        goals = goals[np.sort(first)]
-        return cls(checker, q_start, goals, lower, upper, goal_pose)
+        return cls(checker, q_start, _distinct(goals), lower, upper, goal_pose)
+
+
+def _distinct(goals: np.ndarray) -> np.ndarray:
+    """``goals`` without the rows equal (to 1e-12 rad) to an earlier one: the same goal twice only slows a tree down."""
+    if len(goals) < 2:
+        return goals
+    seen: set[tuple[float, ...]] = set()
+    keep = []
+    for i, row in enumerate(map(tuple, np.round(goals, 12).tolist())):
+        if row not in seen:
+            seen.add(row)
+            keep.append(i)
+    return goals if len(keep) == len(goals) else goals[keep]
 
 
 def _within_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, names, what: str) -> np.ndarray:

@@ -51,7 +51,8 @@ def as_resolution(value: object, name: str = "resolution") -> float:
 
 def sample_count(q0: np.ndarray, q1: np.ndarray, resolution: float) -> int:
     """How many samples :func:`interpolate` puts on the segment ``q0 -> q1`` (``q0`` excluded)."""
-    return max(1, math.ceil(float(np.linalg.norm(q1 - q0)) / resolution - 1e-9))
+    d = q1 - q0
+    return max(1, math.ceil(math.sqrt(float(d.dot(d))) / resolution - 1e-9))  # np.linalg.norm's own arithmetic
 
 
 def batched_count(n: int, bad: int, first_chunk: int) -> int:

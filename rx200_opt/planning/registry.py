@@ -23,6 +23,7 @@ keyword arguments are the planner's options.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import threading
@@ -151,6 +152,15 @@ def planner_names() -> list[str]:
     return [*_registered, *plugins, *(f"ompl:{n}" for n in available_ompl_planners())]
 
 
+@functools.lru_cache(maxsize=64)
+def _options_of(cls: type) -> tuple[str, ...] | None:
+    """The keyword options ``cls``'s constructor takes (None: any, it has ``**kwargs``)."""
+    params = inspect.signature(getattr(cls, "__init__")).parameters  # noqa: B009  (mypy: __init__ of a type)
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return None
+    return tuple(p for p in params if p not in ("self", "name"))
+
+
 def make_planner(planner: str, **options) -> Planner:
     """Construct a planner by name with its options.
 
@@ -165,9 +175,8 @@ def make_planner(planner: str, **options) -> Planner:
         cls, args = OMPLPlanner, (planner[5:],)
     else:
         cls, args = planner_class(planner), ()
-    params = inspect.signature(cls.__init__).parameters
-    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        accepted = [p for p in params if p not in ("self", "name")]
+    accepted = _options_of(cls)
+    if accepted is not None:
         unknown = sorted(set(options) - set(accepted))
         if unknown:
             raise InputError(
