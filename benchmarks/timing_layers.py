@@ -17,11 +17,11 @@ program follows a path through the stage with :func:`sys.setprofile` and counts,
 
 Calls outside the stage (numpy, ruckig, the collision checker, the compiled kernels) are not
 transitions. The paths: the README's example (top-down grasps over two blocks, ``plan(seed=0)``)
-with ``method="optimal"`` and ``"blended"`` (the methods issue 23's goal is judged on; ``"rest"`` and
-``"fixed"`` beside them, whose trajectories :func:`~rx200_opt.timing.validate` checks whole), and
-the report's swap mission's seven motions (``blended``), for paths with interior waypoints: their
-blend search enters the solver's and the checks' modules once per step, which the table of entry
-points shows. The same program measures another checkout of the project
+with each method (``"optimal"``, ``"blended"``, ``"rest"`` and ``"fixed"``, the last two checked
+whole by :func:`~rx200_opt.timing.validate`: issue 23's goal is judged on all four), and the
+report's swap mission's seven motions (``blended``), for paths with interior waypoints: their blend
+search enters the solver's and the checks' modules once per step, which the table of entry points
+shows. The same program measures another checkout of the project
 (``PYTHONPATH=/path/to/checkout python benchmarks/timing_layers.py --out ...``), which is how the
 figures before the stage's restructuring were taken. Wall-clock time is not measured.
 
@@ -51,7 +51,7 @@ from rx200_opt.timing import time_path
 
 PREFIX = "rx200_opt.timing."
 #: The methods issue 23's goal is judged on, on the README's example.
-GOAL_METHODS = ("optimal", "blended")
+GOAL_METHODS = ("optimal", "blended", "rest", "fixed")
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -220,7 +220,7 @@ def tables(rows: list[dict]) -> list[str]:
         goal = "issue 23's goal is none" if r["method"] in GOAL_METHODS else "outside the goal's methods"
         out += ["", f"{r['label']}, `{r['method']}`: modules entered more than twice ({goal}): "
                 + (", ".join(f"{m} ({e})" for m, e in over) or "none") + "."]  # fmt: skip
-    for r in rows[:2]:
+    for r in rows[:4]:
         out += ["", f"### {r['label']}, `{r['method']}`: per module (stays / entries)", "",
                 "| module | stays | entries |", "|---|---|---|"]  # fmt: skip
         out += [f"| {short(m)} | {s} | {e} |" for m, (s, e) in sorted(r["per"].items(), key=lambda kv: -kv[1][0])]
@@ -237,9 +237,11 @@ def steps(rows: list[dict]) -> list[str]:
     if not rows:
         return []
     out = ["", "### The blend search's steps: the modules a swap motion enters more than twice, and through what", "",
-           "Each entry is one step of the blend search (one ruckig problem, one version of a segment "
-           "screened, one round's fine checks) or, in a step that fails, one violation reported "
-           "(`runs`, `Violation`); by the function entered (`x N`: N entries).", "",
+           "Each entry is one step of the blend search (one ruckig problem, one set of joints' own "
+           "durations, one version of a segment screened, one round's fine checks) or, in a step "
+           "that fails, the report of its violations (`collisions`; in a checkout whose `sampling` builds "
+           "them, one entry per run and per violation: `runs`, `Violation`); by the function entered "
+           "(`x N`: N entries).", "",
            "| path | module | entries | entered through |", "|---|---|---|---|"]  # fmt: skip
     for r in rows:
         for m, (_, e) in sorted(r["per"].items(), key=lambda kv: -kv[1][1]):
@@ -278,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         header = None
     graph = imports_of(Path(rx200_opt.__file__).parent / "timing")
     W, checker = readme_example()
-    rows = [measure("README example", W, checker, m, graph) for m in (*GOAL_METHODS, "rest", "fixed")]
+    rows = [measure("README example", W, checker, m, graph) for m in GOAL_METHODS]
     if not args.no_swap:
         for k, (Wk, ck) in enumerate(swap_motions()):
             rows.append(measure(f"swap motion {k}", Wk, ck, "blended", graph))
