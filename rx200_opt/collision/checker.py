@@ -160,6 +160,7 @@ class CollisionChecker:
         self._contacts = NamedContacts(self._model, margin)
         self._distances = Distances(self._model)
         self._collides = self._verdicts.collides
+        self._quick_free = getattr(self._verdicts, "quick_free", None)
         self._stamp: tuple[int, int, frozenset[str]] | None = None
         self._arms: tuple[tuple | None, np.ndarray] | None = None  # lever_arms() at a stamp
         self._sync()
@@ -189,6 +190,7 @@ class CollisionChecker:
         self._contacts.apply(change)
         self._distances.apply(change)
         self._collides = self._verdicts.collides
+        self._quick_free = getattr(self._verdicts, "quick_free", None)
 
     def _fresh(self) -> None:
         """Sync with the scene when it (or the exclusions) changed since the last query."""
@@ -269,6 +271,13 @@ class CollisionChecker:
             q = _one(self._nq, q)
         self.n_checks += 1
         self._fresh()
+        quick = self._quick_free
+        if quick is not None:  # a backend that tests the limits itself: the Python test only where it says no
+            free = quick(q)
+            if free is not None:
+                return free
+            self._in_limits(q)  # an InputError for NaN or inf
+            return False
         if not self._in_limits(q):
             return False
         return not self._collides(q)

@@ -48,6 +48,7 @@ class CompiledVerdicts:
         self.coal = CoalVerdicts(model, margin, n_threads)
         self.world = self._build()
         self.collides = self._make_collides()
+        self.quick_free = self._make_quick_free()
 
     def _build(self) -> CompiledWorld:
         m = self.model
@@ -69,6 +70,28 @@ class CompiledVerdicts:
 
         return collides
 
+    def _make_quick_free(self):
+        """Whether any configuration is free, limits included: True or False, None where the core says HIT.
+
+        The core tests the joint limits first (a NaN fails them), so FREE and NEAR (coal decides)
+        are verdicts of configurations inside the limits; HIT is a contact, a joint outside its
+        limits or a value that is not finite, which the checker tells apart. None when the core
+        does not know the model.
+        """
+        world, coal_collides = self.world, self.coal.collides
+        verdict, F, I, free, near = checks.config_verdict, world.F, world.I, checks.FREE, checks.NEAR
+
+        if not world.supported:
+            return None
+
+        def quick_free(q: np.ndarray) -> bool | None:
+            state = verdict(F, I, q)
+            if state == free:
+                return True
+            return (not coal_collides(q)) if state == near else None
+
+        return quick_free
+
     def apply(self, change: SceneChange) -> None:
         """Follow a change of the model: coal's data, and the compiled world's rows and flags in place."""
         self.coal.apply(change)
@@ -83,6 +106,7 @@ class CompiledVerdicts:
                 self.world.set_object(gid, m.geometry.geometryObjects[gid])
             self.world.set_active(m.active, m.enabled)
         self.collides = self._make_collides()
+        self.quick_free = self._make_quick_free()
 
     def collide_rows(self, Q: np.ndarray) -> np.ndarray:
         """Which rows of ``Q`` (N, 5) collide: the core's verdicts, coal's for the rows it leaves."""

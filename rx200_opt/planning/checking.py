@@ -269,7 +269,8 @@ class MotionChecker:
         first = getattr(self.checker, "first_colliding_sample", None)
         if first is None or len(waypoints) < 2:
             return None
-        counts = np.array([sample_count(a, b, resolution) for a, b in itertools.pairwise(waypoints)], dtype=np.int64)
+        counts = np.array([max(1, math.ceil(math.sqrt(float(d.dot(d))) / resolution - 1e-9))
+                           for d in np.diff(waypoints, axis=0)], dtype=np.int64)  # fmt: skip  # as sample_count
         t0 = time.perf_counter()
         bad = first(waypoints, counts)
         if bad is None:
