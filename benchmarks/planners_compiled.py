@@ -18,7 +18,9 @@ Figures: the first path's time (``plan_time``) and checks, the time with smoothi
 smooth_time``; OMPL's simplifier is its smoothing), and the returned length. Intervals: a
 bootstrap over problems with the runs resampled inside each drawn problem (2,000 draws). Ratios
 are of medians over all runs. Every returned path is re-checked here every 0.002 rad by coal
-alone (no compiled code): the count of failures is reported.
+alone (no compiled code): the count of failures is reported. Where the compiled planner's time goes:
+the calling thread's CPU time of ``plan()``'s phases (validation, planner, smoothing, re-check),
+each timed on its own (:func:`phase_split`).
 """
 
 from __future__ import annotations
@@ -36,7 +38,10 @@ from rx200_opt.bench.problems import checker_for, resolve, write_atomic
 from rx200_opt.bench.provenance import capture, header
 from rx200_opt.errors import NoPathError
 from rx200_opt.planning import plan
+from rx200_opt.planning.base import Problem
+from rx200_opt.planning.budget import Budget
 from rx200_opt.planning.checking import MotionChecker
+from rx200_opt.planning.registry import make_planner
 
 RESULTS = Path(__file__).resolve().parent / "results" / "planners_compiled.md"
 MEASURES = ("benchmarks/planners_compiled.py", "rx200_opt/planning", "rx200_opt/collision")
@@ -87,7 +92,7 @@ def run_one(problem, planner: str, options: dict, seed: int) -> dict:
     smooth = planner != "ompl:RRTConnect"  # OMPL's own simplifier is its smoothing (``simplify``)
     kw = dict(options)
     first = cpu_first(problem, planner, options, seed)
-    t0 = time.thread_time()
+    t0, p0 = time.thread_time(), time.process_time()
     try:
         path = plan(checker, problem.start_array, problem.goals_array, planner=planner, seed=seed,
                     max_checks=BUDGET, time_limit=math.inf, smooth=smooth, **kw)  # fmt: skip
@@ -95,12 +100,39 @@ def run_one(problem, planner: str, options: dict, seed: int) -> dict:
         s = exc.stats
         return {"solved": False, "plan": s.plan_time, "total": s.plan_time, "checks": s.plan_checks,
                 "length": math.nan, "cpu_first": first, "cpu_total": time.thread_time() - t0}  # fmt: skip
-    cpu_total = time.thread_time() - t0
+    cpu_total, process_total = time.thread_time() - t0, time.process_time() - p0
     s = path.stats
     coal = MotionChecker(coal_checker(checker), 0.002)
     return {"solved": True, "plan": s.plan_time, "total": s.plan_time + s.smooth_time, "checks": s.plan_checks,
             "length": path.length, "bad": not coal.path_is_free(path.waypoints)[0], "cpu_first": first,
-            "cpu_total": cpu_total}  # fmt: skip
+            "cpu_total": cpu_total, "process_total": process_total}  # fmt: skip
+
+
+PHASES = ("validation (Problem.build)", "planner to the first path", "smoothing", "re-check of the smoothed path")
+
+
+def phase_split(problem, seed: int) -> list[float]:
+    """The calling thread's CPU time [s] of plan()'s phases for ``rrt_connect_compiled``, each timed on its own.
+
+    The phases ``plan()`` runs, called one by one through the public pieces: the problem's
+    validation, the planner's ``solve`` (the pre-check and the compiled loop), its ``smooth`` and
+    the re-check of the smoothed path; what is left of a ``plan()`` call (options, statistics,
+    the result) is the whole call's time minus these.
+    """
+    checker = checker_for(problem.world)
+    clock = time.thread_time
+    t0 = clock()
+    pb = Problem.build(checker, problem.start_array, problem.goals_array)
+    t1 = clock()
+    solver, motion = make_planner("rrt_connect_compiled"), MotionChecker(checker, 0.005)
+    rng = np.random.default_rng(seed)
+    sol = solver.solve(pb, motion, rng, Budget(motion, BUDGET))
+    t2 = clock()
+    W = solver.smooth(pb, motion, np.array(sol.waypoints), rng, 50, True, 60)
+    t3 = clock()
+    motion.path_is_free(W, 0.005)
+    t4 = clock()
+    return [t1 - t0, t2 - t1, t3 - t2, t4 - t3]
 
 
 def nested_bootstrap(per_problem: list[list[float]], stat=np.median, draws: int = 2000, seed: int = 0):
@@ -141,14 +173,36 @@ def main(argv: list[str] | None = None) -> int:
         run_one(p, "rrt_connect_compiled", {}, 0)
         run_one(p, "ompl:RRTConnect", {"motions": "compiled", "direct": True}, 0)
     res: dict[str, list[list[dict]]] = {label: [] for label, _, _ in CONFIGS}
+    split = []
     for p in problems:
         for label, planner, options in CONFIGS:
             res[label].append([run_one(p, planner, options, seed) for seed in range(args.runs)])
+        split += [phase_split(p, seed) for seed in range(args.runs)]
         print(p.name, flush=True)
-    md = report(res, problems, args.runs)
+    md = report(res, problems, args.runs) + split_report(np.array(split), res)
     write_atomic(args.out, header(run) + "\n".join(md) + "\n")
     print("\n".join(md))
     return 0
+
+
+def split_report(split: np.ndarray, res) -> list[str]:
+    """Where the compiled planner's plan() time goes: CPU medians of its phases."""
+    total = np.median([r["cpu_total"] for runs in res["compiled, pre-check"] for r in runs if r["solved"]])
+    md = ["", "Where the time goes: `rrt_connect_compiled` with the pre-check, the calling thread's CPU time of "
+          "plan()'s phases, each timed on its own (`phase_split`), medians and 95th percentiles over every run:", "",
+          "| phase | CPU [ms] median | p95 |", "|---|---|---|"]  # fmt: skip
+    for i, name in enumerate(PHASES):
+        md.append(f"| {name} | {np.median(split[:, i]) * 1e3:.3f} | {np.percentile(split[:, i], 95) * 1e3:.3f} |")
+    md.append(f"| the whole plan() call with smoothing (table above) | {total * 1e3:.3f} | |")
+    runs = [r for rs in res["compiled, pre-check"] for r in rs if r["solved"]]
+    ratio = sum(r["process_total"] for r in runs) / sum(r["cpu_total"] for r in runs)
+    md += [
+        "",
+        f"The process's CPU time over the calling thread's, summed over those plan() calls: {ratio:.3f} (no "
+        "other thread works for them). The CPU columns exceed the wall-clock ones because they cover the whole "
+        "plan() call (validation, smoothing, re-check, result), the wall-clock ones the planner's phase only.",
+    ]
+    return md
 
 
 def figure(res, label: str, key: str) -> list[list[float]]:
