@@ -346,7 +346,9 @@ def first_blocked(F: np.ndarray, I: np.ndarray, mode: int, lo0: int, hi0: int, q
     Runs of samples are checked at their middle and vouched for around it (module docstring), left
     runs first; with ``stop_at_any`` the first blocked sample found is returned (some blocked sample,
     not necessarily the first), the runs taken breadth first while ``runs`` (:data:`RUNS`, 2) has
-    room for it. ``dq`` is ``q1 - q0``, ``q`` (nq,) scratch.
+    room for it. A walk (mode 1) is searched for the step that holds its first blocked sample (its
+    free nodes are what counts): the first sample of that step is returned. ``dq`` is ``q1 - q0``,
+    ``q`` (nq,) scratch.
     """
     _set_rates(F, dq)
     cap = runs.shape[0]
@@ -370,10 +372,10 @@ def first_blocked(F: np.ndarray, I: np.ndarray, mode: int, lo0: int, hi0: int, q
         st, radius = config_state(F, I, q, w)
         checks += 1
         if st != FREE:
-            first, state = m, st
+            first, state = (m if mode == 0 else ((m - 1) // ps) * ps + 1), st
             if stop_at_any:
                 break
-            a = b = m
+            a = b = first
         else:
             a, b = _vouched(mode, lo, m, hi, um, radius, n, c, ps)
             if b < hi:
@@ -400,7 +402,7 @@ def edge_first_blocked(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndar
 @kernel
 def walk_first_blocked(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, n: int, c: float,
                        ps: int) -> tuple[int, int, int]:  # fmt: skip
-    """The first blocked sample of a walk of ``n`` nodes (:func:`_sample`), the checks made and its verdict."""
+    """The first sample of the walk's step holding its first blocked sample (:func:`first_blocked`), checks, verdict."""
     nq = q0.shape[0]
     dq = q1 - q0
     return first_blocked(F, I, 1, 1, n * ps, q0, q1, dq, n, c, ps, False, np.empty(nq),

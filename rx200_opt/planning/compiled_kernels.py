@@ -77,7 +77,10 @@ def edge_free(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, reso
 @kernel(inline="always")
 def _walk(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, step: float, resolution: float,
           S: np.ndarray, stack: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
-    """The walk ``q0 -> q1``: its free nodes (up to the first blocked sample), its nodes, the checks made."""
+    """The walk ``q0 -> q1``: its free nodes (before the step holding its first blocked sample), its nodes, checks.
+
+    Only that step is searched for, not the sample within it (``first_blocked`` in walk mode).
+    """
     d = _norm(q0, q1)
     if d < 1e-12:
         return 0, 0, 0
