@@ -138,8 +138,9 @@ def stream_part(quick: bool) -> dict:
     out["dynamixel"] = dict(zip(("max", "rms"), tracking(traj, t, q), strict=True), wall=wall, samples=len(t),
                             ticks=len(c), missed=bus.deadline_misses, cycle_median=float(np.median(c)),
                             cycle_p95=float(np.percentile(c, 95)), bus_errors=bus.bus_errors,
-                            watchdog_stops=bus.arm.watchdog_stops, read_after_p99=float(np.percentile(after, 99)),
-                            on_time=int(on_time.sum()),
+                            watchdog_stops=bus.arm.watchdog_stops, emulator_waits=bus.emulator.counts["waits"],
+                            emulator_late=bus.emulator.counts["late_wakeups"],
+                            read_after_p99=float(np.percentile(after, 99)), on_time=int(on_time.sum()),
                             on_time_max=tracking(traj, t[on_time], q[on_time])[0])  # fmt: skip
     bus.close()
     return out
@@ -331,6 +332,8 @@ def stream_section(d: dict) -> list[str]:
         f"median <= 3 ms: {met[b['cycle_median'] <= 0.003]} |",
         f"| bus errors (retried) | {b['bus_errors']} | - | - |",
         f"| host stalls that fired the watchdog (the stream resumed) | {b.get('watchdog_stops', '-')} | - | - |",
+        *([f"| the emulator's waits for the port that woke > 1 ms late (the machine's load) | {b['emulator_late']} "
+           f"of {b['emulator_waits']} | - | - |"] if "emulator_late" in b else []),
         f"| largest tracking error | {b['max']:.4f} rad | {m['max']:.4f} rad | "
         f"within 10 %: {ratio:.3f}x, {met[ratio <= 1.10]} |",
         f"| RMS tracking error | {b['rms']:.4f} rad | {m['rms']:.4f} rad | {b['rms'] / m['rms']:.3f}x |",

@@ -54,6 +54,11 @@ from rx200_opt.sim.parameters import DEFAULT_PARAMETERS, SimParameters
 #: How often the physics is brought up to the wall clock when the bus is quiet [s].
 PHYSICS_PERIOD = 0.002
 
+#: A wait for the port that ends this much later than its timeout [s] counts as a late wake-up: the
+#: machine kept the emulator from running, and a packet that came meanwhile is served late (a real servo
+#: is not delayed so), which moves the instants its goal acts and its position is sampled.
+LATE_WAKEUP = 0.001
+
 
 class Emulator:
     """The emulated RX-200 on a pseudo-terminal.
@@ -73,7 +78,8 @@ class Emulator:
     Attributes:
         port: The pseudo-terminal's path (after :meth:`start`).
         arm: The servos on the physics.
-        counts: Faults injected and packets served, by kind.
+        counts: Faults injected and packets served, by kind; ``waits`` for the port and ``late_wakeups``
+            among them (:data:`LATE_WAKEUP`).
 
     Raises:
         InputError: A bad fault text or configuration.
@@ -102,7 +108,15 @@ class Emulator:
             self.arm.drive()
         self.rng = np.random.default_rng(seed)
         self.lock = threading.RLock()
-        self.counts: dict[str, int] = {"drop": 0, "crc": 0, "replies": 0, "instructions": 0, "lag": 0}
+        self.counts: dict[str, int] = {
+            "drop": 0,
+            "crc": 0,
+            "replies": 0,
+            "instructions": 0,
+            "lag": 0,
+            "waits": 0,
+            "late_wakeups": 0,
+        }
         self.port = ""
         self._fired: set[int] = set()
         self._reader = PacketReader()
@@ -152,8 +166,11 @@ class Emulator:
         self._running = True
         master = fds[0]
         while self._running:
+            before = self.clock()
             ready, _, _ = select.select([master], [], [], PHYSICS_PERIOD)
             now = self.clock()
+            self.counts["waits"] += 1
+            self.counts["late_wakeups"] += now - before > PHYSICS_PERIOD + LATE_WAKEUP
             with self.lock:
                 self._advance(now)
             if ready:
