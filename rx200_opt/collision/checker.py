@@ -23,16 +23,22 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from rx200_opt.collision.distances import Distances
+from rx200_opt.collision.distances import Distances, as_groups
+from rx200_opt.collision.limits import JointLimits
 from rx200_opt.collision.model import ALLOWED_COLLISIONS, CollisionModel, exclusion_names
-from rx200_opt.collision.verdicts import NamedContacts, VerdictBackend, edge_order
+from rx200_opt.collision.verdicts import (
+    MAX_EDGE_SAMPLES,
+    NamedContacts,
+    VerdictBackend,
+    as_path_samples,
+    edge_samples,
+)
 from rx200_opt.errors import InputError
 from rx200_opt.inputs import as_configurations, as_count, as_scalar
 from rx200_opt.robot import Robot
 from rx200_opt.scene import Scene
 
-#: Most samples :meth:`CollisionChecker.edge_is_free` checks on one edge (a finer resolution is refused).
-MAX_EDGE_SAMPLES = 10_000_000
+__all__ = ["MAX_EDGE_SAMPLES", "SCREEN_FROM", "CollisionChecker", "VerdictFactory", "compiled_verdicts"]
 
 #: From this batch size on, ``are_free`` on one thread tests the joint limits in one numpy pass, not
 #: per row, and has the verdict backend screen the rows before coal checks the rest (smaller batches,
@@ -147,9 +153,8 @@ class CollisionChecker:
         self._owner = threading.get_ident()
         self._local = threading.local()
         self._nq = robot.nq
-        self._lower, self._upper = robot.lower.tolist(), robot.upper.tolist()
-        self._bounds = list(zip(self._lower, self._upper, strict=True))
-        self._lower_arr, self._upper_arr = robot.lower, robot.upper
+        self._limits = JointLimits(robot)
+        self._in_limits, self._rows_in_limits = self._limits.contains, self._limits.rows_within
         self._excluded: frozenset[str] = frozenset()
         self._model = CollisionModel(robot, allowed)
         self.allowed_pairs = self._model.allowed_pairs
@@ -162,7 +167,6 @@ class CollisionChecker:
         self._collides = self._verdicts.collides
         self._quick_free = getattr(self._verdicts, "quick_free", None)
         self._stamp: tuple[int, int, frozenset[str]] | None = None
-        self._arms: tuple[tuple | None, np.ndarray] | None = None  # lever_arms() at a stamp
         self._sync()
 
     def _for_thread(self) -> CollisionChecker:
@@ -244,21 +248,6 @@ class CollisionChecker:
         """
         self._excluded = other.excluded
 
-    def _in_limits(self, q: np.ndarray, name: str = "q") -> bool:
-        # A Python loop over 5 floats beats numpy's per-call overhead; the (lower, upper) pairs are zipped once.
-        for (lo, hi), x in zip(self._bounds, q.tolist(), strict=True):
-            if not lo <= x <= hi:
-                if not math.isfinite(x):
-                    as_configurations(q, self._nq, name)  # raises the InputError naming the bad entry
-                return False
-        return True
-
-    def _rows_in_limits(self, Q: np.ndarray) -> np.ndarray:
-        """Which rows of ``Q`` are inside the limits, in one numpy pass (an InputError for NaN or inf)."""
-        if not np.all(np.isfinite(Q)):
-            as_configurations(Q, self._nq, "Q")  # raises, naming the entry
-        return np.all((Q >= self._lower_arr) & (Q <= self._upper_arr), axis=1)
-
     # ------------------------------------------------------------------ verdicts
     def is_free(self, q: npt.ArrayLike) -> bool:
         """Whether configuration ``q`` (5,) [rad] is within the joint limits and collides with nothing.
@@ -315,16 +304,7 @@ class CollisionChecker:
         if not (self._in_limits(q0, "q0") and self._in_limits(q1, "q1")):
             self.n_checks += 1
             return False
-        steps = float(np.max(np.abs(q1 - q0))) / resolution  # both ends in limits: finite, maybe inf
-        if not steps < MAX_EDGE_SAMPLES:
-            raise InputError(
-                f"resolution = {resolution!r} rad would check {steps:.3g} samples on this edge (at most "
-                f"{MAX_EDGE_SAMPLES}); give a coarser resolution (0.01 rad is the planners' default)"
-            )
-        n = max(2, math.ceil(steps) + 1)
-        t = np.linspace(0.0, 1.0, n)[edge_order(n)]
-        Q = q0[None, :] + t[:, None] * (q1 - q0)[None, :]
-        free, checked = self._verdicts.edge(Q)
+        free, checked = self._verdicts.edge(edge_samples(q0, q1, resolution))
         self.n_checks += checked
         return free
 
@@ -341,18 +321,12 @@ class CollisionChecker:
         Raises:
             InputError: Waypoints not (m >= 2, 5) finite, or counts not (m - 1,) whole numbers >= 1.
         """
-        W, _ = as_configurations(waypoints, self._nq, "waypoints")
-        counts = np.asarray(counts)
-        if len(W) < 2 or counts.shape != (len(W) - 1,) or counts.dtype.kind not in "iu" or counts.min() < 1:
-            raise InputError(
-                f"waypoints must be (m >= 2, {self._nq}) with counts (m - 1,) whole numbers >= 1, got shapes "
-                f"{W.shape} and {counts.shape}"
-            )
+        W, counts = as_path_samples(waypoints, counts, self._nq)
         first = getattr(self._verdicts, "first_colliding_sample", None)
         if first is None:
             return None
         self._fresh()
-        index = first(np.ascontiguousarray(W), counts.astype(np.int64))
+        index = first(W, counts)
         if index is not None:
             self.n_checks += min(index + 1, 1 + int(counts.sum()))
         return index
@@ -366,16 +340,7 @@ class CollisionChecker:
         """
         q = _one(self._nq, q)
         self._sync()
-        out: list[tuple[str, str]] = [
-            (name, "joint limit")
-            for name, lo, x, hi in zip(self.robot.joint_names, self._lower, q.tolist(), self._upper, strict=True)
-            if not lo <= x <= hi
-        ]
-        for k in self._contacts.contacts(q):
-            pair = self._model.pair_name(k)
-            if pair not in out:
-                out.append(pair)
-        return out
+        return self._limits.violations(q) + self._contacts.named(q)
 
     # ------------------------------------------------------------------ distances
     @_per_thread
@@ -463,11 +428,7 @@ class CollisionChecker:
         """
         Q, _ = as_configurations(Q, self._nq, "Q")
         within = as_scalar(within, "within", unit="m")
-        if groups is not None:
-            groups = np.asarray(groups)
-            if groups.shape != (Q.shape[0],) or groups.dtype.kind not in "iu":
-                raise InputError(f"groups must be ({Q.shape[0]},) integers, one per row of Q; got {groups.shape} "
-                                 f"of {groups.dtype}")  # fmt: skip
+        groups = as_groups(groups, Q.shape[0])
         self._sync()
         idx = None if pairs is None else self._model.pair_indices(pairs)
         return self._distances.clearances_at(Q, within, idx, groups)
@@ -483,24 +444,19 @@ class CollisionChecker:
             (5,) [m], in joint order.
         """
         self._sync()
-        cached = self._arms
-        if cached is not None and cached[0] == self._stamp:
-            return cached[1].copy()
-        out = self._model.lever_arms()
-        self._arms = (self._stamp, out)  # until the scene, the carried block or the exclusions change
-        return out.copy()
+        return self._model.lever_arms()  # computed once per scene, carried block and exclusions
 
     @_per_thread
     def pair_names(self, idx: npt.ArrayLike) -> list[tuple[str, str]]:
         """The names of pairs by index (as :meth:`clearances` returns them)."""
         self._sync()
-        return [self._model.pair_name(int(k)) for k in self._model.pair_indices(idx)]
+        return self._model.pair_names(idx)
 
     @_per_thread
     def checked_pairs(self) -> list[tuple[str, str]]:
         """Every pair of names checked now (robot links, ``"board"``, blocks), in model order."""
         self._sync()
-        return [self._model.pair_name(k) for k in np.flatnonzero(self._model.active).tolist()]
+        return self._model.active_pair_names()
 
     def grasp_offset(self, q: npt.ArrayLike, name: str) -> np.ndarray:
         """Pose of resting block ``name`` in the ``ee_grasp`` frame at ``q`` (4, 4), for :meth:`Scene.attach`."""

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from rx200_opt.collision.model import CollisionModel, SceneChange, follow_activations
+from rx200_opt.errors import InputError
 
 #: One result of :meth:`Distances.clearances_at` while it computes: (row, pair, distance, normal,
 #: closest point 1, closest point 2, index of its row's Jacobians).
@@ -54,6 +55,16 @@ def nearest_first(listed: dict[int, list[int]], rows: np.ndarray, keys: list[int
             continue
         done.add(s)
         yield s, listed[s]
+
+
+def as_groups(groups: object, n: int) -> np.ndarray | None:
+    """Row labels for :meth:`Distances.clearances_at`: None, or (n,) integers (InputError otherwise)."""
+    if groups is None:
+        return None
+    groups = np.asarray(groups)
+    if groups.shape != (n,) or groups.dtype.kind not in "iu":
+        raise InputError(f"groups must be ({n},) integers, one per row of Q; got {groups.shape} of {groups.dtype}")
+    return groups
 
 
 class Distances:

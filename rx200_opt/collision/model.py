@@ -179,6 +179,7 @@ class CollisionModel:
         self.slots: list[Slot] = []
         self.stamp: tuple[int, int, frozenset[str]] | None = None
         self._screen: tuple[tuple | None, Any] | None = None
+        self._arms: tuple[tuple | None, np.ndarray] | None = None  # lever_arms() at a stamp
         gm = pin.buildGeomFromUrdfString(self.model, robot.urdf_text, pin.GeometryType.COLLISION)
         self.geometry = gm
         self.n_robot = gm.ngeoms
@@ -356,6 +357,14 @@ class CollisionModel:
         """The two names of pair ``k``."""
         return self.display(int(self.pairs[k, 0])), self.display(int(self.pairs[k, 1]))
 
+    def pair_names(self, pairs: object) -> list[tuple[str, str]]:
+        """The names of pairs by index (validated as :meth:`pair_indices`)."""
+        return [self.pair_name(int(k)) for k in self.pair_indices(pairs)]
+
+    def active_pair_names(self) -> list[tuple[str, str]]:
+        """Every pair of names checked now (robot links, ``"board"``, blocks), in model order."""
+        return [self.pair_name(k) for k in np.flatnonzero(self.active).tolist()]
+
     def pair_indices(self, pairs: object) -> np.ndarray:
         """Pair indices (k,) into the model's pair list, validated (InputError naming the bad ones)."""
         try:
@@ -377,8 +386,17 @@ class CollisionModel:
 
         For a joint, the largest sum over the chain from it to a shape's joint of the joint offsets
         (the URDF's origins), plus the shape's farthest point from its own joint (its placement and
-        its local bounding sphere).
+        its local bounding sphere). Computed once per :attr:`stamp` (until the scene, the carried
+        block or the exclusions change); each call returns a copy of its own.
         """
+        cached = self._arms
+        if cached is None or cached[0] != self.stamp:
+            cached = (self.stamp, self._lever_arms())
+            self._arms = cached
+        return cached[1].copy()
+
+    def _lever_arms(self) -> np.ndarray:
+        """:meth:`lever_arms` computed."""
         model, gm = self.model, self.geometry
         far: dict[int, float] = {}  # joint -> farthest point of its shapes from its origin
         for gid in np.flatnonzero(self.enabled[: self.n_moving]).tolist():

@@ -29,18 +29,26 @@ objects' AABBs by the whole of it. Figures: ``benchmarks/results/collision.md``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from rx200_opt.collision.model import CollisionModel, SceneChange, follow_activations
+from rx200_opt.errors import InputError
+from rx200_opt.inputs import as_configurations
 
 #: Up to this many static objects (board and block boxes) coal's naive broadphase manager is used,
 #: beyond it sweep-and-prune (the crossover measured in benchmarks/results/collision.md).
 NAIVE_UP_TO = 48
+
+#: Most samples :meth:`~rx200_opt.collision.CollisionChecker.edge_is_free` checks on one edge (a
+#: finer resolution is refused).
+MAX_EDGE_SAMPLES = 10_000_000
 
 
 def bisection_order(n: int) -> np.ndarray:
@@ -64,6 +72,45 @@ def edge_order(n: int) -> np.ndarray:
     out = np.concatenate(([0, n - 1], 1 + bisection_order(n - 2))).astype(np.intp)
     out.flags.writeable = False
     return out
+
+
+def edge_samples(q0: np.ndarray, q1: np.ndarray, resolution: float) -> np.ndarray:
+    """The samples (n, nq) of the straight motion from ``q0`` to ``q1`` [rad], in :func:`edge_order`.
+
+    No joint moves more than ``resolution`` [rad] between neighbouring samples; both ends are
+    included (n >= 2). ``q0`` and ``q1`` are finite (inside the joint limits).
+
+    Raises:
+        InputError: The edge would take :data:`MAX_EDGE_SAMPLES` samples or more.
+    """
+    steps = float(np.max(np.abs(q1 - q0))) / resolution  # finite ends: finite, maybe inf
+    if not steps < MAX_EDGE_SAMPLES:
+        raise InputError(
+            f"resolution = {resolution!r} rad would check {steps:.3g} samples on this edge (at most "
+            f"{MAX_EDGE_SAMPLES}); give a coarser resolution (0.01 rad is the planners' default)"
+        )
+    n = max(2, math.ceil(steps) + 1)
+    t = np.linspace(0.0, 1.0, n)[edge_order(n)]
+    return q0[None, :] + t[:, None] * (q1 - q0)[None, :]
+
+
+def as_path_samples(waypoints: npt.ArrayLike, counts: npt.ArrayLike, nq: int) -> tuple[np.ndarray, np.ndarray]:
+    """A dense path check's waypoints (m, nq) [rad] and per-segment sample counts (m - 1,), validated.
+
+    Returns:
+        The waypoints as a C-contiguous float64 array and the counts as int64.
+
+    Raises:
+        InputError: Waypoints not (m >= 2, nq) finite, or counts not (m - 1,) whole numbers >= 1.
+    """
+    W, _ = as_configurations(waypoints, nq, "waypoints")
+    counts = np.asarray(counts)
+    if len(W) < 2 or counts.shape != (len(W) - 1,) or counts.dtype.kind not in "iu" or counts.min() < 1:
+        raise InputError(
+            f"waypoints must be (m >= 2, {nq}) with counts (m - 1,) whole numbers >= 1, got shapes "
+            f"{W.shape} and {counts.shape}"
+        )
+    return np.ascontiguousarray(W), counts.astype(np.int64)
 
 
 class VerdictBackend(Protocol):
@@ -288,3 +335,12 @@ class NamedContacts:
         pin.computeCollisions(m.model, self._data, m.geometry, gd, q, False)
         results = gd.collisionResults
         return [int(k) for k in np.nonzero(m.active)[0] if results[int(k)].isCollision()]
+
+    def named(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """The names of the pairs in collision at ``q``, each pair of names once, in model order."""
+        out: list[tuple[str, str]] = []
+        for k in self.contacts(q):
+            pair = self.model.pair_name(k)
+            if pair not in out:
+                out.append(pair)
+        return out
