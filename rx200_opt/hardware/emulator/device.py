@@ -251,13 +251,17 @@ class Emulator:
 
     # ------------------------------------------------------------------ packets
     def _receive(self, data: bytes, now: float) -> None:
-        """Serve the packets in ``data`` (read at ``now``), each at the instant its last byte is on the wire."""
+        """Serve the packets in ``data`` (read at ``now``), each at the instant its last byte is on the wire.
+
+        The physics is stepped to that instant, a fraction of a millisecond ahead of the wall clock when the
+        packet was read at once (nothing can come between: the line carries one packet after the other);
+        only the replies wait for the wall clock, until their own bytes would have crossed the line.
+        """
         if self._fds is None or termios.tcgetattr(self._fds[1])[5] != self._speed:
             return  # the host is at another speed: the servos hear noise
         for p in self._reader.feed(data):
             arrived = max(now, self._line) + 10.0 / DEFAULT_BAUD * p.size  # after the bytes before it
             self._line = arrived
-            _sleep_until(self, arrived)
             with self.lock:
                 self._advance(arrived, exact=True)
                 self.counts["instructions"] += 1
@@ -272,7 +276,7 @@ class Emulator:
         """Write the replies once their wire time (and the servos' return delay) has passed."""
         wire = 10.0 / DEFAULT_BAUD * sum(len(r) for _, r in replies)
         wire += sum(2e-6 * s.value("return_delay_time") for s, _ in replies)
-        self._line = max(self._line, self.clock()) + wire
+        self._line += wire
         out = bytearray()
         for _, r in replies:
             if self.rng.random() < self.faults.drop:
