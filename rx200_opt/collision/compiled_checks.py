@@ -61,7 +61,7 @@ from rx200_opt.collision.layout import (
     WORLD_P,
     WORLD_R,
 )  # fmt: skip
-from rx200_opt.collision.narrowphase import distance_bounds, gap_bound
+from rx200_opt.collision.narrowphase import distance_bounds, gap_bound, sphere_face_gap
 
 __all__ = [
     "FREE",
@@ -147,7 +147,10 @@ def _pair(F: np.ndarray, a: int, b: int, margin: float, cushion: float, radius: 
 
     The radius (a fraction of the motion being certified, :data:`RATE`) is ``radius`` or less: how
     far from this sample the pair stays clear of the margin plus the cushion. A pair whose bounding
-    spheres clear that is not looked at further.
+    spheres clear that is not looked at further, nor one whose first separating-axis bound
+    (:func:`~rx200_opt.collision.narrowphase.sphere_face_gap`, ``a``'s sphere beyond a face of box
+    ``b``) is enough: then ``a``'s world rotation is not needed (computed later, if at all), and
+    the bound is the one :func:`~rx200_opt.collision.narrowphase.gap_bound` would return.
     """
     rate = F[a, RATE] + F[b, RATE]
     clear = margin + cushion
@@ -159,9 +162,12 @@ def _pair(F: np.ndarray, a: int, b: int, margin: float, cushion: float, radius: 
     reach = F[a, RHO] + F[b, RHO] + clear + radius * rate
     if dx * dx + dy * dy + dz * dz > reach * reach:
         return FREE, radius
-    rotate(F, a)
     rotate(F, b)
-    lower = gap_bound(F, a, b, clear + radius * rate)
+    enough = clear + radius * rate
+    lower = sphere_face_gap(F, a, b, dx, dy, dz)
+    if not lower > enough:
+        rotate(F, a)
+        lower = gap_bound(F, a, b, enough)
     if not lower > clear:
         lower, upper = distance_bounds(F, a, b, margin - cushion, clear)
         if upper < margin - cushion:

@@ -39,6 +39,7 @@ __all__ = [
     "distance_bounds",
     "gap_bound",
     "pair_state",
+    "sphere_face_gap",
     "support_radius",
 ]
 
@@ -95,6 +96,20 @@ def _beyond_face(F: np.ndarray, o: int, dx: float, dy: float, dz: float) -> tupl
 
 
 @kernel(inline="always")
+def sphere_face_gap(F: np.ndarray, x: int, y: int, dx: float, dy: float, dz: float) -> float:
+    """How far [m] object row ``x``'s bounding sphere lies beyond the face of box ``y`` its centre is farthest beyond.
+
+    A lower bound on the pair's distance (``-1e300`` when ``y`` is not a box); ``d`` is the centres'
+    difference ``y - x``. It reads ``y``'s world rotation only, not ``x``'s, and it is the first
+    bound :func:`gap_bound` tries (the same value).
+    """
+    if F[y, KIND] != BOX:
+        return -1e300
+    out, _ = _beyond_face(F, y, dx, dy, dz)
+    return max(-1e300, out - F[x, RHO])
+
+
+@kernel(inline="always")
 def _face_gaps(F: np.ndarray, x: int, y: int, dx: float, dy: float, dz: float, best: float,
                enough: float) -> float:  # fmt: skip
     """``best`` and, for a box ``y``, the gaps of ``x``'s sphere and extent beyond the face ``x``'s centre lies beyond.
@@ -105,7 +120,7 @@ def _face_gaps(F: np.ndarray, x: int, y: int, dx: float, dy: float, dz: float, b
     if F[y, KIND] != BOX:
         return best
     out, i = _beyond_face(F, y, dx, dy, dz)
-    best = max(best, out - F[x, RHO])  # x's bounding sphere beyond y's face
+    best = max(best, out - F[x, RHO])  # x's bounding sphere beyond y's face (as sphere_face_gap)
     if best > enough:
         return best
     return max(best, _gap(F, x, y, dx, dy, dz, F[y, R + i], F[y, R + 3 + i], F[y, R + 6 + i]))

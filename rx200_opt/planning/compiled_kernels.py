@@ -8,7 +8,8 @@ every ``step``, samples every ``resolution`` between them, the nodes up to the f
 sample; certified by intervals, :mod:`rx200_opt.collision.compiled_checks`), and the straight motions of the
 pre-check and the smoother. A sample near the margin (coal would have to decide it) counts as
 blocked here: the compiled planners are conservative there, and the paths they return are
-re-checked by the checker.
+re-checked by the checker. (These kernels inline the core's: numba's cache of them is renewed
+only when this file changes, so a change of the core's kernels comes with an edit here.)
 
 A loop returns when it has a path, when its check budget is spent, after ``max_iterations``
 iterations (the caller looks at the clock and calls again: the trees live in the caller's arrays)
