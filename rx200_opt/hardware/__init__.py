@@ -4,6 +4,7 @@
 - :mod:`~rx200_opt.hardware.layout`: the servos' IDs, models and drive modes; radians to ticks;
 - :class:`DynamixelBus` (:mod:`~rx200_opt.hardware.bus`): the port, pings, reads, writes, sync transfers,
   retries;
+- :mod:`~rx200_opt.hardware.watchdog`: the servos' Bus Watchdog, armed while a stream plays, off between;
 - :mod:`~rx200_opt.hardware.emulator`: the servos as a Protocol 2.0 device on a pseudo-terminal, backed by
   the MuJoCo model (a test instrument).
 

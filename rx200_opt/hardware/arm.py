@@ -20,12 +20,12 @@ import numpy.typing as npt
 
 from rx200_opt import servos
 from rx200_opt.errors import HardwareError, InputError, ServoFaultError
+from rx200_opt.hardware import watchdog
 from rx200_opt.hardware.bus import DynamixelBus, StateReading
 from rx200_opt.hardware.control_table import (
     POSITION_MODE,
     PWM_MODE,
     VELOCITY_UNIT,
-    WATCHDOG_UNIT,
     error_names,
 )
 from rx200_opt.hardware.layout import (
@@ -44,9 +44,6 @@ from rx200_opt.hardware.safety import SAFE_STATES, check_start, check_stream, cl
 from rx200_opt.hardware.stream_record import StreamRecord
 from rx200_opt.robot import JOINT_NAMES, Robot
 from rx200_opt.timing import Limits, Trajectory, time_path
-
-#: Bus Watchdog period the arm arms while it streams [20 ms units]: 100 ms without a packet stops the arm.
-WATCHDOG = 5
 
 #: After a host stall longer than this fraction of the watchdog's period, the stream checks whether it fired.
 WATCHDOG_CHECK = 0.8
@@ -353,13 +350,14 @@ class RX200Arm:
             raise
         check_start(self.robot, clamp(self.robot, C[0]), held, Q[0], now)
         try:
-            self._arm_watchdog()
+            watchdog.arm(self.bus)
             C = clamp(self.robot, C)
             if settle:
                 hold = np.repeat(C[-1:], int(HOLD_LIMIT * rate), axis=0)
                 Q, C = np.vstack([Q, np.repeat(Q[-1:], len(hold), axis=0)]), np.vstack([C, hold])
             result = self._stream(Q, C, float(rate), guard, len(Q) - (int(HOLD_LIMIT * rate) if settle else 0))
-            self._disarm_watchdog()
+            watchdog.disarm(self.bus)
+            self.record.event(time.monotonic(), "watchdog off")
             return result
         except BaseException as exc:
             self._failed(exc)
@@ -369,25 +367,6 @@ class RX200Arm:
         """Record the error, then hold and go to the safe state."""
         self.record.event(time.monotonic(), f"error {type(exc).__name__}: {exc}")
         self.to_safe_state(fault=isinstance(exc, HardwareError))
-
-    def _arm_watchdog(self) -> None:
-        """Clear a fired Bus Watchdog (an idle spell stops the servos where they are) and arm it again."""
-        data, _ = self.bus.sync_read(98, 1, ALL_IDS)
-        for i in ALL_IDS:
-            if data[i][0] != WATCHDOG:
-                if data[i][0] != 0:
-                    self.bus.write(i, "bus_watchdog", 0)
-                self.bus.write(i, "bus_watchdog", WATCHDOG)
-
-    def _disarm_watchdog(self) -> None:
-        """Turn every servo's Bus Watchdog off (one Sync Write) after a stream that ended as planned.
-
-        The watchdog guards a stream; once it has ended, the host stops talking on purpose and the arm must
-        keep its last goal (the sag-compensated pose). A watchdog left armed would fire and stop each servo
-        at its present position, which drops the compensation: the arm sags between motions.
-        """
-        self.bus.sync_write("bus_watchdog", dict.fromkeys(ALL_IDS, 0))
-        self.record.event(time.monotonic(), "watchdog off")
 
     def _stream(self, Q: np.ndarray, C: np.ndarray, rate: float, guard, n_motion: int) -> PlayResult:
         period = 1.0 / rate
@@ -403,7 +382,7 @@ class RX200Arm:
         while k < n:
             _sleep_until(t0 + k * period)
             start = time.monotonic()
-            if start - heard > WATCHDOG_CHECK * WATCHDOG * WATCHDOG_UNIT and k > 0 and self._rearm_fired(start - heard):
+            if start - heard > WATCHDOG_CHECK * watchdog.PERIOD and k > 0 and self._rearm_fired(start - heard):
                 k = min(last + 1, n - 1)  # the servos stopped at the goal of tick ``last``: go on from there
                 t0 = start - k * period
             last = k
@@ -430,24 +409,14 @@ class RX200Arm:
         return PlayResult(sent, last + 1, missed, stopped, cycles[:sent], worst, self.joints(self.last))
 
     def _rearm_fired(self, gap: float) -> bool:
-        """After ``gap`` [s] without a packet (the host stalled): clear and re-arm the watchdogs that fired.
-
-        A servo whose watchdog fired has stopped where it was and refuses new goals, without a word on the
-        replies to a Sync Write; the stream must not go on as if its goals were taken.
-
-        Returns:
-            Whether any had fired (the stream then goes on from where the arm stopped).
-        """
-        data, _ = self.bus.sync_read(98, 1, ALL_IDS)
-        fired = [i for i in ALL_IDS if data[i][0] == 0xFF]  # Bus Watchdog -1: fired
-        if not fired:
-            return False
-        self._arm_watchdog()
-        self.watchdog_stops += 1
-        self.record.event(time.monotonic(), f"watchdog fired on servos {fired} after {gap * 1e3:.0f} ms without a "
-                                            "packet (the host stalled): re-armed, the stream went on from where the "
-                                            "arm stopped")  # fmt: skip
-        return True
+        """After ``gap`` [s] without a packet (the host stalled): whether watchdogs fired (then re-armed)."""
+        fired = watchdog.rearm_fired(self.bus)
+        if fired:
+            self.watchdog_stops += 1
+            self.record.event(time.monotonic(), f"watchdog fired on servos {fired} after {gap * 1e3:.0f} ms "
+                                                "without a packet: re-armed, the stream went on from where the arm "
+                                                "stopped")  # fmt: skip
+        return bool(fired)
 
     def hold(self) -> None:
         """Every arm servo's goal set to where it was last read: the arm holds where it is."""
