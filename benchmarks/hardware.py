@@ -429,7 +429,11 @@ def report() -> None:
             "(recorded above and per part below) and need a re-run on a quiet machine; the success, safety and "
             "fault figures do not.", ""]  # fmt: skip
     tasks = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("hardware_tasks_*.json")) if "quick" not in p.name]
-    merged = {"rows": [r for t in tasks for r in t["rows"]], "_runs": [t["_provenance"] for t in tasks]}
+    tasks.sort(key=lambda t: t["_provenance"]["date"])
+    latest = {(r["task"], r["seed"], r["world"], r.get("perception", "oracle")): (k, r)  # a later run replaces
+              for k, t in enumerate(tasks) for r in t["rows"]}  # fmt: skip
+    used = sorted({k for k, _ in latest.values()})
+    merged = {"rows": [r for _, r in latest.values()], "_runs": [tasks[k]["_provenance"] for k in used]}
     for part, section in (("stream", stream_section), ("tasks", tasks_section), ("faults", faults_section)):
         d = (merged if tasks else None) if part == "tasks" else _load(part)
         if d is None:
