@@ -1,6 +1,6 @@
 """The block detector: blocks from an RGB-D frame and a calibration, every threshold in millimetres.
 
-The pipeline (the armlab teams' and a prototype measured here), per frame:
+The pipeline armlab teams use, per frame:
 
 1. **Height map**: every depth pixel to its height above the board, through the calibration
    (``z = depth * (R_wc[2] . ray) + t_wc[2]``, one multiply-add per pixel with the rays cached).
