@@ -39,7 +39,7 @@ from rx200_opt.bench.provenance import capture, header, load_average
 HERE = pathlib.Path(__file__).resolve().parent
 #: The code these figures depend on (``rx200-opt bench stale``).
 MEASURES = ("benchmarks/sweep_scaling.py", "benchmarks/sweeps", "rx200_opt/bench", "rx200_opt/planning",
-            "rx200_opt/collision.py", "rx200_opt/collision", "rx200_opt/separation.py")  # fmt: skip
+            "rx200_opt/collision")  # fmt: skip
 ENDINGS = (("planner", "ended by the planner"), ("checks", "spent the check budget"), ("time", "cut by the cap"))
 
 

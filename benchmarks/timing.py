@@ -58,7 +58,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 MEASURES = (
     "benchmarks/timing.py", "benchmarks/timing_check.py", "benchmarks/timing_paths.py",
     "benchmarks/timing_references.py", "benchmarks/planning_scenes.py", "benchmarks/scenes",
-    "rx200_opt/timing", "rx200_opt/collision.py", "rx200_opt/collision", "rx200_opt/separation.py",
+    "rx200_opt/timing", "rx200_opt/collision",
     "rx200_opt/rnea.py", "rx200_opt/dynamics.py", "rx200_opt/planning", "rx200_opt/robot.py",
     "rx200_opt/bench/scenes.py", "rx200_opt/bench/sets", "rx200_opt/tasks", "rx200_opt/urdf",
 )  # fmt: skip

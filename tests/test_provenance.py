@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import subprocess
@@ -85,6 +86,25 @@ def test_measured_paths_must_be_repository_paths(repo: Path, bad: str) -> None:
     """A measured path that is not a path inside the repository is refused, naming it."""
     with pytest.raises(BenchmarkError, match="relative to the repository"):
         provenance.capture([bad], root=repo)
+
+
+def test_measured_path_that_does_not_exist_is_refused(repo: Path) -> None:
+    """A benchmark naming a module that no longer exists would never go stale: refused, naming it."""
+    with pytest.raises(BenchmarkError, match=r"pkg/separation\.py"):
+        provenance.capture(["pkg/timing", "pkg/separation.py"], root=repo)
+
+
+def test_every_benchmark_measures_paths_that_exist() -> None:
+    """Each benchmark program's ``MEASURES`` names files or folders of this checkout."""
+    root = Path(__file__).resolve().parents[1]
+    declared = 0
+    for program in sorted((root / "benchmarks").glob("*.py")):
+        for node in ast.walk(ast.parse(program.read_text())):
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "MEASURES" for t in node.targets):
+                paths = ast.literal_eval(node.value)
+                declared += 1
+                assert [p for p in paths if not (root / p).exists()] == [], program.name
+    assert declared >= 10
 
 
 def test_broken_block_is_an_error_not_a_silent_pass(repo: Path) -> None:

@@ -9,7 +9,7 @@ how busy a machine. The block is markdown a reader sees, behind one HTML comment
     - date: 2026-12-23 23:40:12 UTC
     - load: 1.20 / 1.30 / 1.40 at the start, 1.80 / 1.40 / 1.40 at the end (1, 5, 15 min averages), 2 cores
     - command: `python benchmarks/timing.py --runs 5`
-    - measures: `benchmarks/timing.py`, `rx200_opt/timing`, `rx200_opt/collision.py`
+    - measures: `benchmarks/timing.py`, `rx200_opt/timing`, `rx200_opt/collision`
 
 A JSON results file carries the same fields as its top-level ``"provenance"`` object (:func:`as_dict`,
 :func:`from_dict`), beside its data.
@@ -24,7 +24,7 @@ Usage from a benchmark program::
 
     from rx200_opt.bench.provenance import capture, header
 
-    MEASURES = ("benchmarks/timing.py", "rx200_opt/timing", "rx200_opt/collision.py")
+    MEASURES = ("benchmarks/timing.py", "rx200_opt/timing", "rx200_opt/collision")
     run = capture(MEASURES)            # at the start: commit, date, load
     ...                                # the measurements
     text = header(run) + table        # at the end: adds the load then
@@ -151,12 +151,19 @@ def capture(measures: Sequence[str], command: str | None = None, root: Path | No
         The run's :class:`Provenance`, without the load at the end (see :func:`header`).
 
     Raises:
-        BenchmarkError: a path in ``measures`` that is empty, absolute or leaves the repository.
+        BenchmarkError: a path in ``measures`` that is empty, absolute, leaves the repository or
+            names nothing in the checkout (a stale check would never see its changes).
     """
     paths = tuple(_checked_path(p) for p in measures)
     where = repository_root(root)
     commit, dirty = "unknown", False
     if where is not None:
+        missing = [p for p in paths if not (where / p).exists()]
+        if missing:
+            raise BenchmarkError(
+                f"measured paths {missing} do not exist under {where}: name the modules the figures "
+                f"depend on as they are now (files or folders relative to the repository's root)"
+            )
         commit = git_output(where, "rev-parse", "HEAD") or "unknown"
         status = git_output(where, "status", "--porcelain", "--untracked-files=no", "--", *paths)
         dirty = bool(status)
