@@ -43,6 +43,8 @@ from rx200_opt.timing.violations import Violation, collisions, runs
 
 #: The compiled kernels (numba), imported when first used: ``import rx200_opt`` stays fast.
 kernels = LazyModule("rx200_opt.timing.kernels")
+#: The compiled collision core's verdicts at a wider margin, imported when first used (numba).
+compiled_margin = LazyModule("rx200_opt.collision.compiled_margin")
 
 __all__ = [
     "CERTIFY_LEVELS",
@@ -115,7 +117,11 @@ class _Twins:
         self._twins: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def get(self, checker: Any, margin: float) -> Any:
-        """The twin of ``checker`` with ``margin`` [m], for the calling thread."""
+        """``checker`` at ``margin`` [m] for the calling thread: :class:`WiderMargin`, its twin where it needs one."""
+        return WiderMargin(checker, margin, self)
+
+    def twin(self, checker: Any, margin: float) -> Any:
+        """The twin of ``checker`` with ``margin`` [m], for the calling thread (made on first use)."""
         twins = self._twins.setdefault(checker, {})
         twin = twins.get(margin)
         if twin is None or twin.scene is not checker.scene:
@@ -126,6 +132,38 @@ class _Twins:
         # left out as the checker has in this thread
         twin.exclude_as(checker)
         return twin.for_this_thread()
+
+
+class WiderMargin:
+    """Whether samples are free at a margin wider than the checker's, as a twin checker of that margin would say.
+
+    The checker's own compiled world decides each sample at the wider margin
+    (:func:`~rx200_opt.collision.compiled_margin.states_at`: FREE and HIT are coal's verdicts
+    there); only the samples it leaves NEAR go to a twin checker of that margin, made the first
+    time one is needed. So the verdicts are the twin's, without building one for most trajectories.
+
+    Args:
+        checker: The project checker (its compiled world, as the scene is now).
+        margin: The wider margin [m].
+        twins: Where the twins are kept (None: the module's store, shared by every check).
+    """
+
+    def __init__(self, checker: Any, margin: float, twins: _Twins | None = None) -> None:
+        self.checker, self.margin = checker, margin
+        self._twins = _TWINS if twins is None else twins
+
+    def are_free(self, Q: np.ndarray) -> np.ndarray:
+        """Which rows of ``Q`` (S, n) [rad] are free at the wider margin (the joint limits included)."""
+        try:
+            world = self.checker.compiled_world()
+        except InputError:  # a checker with another verdict backend: its twin decides every row
+            return are_free(self._twins.twin(self.checker, self.margin), Q)
+        state = compiled_margin.states_at(world, Q, self.margin)
+        free = state == compiled_margin.FREE
+        near = np.flatnonzero(state == compiled_margin.NEAR)
+        if near.size:
+            free[near] = are_free(self._twins.twin(self.checker, self.margin), Q[near])
+        return free
 
 
 _TWINS = _Twins()
