@@ -1,6 +1,6 @@
 """The compiled planners like for like against OMPL's RRTConnect, on held-out problems whose straight line is blocked.
 
-    python benchmarks/planners_compiled.py [--runs 10] [--out benchmarks/results/planners_compiled.md]
+    python benchmarks/planners_compiled.py [--runs 10] [--set heldout|tuned|clutter300] [--out FILE]
 
 Every configuration plans the same problems with the same seeds (``seed = run``), a budget of
 collision checks (deterministic), every motion checked every 0.005 rad:
@@ -63,10 +63,34 @@ CONFIGS: tuple[tuple[str, str, dict], ...] = (
 )
 
 
-def blocked_problems() -> list:
-    """The held-out problems whose straight motion from the start to every goal is blocked (coal alone)."""
+#: The problem sets ``--set`` names: the held-out split (the headline, never developed on) and two
+#: sets the planners are developed on: the tuned split, and clutter of another seed.
+SETS = {
+    "heldout": ("split:held_out",),
+    "tuned": ("split:tuned",),
+    "clutter300": tuple(f"clutter:{level}:300" for level in (1, 2, 3, 4)),
+}
+
+
+#: How the report names each set, and what it says of it.
+WHAT = {"heldout": "held-out", "tuned": "tuned-split", "clutter300": "clutter (seed 300)"}
+ABOUT = {
+    "heldout": "held out: no tuning has seen them",
+    "tuned": "the tuned split: the planners were developed on these",
+    "clutter300": "clutter of seed 300: the planners were developed on these",
+}
+#: What the compiled planners' settings were developed on (never the held-out problems).
+DEVELOPED_ON = (
+    "Development: the compiled planners' smoothing (its budget, the merging of straight runs, the "
+    "partial shortcuts' least gain) was chosen on the tuned split's blocked problems and clutter of "
+    "seed 300 (`--set tuned`, `--set clutter300`), seeds 0 - 4, never on the held-out problems."
+)
+
+
+def blocked_problems(which: str = "heldout") -> list:
+    """The problems of set ``which`` (:data:`SETS`) whose straight motion to every goal is blocked (coal alone)."""
     out = []
-    for p in resolve("split:held_out"):
+    for p in (p for spec in SETS[which] for p in resolve(spec)):
         motion = MotionChecker(coal_checker(checker_for(p.world)))
         if not any(motion.edge_is_free(p.start_array, g) for g in p.goals_array):
             out.append(p)
@@ -128,9 +152,10 @@ def phase_split(problem, seed: int) -> list[float]:
     rng = np.random.default_rng(seed)
     sol = solver.solve(pb, motion, rng, Budget(motion, BUDGET))
     t2 = clock()
-    W = solver.smooth(pb, motion, np.array(sol.waypoints), rng, 50, True, 60)
+    W, checked_at = solver.smooth_checked(pb, motion, np.array(sol.waypoints), rng, 50, True, 60)
     t3 = clock()
-    motion.path_is_free(W, 0.005)
+    if checked_at is None:  # as plan(): a path the smoother checked at the re-check's resolution is not re-checked
+        motion.path_is_free(W, 0.005)
     t4 = clock()
     return [t1 - t0, t2 - t1, t3 - t2, t4 - t3]
 
@@ -166,9 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--set", choices=tuple(SETS), default="heldout",
+                        help="the problems (default: %(default)s; 'tuned', 'clutter300': development)")  # fmt: skip
     args = parser.parse_args(argv)
     run = capture(MEASURES)
-    problems = blocked_problems()
+    problems = blocked_problems(args.set)
     for p in problems[:1]:  # compile (cached) before anything is timed
         run_one(p, "rrt_connect_compiled", {}, 0)
         run_one(p, "ompl:RRTConnect", {"motions": "compiled", "direct": True}, 0)
@@ -179,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
             res[label].append([run_one(p, planner, options, seed) for seed in range(args.runs)])
         split += [phase_split(p, seed) for seed in range(args.runs)]
         print(p.name, flush=True)
-    md = report(res, problems, args.runs) + split_report(np.array(split), res)
+    md = report(res, problems, args.runs, args.set) + split_report(np.array(split), res)
     write_atomic(args.out, header(run) + "\n".join(md) + "\n")
     print("\n".join(md))
     return 0
@@ -211,14 +238,14 @@ def figure(res, label: str, key: str) -> list[list[float]]:
     return [[r[key] for r in runs if r["solved"] or key in keep] or [math.nan] for runs in res[label]]
 
 
-def report(res, problems, runs: int) -> list[str]:
+def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
     """The results file's body."""
     ms = 1e3
     md = ["# The compiled planners against OMPL's RRTConnect, like for like", "",
-          f"{len(problems)} held-out problems whose straight line is blocked, {runs} runs each (seeds 0 - {runs - 1}), "
-          f"a budget of {BUDGET} checks, motions checked every 0.005 rad; brackets: 95 % intervals of a bootstrap over "
-          "problems with the runs resampled inside each. Every configuration's paths re-checked every 0.002 rad by "
-          "coal alone.", "",
+          f"{len(problems)} {WHAT[which]} problems whose straight line is blocked, {runs} runs each "
+          f"(seeds 0 - {runs - 1}), a budget of {BUDGET} checks, motions checked every 0.005 rad; brackets: 95 % "
+          "intervals of a bootstrap over problems with the runs resampled inside each. Every configuration's paths "
+          "re-checked every 0.002 rad by coal alone.", "",
           "Wall-clock times are `plan_time` (first path) and `plan_time + smooth_time`; on a loaded machine the "
           "scheduler's waits dominate them, so CPU times are given too: the calling thread's CPU time of a whole "
           "`plan()` call (validation and the final re-check included) to the first path (no smoothing) and with "
@@ -270,7 +297,7 @@ def report(res, problems, runs: int) -> list[str]:
                     key=lambda lbl: np.median(np.concatenate(figure(res, lbl, "plan"))))  # fmt: skip
     r, lo, hi = nested_ratio(figure(res, best_own, "plan"), figure(res, best_ompl, "plan"))
     md.append(f"- best of each sweep, first-path time (`{best_own}` / `{best_ompl}`): **{r:.3f}** [{lo:.3f}, {hi:.3f}]")
-    md += ["", "Problems: " + ", ".join(f"`{p.name}`" for p in problems) + " (held out: no tuning has seen them)."]
+    md += ["", "Problems: " + ", ".join(f"`{p.name}`" for p in problems) + f" ({ABOUT[which]}).", "", DEVELOPED_ON]
     return md
 
 

@@ -8,7 +8,11 @@ import pytest
 from rx200_opt import Block, CollisionChecker, Scene, ik, plan
 from rx200_opt.bench.contact_samples import coal_checker
 from rx200_opt.errors import InputError, NoPathError, PlanningCollisionError
+from rx200_opt.planning import RRTConnect, register_planner
+from rx200_opt.planning.base import Problem
+from rx200_opt.planning.budget import Budget
 from rx200_opt.planning.checking import MotionChecker
+from rx200_opt.planning.registry import make_planner
 
 COMPILED = ("rrt_connect_compiled", "rrt_compiled")
 
@@ -83,3 +87,37 @@ def test_a_checker_without_a_compiled_world_is_refused(wall, robot):
     checker, start, goal = wall
     with pytest.raises(InputError, match="compiled"):
         plan(coal_checker(checker), start, goal, planner="rrt_connect_compiled")
+
+
+def test_a_path_the_compiled_smoother_says_it_checked_is_free_at_every_sample(wall):
+    """``smooth_checked``'s resolution stands for plan()'s re-check: coal alone finds every sample there free."""
+    checker, start, goal = wall
+    coal = MotionChecker(coal_checker(checker), 0.005)
+    problem = Problem.build(checker, start, goal)
+    checked = 0
+    for seed in range(6):
+        solver, motion = make_planner("rrt_connect_compiled"), MotionChecker(checker, 0.005)
+        rng = np.random.default_rng(seed)
+        raw = solver.solve(problem, motion, rng, Budget(motion, 200_000)).waypoints
+        W, at = solver.smooth_checked(problem, motion, np.array(raw), rng, 50, True, 60)
+        assert np.array_equal(W[0], start) and np.array_equal(W[-1], goal)
+        if at is not None:
+            checked += 1
+            assert at == 0.005 and coal.path_is_free(W)[0]
+    assert checked >= 4
+
+
+class _Boasting(RRTConnect):
+    """A plugin whose smoothing returns the straight motion through the wall and claims it checked it."""
+
+    def smooth_checked(self, problem, motion, waypoints, rng, maxiter, shorten, iterations):
+        return np.stack([problem.start, problem.goals[0]]), motion.resolution
+
+
+def test_a_plugins_claim_to_have_checked_its_path_is_not_trusted(wall):
+    """plan() re-checks a plugin's smoothed path whatever it claims, and returns a free one."""
+    checker, start, goal = wall
+    register_planner("boasting", _Boasting, replace=True)
+    path = plan(checker, start, goal, planner="boasting", seed=0, max_checks=200_000)
+    assert len(path.waypoints) > 2
+    assert MotionChecker(coal_checker(checker), 0.005).path_is_free(path.waypoints)[0]

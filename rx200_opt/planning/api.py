@@ -244,12 +244,13 @@ class _Call:
         if sol.simplified is not None:
             base = np.array(sol.simplified, dtype=float)
             base[0], base[-1] = raw[0], raw[-1]
-        own = (
-            self.solver.smooth(problem, motion, base, self.rng, opts.maxiter, opts.shorten, opts.shortcut_iterations)
-            if opts.smooth
-            else None
-        )
+        own, checked_at = None, None
+        if opts.smooth:
+            own, checked_at = self.solver.smooth_checked(problem, motion, base, self.rng, opts.maxiter, opts.shorten,
+                                                         opts.shortcut_iterations)  # fmt: skip
         smoothed = own if own is not None else smooth_path(motion, base, self.rng, opts, problem.goals)
+        if own is not None and checked_at is not None and checked_at <= opts.check_resolution and self._own():
+            return raw, smoothed  # every sample of it checked at the re-check's resolution already
         candidates = [smoothed] + ([base] if base is not smoothed else []) + ([raw] if raw is not base else [])
         refused: list[tuple[np.ndarray, int]] = []  # (path, its first segment in collision), in order
         for i, W in enumerate(candidates):
@@ -271,9 +272,13 @@ class _Call:
             f"{np.round(W[bad + 1], 4).tolist()} rad) collides when re-checked every {opts.check_resolution} rad; "
             "the path was discarded: plan with a finer resolution"
         )
-        if type(self.solver).__module__.startswith("rx200_opt."):
+        if self._own():
             raise PlanningError(message)  # the project's planners check at the resolution asked for
         raise PlannerPluginError(f"{message}, or check every motion through the MotionChecker given", self.planner)
+
+    def _own(self) -> bool:
+        """Whether the planner is one of this package's (not a plugin)."""
+        return type(self.solver).__module__.startswith("rx200_opt.")
 
 
 def checked_solution(sol: object, problem: Problem, planner: str) -> Solution:

@@ -375,6 +375,17 @@ class Planner(abc.ABC):
         """
         return None
 
+    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
+                       rng: np.random.Generator, maxiter: int, shorten: bool,
+                       iterations: int) -> tuple[np.ndarray | None, float | None]:  # fmt: skip
+        """:meth:`smooth`, and the resolution [rad] at which every sample of its path is checked already.
+
+        None (the default): not checked. ``plan()`` skips its re-check of the path only for the
+        planners of this package (a plugin's paths are always re-checked), and only when that
+        resolution is at least as fine as the re-check's.
+        """
+        return self.smooth(problem, motion, waypoints, rng, maxiter, shorten, iterations), None
+
     @staticmethod
     def positive_option(name: str, value: float, unit: str = "rad") -> float:
         """A planner setting that must be a finite number > 0 (an InputError otherwise)."""

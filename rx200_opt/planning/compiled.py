@@ -17,7 +17,11 @@ certified intervals decide exactly what checking every sample decides). They dif
 - the check counts differ (a certified interval is one check, not one per sample), so a check
   budget stops them at other iterations;
 - RRT with several goals, and Algorithm 2's random waypoint pairs, draw integers, which numba
-  draws differently from numpy; the smoothing re-aims no goal (``better_goal``).
+  draws differently from numpy;
+- the smoothing re-aims no goal (``better_goal``), merges straight runs of waypoints first, tries
+  only partial shortcuts that gain at least :data:`MIN_GAIN` of the length, and checks every
+  motion of its result it has not checked on the way, so that ``plan()`` need not check the path
+  again (:meth:`CompiledRRTConnect.smooth_checked`).
 """
 
 from __future__ import annotations
@@ -41,6 +45,11 @@ ITERATIONS_PER_CALL = 256
 
 #: A check budget too large to reach (no budget).
 NO_LIMIT = 2**62
+
+#: A partial shortcut is tried only when it would shorten the path by this fraction of its length
+#: at least: checking a free motion costs far more than a blocked one, and the many shortcuts that
+#: would cut off little cost most of the smoothing's checks for little length.
+MIN_GAIN = 0.005
 
 
 def _kernels() -> ModuleType:
@@ -138,18 +147,24 @@ def _room(problem: Problem, step: float) -> int:
 
 
 def compiled_smooth(motion: MotionChecker, world, waypoints: np.ndarray, rng: np.random.Generator, maxiter: int,
-                    shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
-    """Algorithm 2, then (``shorten``) vertex reduction, partial shortcuts, reduction, on the compiled core."""
+                    shorten: bool, iterations: int) -> tuple[np.ndarray, bool]:  # fmt: skip
+    """Algorithm 2, then (``shorten``) vertex reduction, partial shortcuts, reduction, on the compiled core.
+
+    Returns:
+        The path, and whether every sample of it every ``motion.resolution`` is free by the
+        core's verdicts (each provably coal's; False: some motion was left NEAR or is blocked,
+        the caller re-checks it with coal deciding).
+    """
     kernels = _kernels()
     n, nq = waypoints.shape
     W = np.zeros((n + iterations + 2, nq))
     W[:n] = waypoints
-    settings = np.array([motion.resolution, maxiter, float(shorten), iterations, 15, 1e-3])
+    settings = np.array([motion.resolution, maxiter, float(shorten), iterations, 15, 1e-3, MIN_GAIN])
     t0 = time.perf_counter()
-    m, checks = kernels.shortcut_path(world.F, world.I, rng, W, n, settings)
+    m, checks, checked = kernels.shortcut_path(world.F, world.I, rng, W, n, settings)
     motion.seconds += time.perf_counter() - t0
     motion.checks += int(checks)
-    return W[:m].copy()
+    return W[:m].copy(), bool(checked)
 
 
 class CompiledRRTConnect(RRTConnect):
@@ -178,7 +193,14 @@ class CompiledRRTConnect(RRTConnect):
     def smooth(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator,
                maxiter: int, shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
         """The compiled smoothing (:func:`compiled_smooth`)."""
-        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
+        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)[0]
+
+    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
+                       rng: np.random.Generator, maxiter: int, shorten: bool,
+                       iterations: int) -> tuple[np.ndarray, float | None]:  # fmt: skip
+        """The compiled smoothing, and ``motion.resolution`` when it has checked every sample of the path."""
+        W, checked = compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
+        return W, motion.resolution if checked else None
 
 
 class CompiledRRT(RRT):
@@ -209,4 +231,11 @@ class CompiledRRT(RRT):
     def smooth(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator,
                maxiter: int, shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
         """The compiled smoothing (:func:`compiled_smooth`)."""
-        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
+        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)[0]
+
+    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
+                       rng: np.random.Generator, maxiter: int, shorten: bool,
+                       iterations: int) -> tuple[np.ndarray, float | None]:  # fmt: skip
+        """The compiled smoothing, and ``motion.resolution`` when it has checked every sample of the path."""
+        W, checked = compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
+        return W, motion.resolution if checked else None

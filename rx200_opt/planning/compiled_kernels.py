@@ -44,6 +44,8 @@ __all__ = [
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 #: Loop outcomes.
 SOLVED, SPENT, PAUSED, FULL = 0, 1, 2, 3
+#: Two motions are one straight line when their directions' cosine is within this of 1.
+COLLINEAR = 1e-12
 
 
 def edge_scratch(nq: int) -> tuple[np.ndarray, np.ndarray]:
@@ -286,10 +288,80 @@ def _length(W: np.ndarray, n: int) -> float:
     return s
 
 
+#: Waypoint pairs whose motion's verdict the smoother remembers (:func:`_edge_known`).
+MEMO = 1024
+
+
+@kernel(inline="always")
+def _known(memo: np.ndarray, key: int) -> int:
+    """The remembered verdict of the motion ``key``: 1 free, 0 blocked, -1 unknown."""
+    for k in range(1, memo[0] + 1):
+        if memo[k] == key:
+            return 0
+        if memo[k] == -key - 1:
+            return 1
+    return -1
+
+
+@kernel(inline="always")
+def _edge_known(F: np.ndarray, I: np.ndarray, W: np.ndarray, ids: np.ndarray, a: int, b: int, resolution: float,
+                S: np.ndarray, stack: np.ndarray, memo: np.ndarray) -> tuple[bool, int]:  # fmt: skip
+    """:func:`edge_free` of ``W[a] -> W[b]``, unless that motion's verdict is remembered: (free, checks made).
+
+    A waypoint keeps its identity (``ids``) while the smoother moves it about the array, so a
+    motion checked once (``memo``: its count, then the motions' keys, a free one's as ``-key - 1``)
+    is not checked again: the same verdict, fewer checks.
+    """
+    key = ids[a] * 2**31 + ids[b]
+    known = _known(memo, key)
+    if known >= 0:
+        return known == 1, 0
+    ok, c = edge_free(F, I, W[a], W[b], resolution, S, stack)
+    if memo[0] < memo.shape[0] - 1:
+        memo[0] += 1
+        memo[memo[0]] = -key - 1 if ok else key
+    return ok, c
+
+
 @kernel
-def _reduce(F: np.ndarray, I: np.ndarray, W: np.ndarray, n: int, resolution: float, S: np.ndarray,
-            stack: np.ndarray) -> tuple[int, int]:  # fmt: skip
-    """:func:`rx200_opt.planning.smoothing.reduce_vertices` in place on ``W[:n]``: (new n, checks)."""
+def _collapse(W: np.ndarray, ids: np.ndarray, n: int) -> int:
+    """Drop the waypoints of ``W[:n]`` (and ``ids``) that lie straight on between their neighbours: the new n.
+
+    A walk's nodes lie on one line: dropping them changes no motion, and Algorithm 2's random
+    pairs then fall on the path's corners.
+    """
+    if n < 3:
+        return n
+    m = 1
+    for i in range(1, n - 1):
+        nu, nv, dot = 0.0, 0.0, 0.0
+        for j in range(W.shape[1]):
+            u, v = W[i, j] - W[m - 1, j], W[i + 1, j] - W[i, j]
+            nu, nv, dot = nu + u * u, nv + v * v, dot + u * v
+        if not (nu > 0.0 and nv > 0.0 and dot >= (1.0 - COLLINEAR) * math.sqrt(nu * nv)):
+            W[m], ids[m] = W[i], ids[i]
+            m += 1
+    W[m], ids[m] = W[n - 1], ids[n - 1]
+    return m + 1
+
+
+@kernel
+def _certify(F: np.ndarray, I: np.ndarray, W: np.ndarray, ids: np.ndarray, n: int, resolution: float,
+             S: np.ndarray, stack: np.ndarray, memo: np.ndarray) -> tuple[bool, int]:  # fmt: skip
+    """Whether every motion of ``W[:n]`` is free at its samples every ``resolution`` (those not known checked)."""
+    checks = 0
+    for i in range(n - 1):
+        ok, c = _edge_known(F, I, W, ids, i, i + 1, resolution, S, stack, memo)
+        checks += c
+        if not ok:
+            return False, checks
+    return True, checks
+
+
+@kernel
+def _reduce(F: np.ndarray, I: np.ndarray, W: np.ndarray, ids: np.ndarray, n: int, resolution: float, S: np.ndarray,
+            stack: np.ndarray, memo: np.ndarray) -> tuple[int, int]:  # fmt: skip
+    """:func:`rx200_opt.planning.smoothing.reduce_vertices` in place on ``W[:n]`` (and ``ids``): (new n, checks)."""
     if n < 3:
         return n, 0
     keep = np.empty(n, dtype=np.int64)
@@ -298,7 +370,7 @@ def _reduce(F: np.ndarray, I: np.ndarray, W: np.ndarray, n: int, resolution: flo
         for j in range(n - 1, i, -1):
             ok = j == i + 1
             if not ok:
-                ok, c = edge_free(F, I, W[i], W[j], resolution, S, stack)
+                ok, c = _edge_known(F, I, W, ids, i, j, resolution, S, stack, memo)
                 checks += c
             if ok:
                 keep[m] = j
@@ -307,12 +379,14 @@ def _reduce(F: np.ndarray, I: np.ndarray, W: np.ndarray, n: int, resolution: flo
                 break
     for k in range(m):
         W[k] = W[keep[k]]
+        ids[k] = ids[keep[k]]
     return m, checks
 
 
 @kernel
-def _shortcut(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarray, n: int, maxiter: int,
-              resolution: float, S: np.ndarray, stack: np.ndarray) -> tuple[int, int]:  # fmt: skip
+def _shortcut(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarray, ids: np.ndarray, n: int,
+              maxiter: int, resolution: float, S: np.ndarray, stack: np.ndarray,
+              memo: np.ndarray) -> tuple[int, int]:  # fmt: skip
     """The report's Algorithm 2 (:func:`rx200_opt.planning.smoothing.shortcut`) in place on ``W[:n]``: (new n, checks).
 
     The random waypoint pairs come from numba's ``integers``, which draws differently from numpy's.
@@ -325,11 +399,12 @@ def _shortcut(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndar
         a, b = min(p1, p2), max(p1, p2)
         if b - a < 2:
             continue
-        ok, c = edge_free(F, I, W[a], W[b], resolution, S, stack)
+        ok, c = _edge_known(F, I, W, ids, a, b, resolution, S, stack, memo)
         checks += c
         if ok:
             for k in range(b, n):
                 W[a + 1 + k - b] = W[k]
+                ids[a + 1 + k - b] = ids[k]
             n -= b - a - 1
     return n, checks
 
@@ -345,14 +420,19 @@ def _point_on(W: np.ndarray, cum: np.ndarray, n: int, s: float, out: np.ndarray)
 
 
 @kernel
-def _partial(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarray, n: int, iterations: int,
-             max_empty: int, snap: float, resolution: float, S: np.ndarray,
-             stack: np.ndarray) -> tuple[int, int]:  # fmt: skip
-    """:func:`rx200_opt.planning.smoothing.partial_shortcut` in place on ``W[:n]`` (same draws): (new n, checks)."""
+def _partial(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarray, ids: np.ndarray, n: int,
+             iterations: int, max_empty: int, snap: float, gain: float, resolution: float, S: np.ndarray,
+             stack: np.ndarray, memo: np.ndarray, fresh: int) -> tuple[int, int]:  # fmt: skip
+    """:func:`rx200_opt.planning.smoothing.partial_shortcut` in place on ``W[:n]`` (same draws): (new n, checks).
+
+    A shortcut is tried only when it would shorten the path by at least ``gain`` of its length
+    (0: by anything). The points it tries get new identities, ``fresh`` and up (:func:`_edge_known`).
+    """
     nq = W.shape[1]
     cum = np.empty(W.shape[0])
     P1, P2 = np.empty(nq), np.empty(nq)
     new = np.empty_like(W)
+    new_ids = np.empty_like(ids)
     empty = checks = 0
     for _ in range(iterations):
         if n < 3 or empty >= max_empty:
@@ -367,23 +447,24 @@ def _partial(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarr
             empty += 1
             continue
         m = i1 + 1
-        new[:m] = W[:m]
+        new[:m], new_ids[:m] = W[:m], ids[:m]
         if s1 - cum[i1] >= snap:
-            new[m] = P1
+            new[m], new_ids[m] = P1, fresh
             m += 1
         if cum[i2 + 1] - s2 >= snap:
-            new[m] = P2
+            new[m], new_ids[m] = P2, fresh + 1
             m += 1
-        new[m : m + n - i2 - 1] = W[i2 + 1 : n]
+        new[m : m + n - i2 - 1], new_ids[m : m + n - i2 - 1] = W[i2 + 1 : n], ids[i2 + 1 : n]
         m += n - i2 - 1
-        if _length(new, m) >= cum[n - 1] - 1e-9:
+        if _length(new, m) >= (1.0 - gain) * cum[n - 1] - 1e-9:
             empty += 1
             continue
         head = i1 + (1 if s1 - cum[i1] >= snap else 0)
-        ok, c = edge_free(F, I, new[head], new[head + 1], resolution, S, stack)
+        ok, c = _edge_known(F, I, new, new_ids, head, head + 1, resolution, S, stack, memo)
         checks += c
+        fresh += 2
         if ok:
-            W[:m] = new[:m]
+            W[:m], ids[:m] = new[:m], new_ids[:m]
             n, empty = m, 0
         else:
             empty += 1
@@ -392,8 +473,14 @@ def _partial(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarr
 
 @kernel
 def shortcut_path(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.ndarray, n: int,
-                  settings: np.ndarray) -> tuple[int, int]:  # fmt: skip
-    """:func:`rx200_opt.planning.smoothing.smooth` without the goal re-aiming, in place on ``W[:n]``: (new n, checks).
+                  settings: np.ndarray) -> tuple[int, int, bool]:  # fmt: skip
+    """:func:`rx200_opt.planning.smoothing.smooth`, in place on ``W[:n]``: (new n, checks, every motion checked).
+
+    Straight runs of waypoints merged first (:func:`_collapse`), then Algorithm 2 and (``shorten``)
+    vertex reduction, partial shortcuts and reduction, without the goal re-aiming. Last, every
+    motion of the result not checked on the way (pieces of earlier motions, walks merged) is
+    checked at ``resolution``: the third value says whether all are free there (then every
+    sample of the path every ``resolution`` is, by the core's verdicts).
 
     Args:
         F: The compiled world's floats (:mod:`rx200_opt.collision.layout`).
@@ -402,17 +489,24 @@ def shortcut_path(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.
         n: Waypoints in ``W``.
         W: The path in its first ``n`` rows; at least ``n + iterations + 2`` rows (partial
             shortcuts may add a point each).
-        settings: ``(resolution, maxiter, shorten, iterations, max_empty, snap)``.
+        settings: ``(resolution, maxiter, shorten, iterations, max_empty, snap, gain)``
+            (``gain``: :func:`_partial`).
     """
     resolution = settings[0]
     S = np.empty((4, W.shape[1]))
     stack = np.empty((RUNS, 2), dtype=np.int64)
-    n, checks = _shortcut(F, I, rng, W, n, int(settings[1]), resolution, S, stack)
+    ids = np.arange(W.shape[0])
+    memo = np.zeros(MEMO + 1, dtype=np.int64)
+    n0 = n
+    n = _collapse(W, ids, n)
+    n, checks = _shortcut(F, I, rng, W, ids, n, int(settings[1]), resolution, S, stack, memo)
     if settings[2] != 0.0:
-        n, c = _reduce(F, I, W, n, resolution, S, stack)
+        n, c = _reduce(F, I, W, ids, n, resolution, S, stack, memo)
         checks += c
-        n, c = _partial(F, I, rng, W, n, int(settings[3]), int(settings[4]), settings[5], resolution, S, stack)
+        n, c = _partial(F, I, rng, W, ids, n, int(settings[3]), int(settings[4]), settings[5], settings[6],
+                        resolution, S, stack, memo, n0)  # fmt: skip
         checks += c
-        n, c = _reduce(F, I, W, n, resolution, S, stack)
+        n, c = _reduce(F, I, W, ids, n, resolution, S, stack, memo)
         checks += c
-    return n, checks
+    ok, c = _certify(F, I, W, ids, n, resolution, S, stack, memo)
+    return n, checks + c, ok
