@@ -16,9 +16,11 @@ Writes ``benchmarks/results/perception.md`` and ``benchmarks/results/perception_
 * **Speed**: the detector's processor time per frame (OpenCV held to one thread), the rendering's and the
   sensor model's beside it.
 
-The seeds used while developing the detector (``DEV_SEEDS``) are reported apart from the fresh ones.
+The seeds used while developing the detector (``DEV_SEEDS``), and the scenes of the fresh ranges studied
+while developing after they were reported (``DEV_SCENES``), are reported apart from the fresh ones. Each
+range of fresh seeds (``--first-seed``, one or more) is reported on its own and pooled.
 
-Usage: ``python benchmarks/perception.py [--scenes 80] [--calibrations 20] [--first-seed 1000]``
+Usage: ``python benchmarks/perception.py [--scenes 80] [--calibrations 20] [--first-seed 1000 2000]``
 """
 
 from __future__ import annotations
@@ -46,6 +48,14 @@ MEASURES = ("benchmarks/perception.py", "rx200_opt/perception", "rx200_opt/sim/c
 
 #: Seeds the detector was developed and tuned on (levels 1-3 each): reported apart.
 DEV_SEEDS = tuple(range(0, 20))
+
+#: Scenes (level, seed) of the fresh ranges studied while developing once they had been reported (the
+#: detector's mistakes in them were fixed): reported with the development seeds, never as fresh.
+DEV_SCENES = frozenset({(2, 1035)})
+
+#: The fresh ranges' first seeds by default: the range reported first, and one no one had looked at when
+#: ``DEV_SCENES`` were studied.
+FIRST_SEEDS = (1000, 2000)
 
 #: Gap between touching blocks [m] (so the physics starts them apart).
 TOUCH_GAP = 0.0005
@@ -290,31 +300,67 @@ def calibration_section(errors: np.ndarray, times: list[float]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_report(run, fresh: dict[int, Tally], dev: dict[int, Tally], cal, args) -> str:
+def pooled(tallies) -> Tally:
+    """One tally of several (their lists and counts joined)."""
+    out = Tally()
+    for t in tallies:
+        for k, v in vars(t).items():
+            setattr(out, k, getattr(out, k) + v)
+    return out
+
+
+def _seed_range(first: int, n: int) -> str:
+    return f"seeds {first}-{first + n - 1}"
+
+
+def _dev_name() -> str:
+    return ", ".join(f"level {lv} seed {sd}" for lv, sd in sorted(DEV_SCENES))
+
+
+def goals_section(fresh: dict[int, dict[int, Tally]], errors: np.ndarray, n: int) -> str:
+    """The goals table: each fresh range's figures and the pooled ones, judged on the pool."""
+    ranges = {first: pooled(levels.values()) for first, levels in fresh.items()}
+    rows = {first: goal_rows(t, errors) for first, t in ranges.items()}
+    pool = goal_rows(pooled(ranges.values()), errors)
+    heads = [_seed_range(first, n) for first in ranges]
+    text = "| goal | target | " + " | ".join(heads) + " | all fresh | met |\n"
+    text += "|---|---|" + "---|" * (len(heads) + 2) + "\n"
+    for i, (g, tgt, m, ok) in enumerate(pool):
+        cells = " | ".join(r[i][2] for r in rows.values())
+        text += f"| {g} | {tgt} | {cells} | {m} | {'yes' if ok else '**no**'} |\n"
+    return text
+
+
+def write_report(run, fresh: dict[int, dict[int, Tally]], dev: dict[int, Tally], studied: Tally, cal, args) -> str:
     """The results file's text."""
     errors, times = cal
-    pooled = Tally()
-    for t in fresh.values():
-        for k, v in vars(t).items():
-            setattr(pooled, k, getattr(pooled, k) + v)
-    goals = goal_rows(pooled, errors)
+    ranges = " and ".join(_seed_range(first, args.scenes) for first in fresh)
     text = header(run) + "# Perception: the block detector and the tag calibration against the simulator's truth\n\n"
-    text += (f"Fresh scenes: seeds {args.first_seed}-{args.first_seed + args.scenes - 1} at each of levels 1, 2, 3 "
-             f"({3 * args.scenes} scenes); development seeds {DEV_SEEDS[0]}-{DEV_SEEDS[-1]} at each level, "
-             "reported apart below. A block is visible when "
-             f"{100 * VISIBLE_FRACTION:.0f} % of its top face shows in the segmentation rendering. Times are "
-             "processor time on one core (OpenCV held to one thread); the machine was shared with other work "
-             "(the load above), so the times may be re-measured on a quiet machine.\n\n")  # fmt: skip
-    text += "## Goals (fresh scenes, levels 1-3 pooled)\n\n| goal | target | measured | met |\n|---|---|---|---|\n"
-    text += "".join(f"| {g} | {tgt} | {m} | {'yes' if ok else '**no**'} |\n" for g, tgt, m, ok in goals)
-    text += "\n## Fresh scenes by level (95 % intervals by bootstrap over scenes)\n\n"
-    text += _table({f"level {k}": tally_rows(t) for k, t in fresh.items()} | {"all": tally_rows(pooled)})
+    text += (f"Fresh scenes: {ranges} at each of levels 1, 2, 3 ({3 * args.scenes * len(fresh)} scenes, less the "
+             f"studied ones); development seeds {DEV_SEEDS[0]}-{DEV_SEEDS[-1]} at each level, and the fresh "
+             f"scenes studied while developing after they were reported ({_dev_name()}), reported apart below. "
+             f"A block is visible when {100 * VISIBLE_FRACTION:.0f} % of its top face shows in the segmentation "
+             "rendering. Times are processor time on one core (OpenCV held to one thread); the machine was "
+             "shared with other work (the load above), so the times may be re-measured on a quiet "
+             "machine.\n\n")  # fmt: skip
+    text += "## Goals (fresh scenes, levels 1-3 pooled)\n\n" + goals_section(fresh, errors, args.scenes)
+    by_level = {lv: pooled(levels[lv] for levels in fresh.values()) for lv in (1, 2, 3)}
+    text += "\n## Fresh scenes by level, all ranges (95 % intervals by bootstrap over scenes)\n\n"
+    cols = {f"level {k}": tally_rows(t) for k, t in by_level.items()}
+    cols |= {_seed_range(first, args.scenes): tally_rows(pooled(lv.values())) for first, lv in fresh.items()}
+    text += _table(cols | {"all": tally_rows(pooled(by_level.values()))})
     if any(t.detect_time for t in dev.values()):
-        text += "\n## Development seeds (the detector was tuned on these)\n\n"
-        text += _table({f"level {k}": tally_rows(t) for k, t in dev.items()})
+        text += "\n## Development scenes (the detector was tuned on these)\n\n"
+        cols = {f"seeds {DEV_SEEDS[0]}-{DEV_SEEDS[-1]}, level {k}": tally_rows(t) for k, t in dev.items()}
+        if studied.detect_time:
+            cols[f"studied: {_dev_name()}"] = tally_rows(studied)
+        text += _table(cols)
     text += "\n## Calibration against the simulator's camera pose\n\n" + calibration_section(errors, times)
-    problems = [p for t in fresh.values() for p in t.misses + t.wrong]
+    problems = [p for levels in fresh.values() for t in levels.values() for p in t.misses + t.wrong]
     text += f"\n## Fresh scenes' misses and errors ({len(problems)})\n\n"
+    text += "".join(f"- {p}\n" for p in problems[:40]) or "none\n"
+    problems = [p for t in (*dev.values(), studied) for p in t.misses + t.wrong]
+    text += f"\n## Development scenes' misses and errors ({len(problems)})\n\n"
     text += "".join(f"- {p}\n" for p in problems[:40]) or "none\n"
     text += "\n" + CAVEATS
     return text
@@ -333,30 +379,46 @@ CAVEATS = """## Where the comparison still favours the detector
 """
 
 
+def run_scenes(args, calib, true_pose):
+    """Every scene of the run: the fresh ranges', the development seeds' and the studied scenes' tallies.
+
+    Returns:
+        The fresh tallies by first seed and level, the development seeds' by level, the studied scenes'
+        (:data:`DEV_SCENES` within the fresh ranges), and the frame and observation of the overlay.
+    """
+    dev = {level: Tally() for level in (1, 2, 3)}
+    fresh = {first: {level: Tally() for level in (1, 2, 3)} for first in args.first_seed}
+    studied, shown = Tally(), None
+    for level in (1, 2, 3):
+        for seed in () if args.no_dev else DEV_SEEDS:
+            run_scene(seed, level, calib, true_pose, dev[level])
+        for first in args.first_seed:
+            for seed in range(first, first + args.scenes):
+                tally = studied if (level, seed) in DEV_SCENES else fresh[first][level]
+                frame, obs = run_scene(seed, level, calib, true_pose, tally)
+                if level == 3 and shown is None:
+                    shown = (frame, obs)
+            t = fresh[first][level]
+            print(f"level {level}, first seed {first}: {t.found} / {t.visible} found, {t.false_pos} false")
+    return fresh, dev, studied, shown
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--scenes", type=int, default=80, help="fresh scenes per level (default 80: 240 in all)")
+    p.add_argument("--scenes", type=int, default=80, help="fresh scenes per level and range (default 80)")
     p.add_argument("--calibrations", type=int, default=20, help="colour-card frames calibrated (default 20)")
-    p.add_argument("--first-seed", type=int, default=1000, help="first fresh seed (default 1000)")
+    p.add_argument("--first-seed", type=int, nargs="+", default=list(FIRST_SEEDS),
+                   help="first seed of each fresh range, each of --scenes seeds (default 1000 2000: the range "
+                        "reported first, and one no one had looked at when DEV_SCENES were studied)")  # fmt: skip
     p.add_argument("--no-dev", action="store_true", help="skip the development seeds")
     args = p.parse_args(argv)
     run = capture(MEASURES)
     cv2.setNumThreads(1)
     calib, true_pose, errors, times = run_calibrations(args.calibrations)
-    dev = {level: Tally() for level in (1, 2, 3)}
-    fresh = {level: Tally() for level in (1, 2, 3)}
-    shown = None
-    for level in (1, 2, 3):
-        for seed in () if args.no_dev else DEV_SEEDS:
-            run_scene(seed, level, calib, true_pose, dev[level])
-        for seed in range(args.first_seed, args.first_seed + args.scenes):
-            frame, obs = run_scene(seed, level, calib, true_pose, fresh[level])
-            if level == 3 and shown is None:
-                shown = (frame, obs)
-        print(f"level {level}: {fresh[level].found} / {fresh[level].visible} found, {fresh[level].false_pos} false")
+    fresh, dev, studied, shown = run_scenes(args, calib, true_pose)
     RESULTS.mkdir(exist_ok=True)
     save_png(RESULTS / "perception_overlay.png", draw_overlay(shown[0], calib, shown[1]))
-    text = write_report(run, fresh, dev, (errors, times), args)
+    text = write_report(run, fresh, dev, studied, (errors, times), args)
     (RESULTS / "perception.md").write_text(text)
     print(text)
     return 0

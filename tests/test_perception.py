@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -47,6 +48,20 @@ def _touching_scene() -> Scene:
     ])  # fmt: skip
 
 
+def _same_colour_scene() -> Scene:
+    """A small violet block against a large violet one that overhangs it, a small blue one beside the small one
+    under the overhang (the large one's side face shows above the blue top at the small one's height), and a
+    large orange block on its own (for a mask over part of its face)."""
+    g, slide = 0.0005, 0.0065
+    return Scene([
+        Block("violet_s", (-0.05, 0.34, SMALL_BLOCK / 2), 0.0, SMALL_BLOCK, "violet"),
+        Block("violet_l", (-0.05 + slide, 0.34 + (SMALL_BLOCK + LARGE_BLOCK) / 2 + g, LARGE_BLOCK / 2), 0.0,
+              LARGE_BLOCK, "violet"),
+        Block("blue_s", (-0.05 + SMALL_BLOCK + g, 0.34, SMALL_BLOCK / 2), 0.0, SMALL_BLOCK, "blue"),
+        Block("orange", (-0.10, 0.25, LARGE_BLOCK / 2), 0.3, LARGE_BLOCK, "orange"),
+    ])  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
     """The colour card and two scenes, rendered once: frames saved, truth from segmentation."""
@@ -59,7 +74,8 @@ def rig(tmp_path_factory):
     calib = calibrate(ref, blocks=REFERENCE_BLOCKS)
     calib.save(out / "calibration.json")
     scenes = {}
-    for name, scene in (("level3", random_scene(11, 12, 1, 3)), ("touching", _touching_scene())):
+    for name, scene in (("level3", random_scene(11, 12, 1, 3)), ("touching", _touching_scene()),
+                        ("same_colour", _same_colour_scene())):  # fmt: skip
         model, data = stage(scene)
         with MujocoCamera(model, data, seed=5) as cam:
             frame = cam.read()
@@ -174,6 +190,43 @@ def test_no_tags_in_view_and_depth_all_zero_are_typed_errors(rig):
     no_colors = rig["calib"].with_colors({})
     with pytest.raises(PerceptionError, match="colour references"):
         detect(frame, no_colors)
+
+
+def test_a_small_block_beside_a_larger_one_of_its_colour_keeps_its_size(rig):
+    """The large block's side face, seen at a slant over a neighbour's top, does not join the small one's face.
+
+    Every block whose top face shows is found with its colour and size within 2 mm (the side face once
+    made the small violet block's face 37 mm long, a large block's).
+    """
+    frame = Frame.load(rig["dir"] / "same_colour.npz")
+    truth = rig["truth"]["same_colour"]
+    matches = match(truth, detect(frame, rig["calib"]))
+    assert {m.truth.name for m in matches if m.truth is not None} >= {"violet_s", "violet_l", "blue_s"}
+    for m in matches:
+        assert m.truth is not None and m.detection is not None, "a miss or a false positive"
+        assert (m.detection.color, m.detection.size) == (m.truth.color, m.truth.size), m.truth.name
+        assert m.xy_error < 0.002, (m.truth.name, m.xy_error)
+
+
+def test_a_face_partly_under_the_mask_is_one_block_of_its_size(rig):
+    """A mask (the arm's) over a corner of a large block's face hides part of it: the rest is one large block.
+
+    The masked pixels may hide any part of a face, so the face's edge against the mask is not its own edge:
+    the block is fitted to its visible edges, as under a block on top (not cut into small ones).
+    """
+    frame = Frame.load(rig["dir"] / "same_colour.npz")
+    orange = next(t for t in rig["truth"]["same_colour"] if t.name == "orange")
+    c, s = math.cos(orange.yaw), math.sin(orange.yaw)
+    h = LARGE_BLOCK / 2
+    corner = np.array([orange.position[0] + (c - s) * h, orange.position[1] + (s + c) * h, LARGE_BLOCK])
+    disc = corner + 0.8 * LARGE_BLOCK * np.array([[math.cos(a), math.sin(a), 0.0] for a in np.linspace(0, 6.28, 48)])
+    uv, _ = rig["calib"].project(disc)
+    mask = np.zeros(frame.shape, dtype=np.uint8)
+    cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
+    seen = [d for d in observe(frame, rig["calib"], mask=mask > 0).detections if d.color == "orange"]
+    assert len(seen) == 1, [(d.size, d.position.round(3)) for d in seen]
+    assert seen[0].size == LARGE_BLOCK
+    assert np.linalg.norm(seen[0].position[:2] - orange.position[:2]) < 0.003
 
 
 def test_a_mask_hides_what_it_covers(rig):

@@ -245,7 +245,7 @@ def observe(
         x, y, w, h, area = stats[k]
         if area < min_px:
             continue
-        comp = _Component(view, labels, k, (slice(y, y + h), slice(x, x + w)), candidates)
+        comp = _Component(view, labels, k, (slice(y, y + h), slice(x, x + w)), candidates, ignore)
         found, left, bad = comp.resolve(calibration, config)
         detections += found
         unresolved += bad
@@ -313,7 +313,15 @@ class _HeightMap:
 class _Component:
     """One connected component of the candidate pixels: its faces, blocks and what is left."""
 
-    def __init__(self, view: _HeightMap, labels: np.ndarray, k: int, box: tuple[slice, slice], candidates):
+    def __init__(
+        self,
+        view: _HeightMap,
+        labels: np.ndarray,
+        k: int,
+        box: tuple[slice, slice],
+        candidates: np.ndarray,
+        ignore: np.ndarray | None = None,
+    ) -> None:
         pad = 4
         ys, xs = box
         h, w = labels.shape
@@ -326,6 +334,8 @@ class _Component:
         self.mask = (labels[self.roi] == k) & candidates[self.roi]
         self.height = view.height[self.roi]
         self.valid = view.valid[self.roi]
+        #: The caller's ignored pixels (the arm's) in the ROI: they may hide any part of a face.
+        self.ignored = None if ignore is None else ignore[self.roi]
         self._lab: np.ndarray | None = None
         self.chroma = chromaticity(view.frame.rgb[self.roi])
         self._nearest: np.ndarray | None = None
@@ -333,9 +343,6 @@ class _Component:
         self._others = np.zeros(self.mask.shape, dtype=bool)
         r = flat_radius_px(view.pixel_size, SLOPE_RADIUS)
         self._sloped_flat = self._flat(r, FLAT_SLOPE)
-        self._near_sloped_flat = (
-            cv2.dilate(self._sloped_flat.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
-        )
 
     @property
     def lab(self) -> np.ndarray:
@@ -415,28 +422,38 @@ class _Component:
         band = self.mask & self.valid & (np.abs(self.height - level) < config.height_tolerance)
         if (band & self._candidates).sum() < min_px:
             return []
-        # the band's pixels of a block's colour on or next to level ground at this height (a side face seen
-        # at a slant crosses the band in a thin strip, nowhere level ground)
-        r = flat_radius_px(self.view.pixel_size, FLAT_RADIUS)
-        plateau = cv2.blur(band.astype(np.float32), (2 * r + 1, 2 * r + 1)) >= FLAT_SHARE
-        near = self._near_sloped_flat | plateau
-        flat = self._sloped_flat | plateau
-        sl = band & self._candidates & near
-        if sl.sum() < min_px:
-            return []
         higher = self._higher(level, config)
         faces = []
-        for ci in np.unique(self._nearest[sl]):
-            part = sl & (self._nearest == ci)
+        for ci in np.unique(self._nearest[band & self._candidates]):
+            part = band & self._candidates & (self._nearest == ci)
+            if part.sum() < min_px:
+                continue
+            part, flat = self._level_part(part)
             if part.sum() < min_px:
                 continue
             joined = cv2.dilate((part | higher).astype(np.uint8), np.ones((3, 3), np.uint8))  # over a side's rim
             n, lab_img = cv2.connectedComponents(joined, connectivity=8)
             counts = np.bincount(lab_img[part], minlength=n)
-            level_counts = np.bincount(lab_img[part & flat], minlength=n)
+            level_counts = np.bincount(lab_img[flat], minlength=n)
             # a face has a level core (a side face seen at a slant has the slice's height but no level pixels)
             faces += [part & (lab_img == j) for j in range(1, n) if counts[j] >= min_px and level_counts[j] >= min_core]
         return faces
+
+    def _level_part(self, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pixels of one colour's height slice ``part`` on or next to its own level ground, and that ground.
+
+        Level ground is where the slice's pixels of this colour fill most of a window (:data:`FLAT_SHARE`), or
+        where the averaged height map is level, with pixels within :data:`SLOPE_RADIUS` of the latter (the
+        average's slope rises near a face's edges). Level ground of another height or colour does not count:
+        the side face of a taller block of the same colour, seen at a slant, crosses the slice in a thin strip
+        beside a neighbour's level top (of another colour, or higher), and must not join a face.
+        """
+        r = flat_radius_px(self.view.pixel_size, FLAT_RADIUS)
+        plateau = part & (cv2.blur(part.astype(np.float32), (2 * r + 1, 2 * r + 1)) >= FLAT_SHARE)
+        level = part & self._sloped_flat
+        s = flat_radius_px(self.view.pixel_size, SLOPE_RADIUS)
+        near = cv2.dilate(level.astype(np.uint8), np.ones((2 * s + 1, 2 * s + 1), np.uint8)) > 0
+        return part & (near | plateau), level | plateau
 
     def _flat(self, radius_px: int, slope: float) -> np.ndarray:
         """The ROI's pixels on a level surface.
@@ -451,13 +468,15 @@ class _Component:
         return np.hypot(gx, gy) < slope * self.view.pixel_size
 
     def _higher(self, level: float, config: DetectorConfig) -> np.ndarray:
-        """The ROI's pixels above the slice at ``level``.
+        """The ROI's pixels above the slice at ``level``, or hidden by the caller's mask.
 
         A block on it, or a taller neighbour hiding part of it from the camera (the slice's own noise beyond
-        it is scattered pixels, which an opening removes).
+        it is scattered pixels, which an opening removes). The masked pixels (the arm over the board) count
+        too: the arm may hide any part of a face, so a face's edge against the mask is not its own edge.
         """
         higher = self.mask & self.valid & (self.height > level + config.height_tolerance)
-        return cv2.morphologyEx(higher.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+        higher = cv2.morphologyEx(higher.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+        return higher if self.ignored is None else higher | self.ignored
 
     def _sharpen(self, face: np.ndarray, level: float, config: DetectorConfig) -> tuple[np.ndarray, np.ndarray]:
         """The face grown over neighbouring pixels of its colour (the colour edge), and its median L*a*b*."""
