@@ -63,8 +63,9 @@ WORLDS = ("mujoco", "kinematic", "mujoco-awake", "mujoco-camera")
 #: Seed 100 is among them: its first runs' failures at level 3 (on 518bd28) led to a fix of the state
 #: machine (a block believed under another is taken after the one on it); so are 101-119, whose runs'
 #: failures led to the fixes of the clipped faces, the side grasps' roll, the checked descents and
-#: the boxed-in blocks.
-DEV_SEEDS = (*range(10), *range(100, 120))
+#: the boxed-in blocks. Seed 125 too: its task 5 run at level 1 (on 7ff5e1a) was studied frame by frame
+#: for the detector's handling of a face the arm's mask cuts.
+DEV_SEEDS = (*range(10), *range(100, 120), 125)
 
 #: The code the figures depend on (the provenance header's ``measures``): the benchmark, the task
 #: layer and state machine, the camera and detector, the worlds, the planner, the timing and the checks.
