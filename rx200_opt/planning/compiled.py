@@ -78,28 +78,25 @@ class _Trees:
 
     def __init__(self, roots: list[np.ndarray], cap: int = 1024) -> None:
         nq = roots[0].shape[1]
-        self.X = np.zeros((len(roots), cap, nq))
-        self.par = np.full((len(roots), cap), -1, dtype=np.int64)
-        self.root = np.zeros((len(roots), cap), dtype=np.int64)
-        self.count = np.zeros(len(roots), dtype=np.int64)
+        self.X = np.empty((len(roots), cap, nq))  # the kernels write every node before they read it
+        self.par = np.empty((len(roots), cap), dtype=np.int64)
+        self.root = np.empty((len(roots), cap), dtype=np.int64)
+        self.count = np.empty(len(roots), dtype=np.int64)
         for t, r in enumerate(roots):
             self.X[t, : len(r)] = r
+            self.par[t, : len(r)] = -1
             self.root[t, : len(r)] = np.arange(len(r))
             self.count[t] = len(r)
 
     def grow(self) -> None:
         """Twice the room for every tree."""
-        self.X = np.concatenate([self.X, np.zeros_like(self.X)], axis=1)
-        self.par = np.concatenate([self.par, np.full_like(self.par, -1)], axis=1)
-        self.root = np.concatenate([self.root, np.zeros_like(self.root)], axis=1)
+        self.X = np.concatenate([self.X, np.empty_like(self.X)], axis=1)
+        self.par = np.concatenate([self.par, np.empty_like(self.par)], axis=1)
+        self.root = np.concatenate([self.root, np.empty_like(self.root)], axis=1)
 
     def branch(self, t: int, i: int) -> np.ndarray:
         """Configurations from tree ``t``'s root down to node ``i``."""
-        chain = []
-        while i >= 0:
-            chain.append(i)
-            i = int(self.par[t, i])
-        return self.X[t, chain[::-1]].copy()
+        return _kernels().branch(self.X[t], self.par[t], i)
 
 
 def _run(loop, args_before: tuple, trees: _Trees, args_after: tuple, settings: np.ndarray, motion: MotionChecker,
@@ -131,19 +128,15 @@ def _run(loop, args_before: tuple, trees: _Trees, args_after: tuple, settings: n
 
 def _direct(world, problem: Problem, motion: MotionChecker) -> int:
     """The goal the straight motion from the start reaches free (-1: none); its checks counted."""
-    kernels = _kernels()
-    S, stack = kernels.edge_scratch(world.nq)
-    for g, goal in enumerate(problem.goals):
-        ok, c = kernels.edge_free(world.F, world.I, problem.start, goal, motion.resolution, S, stack)
-        motion.checks += c
-        if ok:
-            return g
-    return -1
+    g, checks = _kernels().direct_goal(world.F, world.I, problem.start, problem.goals, motion.resolution)
+    motion.checks += checks
+    return g
 
 
 def _room(problem: Problem, step: float) -> int:
     """Nodes one iteration can add to a tree at most (a walk across the whole joint box, twice)."""
-    return 2 * (math.ceil(float(np.linalg.norm(problem.upper - problem.lower)) / step) + 2)
+    d = problem.upper - problem.lower
+    return 2 * (math.ceil(math.sqrt(float(d.dot(d))) / step) + 2)
 
 
 def compiled_smooth(motion: MotionChecker, world, waypoints: np.ndarray, rng: np.random.Generator, maxiter: int,

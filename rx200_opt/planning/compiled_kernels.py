@@ -27,12 +27,16 @@ from rx200_opt.collision.compiled_checks import RUNS, first_blocked
 
 __all__ = [
     "ADVANCED",
+    "COLLINEAR",
     "FULL",
+    "MEMO",
     "PAUSED",
     "REACHED",
     "SOLVED",
     "SPENT",
     "TRAPPED",
+    "branch",
+    "direct_goal",
     "edge_free",
     "edge_scratch",
     "rrt_connect_loop",
@@ -44,6 +48,8 @@ __all__ = [
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
 #: Loop outcomes.
 SOLVED, SPENT, PAUSED, FULL = 0, 1, 2, 3
+#: Steps of a walk searched first, and how much longer each next stretch is (:func:`_walk`).
+WALK_FIRST, WALK_GROWTH = 2, 2.0
 #: Two motions are one straight line when their directions' cosine is within this of 1.
 COLLINEAR = 1e-12
 
@@ -77,12 +83,44 @@ def edge_free(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, reso
     return k > n, c
 
 
+@kernel
+def direct_goal(F: np.ndarray, I: np.ndarray, start: np.ndarray, goals: np.ndarray,
+                resolution: float) -> tuple[int, int]:  # fmt: skip
+    """The first row of ``goals`` the straight motion from ``start`` reaches free (-1: none), and the checks made."""
+    S = np.empty((4, start.shape[0]))
+    stack = np.empty((RUNS, 2), dtype=np.int64)
+    checks = 0
+    for g in range(goals.shape[0]):
+        ok, c = edge_free(F, I, start, goals[g], resolution, S, stack)
+        checks += c
+        if ok:
+            return g, checks
+    return -1, checks
+
+
+@kernel
+def branch(X: np.ndarray, par: np.ndarray, i: int) -> np.ndarray:
+    """The configurations (k, nq) from a tree's root down to its node ``i`` (``X``, ``par``: that tree's)."""
+    k, j = 0, i
+    while j >= 0:
+        k, j = k + 1, par[j]
+    out = np.empty((k, X.shape[1]))
+    j = i
+    for r in range(k - 1, -1, -1):
+        out[r] = X[j]
+        j = par[j]
+    return out
+
+
 @kernel(inline="always")
 def _walk(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, step: float, resolution: float,
           S: np.ndarray, stack: np.ndarray) -> tuple[int, int, int]:  # fmt: skip
     """The walk ``q0 -> q1``: its free nodes (before the step holding its first blocked sample), its nodes, checks.
 
-    Only that step is searched for, not the sample within it (``first_blocked`` in walk mode).
+    Only that step is searched for, not the sample within it (``first_blocked`` in walk mode), in
+    stretches from the start: :data:`WALK_FIRST` steps, then each stretch :data:`WALK_GROWTH` times
+    longer. A walk blocked near its start (most of them, in clutter) is so found after a few
+    checks, where one search of the whole walk would check its middle first; the answer is the same.
     """
     d = _norm(q0, q1)
     if d < 1e-12:
@@ -91,8 +129,15 @@ def _walk(F: np.ndarray, I: np.ndarray, q0: np.ndarray, q1: np.ndarray, step: fl
     ps = max(1, math.ceil(step / resolution - 1e-9))
     for j in range(q0.shape[0]):
         S[0, j] = q1[j] - q0[j]
-    k, c, _ = first_blocked(F, I, 1, 1, n * ps, q0, q1, S[0], n, step / d, ps, False, S[1], stack)
-    return (n if k > n * ps else (k - 1) // ps), n, c
+    checks, lo, size = 0, 1, WALK_FIRST * ps
+    while lo <= n * ps:
+        hi = min(lo + size - 1, n * ps)
+        k, c, _ = first_blocked(F, I, 1, lo, hi, q0, q1, S[0], n, step / d, ps, False, S[1], stack)
+        checks += c
+        if k <= hi:
+            return (k - 1) // ps, n, checks
+        lo, size = hi + 1, int(size * WALK_GROWTH)
+    return n, n, checks
 
 
 @kernel(inline="always")
