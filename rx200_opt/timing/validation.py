@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from rx200_opt._lazy import LazyModule
-from rx200_opt.collision import CollisionChecker
+from rx200_opt.collision import CoalVerdicts, CollisionChecker
 from rx200_opt.errors import InputError, TrajectoryCollisionError, TrajectoryError
 from rx200_opt.robot import Robot
 from rx200_opt.timing import sampling
@@ -126,7 +126,9 @@ class _Twins:
         twin = twins.get(margin)
         if twin is None or twin.scene is not checker.scene:
             allowed = [tuple(sorted(p)) for p in checker.allowed_pairs]
-            twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed)
+            # coal's verdicts alone: the twin decides only the samples the core leaves near (its
+            # verdicts are the compiled backend's, which are coal's), so no compiled world is built
+            twin = CollisionChecker(checker.robot, checker.scene, margin=margin, allowed=allowed, verdicts=CoalVerdicts)
             twins[margin] = twin
         # the calling thread's copy (a checker's other threads query their own), with the same blocks
         # left out as the checker has in this thread
