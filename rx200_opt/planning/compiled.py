@@ -49,7 +49,7 @@ NO_LIMIT = 2**62
 #: A partial shortcut is tried only when it would shorten the path by this fraction of its length
 #: at least: checking a free motion costs far more than a blocked one, and the many shortcuts that
 #: would cut off little cost most of the smoothing's checks for little length.
-MIN_GAIN = 0.005
+MIN_GAIN = 0.01
 
 
 def _kernels() -> ModuleType:
