@@ -126,10 +126,22 @@ def run_one(problem, planner: str, options: dict, seed: int) -> dict:
                 "length": math.nan, "cpu_first": first, "cpu_total": time.thread_time() - t0}  # fmt: skip
     cpu_total, process_total = time.thread_time() - t0, time.process_time() - p0
     s = path.stats
-    coal = MotionChecker(coal_checker(checker), 0.002)
+    bad, between = fine_failure(checker, path.waypoints)
     return {"solved": True, "plan": s.plan_time, "total": s.plan_time + s.smooth_time, "checks": s.plan_checks,
-            "length": path.length, "bad": not coal.path_is_free(path.waypoints)[0], "cpu_first": first,
+            "length": path.length, "bad": bad, "between": between, "cpu_first": first,
             "cpu_total": cpu_total, "process_total": process_total}  # fmt: skip
+
+
+def fine_failure(checker, waypoints: np.ndarray) -> tuple[bool, bool]:
+    """Whether coal alone finds the path colliding every 0.002 rad, and if so whether every 0.005 rad sample is free.
+
+    A path of the second kind collides only between the samples the planners check (0.005 rad
+    apart): the resolution's limit, not a wrong verdict.
+    """
+    coal = coal_checker(checker)
+    if MotionChecker(coal, 0.002).path_is_free(waypoints)[0]:
+        return False, False
+    return True, MotionChecker(coal, 0.005).path_is_free(waypoints)[0]
 
 
 PHASES = ("validation (Problem.build)", "planner to the first path", "smoothing", "re-check of the smoothed path")
@@ -245,14 +257,16 @@ def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
           f"{len(problems)} {WHAT[which]} problems whose straight line is blocked, {runs} runs each "
           f"(seeds 0 - {runs - 1}), a budget of {BUDGET} checks, motions checked every 0.005 rad; brackets: 95 % "
           "intervals of a bootstrap over problems with the runs resampled inside each. Every configuration's paths "
-          "re-checked every 0.002 rad by coal alone.", "",
+          "re-checked every 0.002 rad by coal alone; a path failing there is checked again every 0.005 rad (the "
+          "planners' resolution) by coal alone: one free at every such sample collides only between them (the "
+          "resolution's limit, not a wrong verdict), the count in brackets.", "",
           "Wall-clock times are `plan_time` (first path) and `plan_time + smooth_time`; on a loaded machine the "
           "scheduler's waits dominate them, so CPU times are given too: the calling thread's CPU time of a whole "
           "`plan()` call (validation and the final re-check included) to the first path (no smoothing) and with "
           "smoothing.", "",
           "| configuration | solved | first path, wall [ms] median | p95 | with smoothing, wall [ms] median | p95 | "
           "first path, CPU [ms] median | p95 | with smoothing, CPU [ms] median | p95 | checks to the first path | "
-          "length [rad] | paths failing coal's re-check |",
+          "length [rad] | paths failing coal's re-check (of them free at every 0.005 rad sample) |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for label, _, _ in CONFIGS:
         flat = [r for runs_ in res[label] for r in runs_]
@@ -264,6 +278,7 @@ def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
         checks = np.median([r["checks"] for r in flat])
         length = np.nanmedian([r["length"] for r in flat])
         bad = sum(r.get("bad", False) for r in flat)
+        between = sum(r.get("between", False) for r in flat)
         cf, clo, chi = nested_bootstrap(figure(res, label, "cpu_first"))
         ct, ctlo, cthi = nested_bootstrap(figure(res, label, "cpu_total"))
         cpu_f = np.array([r["cpu_first"] for r in flat]) * ms
@@ -272,7 +287,7 @@ def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
                   f"{np.percentile(plan_t, 95):.3f} | {mt * ms:.3f} [{lot * ms:.3f}, {hit * ms:.3f}] | "
                   f"{np.percentile(tot, 95):.3f} | {cf * ms:.3f} [{clo * ms:.3f}, {chi * ms:.3f}] | "
                   f"{np.percentile(cpu_f, 95):.3f} | {ct * ms:.3f} [{ctlo * ms:.3f}, {cthi * ms:.3f}] | "
-                  f"{np.percentile(cpu_t, 95):.3f} | {checks:.0f} | {length:.3f} | {bad} |")  # fmt: skip
+                  f"{np.percentile(cpu_t, 95):.3f} | {checks:.0f} | {length:.3f} | {bad} ({between}) |")  # fmt: skip
     md += ["", "Ratios (median over median, the nested bootstrap's interval):", ""]
     pairs = [("compiled, pre-check", "OMPL, pre-check", "cpu_first", "first-path CPU time of plan(), both with the "
               "pre-check"),
