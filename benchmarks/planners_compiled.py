@@ -81,9 +81,10 @@ ABOUT = {
 }
 #: What the compiled planners' settings were developed on (never the held-out problems).
 DEVELOPED_ON = (
-    "Development: the compiled planners' smoothing (its budget, the merging of straight runs, the "
-    "partial shortcuts' least gain) was chosen on the tuned split's blocked problems and clutter of "
-    "seed 300 (`--set tuned`, `--set clutter300`), seeds 0 - 4, never on the held-out problems."
+    "Development: the compiled planners' walk stretches (`WALK_FIRST`, `WALK_GROWTH`) and smoothing (its "
+    "budget, the merging of straight runs, the partial shortcuts' least gain `MIN_GAIN`) were chosen on the "
+    "tuned split's blocked problems and clutter of seed 300 (`--set tuned`, `--set clutter300`), seeds 0 - 4, "
+    "never on the held-out problems."
 )
 
 
@@ -144,7 +145,12 @@ def fine_failure(checker, waypoints: np.ndarray) -> tuple[bool, bool]:
     return True, MotionChecker(coal, 0.005).path_is_free(waypoints)[0]
 
 
-PHASES = ("validation (Problem.build)", "planner to the first path", "smoothing", "re-check of the smoothed path")
+PHASES = (
+    "validation (Problem.build)",
+    "planner to the first path",
+    "smoothing",
+    "re-check of the smoothed path (none when the smoothing has checked it)",
+)
 
 
 def phase_split(problem, seed: int) -> list[float]:
