@@ -141,7 +141,7 @@ def _room(problem: Problem, step: float) -> int:
 
 def compiled_smooth(motion: MotionChecker, world, waypoints: np.ndarray, rng: np.random.Generator, maxiter: int,
                     shorten: bool, iterations: int) -> tuple[np.ndarray, bool]:  # fmt: skip
-    """Algorithm 2, then (``shorten``) vertex reduction, partial shortcuts, reduction, on the compiled core.
+    """Vertex reduction (``shorten``), Algorithm 2, partial shortcuts and reduction (``shorten``), on the compiled core.
 
     Returns:
         The path, and whether every sample of it every ``motion.resolution`` is free by the

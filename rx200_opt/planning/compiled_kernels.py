@@ -521,8 +521,11 @@ def shortcut_path(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.
                   settings: np.ndarray) -> tuple[int, int, bool]:  # fmt: skip
     """:func:`rx200_opt.planning.smoothing.smooth`, in place on ``W[:n]``: (new n, checks, every motion checked).
 
-    Straight runs of waypoints merged first (:func:`_collapse`), then Algorithm 2 and (``shorten``)
-    vertex reduction, partial shortcuts and reduction, without the goal re-aiming. Last, every
+    Straight runs of waypoints merged first (:func:`_collapse`), then (``shorten``) vertex
+    reduction, Algorithm 2, and (``shorten``) partial shortcuts and reduction, without the goal
+    re-aiming. After the reduction, Algorithm 2's random pairs are mostly motions the reduction
+    found blocked (remembered, so not checked again); before it, most of the checks of its free
+    pairs went on motions the reduction would replace. Last, every
     motion of the result not checked on the way (pieces of earlier motions, walks merged) is
     checked at ``resolution``: the third value says whether all are free there (then every
     sample of the path every ``resolution`` is, by the core's verdicts).
@@ -543,11 +546,12 @@ def shortcut_path(F: np.ndarray, I: np.ndarray, rng: np.random.Generator, W: np.
     ids = np.arange(W.shape[0])
     memo = np.zeros(MEMO + 1, dtype=np.int64)
     n0 = n
-    n = _collapse(W, ids, n)
-    n, checks = _shortcut(F, I, rng, W, ids, n, int(settings[1]), resolution, S, stack, memo)
+    n, checks = _collapse(W, ids, n), 0
     if settings[2] != 0.0:
-        n, c = _reduce(F, I, W, ids, n, resolution, S, stack, memo)
-        checks += c
+        n, checks = _reduce(F, I, W, ids, n, resolution, S, stack, memo)
+    n, c = _shortcut(F, I, rng, W, ids, n, int(settings[1]), resolution, S, stack, memo)
+    checks += c
+    if settings[2] != 0.0:
         n, c = _partial(F, I, rng, W, ids, n, int(settings[3]), int(settings[4]), settings[5], settings[6],
                         resolution, S, stack, memo, n0)  # fmt: skip
         checks += c
