@@ -333,19 +333,18 @@ def _length(W: np.ndarray, n: int) -> float:
     return s
 
 
-#: Waypoint pairs whose motion's verdict the smoother remembers (:func:`_edge_known`).
-MEMO = 1024
+#: Slots of the smoother's table of checked motions (:func:`_edge_known`, a power of two): half of
+#: them are filled at most, and motions met after that are checked again.
+MEMO = 2048
 
 
 @kernel(inline="always")
-def _known(memo: np.ndarray, key: int) -> int:
-    """The remembered verdict of the motion ``key``: 1 free, 0 blocked, -1 unknown."""
-    for k in range(1, memo[0] + 1):
-        if memo[k] == key:
-            return 0
-        if memo[k] == -key - 1:
-            return 1
-    return -1
+def _slot(memo: np.ndarray, key: int) -> int:
+    """The table slot (in ``1 .. MEMO``) of the motion ``key``: where it is stored, or the empty one it would go to."""
+    h = ((key >> 31) * 40503 + (key & 0x7FFFFFFF) * 9973) & (MEMO - 1)
+    while memo[1 + h] != 0 and (memo[1 + h] >> 1) - 1 != key:
+        h = (h + 1) & (MEMO - 1)
+    return 1 + h
 
 
 @kernel(inline="always")
@@ -354,17 +353,18 @@ def _edge_known(F: np.ndarray, I: np.ndarray, W: np.ndarray, ids: np.ndarray, a:
     """:func:`edge_free` of ``W[a] -> W[b]``, unless that motion's verdict is remembered: (free, checks made).
 
     A waypoint keeps its identity (``ids``) while the smoother moves it about the array, so a
-    motion checked once (``memo``: its count, then the motions' keys, a free one's as ``-key - 1``)
-    is not checked again: the same verdict, fewer checks.
+    motion checked once is not checked again: the same verdict, fewer checks. ``memo`` (``MEMO +
+    1``,) holds the count of motions stored, then a hash table of them, each as ``2 (key + 1) +
+    free`` (0: an empty slot).
     """
     key = ids[a] * 2**31 + ids[b]
-    known = _known(memo, key)
-    if known >= 0:
-        return known == 1, 0
+    slot = _slot(memo, key)
+    if memo[slot] != 0:
+        return memo[slot] & 1 == 1, 0
     ok, c = edge_free(F, I, W[a], W[b], resolution, S, stack)
-    if memo[0] < memo.shape[0] - 1:
+    if memo[0] < MEMO // 2:
         memo[0] += 1
-        memo[memo[0]] = -key - 1 if ok else key
+        memo[slot] = 2 * (key + 1) + (1 if ok else 0)
     return ok, c
 
 
