@@ -51,6 +51,9 @@ VerdictFactory = Callable[[CollisionModel, float, int], VerdictBackend]
 #: The calling thread's id (bound once: it is read on every query).
 _thread_id = threading.get_ident
 
+#: The dtype of a configuration the checks take without a copy (compared by identity: the cheap test).
+_FLOAT64 = np.dtype(np.float64)
+
 
 def _one(nq: int, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
     """One configuration (nq,) as a float64 array (the common case: no copy), an InputError otherwise."""
@@ -152,7 +155,7 @@ class CollisionChecker:
         self.n_checks = 0
         self._owner = threading.get_ident()
         self._local = threading.local()
-        self._nq = robot.nq
+        self._nq, self._shape = robot.nq, (robot.nq,)
         self._limits = JointLimits(robot)
         self._in_limits, self._rows_in_limits = self._limits.contains, self._limits.rows_within
         self._excluded: frozenset[str] = frozenset()
@@ -256,10 +259,12 @@ class CollisionChecker:
         """
         if _thread_id() != self._owner:
             return self._for_thread().is_free(q)
-        if not (type(q) is np.ndarray and q.shape == (self._nq,) and q.dtype == np.float64 and q.flags.c_contiguous):
+        if not (type(q) is np.ndarray and q.dtype is _FLOAT64 and q.shape == self._shape and q.flags.c_contiguous):
             q = _one(self._nq, q)
         self.n_checks += 1
-        self._fresh()
+        stamp, scene = self._stamp, self.scene  # as _fresh(), without its call
+        if stamp is None or stamp[1] != scene.version or stamp[0] != id(scene) or stamp[2] is not self._excluded:
+            self._sync()
         quick = self._quick_free
         if quick is not None:  # a backend that tests the limits itself: the Python test only where it says no
             free = quick(q)

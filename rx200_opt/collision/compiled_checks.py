@@ -6,7 +6,7 @@ built and shape-checked by :class:`rx200_opt.collision.compiled_world.CompiledWo
 1. forward kinematics in scalars (each joint's rotation from ``sin q`` and ``cos q``,
    :mod:`rx200_opt.chain`), then the moving objects' world placements;
 2. a broadphase: the box around the moving objects' bounding spheres; a static object (the board,
-   a block) whose sphere misses it has all its pairs clear;
+   a block) whose own axis-aligned box or bounding sphere misses it has all its pairs clear;
 3. each remaining pair by :func:`rx200_opt.collision.narrowphase.pair_state`.
 
 A configuration's verdict is :data:`FREE`, :data:`NEAR` (some pair near the margin, none in
@@ -34,6 +34,7 @@ import numpy as np
 
 from rx200_opt._jit import kernel
 from rx200_opt.collision.layout import (
+    AABB,
     ACTIVE,
     ARMS,
     H_CUSHION,
@@ -228,6 +229,9 @@ def _pairs(F: np.ndarray, I: np.ndarray, w: float) -> tuple[int, float]:
         if F[o, ACTIVE] == 0.0:
             continue
         cx, cy, cz = F[o, WORLD_P], F[o, WORLD_P + 1], F[o, WORLD_P + 2]
+        hx, hy, hz = F[o, AABB], F[o, AABB + 1], F[o, AABB + 2]
+        if x0 > cx + hx or cx - hx > x1 or y0 > cy + hy or cy - hy > y1 or z0 > cz + hz or cz - hz > z1:
+            continue  # the object's own box misses (the board's top under a raised arm)
         ex, ey, ez = max(x0 - cx, 0.0, cx - x1), max(y0 - cy, 0.0, cy - y1), max(z0 - cz, 0.0, cz - z1)
         if ex * ex + ey * ey + ez * ez > F[o, RHO] * F[o, RHO]:
             continue

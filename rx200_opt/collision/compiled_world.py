@@ -28,6 +28,7 @@ import pinocchio as pin
 from rx200_opt.chain import revolute_chain
 from rx200_opt.collision import compiled_checks as checks
 from rx200_opt.collision.layout import (
+    AABB,
     ACTIVE,
     ARMS,
     BOX,
@@ -78,6 +79,16 @@ def _shape(geometry: Any) -> tuple[int, tuple[float, float, float], float]:
         r, h = float(geometry.radius), float(geometry.halfLength)
         return CYLINDER, (r, h, 0.0), math.hypot(r, h)
     return OTHER, (0.0, 0.0, 0.0), math.inf
+
+
+def _half_extents(kind: int, ext: tuple[float, float, float], rho: float, R: np.ndarray) -> np.ndarray:
+    """A shape's half extents [m] along the world axes (rotation ``R``): its support radius along each."""
+    if kind == BOX:
+        return np.abs(R) @ np.asarray(ext)
+    if kind == CYLINDER:
+        axis = np.abs(R[:, 2])  # the support radius along u: h |a . u| + r sqrt(1 - (a . u)^2)
+        return ext[1] * axis + ext[0] * np.sqrt(np.maximum(0.0, 1.0 - axis * axis))
+    return np.full(3, rho)
 
 
 class CompiledWorld:
@@ -182,6 +193,7 @@ class CompiledWorld:
         if obj.parentJoint == 0:
             F[o, WORLD_R : WORLD_R + 9] = F[o, LOCAL_R : LOCAL_R + 9]
             F[o, WORLD_P : WORLD_P + 3] = M.translation
+            F[o, AABB : AABB + 3] = _half_extents(kind, ext, rho, np.asarray(M.rotation))
         else:
             F[o, ARMS : ARMS + self.nq] = self._arms(int(obj.parentJoint), float(np.linalg.norm(M.translation)) + rho)
 

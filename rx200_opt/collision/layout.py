@@ -17,6 +17,7 @@ Rotations are stored row-major: ``R[r, c]`` at column ``3 r + c``.
 from __future__ import annotations
 
 __all__ = [
+    "AABB",
     "ACTIVE",
     "ARMS",
     "BOX",
@@ -88,3 +89,4 @@ WORLD_R, WORLD_P = 19, 28  # its world placement (scratch for moving objects) (9
 RATE = 31  # scratch: how far its points may move per unit fraction of the motion being certified [m]; 0 static
 ARMS = 32  # per joint, how far from that joint's axis its points can be [m] (MAX_NQ)
 R_STAMP = 40  # scratch: the configuration count (H_STAMP) its world rotation was computed at
+AABB = 41  # a static object's world half extents along x, y, z [m] (3): its axis-aligned box about its centre
