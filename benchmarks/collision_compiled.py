@@ -9,25 +9,45 @@ configuration per call of coal alone (``CoalVerdicts``). Speed, at 30 blocks: th
 configuration batched (one call for 20,000), single from Python (one call each), inside compiled
 code (the batch kernel's time per row), an edge per sample it covers (certified free edges of
 0.5 rad at 0.005 rad), against coal's single check.
+
+Speed on the configurations a planner checks (beyond random ones, the planner's checks lie near
+obstacles and certify stretches of motions): the configurations ``rrt_connect_compiled`` with
+smoothing checks on the tuned problems (``split:tuned``, the nine benchmark scenes the planners were
+developed on; never the held-out ones), seeds 0 and 1, each with the sweep radius and rates it was
+checked with. They are recorded in a child process that runs the planner with numba disabled (its
+kernels plain Python, so that the core's configuration check can be wrapped), then replayed here by
+a compiled loop, each scene's configurations in one call; the replayed verdicts are compared with
+the recorded ones.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from rx200_opt import Block, CollisionChecker, Robot, Scene
 from rx200_opt.bench.contact_samples import coal_checker, near_contact, verdicts
-from rx200_opt.bench.problems import write_atomic
+from rx200_opt.bench.problems import checker_for, resolve, write_atomic
 from rx200_opt.bench.provenance import capture, header
 from rx200_opt.collision import compiled_checks as checks
+from rx200_opt.collision.layout import H_NJ, H_NMOVING, RATE
+from rx200_opt.errors import NoPathError
+from rx200_opt.planning import plan
 
 RESULTS = Path(__file__).resolve().parent / "results" / "collision_compiled.md"
-MEASURES = ("benchmarks/collision_compiled.py", "rx200_opt/collision", "rx200_opt/bench/contact_samples.py")
+MEASURES = ("benchmarks/collision_compiled.py", "rx200_opt/collision", "rx200_opt/bench/contact_samples.py",
+            "rx200_opt/planning")  # fmt: skip
+#: The problems and seeds whose planner checks are replayed (tuned problems only).
+TUNED, SEEDS = "split:tuned", (0, 1)
 
 
 def scene(n: int, seed: int) -> Scene:
@@ -96,11 +116,87 @@ def speed(checker: CollisionChecker) -> dict:
             "coal_single": coal_single, "edge": edge, "edges": len(edges)}  # fmt: skip
 
 
+def record(out: Path) -> None:
+    """Run the compiled planner with smoothing on the tuned problems, keeping every configuration check (numba off)."""
+    if numba.config.DISABLE_JIT == 0:  # type: ignore[attr-defined]  # numba.config sets its options at run time
+        raise RuntimeError("record() wraps the core's check: run it with NUMBA_DISABLE_JIT=1")
+    kept: list[tuple] = []
+    inner = checks.config_state
+
+    def wrapped(F, I, q, w):
+        state = inner(F, I, q, w)
+        nj, nm = int(F[0, H_NJ]), int(F[0, H_NMOVING])
+        kept.append((np.array(q), w, state[0], F[1 + nj : 1 + nj + nm, RATE].copy()))
+        return state
+
+    checks.config_state = wrapped  # first_blocked looks it up at each call, numba being off
+    rows = []
+    for i, p in enumerate(resolve(TUNED)):
+        for seed in SEEDS:
+            kept.clear()
+            try:
+                plan(checker_for(p.world), p.start_array, p.goals_array, planner="rrt_connect_compiled", seed=seed,
+                     max_checks=200_000, time_limit=math.inf, smooth=True)  # fmt: skip
+            except NoPathError:
+                pass
+            rows += [(i, *k) for k in kept]
+    np.savez(out, P=np.array([r[0] for r in rows]), Q=np.array([r[1] for r in rows]),
+             W=np.array([r[2] for r in rows]), S=np.array([r[3] for r in rows]),
+             R=np.array([r[4] for r in rows]))  # fmt: skip
+
+
+@numba.njit(nogil=True, error_model="numpy")
+def replay(F: np.ndarray, I: np.ndarray, Q: np.ndarray, W: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The core's verdict at each row of ``Q`` with its sweep radius ``W`` and the moving objects' rates ``R``."""
+    nj, nm = int(F[0, H_NJ]), int(F[0, H_NMOVING])
+    out = np.empty(Q.shape[0], dtype=np.int8)
+    for s in range(Q.shape[0]):
+        for g in range(nm):
+            F[1 + nj + g, RATE] = R[s, g]
+        out[s] = checks.config_state(F, I, Q[s], W[s])[0]
+    return out
+
+
+def planner_speed() -> dict:
+    """CPU time per configuration [us] on the planner's recorded checks, and their verdicts' shares."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "checks.npz"
+        env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+        subprocess.run([sys.executable, __file__, "--record", str(path)], env=env, check=True)
+        data = dict(np.load(path))
+    problems = resolve(TUNED)
+    parts, blocks = [], []
+    for i in np.unique(data["P"]):
+        m = data["P"] == i
+        checker = checker_for(problems[int(i)].world)
+        blocks.append(len(checker.scene.blocks))
+        parts.append((checker.compiled_world(), *(np.ascontiguousarray(data[k][m]) for k in "QWRS")))
+    w0 = parts[0]
+    replay(w0[0].F, w0[0].I, w0[1][:2], w0[2][:2], w0[3][:2])  # compile before timing
+    mismatched, times = 0, []
+    for rnd in range(5):
+        c0 = time.thread_time()
+        for world, Q, W, R, S in parts:
+            state = replay(world.F, world.I, Q, W, R)
+            if rnd == 0:
+                mismatched += int(np.sum(state != S))
+        times.append(time.thread_time() - c0)
+    S, n = data["S"], len(data["S"])
+    return {"n": n, "cpu": float(np.median(times)) / n, "mismatched": mismatched, "problems": len(parts),
+            "free": float(np.mean(S == checks.FREE)), "near": float(np.mean(S == checks.NEAR)),
+            "hit": float(np.mean(S == checks.HIT)), "swept": float(np.mean(data["W"] > 0)),
+            "blocks": f"{min(blocks)}-{max(blocks)}"}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--n", type=int, default=1_000_000, help="configurations compared, over both scenes")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--record", type=Path, help=argparse.SUPPRESS)  # the child process of planner_speed()
     args = parser.parse_args(argv)
+    if args.record is not None:
+        record(args.record)
+        return 0
     run = capture(MEASURES)
     robot = Robot()
     c30 = CollisionChecker(robot, scene(30, 30))
@@ -111,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     c30.compiled_world().states(robot.random_configurations(4))  # compile (cached) before timing
     rows = [("30 blocks", compare(c30, args.n // 2, 1)), ("12 blocks, one carried", compare(c12, args.n // 2, 2))]
     sp = speed(c30)
+    pv = planner_speed()
     us = 1e6
     md = ["# The compiled collision core: verdicts against coal, speed", "",
           "| scene | configurations | free (coal) | left to coal (near) | core FREE, coal collides | "
@@ -130,6 +227,13 @@ def main(argv: list[str] | None = None) -> int:
                ("single, the kernel called directly", "kernel_single"),
                ("coal alone, single (`CoalVerdicts`)", "coal_single"),
                (f"an edge, per sample it covers ({sp['edges']} free edges)", "edge"))), "",
+           f"On the configurations the planner checks (tuned problems: `{TUNED}`, {pv['problems']} problems, "
+           f"seeds {SEEDS[0]}-{SEEDS[-1]}; `rrt_connect_compiled` with smoothing; {pv['n']} checks, "
+           f"{100 * pv['free']:.1f} % free, {100 * pv['near']:.2f} % near, {100 * pv['hit']:.1f} % hit, "
+           f"{100 * pv['swept']:.0f} % certifying a stretch of a motion; {pv['blocks']} blocks a scene):", "",
+           "| check | CPU us per configuration |", "|---|---|",
+           f"| inside compiled code, planner-visited (replayed; verdicts differing from the recorded ones: "
+           f"{pv['mismatched']}) | {pv['cpu'] * us:.3f} |", "",
            "Measured on a machine shared by several engineers' jobs: the load above; a quiet re-run will give "
            "lower times."]  # fmt: skip
     write_atomic(args.out, header(run) + "\n".join(md) + "\n")

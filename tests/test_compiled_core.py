@@ -10,6 +10,7 @@ import pytest
 from rx200_opt import Block, CollisionChecker, Scene
 from rx200_opt.bench.contact_samples import coal_checker, near_contact, verdicts
 from rx200_opt.collision import compiled_checks as checks
+from rx200_opt.collision.trig import sin_versin
 from rx200_opt.errors import InputError
 from rx200_opt.planning.checking import MotionChecker
 from rx200_opt.scene import SMALL_BLOCK
@@ -149,3 +150,14 @@ def test_the_world_refuses_arrays_of_the_wrong_shape_or_not_finite(robot):
         world.path_first_blocked(np.zeros((3, 5)), np.array([3]))
     with pytest.raises(InputError):
         world.path_first_blocked(np.array([np.zeros(5), np.full(5, np.nan)]), np.array([3]))
+
+
+def test_the_kinematics_sine_and_versine_are_libms_to_a_few_units_in_the_last_place():
+    """Joint angles in and far beyond the limits, quadrant edges included: sin and 1 - cos within 4.5e-16."""
+    rng = np.random.default_rng(13)
+    quarter = np.pi / 2 * np.arange(-8, 9)
+    x = np.concatenate([rng.uniform(-7.0, 7.0, 20_000), quarter, np.nextafter(quarter, 9.0)])
+    x = np.concatenate([x, rng.uniform(-1e5, 1e5, 500)])
+    got = np.array([sin_versin(float(v)) for v in x])
+    assert np.all(np.abs(got[:, 0] - np.sin(x)) <= 4.5e-16)
+    assert np.all(np.abs(got[:, 1] - (1.0 - np.cos(x))) <= 4.5e-16)

@@ -3,8 +3,8 @@
 Each kernel reads the world from the packed arrays ``F`` and ``I`` (:mod:`rx200_opt.collision.layout`,
 built and shape-checked by :class:`rx200_opt.collision.compiled_world.CompiledWorld`):
 
-1. forward kinematics in scalars (each joint's rotation from ``sin q`` and ``cos q``,
-   :mod:`rx200_opt.chain`), then the moving objects' world placements;
+1. forward kinematics in scalars (each joint's rotation from ``sin q`` and ``1 - cos q``,
+   :mod:`rx200_opt.chain`, :mod:`rx200_opt.collision.trig`), then the moving objects' world placements;
 2. a broadphase: the box around the moving objects' bounding spheres; a static object (the board,
    a block) whose own axis-aligned box or bounding sphere misses it has all its pairs clear;
 3. each remaining pair by :func:`rx200_opt.collision.narrowphase.pair_state`.
@@ -63,6 +63,7 @@ from rx200_opt.collision.layout import (
     WORLD_R,
 )  # fmt: skip
 from rx200_opt.collision.narrowphase import distance_bounds, gap_bound, sphere_face_gap
+from rx200_opt.collision.trig import sin_versin
 
 __all__ = [
     "FREE",
@@ -96,8 +97,7 @@ def place(F: np.ndarray, q: np.ndarray) -> None:
     nj = int(F[0, H_NJ])
     for j in range(1, nj):
         r, p = 1 + j, 1 + int(F[1 + j, J_PARENT])
-        sn = math.sin(q[j - 1])
-        t = 1.0 - math.cos(q[j - 1])
+        sn, t = sin_versin(q[j - 1])
         for a in range(3):
             F[r, J_OP + a] = F[p, J_OP + a] + (
                 F[p, J_OR + 3 * a] * F[r, J_POS]
@@ -229,11 +229,11 @@ def _pairs(F: np.ndarray, I: np.ndarray, w: float) -> tuple[int, float]:
         if F[o, ACTIVE] == 0.0:
             continue
         cx, cy, cz = F[o, WORLD_P], F[o, WORLD_P + 1], F[o, WORLD_P + 2]
-        hx, hy, hz = F[o, AABB], F[o, AABB + 1], F[o, AABB + 2]
-        if x0 > cx + hx or cx - hx > x1 or y0 > cy + hy or cy - hy > y1 or z0 > cz + hz or cz - hz > z1:
-            continue  # the object's own box misses (the board's top under a raised arm)
         ex, ey, ez = max(x0 - cx, 0.0, cx - x1), max(y0 - cy, 0.0, cy - y1), max(z0 - cz, 0.0, cz - z1)
-        if ex * ex + ey * ey + ez * ez > F[o, RHO] * F[o, RHO]:
+        # its own axis-aligned box misses (the board's top under a raised arm), or its bounding sphere
+        # does: both tests made, one branch taken
+        outside = (ex > F[o, AABB]) | (ey > F[o, AABB + 1]) | (ez > F[o, AABB + 2])
+        if outside | (ex * ex + ey * ey + ez * ez > F[o, RHO] * F[o, RHO]):
             continue
         for k in range(I[row, 1], I[row, 2]):
             if I[k, 2] != 0:
