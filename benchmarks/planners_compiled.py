@@ -256,6 +256,23 @@ def figure(res, label: str, key: str) -> list[list[float]]:
     return [[r[key] for r in runs if r["solved"] or key in keep] or [math.nan] for runs in res[label]]
 
 
+#: The ratios reported: (numerator, denominator, figure, what it says).
+RATIOS = [("compiled, pre-check", "OMPL, pre-check", "cpu_first", "first-path CPU time of plan(), both with the "
+          "pre-check"),
+         ("compiled, no pre-check", "OMPL, no pre-check", "cpu_first", "first-path CPU time of plan(), neither"),
+         ("compiled, pre-check", "OMPL simplified, pre-check", "cpu_total", "CPU time of plan() with smoothing "
+          "over OMPL's with its simplifier"),
+         ("compiled, pre-check", "python, pre-check", "cpu_first", "first-path CPU time, compiled over Python"),
+         ("compiled, pre-check", "OMPL, pre-check", "plan", "first-path time, both with the pre-check"),
+         ("compiled, no pre-check", "OMPL, no pre-check", "plan", "first-path time, neither with it"),
+         ("compiled, pre-check", "OMPL, pre-check", "checks", "checks to the first path, both with the pre-check"),
+         ("compiled, no pre-check", "OMPL, no pre-check", "checks", "checks to the first path, neither"),
+         ("compiled, pre-check", "python, pre-check", "plan", "first-path time, compiled over Python"),
+         ("compiled, pre-check", "OMPL simplified, pre-check", "length", "smoothed length over OMPL's simplified"),
+         ("compiled, pre-check", "OMPL simplified, pre-check", "total", "time with smoothing over OMPL's with its "
+          "simplifier")]  # fmt: skip
+
+
 def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
     """The results file's body."""
     ms = 1e3
@@ -295,21 +312,7 @@ def report(res, problems, runs: int, which: str = "heldout") -> list[str]:
                   f"{np.percentile(cpu_f, 95):.3f} | {ct * ms:.3f} [{ctlo * ms:.3f}, {cthi * ms:.3f}] | "
                   f"{np.percentile(cpu_t, 95):.3f} | {checks:.0f} | {length:.3f} | {bad} ({between}) |")  # fmt: skip
     md += ["", "Ratios (median over median, the nested bootstrap's interval):", ""]
-    pairs = [("compiled, pre-check", "OMPL, pre-check", "cpu_first", "first-path CPU time of plan(), both with the "
-              "pre-check"),
-             ("compiled, no pre-check", "OMPL, no pre-check", "cpu_first", "first-path CPU time of plan(), neither"),
-             ("compiled, pre-check", "OMPL simplified, pre-check", "cpu_total", "CPU time of plan() with smoothing "
-              "over OMPL's with its simplifier"),
-             ("compiled, pre-check", "python, pre-check", "cpu_first", "first-path CPU time, compiled over Python"),
-             ("compiled, pre-check", "OMPL, pre-check", "plan", "first-path time, both with the pre-check"),
-             ("compiled, no pre-check", "OMPL, no pre-check", "plan", "first-path time, neither with it"),
-             ("compiled, pre-check", "OMPL, pre-check", "checks", "checks to the first path, both with the pre-check"),
-             ("compiled, no pre-check", "OMPL, no pre-check", "checks", "checks to the first path, neither"),
-             ("compiled, pre-check", "python, pre-check", "plan", "first-path time, compiled over Python"),
-             ("compiled, pre-check", "OMPL simplified, pre-check", "length", "smoothed length over OMPL's simplified"),
-             ("compiled, pre-check", "OMPL simplified, pre-check", "total", "time with smoothing over OMPL's with its "
-              "simplifier")]  # fmt: skip
-    for a, b, key, what in pairs:
+    for a, b, key, what in RATIOS:
         r, lo, hi = nested_ratio(figure(res, a, key), figure(res, b, key))
         md.append(f"- {what} (`{a}` / `{b}`): **{r:.3f}** [{lo:.3f}, {hi:.3f}]")
     best_own = min((lbl for lbl, p, _ in CONFIGS if p == "rrt_connect_compiled"),
