@@ -82,10 +82,8 @@ class Distances:
     def rebuild(self) -> None:
         """Remake the geometry data for the model as it is now (every pair active)."""
         self._gd = self.model.geometry.createData()
-        # clearances_at's geometry data, made on first use: (data, per pair its live result view (each
-        # computation refills it) and whether its second object moves), and the data's active pairs
-        self._rows_data: tuple[pin.GeometryData, list[tuple[Any, bool]]] | None = None
-        self._rows_active: set[int] = set()
+        # clearances_at's geometry data, made on first use: (data, per pair whether its second object moves)
+        self._rows_data: tuple[pin.GeometryData, list[bool]] | None = None
 
     def apply(self, change: SceneChange) -> None:
         """Follow a change of the model: new data when it grew, the pairs' activations."""
@@ -195,29 +193,17 @@ class Distances:
         keys = (groups[rows_f] * len(self.model.pairs) + flagged).tolist()
         return nearest_first(listed, rows_f, keys, bound_f, best, found)
 
-    def _rows_gd(self) -> tuple[pin.GeometryData, list[tuple[Any, bool]]]:
-        """A geometry data whose active pairs are the ones to compute at a row, with live views of its results.
+    def _rows_gd(self) -> tuple[pin.GeometryData, list[bool]]:
+        """clearances_at's own geometry data and, per pair, whether its second object moves.
 
-        One call then computes them all, and only them; each pair's view comes with whether its
-        second object moves (a static one's closest point adds nothing to the gradient).
+        Each row's pairs are computed one by one on it (``computeDistance``, whatever its active
+        pairs), so coal computes only them with no activation to switch between rows; a static
+        second object's closest point adds nothing to the gradient and is not read.
         """
         if self._rows_data is None:
             m = self.model
-            gdp = m.geometry.createData()
-            gdp.deactivateAllCollisionPairs()
-            results, moves = gdp.distanceResults, (m.geom_joint[m.pairs[:, 1]] != 0).tolist()
-            self._rows_data = (gdp, [(results[k], mv) for k, mv in enumerate(moves)])
-            self._rows_active = set()
+            self._rows_data = (m.geometry.createData(), (m.geom_joint[m.pairs[:, 1]] != 0).tolist())
         return self._rows_data
-
-    def _activate(self, gd: pin.GeometryData, ks: list[int]) -> None:
-        """Make the pairs ``ks`` the only active ones of the rows' geometry data."""
-        current, wanted = self._rows_active, set(ks)
-        for k in current - wanted:
-            gd.deactivateCollisionPair(k)
-        for k in wanted - current:
-            gd.activateCollisionPair(k)
-        self._rows_active = wanted
 
     def _compute_rows(
         self,
@@ -231,20 +217,16 @@ class Distances:
         """Compute each planned row's pairs, keeping those closer than ``within`` in ``found``; the rows' Jacobians."""
         m = self.model
         model, data, gm = m.model, self._data, m.geometry
-        distances, jacobians = pin.computeDistances, pin.computeJointJacobians
-        gd, view = self._rows_gd()
+        place, distance, jacobians = pin.updateGeometryPlacements, pin.computeDistance, pin.computeJointJacobians
+        gd, moving = self._rows_gd()
         J: list[np.ndarray] = []
         still = [0.0, 0.0, 0.0]
-        previous = None
         for s, ks in plan:
-            if ks != previous:
-                self._activate(gd, ks)
-                previous = ks
             q = Q[s]
-            distances(model, data, gm, gd, q)
+            place(model, data, gm, gd, q)
             jac = -1
             for k in ks:
-                r, moves = view[k]
+                r = distance(gm, gd, k)
                 d = r.min_distance
                 if d >= within:
                     continue
@@ -260,7 +242,7 @@ class Distances:
                     J.append(np.array(jacobians(model, data, q)))
                 # copies: the next row overwrites the results
                 entry = (s, k, d, r.normal.tolist(), r.getNearestPoint1().tolist(),
-                         r.getNearestPoint2().tolist() if moves else still, jac)  # fmt: skip
+                         r.getNearestPoint2().tolist() if moving[k] else still, jac)  # fmt: skip
                 if i == len(found):
                     found.append(entry)
                 else:
