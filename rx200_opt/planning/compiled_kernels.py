@@ -8,8 +8,10 @@ every ``step``, samples every ``resolution`` between them, the nodes up to the f
 sample; certified by intervals, :mod:`rx200_opt.collision.compiled_checks`), and the straight motions of the
 pre-check and the smoother. A sample near the margin (coal would have to decide it) counts as
 blocked here: the compiled planners are conservative there, and the paths they return are
-re-checked by the checker. (These kernels inline the core's: numba's cache of them is renewed
-only when this file changes, so a change of the core's kernels comes with an edit here.)
+re-checked by the checker. These kernels inline the core's, and numba renews its cache of them only
+when this file changes: a change of the core's kernel sources (:data:`CORE_SOURCES`) comes with a
+new :data:`CORE_DIGEST` here, and importing this module warns when the two disagree (numba may then
+run compiled copies of these kernels built on the core's previous code).
 
 A loop returns when it has a path, when its check budget is spent, after ``max_iterations``
 iterations (the caller looks at the clock and calls again: the trees live in the caller's arrays)
@@ -18,16 +20,22 @@ or when a tree is about to outgrow its arrays (the caller grows them and calls a
 
 from __future__ import annotations
 
+import hashlib
 import math
+import warnings
+from pathlib import Path
 
 import numpy as np
 
 from rx200_opt._jit import kernel
+from rx200_opt.collision import compiled_checks
 from rx200_opt.collision.compiled_checks import RUNS, first_blocked
 
 __all__ = [
     "ADVANCED",
     "COLLINEAR",
+    "CORE_DIGEST",
+    "CORE_SOURCES",
     "FULL",
     "MEMO",
     "PAUSED",
@@ -36,6 +44,7 @@ __all__ = [
     "SPENT",
     "TRAPPED",
     "branch",
+    "core_digest",
     "direct_goal",
     "edge_free",
     "edge_scratch",
@@ -43,6 +52,35 @@ __all__ = [
     "rrt_loop",
     "shortcut_path",
 ]
+
+#: The core's kernel sources these kernels inline (in ``rx200_opt/collision``).
+CORE_SOURCES = ("compiled_checks.py", "narrowphase.py", "trig.py", "layout.py")
+#: :func:`core_digest` of the sources these kernels were last edited for.
+CORE_DIGEST = "97a79756cf23"
+
+
+def core_digest() -> str | None:
+    """The SHA-256 (first 12 hex digits) of the core's kernel sources as installed (None: not readable)."""
+    here = Path(compiled_checks.__file__).parent
+    h = hashlib.sha256()
+    try:
+        for name in CORE_SOURCES:
+            h.update((here / name).read_bytes())
+    except OSError:
+        return None
+    return h.hexdigest()[:12]
+
+
+_digest = core_digest()
+if _digest is not None and _digest != CORE_DIGEST:
+    warnings.warn(
+        f"rx200_opt.planning.compiled_kernels: the collision core's kernel sources changed (digest {_digest}, this "
+        f"module was edited for {CORE_DIGEST}); numba's cache of the compiled planners' kernels may hold copies built "
+        "on the previous core: set CORE_DIGEST there to the new digest (the edit renews the cache), or delete the "
+        "compiled_kernels *.nbi / *.nbc files in rx200_opt/planning/__pycache__",
+        RuntimeWarning,
+        stacklevel=2,
+    )
 
 #: Extend outcomes (report section II.C.2c).
 TRAPPED, ADVANCED, REACHED = 0, 1, 2
