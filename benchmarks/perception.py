@@ -20,7 +20,7 @@ The seeds used while developing the detector (``DEV_SEEDS``), and the scenes of 
 while developing after they were reported (``DEV_SCENES``), are reported apart from the fresh ones. Each
 range of fresh seeds (``--first-seed``, one or more) is reported on its own and pooled.
 
-Usage: ``python benchmarks/perception.py [--scenes 80] [--calibrations 20] [--first-seed 1000 2000]``
+Usage: ``python benchmarks/perception.py [--scenes 80] [--calibrations 20] [--first-seed 1000 2000 3000]``
 """
 
 from __future__ import annotations
@@ -51,11 +51,11 @@ DEV_SEEDS = tuple(range(0, 20))
 
 #: Scenes (level, seed) of the fresh ranges studied while developing once they had been reported (the
 #: detector's mistakes in them were fixed): reported with the development seeds, never as fresh.
-DEV_SCENES = frozenset({(2, 1035)})
+DEV_SCENES = frozenset({(2, 1035), (2, 2033), (2, 2057)})
 
-#: The fresh ranges' first seeds by default: the range reported first, and one no one had looked at when
-#: ``DEV_SCENES`` were studied.
-FIRST_SEEDS = (1000, 2000)
+#: The fresh ranges' first seeds by default, in the order they were first run: each range's mistakes were
+#: studied only after it had been reported (``DEV_SCENES``), and the last had not been looked at then.
+FIRST_SEEDS = (1000, 2000, 3000)
 
 #: Gap between touching blocks [m] (so the physics starts them apart).
 TOUCH_GAP = 0.0005
@@ -408,8 +408,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenes", type=int, default=80, help="fresh scenes per level and range (default 80)")
     p.add_argument("--calibrations", type=int, default=20, help="colour-card frames calibrated (default 20)")
     p.add_argument("--first-seed", type=int, nargs="+", default=list(FIRST_SEEDS),
-                   help="first seed of each fresh range, each of --scenes seeds (default 1000 2000: the range "
-                        "reported first, and one no one had looked at when DEV_SCENES were studied)")  # fmt: skip
+                   help="first seed of each fresh range, each of --scenes seeds (default 1000 2000 3000, in "
+                        "the order they were first run; see FIRST_SEEDS)")  # fmt: skip
     p.add_argument("--no-dev", action="store_true", help="skip the development seeds")
     args = p.parse_args(argv)
     run = capture(MEASURES)

@@ -49,16 +49,28 @@ def _touching_scene() -> Scene:
 
 
 def _same_colour_scene() -> Scene:
-    """A small violet block against a large violet one that overhangs it, a small blue one beside the small one
-    under the overhang (the large one's side face shows above the blue top at the small one's height), and a
-    large orange block on its own (for a mask over part of its face)."""
+    """Blocks of one colour side by side, each pairing a way the faces of one colour once merged.
+
+    - A small violet block against a large violet one that overhangs it, a small blue one beside the small
+      one under the overhang (the large one's side face shows above the blue top at the small one's height).
+    - Two large violet blocks meeting only at a corner, both against a red one (their faces join at the
+      corner into one face that no rectangle fills).
+    - Two large red blocks with the sleeping arm's links between them (higher than their faces, but no
+      block standing on them).
+    - A large orange block on its own (for a mask over part of its face).
+    """
     g, slide = 0.0005, 0.0065
+    L, S = LARGE_BLOCK, SMALL_BLOCK
     return Scene([
-        Block("violet_s", (-0.05, 0.34, SMALL_BLOCK / 2), 0.0, SMALL_BLOCK, "violet"),
-        Block("violet_l", (-0.05 + slide, 0.34 + (SMALL_BLOCK + LARGE_BLOCK) / 2 + g, LARGE_BLOCK / 2), 0.0,
-              LARGE_BLOCK, "violet"),
-        Block("blue_s", (-0.05 + SMALL_BLOCK + g, 0.34, SMALL_BLOCK / 2), 0.0, SMALL_BLOCK, "blue"),
-        Block("orange", (-0.10, 0.25, LARGE_BLOCK / 2), 0.3, LARGE_BLOCK, "orange"),
+        Block("violet_s", (-0.05, 0.34, S / 2), 0.0, S, "violet"),
+        Block("violet_l", (-0.05 + slide, 0.34 + (S + L) / 2 + g, L / 2), 0.0, L, "violet"),
+        Block("blue_s", (-0.05 + S + g, 0.34, S / 2), 0.0, S, "blue"),
+        Block("corner_a", (0.05, 0.25, L / 2), 0.0, L, "violet"),
+        Block("corner_red", (0.05 + L + g, 0.25, L / 2), 0.0, L, "red"),
+        Block("corner_b", (0.05 + L + g, 0.25 + L + g, L / 2), 0.0, L, "violet"),
+        Block("arm_side_a", (-0.032, 0.158, L / 2), 0.7, L, "red"),
+        Block("arm_side_b", (0.032, 0.140, L / 2), 0.7, L, "red"),
+        Block("orange", (-0.10, 0.25, L / 2), 0.3, L, "orange"),
     ])  # fmt: skip
 
 
@@ -192,16 +204,18 @@ def test_no_tags_in_view_and_depth_all_zero_are_typed_errors(rig):
         detect(frame, no_colors)
 
 
-def test_a_small_block_beside_a_larger_one_of_its_colour_keeps_its_size(rig):
-    """The large block's side face, seen at a slant over a neighbour's top, does not join the small one's face.
+def test_touching_blocks_of_one_colour_keep_their_sizes(rig):
+    """Faces of one colour that touch or nearly touch part into their blocks, each of its own size.
 
-    Every block whose top face shows is found with its colour and size within 2 mm (the side face once
-    made the small violet block's face 37 mm long, a large block's).
+    Every block whose top face shows is found with its colour and size within 2 mm: the large block's side
+    face seen at a slant does not join the small one's face (it once made it 37 mm long, a large block's);
+    two faces meeting at a corner are two large blocks (not one face cut into small ones); two faces the
+    arm parts are not joined through it.
     """
     frame = Frame.load(rig["dir"] / "same_colour.npz")
     truth = rig["truth"]["same_colour"]
     matches = match(truth, detect(frame, rig["calib"]))
-    assert {m.truth.name for m in matches if m.truth is not None} >= {"violet_s", "violet_l", "blue_s"}
+    assert {m.truth.name for m in matches if m.truth is not None} == {b.name for b in _same_colour_scene()}
     for m in matches:
         assert m.truth is not None and m.detection is not None, "a miss or a false positive"
         assert (m.detection.color, m.detection.size) == (m.truth.color, m.truth.size), m.truth.name

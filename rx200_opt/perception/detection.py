@@ -357,7 +357,7 @@ class _Component:
         bad: list[PerceptionError] = []
         explained = np.zeros_like(self.mask)
         for level in self._levels(config):
-            faces = self._faces(level, calibration, config)
+            faces = self._faces(level, found, calibration, config)
             at_level = np.logical_or.reduce(faces) if faces else None
             for face in faces:
                 self._others = at_level & ~face  # the outline does not grow over a neighbour's face
@@ -403,12 +403,15 @@ class _Component:
                 levels.append(level)
         return sorted(levels, reverse=True)
 
-    def _faces(self, level: float, calibration: CameraCalibration, config: DetectorConfig) -> list[np.ndarray]:
+    def _faces(
+        self, level: float, found: list[Detection], calibration: CameraCalibration, config: DetectorConfig
+    ) -> list[np.ndarray]:
         """The face masks at ``level`` in the ROI: the height slice split by each pixel's nearest colour.
 
-        Pieces of one colour that something higher separates (the corners of a face around a turned block
-        on it) join through the higher pixels into one face. A face must hold a level core (:data:`FLAT_CORE`):
-        a side face seen at a slant crosses the slice's heights but is nowhere level.
+        Pieces of one colour that a block standing on the face separates (the corners of a face around a
+        turned block on it) join through that block's pixels into one face; pieces that something else
+        higher parts (the arm, a taller block beside them) stay apart. A face must hold a level core
+        (:data:`FLAT_CORE`): a side face seen at a slant crosses the slice's heights but is nowhere level.
         """
         min_px = config.min_face_area / self.view.pixel_size**2
         min_core = FLAT_CORE / self.view.pixel_size**2
@@ -422,7 +425,7 @@ class _Component:
         band = self.mask & self.valid & (np.abs(self.height - level) < config.height_tolerance)
         if (band & self._candidates).sum() < min_px:
             return []
-        higher = self._higher(level, config)
+        higher = self._standing_on(level, found, config)
         faces = []
         for ci in np.unique(self._nearest[band & self._candidates]):
             part = band & self._candidates & (self._nearest == ci)
@@ -438,6 +441,26 @@ class _Component:
             # a face has a level core (a side face seen at a slant has the slice's height but no level pixels)
             faces += [part & (lab_img == j) for j in range(1, n) if counts[j] >= min_px and level_counts[j] >= min_core]
         return faces
+
+    def _standing_on(self, level: float, found: list[Detection], config: DetectorConfig) -> np.ndarray:
+        """The ROI's pixels above the slice at ``level`` that belong to blocks found standing on it.
+
+        The pieces of :meth:`_higher` holding the top-face centre of a detection whose bottom is at ``level``.
+        """
+        on = [d for d in found if abs(d.top - d.size - level) < config.height_tolerance]
+        if not on:
+            return np.zeros(self.mask.shape, dtype=bool)
+        n, lab = cv2.connectedComponents(self._higher(level, config).astype(np.uint8), connectivity=8)
+        labels = np.asarray(lab, dtype=np.intp)
+        centres = np.array([[*d.position[:2], d.top] for d in on])
+        uv, _ = project(centres, self.view.calibration.T_camera_world, self.view.frame.intrinsics)
+        uv = np.round(uv - self.offset).astype(int)
+        h, w = labels.shape
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        keep = np.zeros(n, dtype=bool)
+        keep[labels[uv[inside, 1], uv[inside, 0]]] = True
+        keep[0] = False
+        return keep[labels]
 
     def _level_part(self, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pixels of one colour's height slice ``part`` on or next to its own level ground, and that ground.
@@ -561,8 +584,12 @@ class _Component:
         """A face that is no rectangle, split into the blocks it holds.
 
         A watershed on the colour image from the peaks of the face's distance transform (each block's middle).
+        The face's holes smaller than a face (:attr:`DetectorConfig.min_face_area`: pixels whose depth is an
+        outlier) are filled first: each would put peaks of the distance transform around it, each taken for
+        a block. (The face is not occluded, so no block stands in a hole.)
         """
-        dist = cv2.distanceTransform(grown.astype(np.uint8), cv2.DIST_L2, 3)
+        solid = fill_holes(grown, config.min_face_area / self.view.pixel_size**2)
+        dist = cv2.distanceTransform(solid.astype(np.uint8), cv2.DIST_L2, 3)
         r = max(1, round(0.35 * min(config.sizes) / self.view.pixel_size))
         peaks = (dist >= cv2.dilate(dist, np.ones((2 * r + 1, 2 * r + 1), np.uint8))) & (dist > 0.6 * r)
         n, markers = cv2.connectedComponents(peaks.astype(np.uint8), connectivity=8)
@@ -574,9 +601,15 @@ class _Component:
         return [grown & (labels == k) for k in range(1, n) if (grown & (labels == k)).any()]
 
     def _fit_parts(self, parts, face, level, found, name, cdist, config) -> list[Detection]:
-        """A detection per part of a face (touching blocks), each a square on its own visible edges."""
+        """A detection per part of a face (touching blocks), each a square on its own visible edges.
+
+        A part holding less of the face than a face's least area (:attr:`DetectorConfig.min_face_area`) is
+        a sliver the watershed cut off, not a block.
+        """
         out = []
         for i, part in enumerate(parts):
+            if (part & face).sum() * self.view.pixel_size**2 < config.min_face_area:
+                continue
             beside = cv2.dilate(np.logical_or.reduce([p for j, p in enumerate(parts) if j != i]).astype(np.uint8),
                                 np.ones((3, 3), np.uint8)) > 0  # fmt: skip
             xy, _, _ = self._outline(part, level, config, beside=beside)
@@ -637,6 +670,19 @@ class _Component:
         lower = np.array([*P[:, :2].min(axis=0), 0.0])
         upper = P.max(axis=0)
         return Obstacle(lower, upper, P[::step].copy())
+
+
+def fill_holes(mask: np.ndarray, max_area_px: float) -> np.ndarray:
+    """``mask`` (H, W) bool with its holes of fewer than ``max_area_px`` pixels filled.
+
+    A hole is a 4-connected piece of the complement that does not reach the image's border.
+    """
+    _, labels, stats, _ = cv2.connectedComponentsWithStats((~mask).astype(np.uint8), connectivity=4)
+    h, w = mask.shape
+    x, y, bw, bh, area = stats.T
+    inner = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (area < max_area_px)
+    inner[0] = False  # label 0: the mask's own pixels
+    return mask | inner[labels]
 
 
 def _fit_square(
