@@ -51,7 +51,7 @@ DEV_SEEDS = tuple(range(0, 20))
 
 #: Scenes (level, seed) of the fresh ranges studied while developing once they had been reported (the
 #: detector's mistakes in them were fixed): reported with the development seeds, never as fresh.
-DEV_SCENES = frozenset({(2, 1035), (2, 2033), (2, 2057)})
+DEV_SCENES = frozenset({(2, 1035), (2, 2016), (2, 2033), (2, 2057)})
 
 #: The fresh ranges' first seeds by default, in the order they were first run: each range's mistakes were
 #: studied only after it had been reported (``DEV_SCENES``), and the last had not been looked at then.

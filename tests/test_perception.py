@@ -36,7 +36,8 @@ from rx200_opt.tasks.scenes import random_scene
 
 
 def _touching_scene() -> Scene:
-    """Two large blocks side by side (0.5 mm apart), a small one against a large one, a rotated pair."""
+    """Two large blocks side by side (0.5 mm apart), a small one against a large one, a rotated pair, and a
+    large block under the sleeping arm's links (which part its face in the image)."""
     g = 0.0005
     return Scene([
         Block("red_a", (-0.10, 0.20, LARGE_BLOCK / 2), 0.0, LARGE_BLOCK, "red"),
@@ -45,6 +46,7 @@ def _touching_scene() -> Scene:
         Block("green", (0.10 + (LARGE_BLOCK + SMALL_BLOCK) / 2 + g, 0.20, LARGE_BLOCK / 2), 0.0, LARGE_BLOCK, "green"),
         Block("violet", (0.0, 0.30, LARGE_BLOCK / 2), 0.6, LARGE_BLOCK, "violet"),
         Block("yellow", (0.0, 0.30, LARGE_BLOCK + SMALL_BLOCK / 2), -0.3, SMALL_BLOCK, "yellow"),
+        Block("under_arm", (0.0216, 0.1281, LARGE_BLOCK / 2), 0.114, LARGE_BLOCK, "green"),
     ])  # fmt: skip
 
 

@@ -357,7 +357,7 @@ class _Component:
         bad: list[PerceptionError] = []
         explained = np.zeros_like(self.mask)
         for level in self._levels(config):
-            faces = self._faces(level, found, calibration, config)
+            faces = self._faces(level, calibration, config)
             at_level = np.logical_or.reduce(faces) if faces else None
             for face in faces:
                 self._others = at_level & ~face  # the outline does not grow over a neighbour's face
@@ -403,18 +403,16 @@ class _Component:
                 levels.append(level)
         return sorted(levels, reverse=True)
 
-    def _faces(
-        self, level: float, found: list[Detection], calibration: CameraCalibration, config: DetectorConfig
-    ) -> list[np.ndarray]:
+    def _faces(self, level: float, calibration: CameraCalibration, config: DetectorConfig) -> list[np.ndarray]:
         """The face masks at ``level`` in the ROI: the height slice split by each pixel's nearest colour.
 
-        Pieces of one colour that a block standing on the face separates (the corners of a face around a
-        turned block on it) join through that block's pixels into one face; pieces that something else
-        higher parts (the arm, a taller block beside them) stay apart. A face must hold a level core
-        (:data:`FLAT_CORE`): a side face seen at a slant crosses the slice's heights but is nowhere level.
+        Pieces of one colour that something higher separates join through it into one face when together
+        they make a block or a row (:meth:`_pieces`: the corners of a face around a turned block on it, a face
+        the arm crosses), and stay apart when they do not (two blocks' faces with the arm between them). A face
+        must hold a level core (:data:`FLAT_CORE`): a side face seen at a slant crosses the slice's heights
+        but is nowhere level.
         """
         min_px = config.min_face_area / self.view.pixel_size**2
-        min_core = FLAT_CORE / self.view.pixel_size**2
         if self._nearest is None:
             refs = self.view.chroma_refs
             d2 = (self.chroma[..., 0:1] - refs[:, 0]) ** 2 + (self.chroma[..., 1:2] - refs[:, 1]) ** 2  # (h, w, n)
@@ -425,7 +423,7 @@ class _Component:
         band = self.mask & self.valid & (np.abs(self.height - level) < config.height_tolerance)
         if (band & self._candidates).sum() < min_px:
             return []
-        higher = self._standing_on(level, found, config)
+        higher = self._higher(level, config)
         faces = []
         for ci in np.unique(self._nearest[band & self._candidates]):
             part = band & self._candidates & (self._nearest == ci)
@@ -436,31 +434,38 @@ class _Component:
                 continue
             joined = cv2.dilate((part | higher).astype(np.uint8), np.ones((3, 3), np.uint8))  # over a side's rim
             n, lab_img = cv2.connectedComponents(joined, connectivity=8)
-            counts = np.bincount(lab_img[part], minlength=n)
-            level_counts = np.bincount(lab_img[flat], minlength=n)
-            # a face has a level core (a side face seen at a slant has the slice's height but no level pixels)
-            faces += [part & (lab_img == j) for j in range(1, n) if counts[j] >= min_px and level_counts[j] >= min_core]
+            for j in range(1, n):
+                faces += self._pieces(part & (lab_img == j), flat, level, config)
         return faces
 
-    def _standing_on(self, level: float, found: list[Detection], config: DetectorConfig) -> np.ndarray:
-        """The ROI's pixels above the slice at ``level`` that belong to blocks found standing on it.
+    def _pieces(self, face: np.ndarray, flat: np.ndarray, level: float, config: DetectorConfig) -> list[np.ndarray]:
+        """A face joined through higher pixels, as one face when it fits blocks, else as its pieces.
 
-        The pieces of :meth:`_higher` holding the top-face centre of a detection whose bottom is at ``level``.
+        Something higher may part one block's face (the arm over it, a turned block on it) or the faces of
+        blocks of one colour apart from each other (the arm between them): the pieces are one face when
+        together they make a block or a row of touching blocks (:meth:`_fits_blocks`). Each face (or piece)
+        must hold a level core (:data:`FLAT_CORE`): a side face seen at a slant has the slice's height but no
+        level pixels.
         """
-        on = [d for d in found if abs(d.top - d.size - level) < config.height_tolerance]
-        if not on:
-            return np.zeros(self.mask.shape, dtype=bool)
-        n, lab = cv2.connectedComponents(self._higher(level, config).astype(np.uint8), connectivity=8)
-        labels = np.asarray(lab, dtype=np.intp)
-        centres = np.array([[*d.position[:2], d.top] for d in on])
-        uv, _ = project(centres, self.view.calibration.T_camera_world, self.view.frame.intrinsics)
-        uv = np.round(uv - self.offset).astype(int)
-        h, w = labels.shape
-        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-        keep = np.zeros(n, dtype=bool)
-        keep[labels[uv[inside, 1], uv[inside, 0]]] = True
-        keep[0] = False
-        return keep[labels]
+        min_px = config.min_face_area / self.view.pixel_size**2
+        min_core = FLAT_CORE / self.view.pixel_size**2
+        if face.sum() < min_px or (face & flat).sum() < min_core:
+            return []
+        n, lab = cv2.connectedComponents(cv2.dilate(face.astype(np.uint8), np.ones((3, 3), np.uint8)), connectivity=8)
+        if n <= 2 or self._fits_blocks(face, level, config):
+            return [face]
+        pieces = [face & (lab == k) for k in range(1, n)]
+        return [p for p in pieces if p.sum() >= min_px and (p & flat).sum() >= min_core]
+
+    def _fits_blocks(self, face: np.ndarray, level: float, config: DetectorConfig) -> bool:
+        """Whether the rectangle of the face's pixels, on its plane at height ``level`` [m], is a block or a row.
+
+        A square of a known side or a row of such squares (the rectangles ``_split`` takes), within the size tolerance.
+        """
+        contours, _ = cv2.findContours(face.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        pix = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(np.float64) + self.offset
+        xy = rays_to_plane(pix, level, self.view.T, self.view.frame.intrinsics)
+        return bool(_split(_min_rect(xy), config))
 
     def _level_part(self, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pixels of one colour's height slice ``part`` on or next to its own level ground, and that ground.
