@@ -49,7 +49,10 @@ NO_LIMIT = 2**62
 #: A partial shortcut is tried only when it would shorten the path by this fraction of its length
 #: at least: checking a free motion costs far more than a blocked one, and the many shortcuts that
 #: would cut off little cost most of the smoothing's checks for little length.
-MIN_GAIN = 0.01
+MIN_GAIN = 0.03
+
+#: The partial shortcuts stop after this many attempts in a row that shortened nothing.
+MAX_EMPTY = 15
 
 
 def _kernels() -> ModuleType:
@@ -152,7 +155,7 @@ def compiled_smooth(motion: MotionChecker, world, waypoints: np.ndarray, rng: np
     n, nq = waypoints.shape
     W = np.zeros((n + iterations + 2, nq))
     W[:n] = waypoints
-    settings = np.array([motion.resolution, maxiter, float(shorten), iterations, 15, 1e-3, MIN_GAIN])
+    settings = np.array([motion.resolution, maxiter, float(shorten), iterations, MAX_EMPTY, 1e-3, MIN_GAIN])
     t0 = time.perf_counter()
     m, checks, checked = kernels.shortcut_path(world.F, world.I, rng, W, n, settings)
     motion.seconds += time.perf_counter() - t0
