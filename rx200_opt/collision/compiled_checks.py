@@ -48,11 +48,13 @@ from rx200_opt.collision.layout import (
     H_NSTATIC,
     H_STAMP,
     H_UPPER,
+    J_AXIS,
     J_K,
     J_OP,
     J_OR,
     J_PARENT,
     J_POS,
+    J_SIGN,
     JOINT,
     LOCAL_P,
     LOCAL_R,
@@ -92,6 +94,21 @@ DEPTH_ROOM = 66
 
 
 @kernel(inline="always")
+def _turn(F: np.ndarray, r: int, p: int, k: int, sn: float, c: float) -> None:
+    """Joint row ``r``'s world rotation: its parent's (row ``p``) turned about coordinate axis ``k`` (sine, cosine).
+
+    Columns ``i = k + 1``, ``l = k + 2`` (mod 3) become ``c R_i + s R_l`` and ``c R_l - s R_i``, column
+    ``k`` stays: the terms of the product with ``K0 + s K1 + t K2`` that are not zero, summed alike.
+    """
+    i, m = (k + 1) % 3, (k + 2) % 3
+    for a in range(3):
+        ri, rm = F[p, J_OR + 3 * a + i], F[p, J_OR + 3 * a + m]
+        F[r, J_OR + 3 * a + k] = F[p, J_OR + 3 * a + k]
+        F[r, J_OR + 3 * a + i] = c * ri + sn * rm
+        F[r, J_OR + 3 * a + m] = c * rm - sn * ri
+
+
+@kernel(inline="always")
 def place(F: np.ndarray, q: np.ndarray) -> None:
     """Forward kinematics at ``q`` and the moving objects' world centres (into ``F``; rotations: :func:`rotate`)."""
     nj = int(F[0, H_NJ])
@@ -104,6 +121,9 @@ def place(F: np.ndarray, q: np.ndarray) -> None:
                 + F[p, J_OR + 3 * a + 1] * F[r, J_POS + 1]
                 + F[p, J_OR + 3 * a + 2] * F[r, J_POS + 2]
             )
+        if F[r, J_AXIS] >= 0.0:
+            _turn(F, r, p, int(F[r, J_AXIS]), F[r, J_SIGN] * sn, 1.0 - t)
+            continue
         for b in range(3):
             m0 = F[r, J_K + b] + sn * F[r, J_K + 9 + b] + t * F[r, J_K + 18 + b]
             m1 = F[r, J_K + 3 + b] + sn * F[r, J_K + 12 + b] + t * F[r, J_K + 21 + b]

@@ -46,10 +46,12 @@ from rx200_opt.collision.layout import (
     H_NSTATIC,
     H_UPPER,
     HEAD,
+    J_AXIS,
     J_K,
     J_OR,
     J_PARENT,
     J_POS,
+    J_SIGN,
     JOINT,
     KIND,
     LOCAL_P,
@@ -79,6 +81,24 @@ def _shape(geometry: Any) -> tuple[int, tuple[float, float, float], float]:
         r, h = float(geometry.radius), float(geometry.halfLength)
         return CYLINDER, (r, h, 0.0), math.hypot(r, h)
     return OTHER, (0.0, 0.0, 0.0), math.inf
+
+
+def _coordinate_axis(K: np.ndarray, axis: np.ndarray) -> tuple[int, float]:
+    """``(k, sign)`` when a joint turns about coordinate axis ``k`` with no rotation in its placement, else ``(-1, 0)``.
+
+    Exactly: ``K`` (3, 3, 3) is then ``(I, W, W^2)`` of the axis ``sign e_k``, so that turning two
+    columns of the parent's rotation gives the same numbers as the product with ``K0 + s K1 + t K2``.
+    """
+    k = int(np.argmax(np.abs(axis)))
+    sign = float(axis[k])
+    unit = np.zeros(3)
+    unit[k] = sign
+    if abs(sign) != 1.0 or not np.array_equal(axis, unit):
+        return -1, 0.0
+    W = np.array([[0.0, -unit[2], unit[1]], [unit[2], 0.0, -unit[0]], [-unit[1], unit[0], 0.0]])
+    if not (np.array_equal(K[0], np.eye(3)) and np.array_equal(K[1], W) and np.array_equal(K[2], W @ W)):
+        return -1, 0.0
+    return k, sign
 
 
 def _half_extents(kind: int, ext: tuple[float, float, float], rho: float, R: np.ndarray) -> np.ndarray:
@@ -132,6 +152,7 @@ class CompiledWorld:
             F[1 + j, J_K : J_K + 27] = chain.K[j].ravel()
             F[1 + j, J_POS : J_POS + 3] = chain.placement[j]
             F[1 + j, J_PARENT] = chain.parent[j]
+            F[1 + j, J_AXIS], F[1 + j, J_SIGN] = _coordinate_axis(chain.K[j], chain.axis[j])
         F[1, J_OR : J_OR + 9] = np.eye(3).ravel()  # the universe
         self.F = F
         self._base = 1 + nj

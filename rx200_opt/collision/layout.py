@@ -37,11 +37,13 @@ __all__ = [
     "H_STAMP",
     "H_UPPER",
     "JOINT",
+    "J_AXIS",
     "J_K",
     "J_OP",
     "J_OR",
     "J_PARENT",
     "J_POS",
+    "J_SIGN",
     "KIND",
     "LOCAL_P",
     "LOCAL_R",
@@ -76,6 +78,10 @@ J_K = 0
 J_POS = 27
 #: The parent joint's index.
 J_PARENT = 30
+#: Which coordinate axis (0, 1, 2) the joint turns about, with no rotation in its placement, and
+#: that axis' sign (column :data:`J_SIGN`, +-1): its rotation then turns two columns of its parent's;
+#: -1 for any other joint (its rotation from the ``K`` terms).
+J_AXIS, J_SIGN = 31, 44
 #: Scratch: the joint's world rotation (9) and origin (3) at the configuration being checked.
 J_OR, J_OP = 32, 41
 
