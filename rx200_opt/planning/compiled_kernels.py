@@ -56,7 +56,7 @@ __all__ = [
 #: The core's kernel sources these kernels inline (in ``rx200_opt/collision``).
 CORE_SOURCES = ("compiled_checks.py", "narrowphase.py", "trig.py", "layout.py")
 #: :func:`core_digest` of the sources these kernels were last edited for.
-CORE_DIGEST = "97a79756cf23"
+CORE_DIGEST = "4b39b7f889d9"
 
 
 def core_digest() -> str | None:
