@@ -84,6 +84,8 @@ class Distances:
         self._gd = self.model.geometry.createData()
         # clearances_at's geometry data, made on first use: (data, per pair whether its second object moves)
         self._rows_data: tuple[pin.GeometryData, list[bool]] | None = None
+        # the compiled search's world at a stamp of the model (None: not supported)
+        self._world: tuple[tuple, Any] | None = None
 
     def apply(self, change: SceneChange) -> None:
         """Follow a change of the model: new data when it grew, the pairs' activations."""
@@ -165,6 +167,10 @@ class Distances:
         empty = (np.zeros(0), np.zeros((0, nq)), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
         if idx.size == 0 or Q.shape[0] == 0:
             return empty
+        if every and groups is not None:
+            world = self._row_world()
+            if world is not None:
+                return self._compiled_rows(world, Q, within, idx, groups)
         found: list[_Found] = []
         best: dict[int, int] = {}  # with groups, each (group, pair)'s result so far, by key group * pairs + pair
         n_pairs = len(m.pairs)
@@ -178,6 +184,69 @@ class Distances:
         if not found:
             return empty
         return self._assemble(found, J, groups is not None)
+
+    def _row_world(self) -> Any:
+        """The compiled search's world (:class:`~rx200_opt.collision.compiled_distance.RowWorld`); None: unsupported.
+
+        Made on first use (it compiles with numba) and again after each change of the model.
+        """
+        m = self.model
+        stamp = (m.stamp, id(m.geometry), m.geometry.ngeoms)
+        if self._world is None or self._world[0] != stamp:
+            from rx200_opt.collision.compiled_distance import RowWorld  # numba, on first use
+
+            world = RowWorld(m.model, m.geometry, m.pairs)
+            self._world = (stamp, world if world.supported else None)
+        return self._world[1]
+
+    def _compiled_rows(self, world: Any, Q: np.ndarray, within: float, idx: np.ndarray,
+                       groups: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """:meth:`clearances_at` with groups and every pair by the compiled search, coal for what it leaves.
+
+        The rows the separating-axis bounds list, each group's closest row per pair by the same branch
+        and bound as :func:`nearest_first`, with distances, closest points and gradients from
+        compiled code where its distance is certified; coal computes the entries it is not (pairs
+        touching or overlapping), and keeps a closer one. Ordered by row, then pair.
+        """
+        from rx200_opt.collision.separation import CUSHION
+
+        rows_f, k_f, bound_f = self.model.screen().uncleared(Q, within)
+        pairs = idx[k_f]
+        keys = groups[rows_f] * len(self.model.pairs) + pairs
+        row, pair, d, G, coal_e = world.closest_rows(Q, rows_f, pairs, bound_f, keys, within, CUSHION)
+        if coal_e.size:
+            row, pair, d, G = self._coal_entries(Q, within, groups, rows_f[coal_e], pairs[coal_e], (row, pair, d, G))
+        order = np.lexsort((pair, row))
+        return d[order], G[order], pair[order].astype(np.intp), row[order].astype(np.intp)
+
+    def _coal_entries(self, Q: np.ndarray, within: float, groups: np.ndarray, rows: np.ndarray, pairs: np.ndarray,
+                      kept: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:  # fmt: skip
+        """``kept`` (row, pair, d, G by group and pair) with coal's entries at ``rows``, ``pairs`` where closer."""
+        m = self.model
+        model, data, gm = m.model, self._data, m.geometry
+        gd, _ = self._rows_gd()
+        n_pairs = len(m.pairs)
+        row_l, pair_l, d_l, G_l = (list(a) for a in kept)
+        at = {int(groups[r]) * n_pairs + int(k): i for i, (r, k) in enumerate(zip(row_l, pair_l, strict=True))}
+        for s, k in zip(rows.tolist(), pairs.tolist(), strict=True):
+            pin.updateGeometryPlacements(model, data, gm, gd, Q[s])
+            r = pin.computeDistance(gm, gd, k)
+            dc = r.min_distance
+            key = int(groups[s]) * n_pairs + k
+            i = at.get(key)
+            if dc >= within or (i is not None and (d_l[i] < dc or (d_l[i] == dc and row_l[i] < s))):
+                continue
+            pin.computeJointJacobians(model, data, Q[s])
+            entry = (s, k, dc, self._gradient(r, *m.pairs[k].tolist()))
+            if i is None:
+                at[key] = len(d_l)
+                for lst, v in zip((row_l, pair_l, d_l, G_l), entry, strict=True):
+                    lst.append(v)
+            else:
+                row_l[i], pair_l[i], d_l[i], G_l[i] = entry
+        nq = model.nq
+        return (np.asarray(row_l, dtype=np.intp), np.asarray(pair_l, dtype=np.intp), np.asarray(d_l, dtype=float),
+                np.asarray(G_l, dtype=float).reshape(-1, nq))  # fmt: skip
 
     def _screened_plan(self, Q: np.ndarray, within: float, idx: np.ndarray, groups: np.ndarray | None,
                        best: dict[int, int], found: list[_Found]) -> Iterable[tuple[int, list[int]]]:  # fmt: skip
