@@ -370,6 +370,8 @@ def _closest_rows(Q: np.ndarray, chain: tuple, world: tuple, rows: np.ndarray, p
         _place(Q[s], parent, K, jp, oR, op)
         for e in range(start[s], start[s + 1]):
             k, key = pairs[e], keys[e]
+            if bounds[e] - cushion > skip[key]:
+                continue  # farther than its key's closest row so far: it cannot be the closest
             status = _pair_at(k, world, oR, op, Ra, xa, Rb, xb, last, out, scratch)
             d = out[0]
             if d < within:
