@@ -266,9 +266,9 @@ def _gjk(ka: int, Ra: np.ndarray, pa: np.ndarray, ea: np.ndarray, kb: int, Rb: n
 
 
 @kernel(inline="always")
-def _place(q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray, oR: np.ndarray, op: np.ndarray) -> None:
-    """The joints' world rotations ``oR`` and origins ``op`` at ``q`` (row 0, the universe, as set)."""
-    M = np.empty((3, 3))
+def _place(q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray, oR: np.ndarray, op: np.ndarray,
+           M: np.ndarray) -> None:  # fmt: skip
+    """The joints' world rotations ``oR`` and origins ``op`` at ``q`` (row 0, the universe, as set); M scratch."""
     for j in range(1, parent.shape[0]):
         sn, t = math.sin(q[j - 1]), 1.0 - math.cos(q[j - 1])
         par = parent[j]
@@ -346,28 +346,42 @@ def _pair_at(k: int, world: tuple, oR: np.ndarray, op: np.ndarray, Ra: np.ndarra
 def _closest_rows(Q: np.ndarray, chain: tuple, world: tuple, rows: np.ndarray, pairs: np.ndarray,
                   bounds: np.ndarray, keys: np.ndarray, nkeys: int, within: float,
                   cushion: float) -> tuple:  # fmt: skip
-    """Per key its closest certified row (-1: none), distance and gradient; the (row, pair) entries for coal."""
+    """Per key its closest certified row (-1: none), distance and gradient; the (row, pair) entries for coal.
+
+    The arrays of :func:`_search`, made here: it runs without reference counting.
+    """
+    parent = chain[0]
+    S, nq = Q.shape[0], Q.shape[1]
+    frames = (np.zeros((parent.shape[0], 3, 3)), np.zeros((parent.shape[0], 3)), np.empty((3, 3)))
+    for i in range(3):
+        frames[0][0, i, i] = 1.0
+    work = (np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(7), np.empty(3))
+    best = (np.full(nkeys, -1), np.full(nkeys, math.inf), np.zeros((nkeys, nq)), np.full(nkeys, math.inf))
+    coal_e = np.empty(rows.shape[0], dtype=np.int64)
+    entries = (rows, pairs, bounds, keys, np.argsort(bounds, kind="mergesort"), _row_starts(rows, S))
+    nc = _search(Q, chain, world, entries, within, cushion, frames, work, best, np.zeros(S, dtype=np.bool_),
+                 coal_e, _scratch(), np.zeros((world[5].shape[0], 3)))  # fmt: skip
+    return best[0], best[1], best[2], coal_e[:nc].copy()
+
+
+@kernel(refcounts=False)
+def _search(Q: np.ndarray, chain: tuple, world: tuple, entries: tuple, within: float, cushion: float,
+            frames: tuple, work: tuple, best: tuple, done: np.ndarray, coal_e: np.ndarray, scratch: tuple,
+            last: np.ndarray) -> int:  # fmt: skip
+    """The branch and bound of :func:`_closest_rows` into its arrays; how many entries went to coal."""
     parent, K, jp, axis = chain
     gjoint, pa, pb = world[0], world[5], world[6]
-    S, nq = Q.shape[0], Q.shape[1]
-    start = _row_starts(rows, S)
-    oR, op = np.zeros((parent.shape[0], 3, 3)), np.zeros((parent.shape[0], 3))
-    for i in range(3):
-        oR[0, i, i] = 1.0
-    Ra, Rb, xa, xb, out, n = np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(7), np.empty(3)
-    krow, kd, kgrad = np.full(nkeys, -1), np.full(nkeys, math.inf), np.zeros((nkeys, nq))
-    skip = np.full(nkeys, math.inf)
-    done = np.zeros(S, dtype=np.bool_)
-    coal_e = np.empty(rows.shape[0], dtype=np.int64)
+    rows, pairs, bounds, keys, order, start = entries
+    oR, op, M = frames
+    Ra, Rb, xa, xb, out, n = work
+    krow, kd, kgrad, skip = best
     nc = 0
-    scratch = _scratch()
-    last = np.zeros((pa.shape[0], 3))
-    for c in np.argsort(bounds, kind="mergesort"):
+    for c in order:
         s = rows[c]
         if done[s] or bounds[c] - cushion > skip[keys[c]]:
             continue
         done[s] = True
-        _place(Q[s], parent, K, jp, oR, op)
+        _place(Q[s], parent, K, jp, oR, op, M)
         for e in range(start[s], start[s + 1]):
             k, key = pairs[e], keys[e]
             if bounds[e] - cushion > skip[key]:
@@ -385,10 +399,11 @@ def _closest_rows(Q: np.ndarray, chain: tuple, world: tuple, rows: np.ndarray, p
             krow[key], kd[key] = s, d
             for i in range(3):
                 n[i] = (out[4 + i] - out[1 + i]) / d
-            kgrad[key] = 0.0
-            _gradient(gjoint[pb[k]], out[4:7], n, 1.0, parent, axis, oR, op, kgrad[key])
-            _gradient(gjoint[pa[k]], out[1:4], n, -1.0, parent, axis, oR, op, kgrad[key])
-    return krow, kd, kgrad, coal_e[:nc].copy()
+            g = kgrad[key]
+            g[:] = 0.0
+            _gradient(gjoint[pb[k]], out[4:7], n, 1.0, parent, axis, oR, op, g)
+            _gradient(gjoint[pa[k]], out[1:4], n, -1.0, parent, axis, oR, op, g)
+    return nc
 
 
 class RowWorld:
