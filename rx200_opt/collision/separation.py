@@ -257,22 +257,41 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                chunk: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Per sample, the pairs whose bound does not clear ``threshold``: ``(count (S,), pairs, bounds)``.
 
+    The arrays of :func:`_uncleared_into`, which runs without reference counting (its slices of
+    the placements then cost nothing); made again, twice as long, when the listed pairs overflow.
+    """
+    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
+    oR, op, WR, WP = _frames(nj, G, chunk, gjoint, gR, gp)
+    work = (np.zeros((3, 3)), np.empty((G, 3)), np.empty((G, 3)), np.empty(P, dtype=np.int64), np.empty(3))
+    size = max(16, 4 * S)
+    while True:
+        count = np.zeros(S, dtype=np.int64)
+        found = np.empty(size, dtype=np.int64)
+        bounds = np.empty(size)
+        nf = _uncleared_into(Q, parent, K, jp, gjoint, gR, gp, kind, ext, rho, pa, pb, threshold, chunk,
+                             (oR, op, WR, WP), work, count, found, bounds)  # fmt: skip
+        if nf >= 0:
+            return count, found[:nf].copy(), bounds[:nf].copy()
+        size *= 2
+
+
+@_jit(refcounts=False)
+def _uncleared_into(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
+                    gjoint: np.ndarray, gR: np.ndarray, gp: np.ndarray, kind: np.ndarray, ext: np.ndarray,
+                    rho: np.ndarray, pa: np.ndarray, pb: np.ndarray, threshold: float, chunk: int,
+                    frames: tuple, work: tuple, count: np.ndarray, found: np.ndarray,
+                    bounds: np.ndarray) -> int:  # fmt: skip
+    """:func:`_uncleared`'s listing into its arrays: how many pairs were listed (-1: ``found`` is too short).
+
     The same placements and tests as :func:`_certainly_free`, every pair of every sample listed
     with its best bound [m] (:func:`_lower_bound`; -inf for a shape without one). The pair test is
     written out in both kernels: as a helper of its own, numba's inlining made the screen twice as
     slow.
     """
-    S, nj, G, P = Q.shape[0], parent.shape[0], gjoint.shape[0], pa.shape[0]
-    count = np.zeros(S, dtype=np.int64)
-    found = np.empty(max(16, 4 * S), dtype=np.int64)
-    bounds = np.empty(found.shape[0])
+    S = Q.shape[0]
+    oR, op, WR, WP = frames
+    M, lo, hi, live, d = work
     nf = 0
-    oR, op, WR, WP = _frames(nj, G, chunk, gjoint, gR, gp)
-    M = np.zeros((3, 3))
-    lo = np.empty((G, 3))
-    hi = np.empty((G, 3))
-    live = np.empty(P, dtype=np.int64)
-    d = np.empty(3)
     for c0 in range(0, S, chunk):
         c1 = min(S, c0 + chunk)
         _place_chunk(Q, c0, c1, parent, K, jp, gjoint, gR, gp, oR, op, M, WR, WP, lo, hi)
@@ -294,12 +313,7 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                                      threshold):  # fmt: skip
                     continue
                 if nf == found.shape[0]:
-                    grown = np.empty(2 * nf, dtype=np.int64)
-                    grown[:nf] = found
-                    found = grown
-                    more = np.empty(2 * nf)
-                    more[:nf] = bounds
-                    bounds = more
+                    return -1
                 found[nf] = k
                 bounds[nf] = (
                     _lower_bound(kind[a], WR[ra, a], ext[a], rho[a], kind[b], WR[rb, b], ext[b], rho[b], d)
@@ -308,7 +322,7 @@ def _uncleared(Q: np.ndarray, parent: np.ndarray, K: np.ndarray, jp: np.ndarray,
                 )
                 nf += 1
                 count[s] += 1
-    return count, found[:nf].copy(), bounds[:nf].copy()
+    return nf
 
 
 class PairBounds:
