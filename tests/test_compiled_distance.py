@@ -111,3 +111,34 @@ def test_compiled_rows_are_coals_closest_rows_with_contacts(robot):
         agree += bool(np.allclose(G[k], fd, atol=3e-3))
         checked += 1
     assert checked >= 15 and agree >= 0.9 * checked
+
+
+def test_compiled_rows_follow_the_scene(robot):
+    """After a block moves, one is carried or excluded, the grouped rows are coal's at that moment (nothing kept)."""
+    scene = Scene([Block("a", (0.05, 0.25, 0.019)), Block("b", (0.15, 0.2, 0.019))])
+    checker = CollisionChecker(robot, scene)
+    rng = np.random.default_rng(21)
+    Q = np.repeat(rng.uniform(0.5 * robot.lower, 0.5 * robot.upper, size=(8, 5)), 8, axis=0)
+    Q += rng.normal(0.0, 0.03, size=Q.shape)
+    groups = np.arange(len(Q)) // 8
+
+    def agrees() -> int:
+        d, _, idx, row = checker.clearances_at(Q, 0.08, groups=groups)
+        expected: dict[tuple[int, int], float] = {}
+        for s, q in enumerate(Q):
+            for dist, k in zip(*checker.clearances(q, 0.08)[::2], strict=True):
+                key = (int(groups[s]), int(k))
+                expected[key] = min(expected.get(key, np.inf), float(dist))
+        got = {(int(groups[r]), int(k)): float(x) for r, k, x in zip(row, idx, d, strict=True)}
+        assert got.keys() == expected.keys()
+        assert max((abs(got[k] - expected[k]) for k in got), default=0.0) < 1e-5
+        return len(got)
+
+    found = [agrees()]
+    scene.move_block("a", (0.0, 0.22, 0.019))
+    found.append(agrees())
+    with checker.excluding("b"):
+        found.append(agrees())
+    scene.attach("a", checker.grasp_offset(np.zeros(5), "a"))  # carried rigidly, wherever it was
+    found.append(agrees())
+    assert min(found) > 0
