@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 
-import cv2
 import numpy as np
 import pytest
 
@@ -36,8 +35,7 @@ from rx200_opt.tasks.scenes import random_scene
 
 
 def _touching_scene() -> Scene:
-    """Two large blocks side by side (0.5 mm apart), a small one against a large one, a rotated pair, and a
-    large block under the sleeping arm's links (which part its face in the image)."""
+    """Two large blocks side by side (0.5 mm apart), a small one against a large one, a rotated pair."""
     g = 0.0005
     return Scene([
         Block("red_a", (-0.10, 0.20, LARGE_BLOCK / 2), 0.0, LARGE_BLOCK, "red"),
@@ -46,33 +44,6 @@ def _touching_scene() -> Scene:
         Block("green", (0.10 + (LARGE_BLOCK + SMALL_BLOCK) / 2 + g, 0.20, LARGE_BLOCK / 2), 0.0, LARGE_BLOCK, "green"),
         Block("violet", (0.0, 0.30, LARGE_BLOCK / 2), 0.6, LARGE_BLOCK, "violet"),
         Block("yellow", (0.0, 0.30, LARGE_BLOCK + SMALL_BLOCK / 2), -0.3, SMALL_BLOCK, "yellow"),
-        Block("under_arm", (0.0216, 0.1281, LARGE_BLOCK / 2), 0.114, LARGE_BLOCK, "green"),
-    ])  # fmt: skip
-
-
-def _same_colour_scene() -> Scene:
-    """Blocks of one colour side by side, each pairing a way the faces of one colour once merged.
-
-    - A small violet block against a large violet one that overhangs it, a small blue one beside the small
-      one under the overhang (the large one's side face shows above the blue top at the small one's height).
-    - Two large violet blocks meeting only at a corner, both against a red one (their faces join at the
-      corner into one face that no rectangle fills).
-    - Two large red blocks with the sleeping arm's links between them (higher than their faces, but no
-      block standing on them).
-    - A large orange block on its own (for a mask over part of its face).
-    """
-    g, slide = 0.0005, 0.0065
-    L, S = LARGE_BLOCK, SMALL_BLOCK
-    return Scene([
-        Block("violet_s", (-0.05, 0.34, S / 2), 0.0, S, "violet"),
-        Block("violet_l", (-0.05 + slide, 0.34 + (S + L) / 2 + g, L / 2), 0.0, L, "violet"),
-        Block("blue_s", (-0.05 + S + g, 0.34, S / 2), 0.0, S, "blue"),
-        Block("corner_a", (0.05, 0.25, L / 2), 0.0, L, "violet"),
-        Block("corner_red", (0.05 + L + g, 0.25, L / 2), 0.0, L, "red"),
-        Block("corner_b", (0.05 + L + g, 0.25 + L + g, L / 2), 0.0, L, "violet"),
-        Block("arm_side_a", (-0.032, 0.158, L / 2), 0.7, L, "red"),
-        Block("arm_side_b", (0.032, 0.140, L / 2), 0.7, L, "red"),
-        Block("orange", (-0.10, 0.25, L / 2), 0.3, L, "orange"),
     ])  # fmt: skip
 
 
@@ -88,8 +59,7 @@ def rig(tmp_path_factory):
     calib = calibrate(ref, blocks=REFERENCE_BLOCKS)
     calib.save(out / "calibration.json")
     scenes = {}
-    for name, scene in (("level3", random_scene(11, 12, 1, 3)), ("touching", _touching_scene()),
-                        ("same_colour", _same_colour_scene())):  # fmt: skip
+    for name, scene in (("level3", random_scene(11, 12, 1, 3)), ("touching", _touching_scene())):
         model, data = stage(scene)
         with MujocoCamera(model, data, seed=5) as cam:
             frame = cam.read()
@@ -204,45 +174,6 @@ def test_no_tags_in_view_and_depth_all_zero_are_typed_errors(rig):
     no_colors = rig["calib"].with_colors({})
     with pytest.raises(PerceptionError, match="colour references"):
         detect(frame, no_colors)
-
-
-def test_touching_blocks_of_one_colour_keep_their_sizes(rig):
-    """Faces of one colour that touch or nearly touch part into their blocks, each of its own size.
-
-    Every block whose top face shows is found with its colour and size within 2 mm: the large block's side
-    face seen at a slant does not join the small one's face (it once made it 37 mm long, a large block's);
-    two faces meeting at a corner are two large blocks (not one face cut into small ones); two faces the
-    arm parts are not joined through it.
-    """
-    frame = Frame.load(rig["dir"] / "same_colour.npz")
-    truth = rig["truth"]["same_colour"]
-    matches = match(truth, detect(frame, rig["calib"]))
-    assert {m.truth.name for m in matches if m.truth is not None} == {b.name for b in _same_colour_scene()}
-    for m in matches:
-        assert m.truth is not None and m.detection is not None, "a miss or a false positive"
-        assert (m.detection.color, m.detection.size) == (m.truth.color, m.truth.size), m.truth.name
-        assert m.xy_error < 0.002, (m.truth.name, m.xy_error)
-
-
-def test_a_face_partly_under_the_mask_is_one_block_of_its_size(rig):
-    """A mask (the arm's) over a corner of a large block's face hides part of it: the rest is one large block.
-
-    The masked pixels may hide any part of a face, so the face's edge against the mask is not its own edge:
-    the block is fitted to its visible edges, as under a block on top (not cut into small ones).
-    """
-    frame = Frame.load(rig["dir"] / "same_colour.npz")
-    orange = next(t for t in rig["truth"]["same_colour"] if t.name == "orange")
-    c, s = math.cos(orange.yaw), math.sin(orange.yaw)
-    h = LARGE_BLOCK / 2
-    corner = np.array([orange.position[0] + (c - s) * h, orange.position[1] + (s + c) * h, LARGE_BLOCK])
-    disc = corner + 0.8 * LARGE_BLOCK * np.array([[math.cos(a), math.sin(a), 0.0] for a in np.linspace(0, 6.28, 48)])
-    uv, _ = rig["calib"].project(disc)
-    mask = np.zeros(frame.shape, dtype=np.uint8)
-    cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
-    seen = [d for d in observe(frame, rig["calib"], mask=mask > 0).detections if d.color == "orange"]
-    assert len(seen) == 1, [(d.size, d.position.round(3)) for d in seen]
-    assert seen[0].size == LARGE_BLOCK
-    assert np.linalg.norm(seen[0].position[:2] - orange.position[:2]) < 0.003
 
 
 def test_a_mask_hides_what_it_covers(rig):

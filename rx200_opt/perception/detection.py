@@ -245,7 +245,7 @@ def observe(
         x, y, w, h, area = stats[k]
         if area < min_px:
             continue
-        comp = _Component(view, labels, k, (slice(y, y + h), slice(x, x + w)), candidates, ignore)
+        comp = _Component(view, labels, k, (slice(y, y + h), slice(x, x + w)), candidates)
         found, left, bad = comp.resolve(calibration, config)
         detections += found
         unresolved += bad
@@ -313,15 +313,7 @@ class _HeightMap:
 class _Component:
     """One connected component of the candidate pixels: its faces, blocks and what is left."""
 
-    def __init__(
-        self,
-        view: _HeightMap,
-        labels: np.ndarray,
-        k: int,
-        box: tuple[slice, slice],
-        candidates: np.ndarray,
-        ignore: np.ndarray | None = None,
-    ) -> None:
+    def __init__(self, view: _HeightMap, labels: np.ndarray, k: int, box: tuple[slice, slice], candidates):
         pad = 4
         ys, xs = box
         h, w = labels.shape
@@ -334,8 +326,6 @@ class _Component:
         self.mask = (labels[self.roi] == k) & candidates[self.roi]
         self.height = view.height[self.roi]
         self.valid = view.valid[self.roi]
-        #: The caller's ignored pixels (the arm's) in the ROI: they may hide any part of a face.
-        self.ignored = None if ignore is None else ignore[self.roi]
         self._lab: np.ndarray | None = None
         self.chroma = chromaticity(view.frame.rgb[self.roi])
         self._nearest: np.ndarray | None = None
@@ -343,6 +333,9 @@ class _Component:
         self._others = np.zeros(self.mask.shape, dtype=bool)
         r = flat_radius_px(view.pixel_size, SLOPE_RADIUS)
         self._sloped_flat = self._flat(r, FLAT_SLOPE)
+        self._near_sloped_flat = (
+            cv2.dilate(self._sloped_flat.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)) > 0
+        )
 
     @property
     def lab(self) -> np.ndarray:
@@ -406,13 +399,12 @@ class _Component:
     def _faces(self, level: float, calibration: CameraCalibration, config: DetectorConfig) -> list[np.ndarray]:
         """The face masks at ``level`` in the ROI: the height slice split by each pixel's nearest colour.
 
-        Pieces of one colour that something higher separates join through it into one face when together
-        they make a block or a row (:meth:`_pieces`: the corners of a face around a turned block on it, a face
-        the arm crosses), and stay apart when they do not (two blocks' faces with the arm between them). A face
-        must hold a level core (:data:`FLAT_CORE`): a side face seen at a slant crosses the slice's heights
-        but is nowhere level.
+        Pieces of one colour that something higher separates (the corners of a face around a turned block
+        on it) join through the higher pixels into one face. A face must hold a level core (:data:`FLAT_CORE`):
+        a side face seen at a slant crosses the slice's heights but is nowhere level.
         """
         min_px = config.min_face_area / self.view.pixel_size**2
+        min_core = FLAT_CORE / self.view.pixel_size**2
         if self._nearest is None:
             refs = self.view.chroma_refs
             d2 = (self.chroma[..., 0:1] - refs[:, 0]) ** 2 + (self.chroma[..., 1:2] - refs[:, 1]) ** 2  # (h, w, n)
@@ -423,65 +415,28 @@ class _Component:
         band = self.mask & self.valid & (np.abs(self.height - level) < config.height_tolerance)
         if (band & self._candidates).sum() < min_px:
             return []
+        # the band's pixels of a block's colour on or next to level ground at this height (a side face seen
+        # at a slant crosses the band in a thin strip, nowhere level ground)
+        r = flat_radius_px(self.view.pixel_size, FLAT_RADIUS)
+        plateau = cv2.blur(band.astype(np.float32), (2 * r + 1, 2 * r + 1)) >= FLAT_SHARE
+        near = self._near_sloped_flat | plateau
+        flat = self._sloped_flat | plateau
+        sl = band & self._candidates & near
+        if sl.sum() < min_px:
+            return []
         higher = self._higher(level, config)
         faces = []
-        for ci in np.unique(self._nearest[band & self._candidates]):
-            part = band & self._candidates & (self._nearest == ci)
-            if part.sum() < min_px:
-                continue
-            part, flat = self._level_part(part)
+        for ci in np.unique(self._nearest[sl]):
+            part = sl & (self._nearest == ci)
             if part.sum() < min_px:
                 continue
             joined = cv2.dilate((part | higher).astype(np.uint8), np.ones((3, 3), np.uint8))  # over a side's rim
             n, lab_img = cv2.connectedComponents(joined, connectivity=8)
-            for j in range(1, n):
-                faces += self._pieces(part & (lab_img == j), flat, level, config)
+            counts = np.bincount(lab_img[part], minlength=n)
+            level_counts = np.bincount(lab_img[part & flat], minlength=n)
+            # a face has a level core (a side face seen at a slant has the slice's height but no level pixels)
+            faces += [part & (lab_img == j) for j in range(1, n) if counts[j] >= min_px and level_counts[j] >= min_core]
         return faces
-
-    def _pieces(self, face: np.ndarray, flat: np.ndarray, level: float, config: DetectorConfig) -> list[np.ndarray]:
-        """A face joined through higher pixels, as one face when it fits blocks, else as its pieces.
-
-        Something higher may part one block's face (the arm over it, a turned block on it) or the faces of
-        blocks of one colour apart from each other (the arm between them): the pieces are one face when
-        together they make a block or a row of touching blocks (:meth:`_fits_blocks`). Each face (or piece)
-        must hold a level core (:data:`FLAT_CORE`): a side face seen at a slant has the slice's height but no
-        level pixels.
-        """
-        min_px = config.min_face_area / self.view.pixel_size**2
-        min_core = FLAT_CORE / self.view.pixel_size**2
-        if face.sum() < min_px or (face & flat).sum() < min_core:
-            return []
-        n, lab = cv2.connectedComponents(cv2.dilate(face.astype(np.uint8), np.ones((3, 3), np.uint8)), connectivity=8)
-        if n <= 2 or self._fits_blocks(face, level, config):
-            return [face]
-        pieces = [face & (lab == k) for k in range(1, n)]
-        return [p for p in pieces if p.sum() >= min_px and (p & flat).sum() >= min_core]
-
-    def _fits_blocks(self, face: np.ndarray, level: float, config: DetectorConfig) -> bool:
-        """Whether the rectangle of the face's pixels, on its plane at height ``level`` [m], is a block or a row.
-
-        A square of a known side or a row of such squares (the rectangles ``_split`` takes), within the size tolerance.
-        """
-        contours, _ = cv2.findContours(face.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        pix = np.concatenate([c.reshape(-1, 2) for c in contours]).astype(np.float64) + self.offset
-        xy = rays_to_plane(pix, level, self.view.T, self.view.frame.intrinsics)
-        return bool(_split(_min_rect(xy), config))
-
-    def _level_part(self, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The pixels of one colour's height slice ``part`` on or next to its own level ground, and that ground.
-
-        Level ground is where the slice's pixels of this colour fill most of a window (:data:`FLAT_SHARE`), or
-        where the averaged height map is level, with pixels within :data:`SLOPE_RADIUS` of the latter (the
-        average's slope rises near a face's edges). Level ground of another height or colour does not count:
-        the side face of a taller block of the same colour, seen at a slant, crosses the slice in a thin strip
-        beside a neighbour's level top (of another colour, or higher), and must not join a face.
-        """
-        r = flat_radius_px(self.view.pixel_size, FLAT_RADIUS)
-        plateau = part & (cv2.blur(part.astype(np.float32), (2 * r + 1, 2 * r + 1)) >= FLAT_SHARE)
-        level = part & self._sloped_flat
-        s = flat_radius_px(self.view.pixel_size, SLOPE_RADIUS)
-        near = cv2.dilate(level.astype(np.uint8), np.ones((2 * s + 1, 2 * s + 1), np.uint8)) > 0
-        return part & (near | plateau), level | plateau
 
     def _flat(self, radius_px: int, slope: float) -> np.ndarray:
         """The ROI's pixels on a level surface.
@@ -496,15 +451,13 @@ class _Component:
         return np.hypot(gx, gy) < slope * self.view.pixel_size
 
     def _higher(self, level: float, config: DetectorConfig) -> np.ndarray:
-        """The ROI's pixels above the slice at ``level``, or hidden by the caller's mask.
+        """The ROI's pixels above the slice at ``level``.
 
         A block on it, or a taller neighbour hiding part of it from the camera (the slice's own noise beyond
-        it is scattered pixels, which an opening removes). The masked pixels (the arm over the board) count
-        too: the arm may hide any part of a face, so a face's edge against the mask is not its own edge.
+        it is scattered pixels, which an opening removes).
         """
         higher = self.mask & self.valid & (self.height > level + config.height_tolerance)
-        higher = cv2.morphologyEx(higher.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
-        return higher if self.ignored is None else higher | self.ignored
+        return cv2.morphologyEx(higher.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
 
     def _sharpen(self, face: np.ndarray, level: float, config: DetectorConfig) -> tuple[np.ndarray, np.ndarray]:
         """The face grown over neighbouring pixels of its colour (the colour edge), and its median L*a*b*."""
@@ -589,12 +542,8 @@ class _Component:
         """A face that is no rectangle, split into the blocks it holds.
 
         A watershed on the colour image from the peaks of the face's distance transform (each block's middle).
-        The face's holes smaller than a face (:attr:`DetectorConfig.min_face_area`: pixels whose depth is an
-        outlier) are filled first: each would put peaks of the distance transform around it, each taken for
-        a block. (The face is not occluded, so no block stands in a hole.)
         """
-        solid = fill_holes(grown, config.min_face_area / self.view.pixel_size**2)
-        dist = cv2.distanceTransform(solid.astype(np.uint8), cv2.DIST_L2, 3)
+        dist = cv2.distanceTransform(grown.astype(np.uint8), cv2.DIST_L2, 3)
         r = max(1, round(0.35 * min(config.sizes) / self.view.pixel_size))
         peaks = (dist >= cv2.dilate(dist, np.ones((2 * r + 1, 2 * r + 1), np.uint8))) & (dist > 0.6 * r)
         n, markers = cv2.connectedComponents(peaks.astype(np.uint8), connectivity=8)
@@ -606,15 +555,9 @@ class _Component:
         return [grown & (labels == k) for k in range(1, n) if (grown & (labels == k)).any()]
 
     def _fit_parts(self, parts, face, level, found, name, cdist, config) -> list[Detection]:
-        """A detection per part of a face (touching blocks), each a square on its own visible edges.
-
-        A part holding less of the face than a face's least area (:attr:`DetectorConfig.min_face_area`) is
-        a sliver the watershed cut off, not a block.
-        """
+        """A detection per part of a face (touching blocks), each a square on its own visible edges."""
         out = []
         for i, part in enumerate(parts):
-            if (part & face).sum() * self.view.pixel_size**2 < config.min_face_area:
-                continue
             beside = cv2.dilate(np.logical_or.reduce([p for j, p in enumerate(parts) if j != i]).astype(np.uint8),
                                 np.ones((3, 3), np.uint8)) > 0  # fmt: skip
             xy, _, _ = self._outline(part, level, config, beside=beside)
@@ -675,19 +618,6 @@ class _Component:
         lower = np.array([*P[:, :2].min(axis=0), 0.0])
         upper = P.max(axis=0)
         return Obstacle(lower, upper, P[::step].copy())
-
-
-def fill_holes(mask: np.ndarray, max_area_px: float) -> np.ndarray:
-    """``mask`` (H, W) bool with its holes of fewer than ``max_area_px`` pixels filled.
-
-    A hole is a 4-connected piece of the complement that does not reach the image's border.
-    """
-    _, labels, stats, _ = cv2.connectedComponentsWithStats((~mask).astype(np.uint8), connectivity=4)
-    h, w = mask.shape
-    x, y, bw, bh, area = stats.T
-    inner = (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (area < max_area_px)
-    inner[0] = False  # label 0: the mask's own pixels
-    return mask | inner[labels]
 
 
 def _fit_square(
