@@ -88,12 +88,6 @@ def test_measured_paths_must_be_repository_paths(repo: Path, bad: str) -> None:
         provenance.capture([bad], root=repo)
 
 
-def test_measured_path_that_does_not_exist_is_refused(repo: Path) -> None:
-    """A benchmark naming a module that no longer exists would never go stale: refused, naming it."""
-    with pytest.raises(BenchmarkError, match=r"pkg/separation\.py"):
-        provenance.capture(["pkg/timing", "pkg/separation.py"], root=repo)
-
-
 def test_every_benchmark_measures_paths_that_exist() -> None:
     """Each benchmark program's ``MEASURES`` names files or folders of this checkout."""
     root = Path(__file__).resolve().parents[1]

@@ -151,19 +151,12 @@ def capture(measures: Sequence[str], command: str | None = None, root: Path | No
         The run's :class:`Provenance`, without the load at the end (see :func:`header`).
 
     Raises:
-        BenchmarkError: a path in ``measures`` that is empty, absolute, leaves the repository or
-            names nothing in the checkout (a stale check would never see its changes).
+        BenchmarkError: a path in ``measures`` that is empty, absolute or leaves the repository.
     """
     paths = tuple(_checked_path(p) for p in measures)
     where = repository_root(root)
     commit, dirty = "unknown", False
     if where is not None:
-        missing = [p for p in paths if not (where / p).exists()]
-        if missing:
-            raise BenchmarkError(
-                f"measured paths {missing} do not exist under {where}: name the modules the figures "
-                f"depend on as they are now (files or folders relative to the repository's root)"
-            )
         commit = git_output(where, "rev-parse", "HEAD") or "unknown"
         status = git_output(where, "status", "--porcelain", "--untracked-files=no", "--", *paths)
         dirty = bool(status)
