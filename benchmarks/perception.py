@@ -50,8 +50,10 @@ MEASURES = ("benchmarks/perception.py", "rx200_opt/perception", "rx200_opt/sim/c
 DEV_SEEDS = tuple(range(0, 20))
 
 #: Scenes (level, seed) of the fresh ranges studied while developing once they had been reported (the
-#: detector's mistakes in them were fixed): reported with the development seeds, never as fresh.
-DEV_SCENES = frozenset({(2, 1035), (2, 2016), (2, 2033), (2, 2057)})
+#: detector's mistakes in them were fixed): reported with the development seeds, never as fresh. None
+#: now: level 2 seeds 1035, 2016, 2033 and 2057 were studied for a detector change that was reverted
+#: (CHANGELOG), so the shipped detector was never changed for them and they count as fresh.
+DEV_SCENES: frozenset[tuple[int, int]] = frozenset()
 
 #: The fresh ranges' first seeds by default, in the order they were first run: each range's mistakes were
 #: studied only after it had been reported (``DEV_SCENES``), and the last had not been looked at then.
@@ -314,7 +316,7 @@ def _seed_range(first: int, n: int) -> str:
 
 
 def _dev_name() -> str:
-    return ", ".join(f"level {lv} seed {sd}" for lv, sd in sorted(DEV_SCENES))
+    return ", ".join(f"level {lv} seed {sd}" for lv, sd in sorted(DEV_SCENES)) or "none"
 
 
 def goals_section(fresh: dict[int, dict[int, Tally]], errors: np.ndarray, n: int) -> str:
