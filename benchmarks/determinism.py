@@ -318,7 +318,7 @@ def report(fp: Fingerprint, provenance, baseline: str, verdict: list[str]) -> st
     lines = [
         header(provenance) + "# Determinism fingerprint",
         "",
-        f"Baseline: commit {baseline}. Section times below are wall-clock on the loaded machine.",
+        f"Baseline: commit {baseline}. Section times below are wall-clock (the machine's load is in the header).",
         "",
         *verdict,
         "",
