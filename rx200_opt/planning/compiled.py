@@ -21,7 +21,7 @@ certified intervals decide exactly what checking every sample decides). They dif
 - the smoothing re-aims no goal (``better_goal``), merges straight runs of waypoints first, tries
   only partial shortcuts that gain at least :data:`MIN_GAIN` of the length, and checks every
   motion of its result it has not checked on the way, so that ``plan()`` need not check the path
-  again (:meth:`CompiledRRTConnect.smooth_checked`).
+  again (``CompiledRRTConnect.smooth_checked``, shared by both compiled planners).
 """
 
 from __future__ import annotations
@@ -163,7 +163,23 @@ def compiled_smooth(motion: MotionChecker, world, waypoints: np.ndarray, rng: np
     return W[:m].copy(), bool(checked)
 
 
-class CompiledRRTConnect(RRTConnect):
+class _CompiledSmoothing:
+    """The compiled planners' smoothing: the shortcut smoother on the compiled core, for both loops."""
+
+    def smooth(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator,
+               maxiter: int, shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
+        """The compiled smoothing (:func:`compiled_smooth`)."""
+        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)[0]
+
+    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
+                       rng: np.random.Generator, maxiter: int, shorten: bool,
+                       iterations: int) -> tuple[np.ndarray, float | None]:  # fmt: skip
+        """The compiled smoothing, and ``motion.resolution`` when it has checked every sample of the path."""
+        W, checked = compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
+        return W, motion.resolution if checked else None
+
+
+class CompiledRRTConnect(_CompiledSmoothing, RRTConnect):
     """:class:`~rx200_opt.planning.rrt.RRTConnect` (the same options), its loop compiled (module docstring)."""
 
     name = "rrt_connect_compiled"
@@ -186,20 +202,8 @@ class CompiledRRTConnect(RRTConnect):
         return Solution(np.concatenate([head, tail[1:]]), nodes=int(trees.count.sum()), iterations=int(state[1]),
                         goal_index=int(trees.root[1, int(state[4])]))  # fmt: skip
 
-    def smooth(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator,
-               maxiter: int, shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
-        """The compiled smoothing (:func:`compiled_smooth`)."""
-        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)[0]
 
-    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
-                       rng: np.random.Generator, maxiter: int, shorten: bool,
-                       iterations: int) -> tuple[np.ndarray, float | None]:  # fmt: skip
-        """The compiled smoothing, and ``motion.resolution`` when it has checked every sample of the path."""
-        W, checked = compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
-        return W, motion.resolution if checked else None
-
-
-class CompiledRRT(RRT):
+class CompiledRRT(_CompiledSmoothing, RRT):
     """:class:`~rx200_opt.planning.rrt.RRT` (the same options), its loop compiled (see the module docstring)."""
 
     name = "rrt_compiled"
@@ -223,15 +227,3 @@ class CompiledRRT(RRT):
         if not np.array_equal(branch[-1], goals[g]):
             branch = np.concatenate([branch, goals[g][None]])
         return Solution(branch, nodes=int(trees.count[0]), iterations=int(state[1]), goal_index=g)
-
-    def smooth(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray, rng: np.random.Generator,
-               maxiter: int, shorten: bool, iterations: int) -> np.ndarray:  # fmt: skip
-        """The compiled smoothing (:func:`compiled_smooth`)."""
-        return compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)[0]
-
-    def smooth_checked(self, problem: Problem, motion: MotionChecker, waypoints: np.ndarray,
-                       rng: np.random.Generator, maxiter: int, shorten: bool,
-                       iterations: int) -> tuple[np.ndarray, float | None]:  # fmt: skip
-        """The compiled smoothing, and ``motion.resolution`` when it has checked every sample of the path."""
-        W, checked = compiled_smooth(motion, world_of(problem), waypoints, rng, maxiter, shorten, iterations)
-        return W, motion.resolution if checked else None
